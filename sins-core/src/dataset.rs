@@ -1,0 +1,245 @@
+//! Validated training data: named input and target columns.
+
+use std::ops::Range;
+use std::path::Path;
+
+use ndarray::{Array2, ArrayView2, ShapeBuilder, s};
+
+use crate::error::{CoreError, Result};
+use crate::table::Table;
+
+/// Inputs `X` (m × n) and targets `Y` (m × k) with unique column names, all values finite.
+///
+/// Rows are samples in time order; nothing in the toolkit ever shuffles them. Both matrices are
+/// stored column-major, the layout the numerical kernels read fastest.
+///
+/// ```
+/// use ndarray::array;
+/// use sins_core::Dataset;
+/// let d = Dataset::new(
+///     array![[1.0], [2.0], [3.0]],
+///     array![[2.1], [3.9], [6.0]],
+///     vec!["x".into()],
+///     vec!["y".into()],
+/// )
+/// .unwrap();
+/// assert_eq!(d.n_rows(), 3);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    inputs: Array2<f64>,
+    targets: Array2<f64>,
+    input_names: Vec<String>,
+    target_names: Vec<String>,
+}
+
+impl Dataset {
+    /// Builds a dataset, checking shapes, names and values.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when the row counts differ or a name list does not match its
+    /// matrix, [`CoreError::Empty`] for zero rows or zero columns,
+    /// [`CoreError::DuplicateColumn`] for a repeated name, [`CoreError::NonFinite`] for a NaN or
+    /// infinite value.
+    pub fn new(
+        inputs: Array2<f64>,
+        targets: Array2<f64>,
+        input_names: Vec<String>,
+        target_names: Vec<String>,
+    ) -> Result<Self> {
+        if inputs.nrows() != targets.nrows() {
+            return Err(CoreError::Shape(format!(
+                "inputs have {} rows but targets have {}",
+                inputs.nrows(),
+                targets.nrows()
+            )));
+        }
+        if inputs.nrows() == 0 {
+            return Err(CoreError::Empty("the dataset".into()));
+        }
+        check_names(&input_names, inputs.ncols(), "inputs")?;
+        check_names(&target_names, targets.ncols(), "targets")?;
+        check_finite(inputs.view(), &input_names, "inputs")?;
+        check_finite(targets.view(), &target_names, "targets")?;
+        Ok(Self {
+            inputs: to_column_major(inputs),
+            targets: to_column_major(targets),
+            input_names,
+            target_names,
+        })
+    }
+
+    /// Takes the named columns of a CSV table as inputs and targets.
+    ///
+    /// # Errors
+    /// As [`Table::columns`] and [`Dataset::new`].
+    pub fn from_table(table: &Table, inputs: &[String], targets: &[String]) -> Result<Self> {
+        let x = table.columns(inputs)?;
+        let y = table.columns(targets)?;
+        Self::new(x, y, inputs.to_vec(), targets.to_vec())
+    }
+
+    /// Reads a CSV file and takes the named columns (see [`Dataset::from_table`]).
+    ///
+    /// # Errors
+    /// As [`Table::read`] and [`Dataset::from_table`].
+    pub fn from_csv(path: &Path, inputs: &[String], targets: &[String]) -> Result<Self> {
+        Self::from_table(&Table::read(path)?, inputs, targets)
+    }
+
+    /// Number of samples.
+    pub fn n_rows(&self) -> usize {
+        self.inputs.nrows()
+    }
+
+    /// Number of input columns.
+    pub fn n_inputs(&self) -> usize {
+        self.inputs.ncols()
+    }
+
+    /// Number of target columns.
+    pub fn n_targets(&self) -> usize {
+        self.targets.ncols()
+    }
+
+    /// The inputs `X`, m × n.
+    pub fn inputs(&self) -> ArrayView2<'_, f64> {
+        self.inputs.view()
+    }
+
+    /// The targets `Y`, m × k.
+    pub fn targets(&self) -> ArrayView2<'_, f64> {
+        self.targets.view()
+    }
+
+    /// The input column names.
+    pub fn input_names(&self) -> &[String] {
+        &self.input_names
+    }
+
+    /// The target column names.
+    pub fn target_names(&self) -> &[String] {
+        &self.target_names
+    }
+
+    /// A copy of the rows in `range` (time order kept).
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when the range is empty or reaches past the last row.
+    pub fn rows(&self, range: Range<usize>) -> Result<Self> {
+        if range.start >= range.end || range.end > self.n_rows() {
+            return Err(CoreError::Shape(format!(
+                "row range {}..{} is empty or outside the {} rows of the dataset",
+                range.start,
+                range.end,
+                self.n_rows()
+            )));
+        }
+        Ok(Self {
+            inputs: to_column_major(self.inputs.slice(s![range.clone(), ..]).to_owned()),
+            targets: to_column_major(self.targets.slice(s![range, ..]).to_owned()),
+            input_names: self.input_names.clone(),
+            target_names: self.target_names.clone(),
+        })
+    }
+}
+
+fn check_names(names: &[String], ncols: usize, what: &str) -> Result<()> {
+    if ncols == 0 {
+        return Err(CoreError::Empty(format!("the {what} (no columns)")));
+    }
+    if names.len() != ncols {
+        return Err(CoreError::Shape(format!(
+            "{} {what} names for {ncols} {what} columns",
+            names.len()
+        )));
+    }
+    for (i, n) in names.iter().enumerate() {
+        if n.is_empty() {
+            return Err(CoreError::invalid(
+                "column name",
+                "\"\"",
+                format!("{what} column {} needs a non-empty name", i + 1),
+            ));
+        }
+        if names[..i].contains(n) {
+            return Err(CoreError::DuplicateColumn {
+                column: n.clone(),
+                source_name: format!("the {what}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks every value of `m` is finite, naming the first offender.
+pub(crate) fn check_finite(m: ArrayView2<'_, f64>, names: &[String], what: &'static str) -> Result<()> {
+    for (j, col) in m.columns().into_iter().enumerate() {
+        if let Some((row, &value)) = col.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(CoreError::NonFinite {
+                what,
+                row,
+                column: names.get(j).cloned().unwrap_or_else(|| format!("#{j}")),
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Returns `m` in column-major (Fortran) layout, copying only when it is not already.
+pub fn to_column_major(m: Array2<f64>) -> Array2<f64> {
+    if m.t().is_standard_layout() {
+        m
+    } else {
+        let mut out = Array2::zeros(m.dim().f());
+        out.assign(&m);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    fn n(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn validates_shapes_names_and_values() {
+        let ok = Dataset::new(array![[1.0, 2.0]], array![[3.0]], n(&["a", "b"]), n(&["y"]));
+        assert!(ok.is_ok());
+        assert!(matches!(
+            Dataset::new(array![[1.0], [2.0]], array![[3.0]], n(&["a"]), n(&["y"])),
+            Err(CoreError::Shape(_))
+        ));
+        assert!(matches!(
+            Dataset::new(array![[1.0, 2.0]], array![[3.0]], n(&["a", "a"]), n(&["y"])),
+            Err(CoreError::DuplicateColumn { .. })
+        ));
+        let e = Dataset::new(array![[1.0, f64::NAN]], array![[3.0]], n(&["a", "b"]), n(&["y"]))
+            .unwrap_err();
+        assert!(e.to_string().contains("\"b\""), "{e}");
+        assert!(matches!(
+            Dataset::new(Array2::zeros((0, 1)), Array2::zeros((0, 1)), n(&["a"]), n(&["y"])),
+            Err(CoreError::Empty(_))
+        ));
+    }
+
+    #[test]
+    fn storage_is_column_major_and_rows_slice_in_order() {
+        let d = Dataset::new(
+            array![[1.0, 10.0], [2.0, 20.0], [3.0, 30.0]],
+            array![[1.0], [2.0], [3.0]],
+            n(&["a", "b"]),
+            n(&["y"]),
+        )
+        .unwrap();
+        assert!(d.inputs().t().is_standard_layout());
+        let tail = d.rows(1..3).unwrap();
+        assert_eq!(tail.inputs(), array![[2.0, 20.0], [3.0, 30.0]]);
+        assert!(d.rows(2..2).is_err() && d.rows(0..4).is_err());
+    }
+}

@@ -1,0 +1,119 @@
+//! The error type of `sins-core`.
+
+use std::path::PathBuf;
+
+/// Everything the core can fail with. Each message names the file, row or column at fault and,
+/// where it helps, how to fix it.
+#[derive(Debug, thiserror::Error)]
+pub enum CoreError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A CSV file is malformed (ragged rows, bad encoding, no header).
+    #[error("{path}: {message}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the line number where known.
+        message: String,
+    },
+    /// A cell of a CSV file is not a finite number.
+    #[error("{path}, line {line}, column \"{column}\": {problem}")]
+    BadCell {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number in the file (the header is line 1).
+        line: u64,
+        /// The column's name.
+        column: String,
+        /// What is wrong with the cell.
+        problem: String,
+    },
+    /// A requested column is not in the data.
+    #[error("column \"{column}\" not found in {source_name}; its columns are: {available}")]
+    MissingColumn {
+        /// The requested column.
+        column: String,
+        /// Where it was looked for (a file name or "the data").
+        source_name: String,
+        /// The available columns, comma-separated.
+        available: String,
+    },
+    /// A column name appears twice.
+    #[error("column \"{column}\" appears more than once in {source_name}; names must be unique")]
+    DuplicateColumn {
+        /// The repeated name.
+        column: String,
+        /// Where (a file name, or "--inputs"/"--targets").
+        source_name: String,
+    },
+    /// Array shapes do not fit together.
+    #[error("shape mismatch: {0}")]
+    Shape(String),
+    /// A value in an in-memory array is NaN or infinite.
+    #[error("{what}: row {row}, column \"{column}\" is {value}, but all values must be finite")]
+    NonFinite {
+        /// Which array (inputs, targets).
+        what: &'static str,
+        /// 0-based row index.
+        row: usize,
+        /// The column's name.
+        column: String,
+        /// The offending value.
+        value: f64,
+    },
+    /// The data hold no rows.
+    #[error("{0} holds no data rows")]
+    Empty(String),
+    /// Too few rows to determine the model.
+    #[error(
+        "{n_rows} training rows are fewer than the {n_terms} library terms: the least-squares \
+         problem is underdetermined; use more rows (a larger --train-fraction) or a smaller library"
+    )]
+    TooFewRows {
+        /// Training rows.
+        n_rows: usize,
+        /// Library terms.
+        n_terms: usize,
+    },
+    /// A parameter is out of its range.
+    #[error("invalid parameter {name} = {value}: {expected}")]
+    InvalidParameter {
+        /// The parameter's name (as the CLI spells it).
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: String,
+    },
+    /// A model file is corrupt, of another format or version, or inconsistent.
+    #[error("{path}: {message}")]
+    BadModel {
+        /// The model file (or "<memory>").
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A numerical kernel failed in a way no fallback could mend.
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+}
+
+/// `Result` with [`CoreError`].
+pub type Result<T, E = CoreError> = std::result::Result<T, E>;
+
+impl CoreError {
+    /// Shorthand for [`CoreError::InvalidParameter`].
+    pub fn invalid(name: &'static str, value: impl ToString, expected: impl Into<String>) -> Self {
+        Self::InvalidParameter {
+            name,
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+}

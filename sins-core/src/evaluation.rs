@@ -1,0 +1,98 @@
+//! Time-series evaluation in the paper's way: for each training fraction p, fit on the first
+//! ⌊p·m⌋ rows, validate on the rest, and compare with the baseline — the inputs taken as the
+//! estimate of the targets (the camera's own pose against the tracker's).
+
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::Dataset;
+use crate::error::{CoreError, Result};
+use crate::library::Library;
+use crate::metrics::ErrorStats;
+use crate::model::SparseModel;
+use crate::solver::Solver;
+use crate::split::train_validation;
+
+/// The outcome of one split.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SplitEvaluation {
+    /// p.
+    pub train_fraction: f64,
+    /// ⌊p·m⌋.
+    pub n_train: usize,
+    /// m − ⌊p·m⌋.
+    pub n_validation: usize,
+    /// Errors of the inputs as the estimate of the targets, on the validation rows.
+    pub baseline: ErrorStats,
+    /// Errors of the model's prediction, on the validation rows.
+    pub corrected: ErrorStats,
+    /// Active coefficients per target.
+    pub nonzeros: Vec<usize>,
+    /// Seconds spent fitting (normal equations and solve).
+    pub fit_seconds: f64,
+}
+
+/// The evaluation of every requested split.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CvReport {
+    /// The input columns (the baseline estimate of the targets, in order).
+    pub inputs: Vec<String>,
+    /// The target columns.
+    pub targets: Vec<String>,
+    /// One entry per training fraction, in the order given.
+    pub splits: Vec<SplitEvaluation>,
+}
+
+/// Fits and validates one model per training fraction.
+///
+/// # Errors
+/// [`CoreError::Shape`] when the inputs cannot serve as the baseline (their count differs from
+/// the targets'); an invalid fraction or one leaving no validation rows; too few training rows
+/// for the library; whatever the fit rejects.
+pub fn evaluate_splits(
+    data: &Dataset,
+    fractions: &[f64],
+    library: &dyn Library,
+    solver: &dyn Solver,
+) -> Result<CvReport> {
+    if data.n_inputs() != data.n_targets() {
+        return Err(CoreError::Shape(format!(
+            "the baseline takes the inputs as the estimate of the targets, so their counts must \
+             match: {} inputs, {} targets",
+            data.n_inputs(),
+            data.n_targets()
+        )));
+    }
+    if fractions.is_empty() {
+        return Err(CoreError::invalid(
+            "--train-fractions",
+            "(none)",
+            "give at least one fraction, e.g. 0.3,0.5,0.7",
+        ));
+    }
+    // Validate every fraction before any work starts.
+    let ranges = fractions
+        .iter()
+        .map(|&p| train_validation(p, data.n_rows()))
+        .collect::<Result<Vec<_>>>()?;
+    let mut splits = Vec::with_capacity(fractions.len());
+    for (&p, (train, validation)) in fractions.iter().zip(ranges) {
+        let train_data = data.rows(train.clone())?;
+        let model = SparseModel::fit(&train_data, library, solver)?;
+        let val = data.rows(validation.clone())?;
+        let predicted = model.predict(val.inputs())?;
+        splits.push(SplitEvaluation {
+            train_fraction: p,
+            n_train: train.len(),
+            n_validation: validation.len(),
+            baseline: ErrorStats::compute(val.targets(), val.inputs())?,
+            corrected: ErrorStats::compute(val.targets(), predicted.view())?,
+            nonzeros: model.fit_report().nonzeros.clone(),
+            fit_seconds: model.fit_report().seconds,
+        });
+    }
+    Ok(CvReport {
+        inputs: data.input_names().to_vec(),
+        targets: data.target_names().to_vec(),
+        splits,
+    })
+}

@@ -1,0 +1,46 @@
+//! # sins-core
+//!
+//! The core of SINS — sparse identification of nonlinear statics: a static model
+//! `Y = Ψ(X)·Φ` with a library Ψ of candidate functions and a sparse coefficient matrix Φ,
+//! learned from a camera's pose estimates X against a laser tracker's ground truth Y.
+//!
+//! This crate holds what every part shares:
+//! - [`Table`] and [`Dataset`]: CSV files with named columns, validated training data;
+//! - [`Term`], [`Library`] and [`Features`]: candidate functions that name themselves;
+//! - [`LinearProblem`] and [`NormalEquations`]: the problem in the Gram form solvers work on,
+//!   accumulated in one blocked pass without materialising Ψ;
+//! - [`Solver`], [`Solution`], [`Diagnostic`]: the interface of every solver;
+//! - [`SparseModel`]: fit, predict, equations, JSON save/load with a format version;
+//! - [`ErrorStats`], [`split`], [`evaluate_splits`] and [`render_tables`]: the paper's
+//!   time-series evaluation and its Tables 1–3.
+//!
+//! Libraries live in `sins-library`, solvers in `sins-solvers`; the `sins` crate ties them
+//! together.
+
+#![warn(missing_docs)]
+
+mod dataset;
+mod error;
+mod evaluation;
+pub mod io;
+mod library;
+mod metrics;
+mod model;
+mod problem;
+mod report;
+mod solver;
+pub mod split;
+mod table;
+mod term;
+
+pub use dataset::{Dataset, to_column_major};
+pub use error::{CoreError, Result};
+pub use evaluation::{CvReport, SplitEvaluation, evaluate_splits};
+pub use library::{Features, Library};
+pub use metrics::ErrorStats;
+pub use model::{FORMAT, FORMAT_VERSION, FitReport, SparseModel};
+pub use problem::{Design, LinearProblem, NormalEquations};
+pub use report::render_tables;
+pub use solver::{Diagnostic, Solution, Solver};
+pub use table::{Table, to_csv_string};
+pub use term::Term;

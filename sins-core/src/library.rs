@@ -1,0 +1,120 @@
+//! Candidate libraries and their evaluated form.
+
+use std::fmt;
+
+use ndarray::{Array2, ArrayView2, ShapeBuilder};
+
+use crate::error::{CoreError, Result};
+use crate::term::Term;
+
+/// A configurable set of candidate functions Ψ.
+///
+/// A library depends only on its configuration and the number of inputs: [`Library::terms`] lists
+/// the candidate functions in the library's order. Evaluation, naming and the model's stored form
+/// all come from these [`Term`]s.
+pub trait Library: fmt::Debug + Send + Sync {
+    /// The terms for `n_inputs` inputs, in the library's order.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] when the configuration does not suit `n_inputs`.
+    fn terms(&self, n_inputs: usize) -> Result<Vec<Term>>;
+
+    /// A one-line description of the configuration, stored in the model file.
+    fn describe(&self) -> String;
+}
+
+/// The terms of a library fixed for a number of inputs: evaluates Ψ(X) and names its columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Features {
+    terms: Vec<Term>,
+    n_inputs: usize,
+}
+
+impl Features {
+    /// Wraps a list of terms for `n_inputs` inputs.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] for an empty list or a term that reads an input index
+    /// `≥ n_inputs`.
+    pub fn new(terms: Vec<Term>, n_inputs: usize) -> Result<Self> {
+        if terms.is_empty() {
+            return Err(CoreError::invalid(
+                "library",
+                "no terms",
+                "a library must produce at least one term",
+            ));
+        }
+        if let Some(bad) = terms
+            .iter()
+            .find(|t| t.max_input().is_some_and(|i| i >= n_inputs))
+        {
+            return Err(CoreError::invalid(
+                "library",
+                bad.name(&[]),
+                format!("every term must read only the {n_inputs} inputs"),
+            ));
+        }
+        Ok(Self { terms, n_inputs })
+    }
+
+    /// Evaluates a library's terms for `n_inputs` inputs.
+    ///
+    /// # Errors
+    /// As [`Library::terms`] and [`Features::new`].
+    pub fn from_library(library: &dyn Library, n_inputs: usize) -> Result<Self> {
+        Self::new(library.terms(n_inputs)?, n_inputs)
+    }
+
+    /// The terms, in column order.
+    pub fn terms(&self) -> &[Term] {
+        &self.terms
+    }
+
+    /// Number of terms (columns of Ψ).
+    pub fn n_terms(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// Number of inputs the terms read.
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+
+    /// The column names, built from the input names.
+    pub fn names(&self, input_names: &[String]) -> Vec<String> {
+        self.terms.iter().map(|t| t.name(input_names)).collect()
+    }
+
+    /// Ψ(X) as an m × n_terms column-major matrix.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `x` does not have `n_inputs` columns.
+    pub fn eval(&self, x: ArrayView2<'_, f64>) -> Result<Array2<f64>> {
+        self.check_inputs(x)?;
+        let mut out = Array2::<f64>::zeros((x.nrows(), self.n_terms()).f());
+        for (j, term) in self.terms.iter().enumerate() {
+            let mut col = out.column_mut(j);
+            // Column-major: every column is one contiguous slice.
+            if let Some(slice) = col.as_slice_mut() {
+                term.eval_into(x, slice);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Checks that `x` has one column per input.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`].
+    pub fn check_inputs(&self, x: ArrayView2<'_, f64>) -> Result<()> {
+        if x.ncols() == self.n_inputs {
+            Ok(())
+        } else {
+            Err(CoreError::Shape(format!(
+                "the library expects {} input columns, the data have {}",
+                self.n_inputs,
+                x.ncols()
+            )))
+        }
+    }
+}

@@ -1,0 +1,377 @@
+//! The fitted sparse static model `Y = Ψ(X)·Φ`: fit, predict, print, save and load.
+
+use std::fmt;
+use std::path::Path;
+use std::time::Instant;
+
+use ndarray::{Array2, ArrayView2};
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::{Dataset, check_finite};
+use crate::error::{CoreError, Result};
+use crate::io::write_atomic;
+use crate::library::{Features, Library};
+use crate::problem::LinearProblem;
+use crate::solver::{Diagnostic, Solver};
+use crate::table::Table;
+use crate::term::Term;
+
+/// The model file's format name and version. Files of another version are refused with a
+/// message saying so, never misread.
+pub const FORMAT: &str = "sins-model";
+/// See [`FORMAT`].
+pub const FORMAT_VERSION: u32 = 1;
+
+/// How a fit went: timing, iterations, sparsity and diagnostics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// Seconds spent building Ψ (its normal equations) and solving; no file I/O.
+    pub seconds: f64,
+    /// The largest iteration count over the targets.
+    pub iterations: usize,
+    /// Iterations per target.
+    pub iterations_per_target: Vec<usize>,
+    /// Active coefficients per target.
+    pub nonzeros: Vec<usize>,
+    /// Whether each target converged.
+    pub converged: Vec<bool>,
+    /// Training rows.
+    pub n_rows: usize,
+    /// Conditions the solver reported.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// A sparse static model: for each target, a sparse combination of library terms of the inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseModel {
+    inputs: Vec<String>,
+    targets: Vec<String>,
+    features: Features,
+    coefficients: Array2<f64>,
+    support: Array2<bool>,
+    library: String,
+    solver: serde_json::Value,
+    fit: FitReport,
+}
+
+impl SparseModel {
+    /// Fits `library` and `solver` to all rows of `data`.
+    ///
+    /// # Errors
+    /// [`CoreError::TooFewRows`] when the data have fewer rows than the library has terms, and
+    /// whatever the library or solver reject.
+    pub fn fit(data: &Dataset, library: &dyn Library, solver: &dyn Solver) -> Result<Self> {
+        let features = Features::from_library(library, data.n_inputs())?;
+        if data.n_rows() < features.n_terms() {
+            return Err(CoreError::TooFewRows {
+                n_rows: data.n_rows(),
+                n_terms: features.n_terms(),
+            });
+        }
+        let start = Instant::now();
+        let problem = LinearProblem::new(&features, data.inputs(), data.targets())?;
+        let solution = solver.solve(&problem)?;
+        let seconds = start.elapsed().as_secs_f64();
+        drop(problem);
+        let fit = FitReport {
+            seconds,
+            iterations: solution.iterations.iter().copied().max().unwrap_or(0),
+            iterations_per_target: solution.iterations.clone(),
+            nonzeros: solution.nonzeros(),
+            converged: solution.converged.clone(),
+            n_rows: data.n_rows(),
+            diagnostics: solution.diagnostics,
+        };
+        let mut solver_json = serde_json::json!({ "name": solver.name() });
+        if let (Some(obj), serde_json::Value::Object(cfg)) =
+            (solver_json.as_object_mut(), solver.config())
+        {
+            obj.extend(cfg);
+        }
+        Ok(Self {
+            inputs: data.input_names().to_vec(),
+            targets: data.target_names().to_vec(),
+            features,
+            coefficients: solution.coefficients,
+            support: solution.support,
+            library: library.describe(),
+            solver: solver_json,
+            fit,
+        })
+    }
+
+    /// The input names, in the order the terms index them.
+    pub fn inputs(&self) -> &[String] {
+        &self.inputs
+    }
+
+    /// The target names, one per column of Φ.
+    pub fn targets(&self) -> &[String] {
+        &self.targets
+    }
+
+    /// The library terms, one per row of Φ.
+    pub fn terms(&self) -> &[Term] {
+        self.features.terms()
+    }
+
+    /// The term names, built from the input names.
+    pub fn term_names(&self) -> Vec<String> {
+        self.features.names(&self.inputs)
+    }
+
+    /// Φ, n_terms × n_targets.
+    pub fn coefficients(&self) -> ArrayView2<'_, f64> {
+        self.coefficients.view()
+    }
+
+    /// Active coefficients.
+    pub fn support(&self) -> ArrayView2<'_, bool> {
+        self.support.view()
+    }
+
+    /// The fit report.
+    pub fn fit_report(&self) -> &FitReport {
+        &self.fit
+    }
+
+    /// The library's description.
+    pub fn library(&self) -> &str {
+        &self.library
+    }
+
+    /// The solver's name and configuration.
+    pub fn solver(&self) -> &serde_json::Value {
+        &self.solver
+    }
+
+    /// Ŷ = Ψ(X)·Φ for inputs `x` (columns in [`SparseModel::inputs`] order).
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] for the wrong number of columns, [`CoreError::NonFinite`] for a NaN
+    /// or infinite input.
+    pub fn predict(&self, x: ArrayView2<'_, f64>) -> Result<Array2<f64>> {
+        self.features.check_inputs(x)?;
+        check_finite(x, &self.inputs, "inputs")?;
+        let psi = self.features.eval(x)?;
+        Ok(psi.dot(&self.coefficients))
+    }
+
+    /// Predicts from a CSV table, looking the model's inputs up by name.
+    ///
+    /// # Errors
+    /// A model input absent from the table, or a bad cell in one of its columns.
+    pub fn predict_table(&self, table: &Table) -> Result<Array2<f64>> {
+        self.predict(table.columns(&self.inputs)?.view())
+    }
+
+    /// One equation per target, e.g. `y_tz = -2.343 + 0.9346 x_tz + 0.134 roll^2`; every active
+    /// term is shown, however small, with six significant digits.
+    pub fn equations(&self) -> Vec<String> {
+        let names = self.term_names();
+        self.targets
+            .iter()
+            .enumerate()
+            .map(|(t, target)| {
+                let mut rhs = String::new();
+                for (j, name) in names.iter().enumerate() {
+                    if !self.support[(j, t)] {
+                        continue;
+                    }
+                    let c = self.coefficients[(j, t)];
+                    let mag = format_significant(c.abs(), 6);
+                    let sign = if c < 0.0 { "-" } else { "+" };
+                    if rhs.is_empty() {
+                        rhs = if c < 0.0 { format!("-{mag}") } else { mag };
+                    } else {
+                        rhs.push_str(&format!(" {sign} {mag}"));
+                    }
+                    if !self.features.terms()[j].is_constant() {
+                        rhs.push(' ');
+                        rhs.push_str(name);
+                    }
+                }
+                if rhs.is_empty() {
+                    rhs.push('0');
+                }
+                format!("{target} = {rhs}")
+            })
+            .collect()
+    }
+
+    /// The model as JSON text (see the README for the format).
+    ///
+    /// # Errors
+    /// Only if serialisation fails (it does not for finite coefficients).
+    pub fn to_json(&self) -> Result<String> {
+        let file = ModelFile {
+            format: FORMAT.into(),
+            format_version: FORMAT_VERSION,
+            inputs: self.inputs.clone(),
+            targets: self.targets.clone(),
+            library: self.library.clone(),
+            terms: self.term_names(),
+            term_definitions: self.features.terms().to_vec(),
+            coefficients: rows_of(self.coefficients.view()),
+            support: rows_of(self.support.view()),
+            solver: self.solver.clone(),
+            fit: self.fit.clone(),
+        };
+        serde_json::to_string_pretty(&file)
+            .map_err(|e| CoreError::Numerical(format!("cannot serialise the model: {e}")))
+    }
+
+    /// Reads a model from JSON text; `path` names it in errors.
+    ///
+    /// # Errors
+    /// [`CoreError::BadModel`] for text that is not a model of this format version, or whose
+    /// parts disagree (term names, shapes, input indices).
+    pub fn from_json(text: &str, path: &Path) -> Result<Self> {
+        let bad = |message: String| CoreError::BadModel {
+            path: path.to_path_buf(),
+            message,
+        };
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| bad(format!("not valid JSON ({e}); the file is corrupt or not a model")))?;
+        match (value.get("format"), value.get("format_version")) {
+            (Some(f), _) if f != FORMAT => {
+                return Err(bad(format!("format is {f}, not \"{FORMAT}\"")));
+            }
+            (_, Some(v)) if v.as_u64() != Some(u64::from(FORMAT_VERSION)) => {
+                return Err(bad(format!(
+                    "format_version is {v}, but this sins reads version {FORMAT_VERSION}; \
+                     refit the model with this version"
+                )));
+            }
+            (None, _) | (_, None) => {
+                return Err(bad(format!(
+                    "no \"format\"/\"format_version\" fields: not a {FORMAT} file"
+                )));
+            }
+            _ => {}
+        }
+        let file: ModelFile =
+            serde_json::from_value(value).map_err(|e| bad(format!("malformed model: {e}")))?;
+        let features = Features::new(file.term_definitions, file.inputs.len())
+            .map_err(|e| bad(e.to_string()))?;
+        if features.names(&file.inputs) != file.terms {
+            return Err(bad(
+                "\"terms\" do not match \"term_definitions\"; the file was edited or is corrupt"
+                    .into(),
+            ));
+        }
+        let (n, k) = (features.n_terms(), file.targets.len());
+        let coefficients = matrix_of(&file.coefficients, n, k, "coefficients").map_err(&bad)?;
+        let support = matrix_of(&file.support, n, k, "support").map_err(&bad)?;
+        if coefficients.iter().any(|c| !c.is_finite()) {
+            return Err(bad("a coefficient is not finite".into()));
+        }
+        Ok(Self {
+            inputs: file.inputs,
+            targets: file.targets,
+            features,
+            coefficients,
+            support,
+            library: file.library,
+            solver: file.solver,
+            fit: file.fit,
+        })
+    }
+
+    /// Writes the model to `path` atomically.
+    ///
+    /// # Errors
+    /// As [`write_atomic`].
+    pub fn save(&self, path: &Path) -> Result<()> {
+        write_atomic(path, self.to_json()?.as_bytes())
+    }
+
+    /// Reads a model file.
+    ///
+    /// # Errors
+    /// An unreadable file, or as [`SparseModel::from_json`].
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| CoreError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json(&text, path)
+    }
+}
+
+impl fmt::Display for SparseModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for eq in self.equations() {
+            writeln!(f, "{eq}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The on-disk form of a model.
+#[derive(Serialize, Deserialize)]
+struct ModelFile {
+    format: String,
+    format_version: u32,
+    inputs: Vec<String>,
+    targets: Vec<String>,
+    library: String,
+    terms: Vec<String>,
+    term_definitions: Vec<Term>,
+    coefficients: Vec<Vec<f64>>,
+    support: Vec<Vec<bool>>,
+    solver: serde_json::Value,
+    fit: FitReport,
+}
+
+fn rows_of<T: Clone>(m: ArrayView2<'_, T>) -> Vec<Vec<T>> {
+    m.rows().into_iter().map(|r| r.to_vec()).collect()
+}
+
+fn matrix_of<T: Clone>(
+    rows: &[Vec<T>],
+    n: usize,
+    k: usize,
+    what: &str,
+) -> std::result::Result<Array2<T>, String> {
+    if rows.len() != n || rows.iter().any(|r| r.len() != k) {
+        return Err(format!(
+            "\"{what}\" must have {n} rows (one per term) of {k} values (one per target)"
+        ));
+    }
+    let flat: Vec<T> = rows.iter().flatten().cloned().collect();
+    Array2::from_shape_vec((n, k), flat).map_err(|e| e.to_string())
+}
+
+/// `v ≥ 0` with `digits` significant digits, trailing zeros trimmed, scientific notation for
+/// very small or large magnitudes.
+fn format_significant(v: f64, digits: usize) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let exp = v.log10().floor() as i32;
+    if !(-4..6).contains(&exp) {
+        return format!("{:.*e}", digits - 1, v);
+    }
+    let decimals = (digits as i32 - 1 - exp).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(format_significant(2.342681, 6), "2.34268");
+        assert_eq!(format_significant(0.00318, 6), "0.00318");
+        assert_eq!(format_significant(1234567.8, 6), "1.23457e6");
+        assert_eq!(format_significant(1.5e-7, 3), "1.50e-7");
+        assert_eq!(format_significant(5.0, 6), "5");
+    }
+}

@@ -1,0 +1,371 @@
+//! The linear least-squares problem `Y ≈ Ψ(X)·Φ` in the form solvers work on.
+//!
+//! Solvers see the normal equations — the Gram matrix ΨᵀΨ, ΨᵀY and the targets' sums of
+//! squares — so after one pass over the data their cost does not depend on the number of rows.
+//! Ψ is never materialised for that pass: rows are evaluated in cache-sized blocks and their
+//! products accumulated. Where the data are at hand, the problem also keeps a [`Design`], from
+//! which a solver can materialise chosen columns of Ψ when the Gram matrix is too
+//! ill-conditioned to be trusted (its condition number is the square of Ψ's).
+
+use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::{Accum, Mat, MatRef, Par};
+use ndarray::{ArrayView2, s};
+
+use crate::error::{CoreError, Result};
+use crate::library::Features;
+
+/// Rows per block of the Gram accumulation: the block of Ψ (rows × terms) stays in L2 cache.
+const BLOCK_ROWS: usize = 512;
+
+/// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows.
+#[derive(Debug, Clone)]
+pub struct NormalEquations {
+    gram: Mat<f64>,
+    xty: Mat<f64>,
+    yty: Vec<f64>,
+    n_rows: usize,
+}
+
+impl NormalEquations {
+    /// One blocked pass over `x` and `y`: Ψ(X) is evaluated a block of rows at a time.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `x` and `y` differ in rows or `x` has the wrong number of
+    /// columns for `features`; [`CoreError::Empty`] for zero rows.
+    pub fn accumulate(
+        features: &Features,
+        x: ArrayView2<'_, f64>,
+        y: ArrayView2<'_, f64>,
+    ) -> Result<Self> {
+        features.check_inputs(x)?;
+        check_rows(x.nrows(), y.nrows())?;
+        let (m, n, k) = (x.nrows(), features.n_terms(), y.ncols());
+        let mut acc = Accumulator::new(n, k);
+        let mut psi = Mat::<f64>::zeros(BLOCK_ROWS.min(m), n);
+        let mut start = 0;
+        while start < m {
+            let end = (start + BLOCK_ROWS).min(m);
+            let xb = x.slice(s![start..end, ..]);
+            for (j, term) in features.terms().iter().enumerate() {
+                term.eval_into(xb, psi.col_as_slice_mut(j));
+            }
+            acc.add_block(psi.as_ref().subrows(0, end - start), y.slice(s![start..end, ..]));
+            start = end;
+        }
+        Ok(acc.finish(y, m))
+    }
+
+    /// The normal equations of an already materialised design matrix `psi` (m × n).
+    ///
+    /// # Errors
+    /// As [`NormalEquations::accumulate`].
+    pub fn from_design(psi: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Self> {
+        check_rows(psi.nrows(), y.nrows())?;
+        let (m, n, k) = (psi.nrows(), psi.ncols(), y.ncols());
+        let mut acc = Accumulator::new(n, k);
+        let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), n);
+        let mut start = 0;
+        while start < m {
+            let end = (start + BLOCK_ROWS).min(m);
+            for j in 0..n {
+                let col = block.col_as_slice_mut(j);
+                for (c, v) in col.iter_mut().zip(psi.slice(s![start..end, j])) {
+                    *c = *v;
+                }
+            }
+            acc.add_block(block.as_ref().subrows(0, end - start), y.slice(s![start..end, ..]));
+            start = end;
+        }
+        Ok(acc.finish(y, m))
+    }
+
+    /// ΨᵀΨ, n × n, symmetric.
+    pub fn gram(&self) -> MatRef<'_, f64> {
+        self.gram.as_ref()
+    }
+
+    /// ΨᵀY, n × k.
+    pub fn xty(&self) -> MatRef<'_, f64> {
+        self.xty.as_ref()
+    }
+
+    /// yᵀy for each target.
+    pub fn yty(&self) -> &[f64] {
+        &self.yty
+    }
+
+    /// Number of rows m the sums run over.
+    pub fn n_rows(&self) -> usize {
+        self.n_rows
+    }
+
+    /// Number of terms n.
+    pub fn n_terms(&self) -> usize {
+        self.gram.nrows()
+    }
+
+    /// Number of targets k.
+    pub fn n_targets(&self) -> usize {
+        self.xty.ncols()
+    }
+
+    /// ‖y − Ψφ‖² for target `target` and coefficients `coef`, from the sums alone
+    /// (yᵀy − 2φᵀΨᵀy + φᵀΨᵀΨφ, clamped at zero against rounding).
+    ///
+    /// # Panics
+    /// If `coef.len() != n_terms()` or `target >= n_targets()`.
+    pub fn rss(&self, target: usize, coef: &[f64]) -> f64 {
+        let n = self.n_terms();
+        assert_eq!(coef.len(), n, "one coefficient per term");
+        let mut quad = 0.0;
+        let mut lin = 0.0;
+        for j in 0..n {
+            if coef[j] == 0.0 {
+                continue;
+            }
+            lin += coef[j] * self.xty[(j, target)];
+            let mut row = 0.0;
+            for i in 0..n {
+                row += self.gram[(j, i)] * coef[i];
+            }
+            quad += coef[j] * row;
+        }
+        (self.yty[target] - 2.0 * lin + quad).max(0.0)
+    }
+}
+
+fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
+    if x_rows != y_rows {
+        return Err(CoreError::Shape(format!(
+            "inputs have {x_rows} rows but targets have {y_rows}"
+        )));
+    }
+    if x_rows == 0 {
+        return Err(CoreError::Empty("the training data".into()));
+    }
+    Ok(())
+}
+
+/// Running sums of the blocked pass.
+struct Accumulator {
+    gram: Mat<f64>,
+    xty: Mat<f64>,
+    yblock: Mat<f64>,
+}
+
+impl Accumulator {
+    fn new(n: usize, k: usize) -> Self {
+        Self {
+            gram: Mat::zeros(n, n),
+            xty: Mat::zeros(n, k),
+            yblock: Mat::zeros(BLOCK_ROWS, k),
+        }
+    }
+
+    fn add_block(&mut self, psi: MatRef<'_, f64>, y: ArrayView2<'_, f64>) {
+        let rows = psi.nrows();
+        for t in 0..y.ncols() {
+            let col = self.yblock.col_as_slice_mut(t);
+            for (c, v) in col.iter_mut().zip(y.column(t)) {
+                *c = *v;
+            }
+        }
+        // Only the lower triangle: half the flops of a full ΨᵀΨ.
+        triangular::matmul(
+            self.gram.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            psi.transpose(),
+            BlockStructure::Rectangular,
+            psi,
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        faer::linalg::matmul::matmul(
+            self.xty.as_mut(),
+            Accum::Add,
+            psi.transpose(),
+            self.yblock.as_ref().subrows(0, rows),
+            1.0,
+            Par::Seq,
+        );
+    }
+
+    fn finish(mut self, y: ArrayView2<'_, f64>, n_rows: usize) -> NormalEquations {
+        let n = self.gram.nrows();
+        for j in 0..n {
+            for i in (j + 1)..n {
+                self.gram[(j, i)] = self.gram[(i, j)];
+            }
+        }
+        let yty = y.columns().into_iter().map(|c| c.dot(&c)).collect();
+        NormalEquations {
+            gram: self.gram,
+            xty: self.xty,
+            yty,
+            n_rows,
+        }
+    }
+}
+
+/// The data behind a problem, so a solver can materialise columns of Ψ when it needs them.
+#[derive(Debug, Clone, Copy)]
+pub struct Design<'a> {
+    features: &'a Features,
+    x: ArrayView2<'a, f64>,
+    y: ArrayView2<'a, f64>,
+}
+
+impl<'a> Design<'a> {
+    /// The chosen columns of Ψ(X), m × cols.len(), column-major.
+    ///
+    /// # Panics
+    /// If a column index is out of range.
+    pub fn columns(&self, cols: &[usize]) -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(self.x.nrows(), cols.len());
+        for (k, &j) in cols.iter().enumerate() {
+            self.features.terms()[j].eval_into(self.x, out.col_as_slice_mut(k));
+        }
+        out
+    }
+
+    /// The targets Y, m × k.
+    pub fn targets(&self) -> ArrayView2<'a, f64> {
+        self.y
+    }
+}
+
+/// A sparse-regression problem: the normal equations, which terms are the constant, and — when
+/// built from data — the [`Design`] for accurate fallbacks.
+#[derive(Debug, Clone)]
+pub struct LinearProblem<'a> {
+    normal: NormalEquations,
+    constant: Vec<bool>,
+    design: Option<Design<'a>>,
+}
+
+impl<'a> LinearProblem<'a> {
+    /// Builds the problem for `features` on inputs `x` and targets `y` (rows = samples).
+    ///
+    /// # Errors
+    /// As [`NormalEquations::accumulate`].
+    pub fn new(
+        features: &'a Features,
+        x: ArrayView2<'a, f64>,
+        y: ArrayView2<'a, f64>,
+    ) -> Result<Self> {
+        let normal = NormalEquations::accumulate(features, x, y)?;
+        Ok(Self {
+            normal,
+            constant: features.terms().iter().map(|t| t.is_constant()).collect(),
+            design: Some(Design { features, x, y }),
+        })
+    }
+
+    /// A problem known only through its normal equations; `constant[j]` marks the intercept
+    /// column(s).
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `constant` does not have one entry per term.
+    pub fn from_normal(normal: NormalEquations, constant: Vec<bool>) -> Result<Self> {
+        if constant.len() != normal.n_terms() {
+            return Err(CoreError::Shape(format!(
+                "{} constant flags for {} terms",
+                constant.len(),
+                normal.n_terms()
+            )));
+        }
+        Ok(Self {
+            normal,
+            constant,
+            design: None,
+        })
+    }
+
+    /// The normal equations.
+    pub fn normal(&self) -> &NormalEquations {
+        &self.normal
+    }
+
+    /// `true` for the columns that are the constant 1.
+    pub fn constant_terms(&self) -> &[bool] {
+        &self.constant
+    }
+
+    /// The data, when the problem was built from them.
+    pub fn design(&self) -> Option<&Design<'a>> {
+        self.design.as_ref()
+    }
+
+    /// Number of terms.
+    pub fn n_terms(&self) -> usize {
+        self.normal.n_terms()
+    }
+
+    /// Number of targets.
+    pub fn n_targets(&self) -> usize {
+        self.normal.n_targets()
+    }
+
+    /// Number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.normal.n_rows()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::term::Term;
+    use ndarray::Array2;
+
+    fn features() -> Features {
+        Features::new(
+            vec![
+                Term::Constant,
+                Term::linear(0),
+                Term::linear(1),
+                Term::Monomial { factors: vec![(0, 1), (1, 2)] },
+            ],
+            2,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn blocked_pass_equals_dense_products() {
+        // 1300 rows: two full blocks and a partial one.
+        let m = 1300;
+        let x = Array2::from_shape_fn((m, 2), |(i, j)| ((i * 7 + j * 13) % 17) as f64 / 5.0 - 1.0);
+        let y = Array2::from_shape_fn((m, 2), |(i, j)| ((i * 3 + j) % 11) as f64 - 4.0);
+        let f = features();
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        let psi = f.eval(x.view()).unwrap();
+        let g = psi.t().dot(&psi);
+        let b = psi.t().dot(&y);
+        for i in 0..4 {
+            for j in 0..4 {
+                assert!((ne.gram()[(i, j)] - g[(i, j)]).abs() <= 1e-9 * g[(i, j)].abs().max(1.0));
+            }
+            for t in 0..2 {
+                assert!((ne.xty()[(i, t)] - b[(i, t)]).abs() <= 1e-9 * b[(i, t)].abs().max(1.0));
+            }
+        }
+        let dense = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+        assert_eq!(dense.gram(), ne.gram());
+        let coef = [0.5, -1.0, 2.0, 0.25];
+        let r = &y.column(1) - &psi.dot(&ndarray::arr1(&coef));
+        assert!((ne.rss(1, &coef) - r.dot(&r)).abs() < 1e-7 * r.dot(&r));
+    }
+
+    #[test]
+    fn shape_errors() {
+        let f = features();
+        let x = Array2::<f64>::zeros((3, 2));
+        assert!(NormalEquations::accumulate(&f, x.view(), Array2::zeros((2, 1)).view()).is_err());
+        assert!(NormalEquations::accumulate(&f, Array2::zeros((3, 3)).view(), Array2::zeros((3, 1)).view()).is_err());
+        let ne = NormalEquations::accumulate(&f, x.view(), Array2::zeros((3, 1)).view()).unwrap();
+        assert!(LinearProblem::from_normal(ne, vec![true]).is_err());
+    }
+}

@@ -1,0 +1,130 @@
+//! The solver interface shared by every sparse-regression algorithm.
+
+use std::fmt;
+
+use ndarray::Array2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::problem::LinearProblem;
+
+/// A sparse-regression algorithm: finds Φ (terms × targets) with `Y ≈ Ψ·Φ`.
+///
+/// Solvers are configured before they run (their constructors or `check()` reject invalid
+/// hyperparameters) and never change their configuration while solving, so one solver value can
+/// fit many problems, from many threads.
+pub trait Solver: fmt::Debug + Send + Sync {
+    /// Short machine name, e.g. `"stlsq"`.
+    fn name(&self) -> &'static str;
+
+    /// The configuration as JSON, stored in the model file so a fit can be repeated.
+    fn config(&self) -> serde_json::Value;
+
+    /// Solves every target of `problem`.
+    ///
+    /// # Errors
+    /// Only for failures no fallback can mend; conditions a user should know about but that
+    /// still give a result (eliminated targets, ill-conditioning) are [`Diagnostic`]s.
+    fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution>;
+}
+
+/// What a solver found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// Φ, n_terms × n_targets, in the user's units.
+    pub coefficients: Array2<f64>,
+    /// Which coefficients are active (may include exact zeros a solver kept on purpose).
+    pub support: Array2<bool>,
+    /// Iterations per target.
+    pub iterations: Vec<usize>,
+    /// Whether each target's iteration converged before its limit.
+    pub converged: Vec<bool>,
+    /// Conditions worth reporting that did not prevent a result.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl Solution {
+    /// Number of active coefficients per target.
+    pub fn nonzeros(&self) -> Vec<usize> {
+        self.support
+            .columns()
+            .into_iter()
+            .map(|c| c.iter().filter(|&&s| s).count())
+            .collect()
+    }
+}
+
+/// A condition a solver reports beside its result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Diagnostic {
+    /// Thresholding removed every term of a target: its model predicts 0.
+    AllTermsEliminated {
+        /// Target index.
+        target: usize,
+    },
+    /// The normal equations were too ill-conditioned for Cholesky; a fallback solved them.
+    IllConditioned {
+        /// Target index.
+        target: usize,
+        /// Estimated reciprocal condition number of the (scaled) Gram matrix on the support.
+        reciprocal_condition: f64,
+        /// The method used instead.
+        fallback: String,
+    },
+    /// The iteration limit was reached before the support stopped changing.
+    NotConverged {
+        /// Target index.
+        target: usize,
+        /// Iterations run.
+        iterations: usize,
+    },
+    /// A status reported by an inner solver (e.g. Clarabel's `AlmostSolved`).
+    SolverStatus {
+        /// Target index.
+        target: usize,
+        /// The status, as the inner solver names it.
+        status: String,
+    },
+}
+
+impl Diagnostic {
+    /// The target the diagnostic is about.
+    pub fn target(&self) -> usize {
+        match self {
+            Self::AllTermsEliminated { target }
+            | Self::IllConditioned { target, .. }
+            | Self::NotConverged { target, .. }
+            | Self::SolverStatus { target, .. } => *target,
+        }
+    }
+
+    /// A sentence for the user, naming the target.
+    pub fn describe(&self, target_names: &[String]) -> String {
+        let t = self.target();
+        let name = target_names
+            .get(t)
+            .cloned()
+            .unwrap_or_else(|| format!("target {t}"));
+        match self {
+            Self::AllTermsEliminated { .. } => format!(
+                "{name}: every coefficient fell below the threshold and was eliminated; the model \
+                 predicts 0 for it (lower --threshold, or use --normalize if its inputs are on \
+                 very different scales)"
+            ),
+            Self::IllConditioned {
+                reciprocal_condition,
+                fallback,
+                ..
+            } => format!(
+                "{name}: the normal equations are ill-conditioned (reciprocal condition \
+                 {reciprocal_condition:.1e}); solved with {fallback} instead of Cholesky"
+            ),
+            Self::NotConverged { iterations, .. } => format!(
+                "{name}: the support was still changing after {iterations} iterations \
+                 (raise --max-iter)"
+            ),
+            Self::SolverStatus { status, .. } => format!("{name}: solver status {status}"),
+        }
+    }
+}
