@@ -100,6 +100,61 @@ impl SparseModel {
         })
     }
 
+    /// A model from known parts — a published model such as the paper's Table 4, or one edited
+    /// by hand. The support is the set of nonzero coefficients; the fit report is empty.
+    ///
+    /// # Errors
+    /// Duplicate or missing names, a term reading an input beyond `inputs`, a coefficient
+    /// matrix that is not terms × targets, or a non-finite coefficient.
+    pub fn from_parts(
+        inputs: Vec<String>,
+        targets: Vec<String>,
+        terms: Vec<Term>,
+        coefficients: Array2<f64>,
+    ) -> Result<Self> {
+        let features = Features::new(terms, inputs.len())?;
+        if coefficients.dim() != (features.n_terms(), targets.len()) {
+            return Err(CoreError::Shape(format!(
+                "coefficients are {:?} but the model has {} terms and {} targets",
+                coefficients.dim(),
+                features.n_terms(),
+                targets.len()
+            )));
+        }
+        // Reuse the dataset's name and value checks: Φ's columns are named by the targets.
+        Dataset::new(
+            Array2::zeros((1, inputs.len())),
+            Array2::zeros((1, targets.len())),
+            inputs.clone(),
+            targets.clone(),
+        )?;
+        check_finite(coefficients.view(), &targets, "coefficients")?;
+        let support = coefficients.mapv(|c| c != 0.0);
+        let nonzeros = support
+            .columns()
+            .into_iter()
+            .map(|c| c.iter().filter(|&&s| s).count())
+            .collect();
+        Ok(Self {
+            fit: FitReport {
+                seconds: 0.0,
+                iterations: 0,
+                iterations_per_target: vec![0; targets.len()],
+                nonzeros,
+                converged: vec![true; targets.len()],
+                n_rows: 0,
+                diagnostics: Vec::new(),
+            },
+            inputs,
+            targets,
+            features,
+            coefficients,
+            support,
+            library: "given".into(),
+            solver: serde_json::json!({ "name": "given" }),
+        })
+    }
+
     /// The input names, in the order the terms index them.
     pub fn inputs(&self) -> &[String] {
         &self.inputs
@@ -365,6 +420,61 @@ fn format_significant(v: f64, digits: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    fn any_finite() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            proptest::num::f64::NORMAL | proptest::num::f64::SUBNORMAL | proptest::num::f64::ZERO,
+            -1e3..1e3f64,
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn json_round_trip_is_exact(
+            coef in proptest::collection::vec(any_finite(), 6 * 2),
+            freq in 0.1..10.0f64,
+        ) {
+            let terms = vec![
+                Term::Constant,
+                Term::linear(0),
+                Term::Monomial { factors: vec![(0, 1), (1, 2)] },
+                Term::Sin { input: 1, frequency: freq },
+                Term::Cos { input: 0, frequency: 1.0 },
+                Term::Product { factors: vec![Term::linear(1), Term::Sin { input: 0, frequency: freq }] },
+            ];
+            let m = SparseModel::from_parts(
+                vec!["a".into(), "b".into()],
+                vec!["y".into(), "z".into()],
+                terms,
+                Array2::from_shape_vec((6, 2), coef).unwrap(),
+            ).unwrap();
+            let back = SparseModel::from_json(&m.to_json().unwrap(), Path::new("m.json")).unwrap();
+            prop_assert_eq!(&back, &m);
+            // Bit-exact, including the sign of zero.
+            for (a, b) in back.coefficients().iter().zip(m.coefficients().iter()) {
+                prop_assert_eq!(a.to_bits(), b.to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn from_parts_validates_and_prints_equations() {
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let terms = vec![Term::Constant, Term::linear(0), Term::Monomial { factors: vec![(1, 2)] }];
+        let coef = ndarray::array![[-2.34268], [0.934572], [0.0]];
+        let m = SparseModel::from_parts(names(&["x_tz", "roll"]), names(&["y_tz"]), terms.clone(), coef.clone()).unwrap();
+        assert_eq!(m.equations(), ["y_tz = -2.34268 + 0.934572 x_tz"]);
+        assert_eq!(m.fit_report().nonzeros, vec![2]);
+        let p = m.predict(ndarray::array![[10.0, 3.0]].view()).unwrap();
+        assert!((p[(0, 0)] - (-2.34268 + 9.34572)).abs() < 1e-12);
+        assert!(m.predict(ndarray::array![[1.0]].view()).is_err());
+        assert!(m.predict(ndarray::array![[1.0, f64::NAN]].view()).is_err());
+        assert!(SparseModel::from_parts(names(&["a", "b"]), names(&["y"]), terms.clone(), ndarray::array![[1.0], [2.0]]).is_err());
+        assert!(SparseModel::from_parts(names(&["a", "a"]), names(&["y"]), terms.clone(), coef.clone()).is_err());
+        assert!(SparseModel::from_parts(names(&["a"]), names(&["y"]), terms, coef).is_err());
+    }
 
     #[test]
     fn significant_digits() {
