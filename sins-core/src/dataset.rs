@@ -122,6 +122,23 @@ impl Dataset {
         &self.target_names
     }
 
+    /// The dataset as CSV text: a header, then the input columns followed by the target
+    /// columns, numbers in their shortest exact form.
+    ///
+    /// # Errors
+    /// Only if the CSV writer fails.
+    pub fn to_csv_string(&self) -> Result<String> {
+        let headers: Vec<String> = self
+            .input_names
+            .iter()
+            .chain(&self.target_names)
+            .cloned()
+            .collect();
+        let both = ndarray::concatenate(ndarray::Axis(1), &[self.inputs(), self.targets()])
+            .map_err(|e| CoreError::Shape(e.to_string()))?;
+        crate::table::to_csv_string(&headers, both.view())
+    }
+
     /// A copy of the rows in `range` (time order kept).
     ///
     /// # Errors
@@ -173,7 +190,11 @@ fn check_names(names: &[String], ncols: usize, what: &str) -> Result<()> {
 }
 
 /// Checks every value of `m` is finite, naming the first offender.
-pub(crate) fn check_finite(m: ArrayView2<'_, f64>, names: &[String], what: &'static str) -> Result<()> {
+pub(crate) fn check_finite(
+    m: ArrayView2<'_, f64>,
+    names: &[String],
+    what: &'static str,
+) -> Result<()> {
     for (j, col) in m.columns().into_iter().enumerate() {
         if let Some((row, &value)) = col.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(CoreError::NonFinite {
@@ -219,11 +240,21 @@ mod tests {
             Dataset::new(array![[1.0, 2.0]], array![[3.0]], n(&["a", "a"]), n(&["y"])),
             Err(CoreError::DuplicateColumn { .. })
         ));
-        let e = Dataset::new(array![[1.0, f64::NAN]], array![[3.0]], n(&["a", "b"]), n(&["y"]))
-            .unwrap_err();
+        let e = Dataset::new(
+            array![[1.0, f64::NAN]],
+            array![[3.0]],
+            n(&["a", "b"]),
+            n(&["y"]),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("\"b\""), "{e}");
         assert!(matches!(
-            Dataset::new(Array2::zeros((0, 1)), Array2::zeros((0, 1)), n(&["a"]), n(&["y"])),
+            Dataset::new(
+                Array2::zeros((0, 1)),
+                Array2::zeros((0, 1)),
+                n(&["a"]),
+                n(&["y"])
+            ),
             Err(CoreError::Empty(_))
         ));
     }

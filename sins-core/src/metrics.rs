@@ -51,7 +51,8 @@ impl ErrorStats {
             let var = if m > 1 { ss / (m - 1) as f64 } else { 0.0 };
             s.mae.push(mean);
             s.std.push(var.sqrt());
-            s.rmse.push((abs.iter().map(|a| a * a).sum::<f64>() / m as f64).sqrt());
+            s.rmse
+                .push((abs.iter().map(|a| a * a).sum::<f64>() / m as f64).sqrt());
             s.max.push(abs.iter().copied().fold(0.0, f64::max));
         }
         Ok(s)

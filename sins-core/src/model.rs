@@ -286,8 +286,11 @@ impl SparseModel {
             path: path.to_path_buf(),
             message,
         };
-        let value: serde_json::Value = serde_json::from_str(text)
-            .map_err(|e| bad(format!("not valid JSON ({e}); the file is corrupt or not a model")))?;
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            bad(format!(
+                "not valid JSON ({e}); the file is corrupt or not a model"
+            ))
+        })?;
         match (value.get("format"), value.get("format_version")) {
             (Some(f), _) if f != FORMAT => {
                 return Err(bad(format!("format is {f}, not \"{FORMAT}\"")));
@@ -462,17 +465,45 @@ mod tests {
     #[test]
     fn from_parts_validates_and_prints_equations() {
         let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-        let terms = vec![Term::Constant, Term::linear(0), Term::Monomial { factors: vec![(1, 2)] }];
+        let terms = vec![
+            Term::Constant,
+            Term::linear(0),
+            Term::Monomial {
+                factors: vec![(1, 2)],
+            },
+        ];
         let coef = ndarray::array![[-2.34268], [0.934572], [0.0]];
-        let m = SparseModel::from_parts(names(&["x_tz", "roll"]), names(&["y_tz"]), terms.clone(), coef.clone()).unwrap();
+        let m = SparseModel::from_parts(
+            names(&["x_tz", "roll"]),
+            names(&["y_tz"]),
+            terms.clone(),
+            coef.clone(),
+        )
+        .unwrap();
         assert_eq!(m.equations(), ["y_tz = -2.34268 + 0.934572 x_tz"]);
         assert_eq!(m.fit_report().nonzeros, vec![2]);
         let p = m.predict(ndarray::array![[10.0, 3.0]].view()).unwrap();
         assert!((p[(0, 0)] - (-2.34268 + 9.34572)).abs() < 1e-12);
         assert!(m.predict(ndarray::array![[1.0]].view()).is_err());
         assert!(m.predict(ndarray::array![[1.0, f64::NAN]].view()).is_err());
-        assert!(SparseModel::from_parts(names(&["a", "b"]), names(&["y"]), terms.clone(), ndarray::array![[1.0], [2.0]]).is_err());
-        assert!(SparseModel::from_parts(names(&["a", "a"]), names(&["y"]), terms.clone(), coef.clone()).is_err());
+        assert!(
+            SparseModel::from_parts(
+                names(&["a", "b"]),
+                names(&["y"]),
+                terms.clone(),
+                ndarray::array![[1.0], [2.0]]
+            )
+            .is_err()
+        );
+        assert!(
+            SparseModel::from_parts(
+                names(&["a", "a"]),
+                names(&["y"]),
+                terms.clone(),
+                coef.clone()
+            )
+            .is_err()
+        );
         assert!(SparseModel::from_parts(names(&["a"]), names(&["y"]), terms, coef).is_err());
     }
 

@@ -8,6 +8,8 @@
 //! ill-conditioned to be trusted (its condition number is the square of Ψ's).
 
 use faer::linalg::matmul::triangular::{self, BlockStructure};
+use std::ops::Range;
+
 use faer::{Accum, Mat, MatRef, Par};
 use ndarray::{ArrayView2, s};
 
@@ -39,20 +41,12 @@ impl NormalEquations {
     ) -> Result<Self> {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
-        let (m, n, k) = (x.nrows(), features.n_terms(), y.ncols());
-        let mut acc = Accumulator::new(n, k);
-        let mut psi = Mat::<f64>::zeros(BLOCK_ROWS.min(m), n);
-        let mut start = 0;
-        while start < m {
-            let end = (start + BLOCK_ROWS).min(m);
-            let xb = x.slice(s![start..end, ..]);
+        Ok(blocked_pass(features.n_terms(), y, |rows, block| {
+            let xb = x.slice(s![rows, ..]);
             for (j, term) in features.terms().iter().enumerate() {
-                term.eval_into(xb, psi.col_as_slice_mut(j));
+                term.eval_into(xb, block.col_as_slice_mut(j));
             }
-            acc.add_block(psi.as_ref().subrows(0, end - start), y.slice(s![start..end, ..]));
-            start = end;
-        }
-        Ok(acc.finish(y, m))
+        }))
     }
 
     /// The normal equations of an already materialised design matrix `psi` (m × n).
@@ -61,22 +55,11 @@ impl NormalEquations {
     /// As [`NormalEquations::accumulate`].
     pub fn from_design(psi: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Self> {
         check_rows(psi.nrows(), y.nrows())?;
-        let (m, n, k) = (psi.nrows(), psi.ncols(), y.ncols());
-        let mut acc = Accumulator::new(n, k);
-        let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), n);
-        let mut start = 0;
-        while start < m {
-            let end = (start + BLOCK_ROWS).min(m);
-            for j in 0..n {
-                let col = block.col_as_slice_mut(j);
-                for (c, v) in col.iter_mut().zip(psi.slice(s![start..end, j])) {
-                    *c = *v;
-                }
+        Ok(blocked_pass(psi.ncols(), y, |rows, block| {
+            for j in 0..psi.ncols() {
+                copy_into(block.col_as_slice_mut(j), psi.slice(s![rows.clone(), j]));
             }
-            acc.add_block(block.as_ref().subrows(0, end - start), y.slice(s![start..end, ..]));
-            start = end;
-        }
-        Ok(acc.finish(y, m))
+        }))
     }
 
     /// ΨᵀΨ, n × n, symmetric.
@@ -115,20 +98,20 @@ impl NormalEquations {
     /// # Panics
     /// If `coef.len() != n_terms()` or `target >= n_targets()`.
     pub fn rss(&self, target: usize, coef: &[f64]) -> f64 {
-        let n = self.n_terms();
-        assert_eq!(coef.len(), n, "one coefficient per term");
+        assert_eq!(coef.len(), self.n_terms(), "one coefficient per term");
         let mut quad = 0.0;
         let mut lin = 0.0;
-        for j in 0..n {
-            if coef[j] == 0.0 {
+        for (j, &cj) in coef.iter().enumerate() {
+            if cj == 0.0 {
                 continue;
             }
-            lin += coef[j] * self.xty[(j, target)];
-            let mut row = 0.0;
-            for i in 0..n {
-                row += self.gram[(j, i)] * coef[i];
-            }
-            quad += coef[j] * row;
+            lin += cj * self.xty[(j, target)];
+            let row: f64 = coef
+                .iter()
+                .enumerate()
+                .map(|(i, &ci)| self.gram[(j, i)] * ci)
+                .sum();
+            quad += cj * row;
         }
         (self.yty[target] - 2.0 * lin + quad).max(0.0)
     }
@@ -146,66 +129,55 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
     Ok(())
 }
 
-/// Running sums of the blocked pass.
-struct Accumulator {
-    gram: Mat<f64>,
-    xty: Mat<f64>,
-    yblock: Mat<f64>,
-}
-
-impl Accumulator {
-    fn new(n: usize, k: usize) -> Self {
-        Self {
-            gram: Mat::zeros(n, n),
-            xty: Mat::zeros(n, k),
-            yblock: Mat::zeros(BLOCK_ROWS, k),
+/// The one pass over the rows behind every [`NormalEquations`].
+///
+/// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill` writes the Ψ columns, the targets are
+/// copied beside them) and one lower-triangular product accumulates `[Ψ Y]ᵀ[Ψ Y]`, whose blocks
+/// are ΨᵀΨ, YᵀΨ and, on the diagonal, yᵀy: a single gemm call per block instead of three, which
+/// keeps the microkernel busy on the 6 target columns too.
+fn blocked_pass(
+    n: usize,
+    y: ArrayView2<'_, f64>,
+    mut fill: impl FnMut(Range<usize>, &mut Mat<f64>),
+) -> NormalEquations {
+    let (m, k) = y.dim();
+    let width = n + k;
+    let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), width);
+    let mut sums = Mat::<f64>::zeros(width, width);
+    let mut start = 0;
+    while start < m {
+        let end = (start + BLOCK_ROWS).min(m);
+        fill(start..end, &mut block);
+        for t in 0..k {
+            copy_into(block.col_as_slice_mut(n + t), y.slice(s![start..end, t]));
         }
-    }
-
-    fn add_block(&mut self, psi: MatRef<'_, f64>, y: ArrayView2<'_, f64>) {
-        let rows = psi.nrows();
-        for t in 0..y.ncols() {
-            let col = self.yblock.col_as_slice_mut(t);
-            for (c, v) in col.iter_mut().zip(y.column(t)) {
-                *c = *v;
-            }
-        }
-        // Only the lower triangle: half the flops of a full ΨᵀΨ.
+        let b = block.as_ref().subrows(0, end - start);
         triangular::matmul(
-            self.gram.as_mut(),
+            sums.as_mut(),
             BlockStructure::TriangularLower,
             Accum::Add,
-            psi.transpose(),
+            b.transpose(),
             BlockStructure::Rectangular,
-            psi,
+            b,
             BlockStructure::Rectangular,
             1.0,
             Par::Seq,
         );
-        faer::linalg::matmul::matmul(
-            self.xty.as_mut(),
-            Accum::Add,
-            psi.transpose(),
-            self.yblock.as_ref().subrows(0, rows),
-            1.0,
-            Par::Seq,
-        );
+        start = end;
     }
+    NormalEquations {
+        gram: Mat::from_fn(n, n, |i, j| sums[(i.max(j), i.min(j))]),
+        xty: Mat::from_fn(n, k, |j, t| sums[(n + t, j)]),
+        yty: (0..k).map(|t| sums[(n + t, n + t)]).collect(),
+        n_rows: m,
+    }
+}
 
-    fn finish(mut self, y: ArrayView2<'_, f64>, n_rows: usize) -> NormalEquations {
-        let n = self.gram.nrows();
-        for j in 0..n {
-            for i in (j + 1)..n {
-                self.gram[(j, i)] = self.gram[(i, j)];
-            }
-        }
-        let yty = y.columns().into_iter().map(|c| c.dot(&c)).collect();
-        NormalEquations {
-            gram: self.gram,
-            xty: self.xty,
-            yty,
-            n_rows,
-        }
+/// Copies a (possibly strided) column into the head of a contiguous slice.
+fn copy_into(dst: &mut [f64], src: ndarray::ArrayView1<'_, f64>) {
+    match src.as_slice() {
+        Some(src) => dst[..src.len()].copy_from_slice(src),
+        None => dst.iter_mut().zip(src).for_each(|(d, v)| *d = *v),
     }
 }
 
@@ -326,7 +298,9 @@ mod tests {
                 Term::Constant,
                 Term::linear(0),
                 Term::linear(1),
-                Term::Monomial { factors: vec![(0, 1), (1, 2)] },
+                Term::Monomial {
+                    factors: vec![(0, 1), (1, 2)],
+                },
             ],
             2,
         )
@@ -364,7 +338,14 @@ mod tests {
         let f = features();
         let x = Array2::<f64>::zeros((3, 2));
         assert!(NormalEquations::accumulate(&f, x.view(), Array2::zeros((2, 1)).view()).is_err());
-        assert!(NormalEquations::accumulate(&f, Array2::zeros((3, 3)).view(), Array2::zeros((3, 1)).view()).is_err());
+        assert!(
+            NormalEquations::accumulate(
+                &f,
+                Array2::zeros((3, 3)).view(),
+                Array2::zeros((3, 1)).view()
+            )
+            .is_err()
+        );
         let ne = NormalEquations::accumulate(&f, x.view(), Array2::zeros((3, 1)).view()).unwrap();
         assert!(LinearProblem::from_normal(ne, vec![true]).is_err());
     }

@@ -29,7 +29,12 @@ fn render_split(out: &mut String, number: usize, s: &SplitEvaluation, targets: &
         pct(1.0 - s.train_fraction),
         s.n_validation
     );
-    let width = targets.iter().map(|t| t.len() + 3).max().unwrap_or(0).max(10);
+    let width = targets
+        .iter()
+        .map(|t| t.len() + 5)
+        .max()
+        .unwrap_or(0)
+        .max(11);
     let label = 20;
     let _ = write!(out, "{:<label$}", "validation error");
     for t in targets {
@@ -50,14 +55,26 @@ fn render_split(out: &mut String, number: usize, s: &SplitEvaluation, targets: &
     row(out, "", &s.baseline.std, &paren);
     row(out, "corrected (SINS)", &s.corrected.mae, &plain);
     row(out, "", &s.corrected.std, &paren);
-    let ratios = |a: &[f64], b: &[f64]| -> Vec<f64> {
-        a.iter().zip(b).map(|(x, y)| x / y).collect()
-    };
-    row(out, "improvement MAE", &ratios(&s.baseline.mae, &s.corrected.mae), &ratio);
-    row(out, "improvement std", &ratios(&s.baseline.std, &s.corrected.std), &ratio);
+    let ratios =
+        |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x / y).collect() };
+    row(
+        out,
+        "improvement MAE",
+        &ratios(&s.baseline.mae, &s.corrected.mae),
+        &ratio,
+    );
+    row(
+        out,
+        "improvement std",
+        &ratios(&s.baseline.std, &s.corrected.std),
+        &ratio,
+    );
     let nz: Vec<f64> = s.nonzeros.iter().map(|&n| n as f64).collect();
     row(out, "nonzero terms", &nz, &|v| format!("{v:.0}"));
-    let _ = writeln!(out, "(parentheses: standard deviation of the absolute error)");
+    let _ = writeln!(
+        out,
+        "(parentheses: standard deviation of the absolute error)"
+    );
 }
 
 #[cfg(test)]
@@ -67,7 +84,12 @@ mod tests {
 
     #[test]
     fn layout_holds_values_and_ratios() {
-        let stats = |m: f64| ErrorStats { mae: vec![m, 2.0 * m], std: vec![m / 2.0, m], rmse: vec![0.0; 2], max: vec![0.0; 2] };
+        let stats = |m: f64| ErrorStats {
+            mae: vec![m, 2.0 * m],
+            std: vec![m / 2.0, m],
+            rmse: vec![0.0; 2],
+            max: vec![0.0; 2],
+        };
         let report = CvReport {
             inputs: vec!["a".into(), "b".into()],
             targets: vec!["y_a".into(), "y_b".into()],

@@ -56,6 +56,53 @@ pub fn train_validation(p: f64, m: usize) -> Result<(Range<usize>, Range<usize>)
     Ok((0..n, n..m))
 }
 
+/// Rolling-origin (expanding-window) folds for time-series cross-validation, in the convention
+/// of scikit-learn's `TimeSeriesSplit`: the last `n_folds·v` rows, `v = ⌊m/(n_folds + 1)⌋`, are
+/// cut into `n_folds` consecutive validation blocks of `v` rows; fold i trains on every row
+/// before its block except the `gap` rows just before it (so that slowly varying errors do not
+/// leak from training into validation). Rows are never shuffled.
+///
+/// # Errors
+/// [`CoreError::InvalidParameter`] naming `--folds` when `n_folds < 2` or the blocks would be
+/// empty, and `--gap` when the gap leaves the first fold no training rows.
+pub fn rolling_origin(
+    m: usize,
+    n_folds: usize,
+    gap: usize,
+) -> Result<Vec<(Range<usize>, Range<usize>)>> {
+    if n_folds < 2 {
+        return Err(CoreError::invalid(
+            "--folds",
+            n_folds,
+            "must be at least 2 (the one-standard-error rule needs a spread over folds)",
+        ));
+    }
+    let v = m / (n_folds + 1);
+    if v == 0 {
+        return Err(CoreError::invalid(
+            "--folds",
+            n_folds,
+            format!("{m} rows cannot make {n_folds} validation blocks after a training block"),
+        ));
+    }
+    let first = m - n_folds * v;
+    if gap >= first {
+        return Err(CoreError::invalid(
+            "--gap",
+            gap,
+            format!(
+                "leaves the first fold no training rows (it has {first} rows before its validation block)"
+            ),
+        ));
+    }
+    Ok((0..n_folds)
+        .map(|i| {
+            let start = first + i * v;
+            (0..start - gap, start..start + v)
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -67,6 +114,17 @@ mod tests {
         assert_eq!(n_train(0.7, 63551).unwrap(), 44485);
         assert_eq!(train_validation(0.7, 10).unwrap(), (0..7, 7..10));
         assert_eq!(n_train(1.0, 10).unwrap(), 10);
+    }
+
+    #[test]
+    fn rolling_origin_folds() {
+        // scikit-learn: TimeSeriesSplit(n_splits=3, gap=1) on 10 rows.
+        let folds = rolling_origin(10, 3, 1).unwrap();
+        assert_eq!(folds, vec![(0..3, 4..6), (0..5, 6..8), (0..7, 8..10)]);
+        assert_eq!(rolling_origin(10, 3, 0).unwrap()[0], (0..4, 4..6));
+        assert!(rolling_origin(10, 1, 0).is_err());
+        assert!(rolling_origin(3, 5, 0).is_err());
+        assert!(rolling_origin(10, 3, 4).is_err());
     }
 
     #[test]

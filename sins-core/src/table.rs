@@ -115,9 +115,7 @@ impl Table {
                 let cell = record.get(col).unwrap_or("");
                 out[(i, j)] = parse_cell(cell).map_err(|problem| CoreError::BadCell {
                     path: self.source.clone(),
-                    line: record
-                        .position()
-                        .map_or(i as u64 + 2, |p| p.line()),
+                    line: record.position().map_or(i as u64 + 2, |p| p.line()),
                     column: name.clone(),
                     problem,
                 })?;
@@ -135,15 +133,13 @@ impl Table {
                     source_name: "the requested columns".into(),
                 });
             }
-            let idx = self
-                .headers
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| CoreError::MissingColumn {
+            let idx = self.headers.iter().position(|h| h == name).ok_or_else(|| {
+                CoreError::MissingColumn {
                     column: name.clone(),
                     source_name: self.source.display().to_string(),
                     available: self.headers.join(", "),
-                })?;
+                }
+            })?;
             indices.push(idx);
         }
         Ok(indices)
@@ -239,7 +235,10 @@ mod tests {
     fn bad_cells_name_line_and_column() {
         let t = table("a,b\n1,2\n3,x\n").unwrap();
         let e = t.columns(&names(&["a", "b"])).unwrap_err().to_string();
-        assert!(e.contains("t.csv") && e.contains("line 3") && e.contains("\"b\""), "{e}");
+        assert!(
+            e.contains("t.csv") && e.contains("line 3") && e.contains("\"b\""),
+            "{e}"
+        );
         for bad in ["NaN", "inf", ""] {
             let t = table(&format!("a,b\n1,{bad}\n")).unwrap();
             let e = t.columns(&names(&["b"])).unwrap_err().to_string();

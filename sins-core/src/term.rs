@@ -90,8 +90,14 @@ impl Term {
                 })
                 .collect::<Vec<_>>()
                 .join("*"),
-            Self::Sin { input: i, frequency } => format!("sin({})", scaled(*frequency, &input(*i))),
-            Self::Cos { input: i, frequency } => format!("cos({})", scaled(*frequency, &input(*i))),
+            Self::Sin {
+                input: i,
+                frequency,
+            } => format!("sin({})", scaled(*frequency, &input(*i))),
+            Self::Cos {
+                input: i,
+                frequency,
+            } => format!("cos({})", scaled(*frequency, &input(*i))),
             Self::Product { factors } => {
                 let parts: Vec<String> = factors
                     .iter()
@@ -121,8 +127,12 @@ impl Term {
                 out.fill(1.0);
                 for &(i, p) in factors {
                     let col = x.column(i);
-                    for (o, &v) in out.iter_mut().zip(col.iter()) {
-                        *o *= powi(v, p);
+                    // A contiguous column (column-major data) takes the slice path, which the
+                    // compiler vectorises; ndarray's general iterator does not (it made this
+                    // several times slower: about half of the whole Gram pass).
+                    match col.as_slice() {
+                        Some(col) => mul_power(out, col.iter().copied(), p),
+                        None => mul_power(out, col.iter().copied(), p),
                     }
                 }
             }
@@ -147,6 +157,16 @@ impl Term {
                 }
             }
         }
+    }
+}
+
+/// `out[r] *= col[r]^p`, with the power chosen once outside the loop.
+#[inline(always)]
+fn mul_power(out: &mut [f64], col: impl Iterator<Item = f64>, p: u32) {
+    match p {
+        1 => out.iter_mut().zip(col).for_each(|(o, v)| *o *= v),
+        2 => out.iter_mut().zip(col).for_each(|(o, v)| *o *= v * v),
+        _ => out.iter_mut().zip(col).for_each(|(o, v)| *o *= powi(v, p)),
     }
 }
 
@@ -184,13 +204,39 @@ mod tests {
         let n = names();
         assert_eq!(Term::Constant.name(&n), "1");
         assert_eq!(Term::linear(0).name(&n), "x_tx");
-        let m = Term::Monomial { factors: vec![(0, 1), (1, 1)] };
+        let m = Term::Monomial {
+            factors: vec![(0, 1), (1, 1)],
+        };
         assert_eq!(m.name(&n), "x_tx*x_ty");
-        let sq = Term::Monomial { factors: vec![(0, 2)] };
+        let sq = Term::Monomial {
+            factors: vec![(0, 2)],
+        };
         assert_eq!(sq.name(&n), "x_tx^2");
-        assert_eq!(Term::Monomial { factors: vec![(1, 3)] }.name(&n), "x_ty^3");
-        assert_eq!(Term::Sin { input: 1, frequency: 2.0 }.name(&n), "sin(2*x_ty)");
-        let p = Term::Product { factors: vec![Term::Constant, sq.clone(), Term::Cos { input: 1, frequency: 1.0 }] };
+        assert_eq!(
+            Term::Monomial {
+                factors: vec![(1, 3)]
+            }
+            .name(&n),
+            "x_ty^3"
+        );
+        assert_eq!(
+            Term::Sin {
+                input: 1,
+                frequency: 2.0
+            }
+            .name(&n),
+            "sin(2*x_ty)"
+        );
+        let p = Term::Product {
+            factors: vec![
+                Term::Constant,
+                sq.clone(),
+                Term::Cos {
+                    input: 1,
+                    frequency: 1.0,
+                },
+            ],
+        };
         assert_eq!(p.name(&n), "x_tx^2*cos(x_ty)");
     }
 
@@ -198,18 +244,42 @@ mod tests {
     fn evaluates_columns() {
         let x = array![[2.0, 3.0], [-1.0, 0.5]];
         let mut out = [0.0; 2];
-        Term::Monomial { factors: vec![(0, 2), (1, 1)] }.eval_into(x.view(), &mut out);
+        Term::Monomial {
+            factors: vec![(0, 2), (1, 1)],
+        }
+        .eval_into(x.view(), &mut out);
         assert_eq!(out, [12.0, 0.5]);
-        Term::Monomial { factors: vec![(0, 5)] }.eval_into(x.view(), &mut out);
+        Term::Monomial {
+            factors: vec![(0, 5)],
+        }
+        .eval_into(x.view(), &mut out);
         assert_eq!(out, [32.0, -1.0]);
-        Term::Product { factors: vec![Term::linear(0), Term::Sin { input: 1, frequency: 0.0 }] }
-            .eval_into(x.view(), &mut out);
+        Term::Product {
+            factors: vec![
+                Term::linear(0),
+                Term::Sin {
+                    input: 1,
+                    frequency: 0.0,
+                },
+            ],
+        }
+        .eval_into(x.view(), &mut out);
         assert_eq!(out, [0.0, 0.0]);
     }
 
     #[test]
     fn json_round_trip() {
-        let t = Term::Product { factors: vec![Term::Monomial { factors: vec![(0, 2)] }, Term::Sin { input: 1, frequency: 0.5 }] };
+        let t = Term::Product {
+            factors: vec![
+                Term::Monomial {
+                    factors: vec![(0, 2)],
+                },
+                Term::Sin {
+                    input: 1,
+                    frequency: 0.5,
+                },
+            ],
+        };
         let s = serde_json::to_string(&t).unwrap();
         assert_eq!(serde_json::from_str::<Term>(&s).unwrap(), t);
     }

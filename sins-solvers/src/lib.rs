@@ -1,0 +1,29 @@
+//! # sins-solvers
+//!
+//! Interchangeable sparse-regression solvers for SINS, all behind [`sins_core::Solver`] and all
+//! working on the Gram form of the problem ([`sins_core::LinearProblem`]), so their cost after
+//! one pass over the data does not depend on the number of rows:
+//! - [`Stlsq`]: sequentially thresholded least squares (Brunton et al.; the paper's solver);
+//! - [`Ols`] and ridge: plain and Tikhonov-regularised least squares;
+//! - LASSO by Clarabel and by coordinate descent, elastic net, λ/α paths and time-ordered
+//!   model selection;
+//! - [`lm`]: Levenberg–Marquardt as an `argmin` solver, for nonlinear least squares such as PnP.
+
+#![warn(missing_docs)]
+
+// Shared numerical kernels: support-restricted least squares with fallbacks, scaling.
+mod linalg;
+mod normalize;
+
+pub mod lm;
+mod ols;
+mod stlsq;
+
+pub use ols::{Ols, OlsParams};
+pub use stlsq::{Stlsq, StlsqParams};
+
+mod lasso;
+pub mod path;
+pub mod select;
+
+pub use lasso::{ClarabelOptions, Lasso, LassoMethod, LassoParams};

@@ -1,0 +1,518 @@
+//! Sequentially thresholded least squares (STLSQ), the paper's solver.
+//!
+//! # Algorithm (per target, targets independent)
+//! 1. Least squares on all terms.
+//! 2. A *thresholding pass*: every coefficient with `|φ_j| < λ` is set to zero and leaves the
+//!    support (strictly less: a coefficient equal to λ survives, as PySINDy's `>=` test).
+//!    - if no coefficient left the support, the support has converged and the current
+//!      coefficients — the least-squares solution on it — are the result (a fixed point:
+//!      every kept `|φ_j| ≥ λ`);
+//!    - if every coefficient left, the target is reported as
+//!      [`Diagnostic::AllTermsEliminated`] and its coefficients are zero;
+//!    - otherwise least squares is refitted on the remaining support.
+//! 3. Step 2 repeats for at most `max_iter` thresholding passes (default 10).
+//!
+//! If the last pass still changed the support, the refit after it is kept (its coefficients
+//! are the least squares on the final support, some possibly below λ) and the target is
+//! reported as [`Diagnostic::NotConverged`] — unless thresholding that refit would keep all of
+//! it, in which case it is a fixed point after all and counts as converged.
+//!
+//! **Iterations** ([`Solution::iterations`]) are the number of least-squares solves, including
+//! the first, so `1 ≤ iterations ≤ max_iter + 1`. This matches both references exactly:
+//! Brunton et al.'s `sparsifyDynamics` (one initial solve, then `max_iter` threshold-and-refit
+//! loops; stopping once the support is fixed does not change its result) and PySINDy's `STLSQ`
+//! (`max_iter` passes of regress-then-threshold, converged when a pass keeps the support, then
+//! the `unbias` refit on the final support). A converged PySINDy fit with `k` passes
+//! (`len(history_) - 1`) has `iterations = k` here; a non-converged one `max_iter + 1` (its loop
+//! regressions plus the unbias refit; PySINDy's extra initial-guess `lstsq` is not counted).
+//!
+//! # Options
+//! - **ridge α** (default 0): every solve is `(G + αI)φ = b`, the final one included
+//!   (PySINDy with `unbias=True` would refit the last support without α; here the result stays
+//!   the ridge fixed point). α applies to every term, the constant included.
+//! - **normalize** (default off, as the paper, which thresholds in raw units): columns are scaled
+//!   to unit norm ([`crate::normalize`]) and λ and α act on the scaled coefficients; the result
+//!   is mapped back to the user's units.
+//! - **per-target thresholds**: one λ per target instead of one for all.
+
+use ndarray::Array2;
+use serde_json::json;
+use sins_core::{CoreError, Diagnostic, LinearProblem, Result, Solution, Solver};
+
+use crate::linalg::{check_ridge_alpha, least_squares_on_support};
+use crate::normalize::ScaledProblem;
+
+/// The paper's threshold λ.
+pub const DEFAULT_THRESHOLD: f64 = 0.001;
+
+/// The paper's (and PySINDy's) number of thresholding passes.
+pub const DEFAULT_MAX_ITER: usize = 10;
+
+/// The threshold(s) λ.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Thresholds {
+    /// One λ for every target.
+    Uniform(f64),
+    /// One λ per target, in the targets' order.
+    PerTarget(Vec<f64>),
+}
+
+/// Unchecked STLSQ hyperparameters (linfa style): build with [`StlsqParams::new`] or
+/// [`Default`] (the paper's configuration: λ = 0.001, 10 passes, no ridge, no normalisation),
+/// adjust with the builder methods, then [`StlsqParams::check`] into a [`Stlsq`] solver.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StlsqParams {
+    thresholds: Thresholds,
+    max_iter: usize,
+    ridge_alpha: f64,
+    normalize: bool,
+}
+
+impl Default for StlsqParams {
+    fn default() -> Self {
+        Self::new(DEFAULT_THRESHOLD)
+    }
+}
+
+impl StlsqParams {
+    /// Threshold λ for every target, other options at their defaults.
+    pub fn new(threshold: f64) -> Self {
+        Self {
+            thresholds: Thresholds::Uniform(threshold),
+            max_iter: DEFAULT_MAX_ITER,
+            ridge_alpha: 0.0,
+            normalize: false,
+        }
+    }
+
+    /// One threshold λ for every target (replaces per-target thresholds).
+    pub fn threshold(mut self, threshold: f64) -> Self {
+        self.thresholds = Thresholds::Uniform(threshold);
+        self
+    }
+
+    /// One threshold per target, in the targets' order; the length is checked against the
+    /// problem when solving.
+    pub fn per_target_thresholds(mut self, thresholds: Vec<f64>) -> Self {
+        self.thresholds = Thresholds::PerTarget(thresholds);
+        self
+    }
+
+    /// Maximum number of thresholding passes (≥ 1; default 10).
+    pub fn max_iter(mut self, max_iter: usize) -> Self {
+        self.max_iter = max_iter;
+        self
+    }
+
+    /// Ridge parameter α ≥ 0 of every least-squares solve (default 0).
+    pub fn ridge_alpha(mut self, alpha: f64) -> Self {
+        self.ridge_alpha = alpha;
+        self
+    }
+
+    /// Normalise the library columns to unit norm before solving and thresholding (default
+    /// off).
+    pub fn normalize(mut self, normalize: bool) -> Self {
+        self.normalize = normalize;
+        self
+    }
+
+    /// Validates the parameters.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] naming `--threshold` (a λ negative or not finite, or an
+    /// empty per-target list), `--max-iter` (0) or `--alpha` (negative or not finite).
+    pub fn check(self) -> Result<Stlsq> {
+        let check_one = |l: f64| {
+            if l.is_finite() && l >= 0.0 {
+                Ok(())
+            } else {
+                Err(CoreError::invalid(
+                    "--threshold",
+                    l,
+                    "the threshold λ must be a finite number ≥ 0",
+                ))
+            }
+        };
+        match &self.thresholds {
+            Thresholds::Uniform(l) => check_one(*l)?,
+            Thresholds::PerTarget(ls) if ls.is_empty() => {
+                return Err(CoreError::invalid(
+                    "--threshold",
+                    "[]",
+                    "give one threshold per target",
+                ));
+            }
+            Thresholds::PerTarget(ls) => ls.iter().try_for_each(|&l| check_one(l))?,
+        }
+        if self.max_iter == 0 {
+            return Err(CoreError::invalid(
+                "--max-iter",
+                0,
+                "at least 1 thresholding pass is needed",
+            ));
+        }
+        check_ridge_alpha("--alpha", self.ridge_alpha)?;
+        Ok(Stlsq { params: self })
+    }
+}
+
+/// The STLSQ solver with checked parameters (see the [module documentation](self) for the
+/// algorithm and the iteration count).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stlsq {
+    params: StlsqParams,
+}
+
+impl Stlsq {
+    /// STLSQ with threshold λ and the other options at their defaults.
+    ///
+    /// # Errors
+    /// As [`StlsqParams::check`].
+    pub fn new(threshold: f64) -> Result<Self> {
+        StlsqParams::new(threshold).check()
+    }
+
+    /// The validated parameters.
+    pub fn params(&self) -> &StlsqParams {
+        &self.params
+    }
+
+    /// The threshold(s).
+    pub fn thresholds(&self) -> &Thresholds {
+        &self.params.thresholds
+    }
+
+    /// Maximum number of thresholding passes.
+    pub fn max_iter(&self) -> usize {
+        self.params.max_iter
+    }
+
+    /// Ridge parameter α.
+    pub fn ridge_alpha(&self) -> f64 {
+        self.params.ridge_alpha
+    }
+
+    /// Whether columns are normalised before thresholding.
+    pub fn normalize(&self) -> bool {
+        self.params.normalize
+    }
+
+    /// λ for each of `n_targets` targets.
+    fn thresholds_for(&self, n_targets: usize) -> Result<Vec<f64>> {
+        match &self.params.thresholds {
+            Thresholds::Uniform(l) => Ok(vec![*l; n_targets]),
+            Thresholds::PerTarget(ls) if ls.len() == n_targets => Ok(ls.clone()),
+            Thresholds::PerTarget(ls) => Err(CoreError::invalid(
+                "--threshold",
+                format!("{} values", ls.len()),
+                format!("give one threshold per target: the problem has {n_targets} targets"),
+            )),
+        }
+    }
+}
+
+/// One target's outcome, in the working space.
+struct TargetFit {
+    coef: Vec<f64>,
+    support: Vec<usize>,
+    solves: usize,
+    converged: bool,
+    diagnostics: Vec<Diagnostic>,
+}
+
+impl Stlsq {
+    fn solve_target(
+        &self,
+        system: &ScaledProblem<'_, '_>,
+        target: usize,
+        lambda: f64,
+    ) -> Result<TargetFit> {
+        let alpha = self.params.ridge_alpha;
+        let mut worst_conditioning: Option<Diagnostic> = None;
+        let mut fit = |support: &[usize]| -> Result<Vec<f64>> {
+            let f = least_squares_on_support(system, target, support, alpha)?;
+            // One fallback report per target: the worst-conditioned support seen.
+            if let Some(d) = f.diagnostic
+                && rcond(&d) < worst_conditioning.as_ref().map_or(f64::INFINITY, rcond)
+            {
+                worst_conditioning = Some(d);
+            }
+            Ok(f.coef)
+        };
+
+        let mut support: Vec<usize> = (0..system.n_terms()).collect();
+        let mut coef = fit(&support)?;
+        let mut solves = 1;
+        let mut converged = false;
+        for _pass in 0..self.params.max_iter {
+            let kept = keep_large(&support, &coef, lambda);
+            if kept.len() == support.len() {
+                converged = true;
+                break;
+            }
+            support = kept;
+            if support.is_empty() {
+                coef.clear();
+                break;
+            }
+            coef = fit(&support)?;
+            solves += 1;
+        }
+        let eliminated = support.is_empty();
+        // After the last pass's refit: converged if thresholding would keep it all.
+        converged =
+            converged || eliminated || keep_large(&support, &coef, lambda).len() == support.len();
+
+        let mut diagnostics: Vec<Diagnostic> = worst_conditioning.into_iter().collect();
+        if eliminated {
+            diagnostics.push(Diagnostic::AllTermsEliminated { target });
+        } else if !converged {
+            diagnostics.push(Diagnostic::NotConverged {
+                target,
+                iterations: solves,
+            });
+        }
+        Ok(TargetFit {
+            coef,
+            support,
+            solves,
+            converged,
+            diagnostics,
+        })
+    }
+}
+
+/// The support entries whose coefficient survives the threshold: `|φ_j| ≥ λ`.
+fn keep_large(support: &[usize], coef: &[f64], lambda: f64) -> Vec<usize> {
+    support
+        .iter()
+        .zip(coef)
+        .filter(|(_, c)| c.abs() >= lambda)
+        .map(|(&j, _)| j)
+        .collect()
+}
+
+fn rcond(d: &Diagnostic) -> f64 {
+    match d {
+        Diagnostic::IllConditioned {
+            reciprocal_condition,
+            ..
+        } => *reciprocal_condition,
+        _ => f64::INFINITY,
+    }
+}
+
+impl Solver for Stlsq {
+    fn name(&self) -> &'static str {
+        "stlsq"
+    }
+
+    fn config(&self) -> serde_json::Value {
+        let mut config = json!({
+            "solver": self.name(),
+            "max_iter": self.params.max_iter,
+            "ridge_alpha": self.params.ridge_alpha,
+            "normalize": self.params.normalize,
+        });
+        match &self.params.thresholds {
+            Thresholds::Uniform(l) => config["threshold"] = json!(l),
+            Thresholds::PerTarget(ls) => config["thresholds"] = json!(ls),
+        }
+        config
+    }
+
+    fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
+        let system = ScaledProblem::new(problem, self.params.normalize);
+        let (n, k) = (system.n_terms(), system.n_targets());
+        let thresholds = self.thresholds_for(k)?;
+        let mut coefficients = Array2::<f64>::zeros((n, k));
+        let mut support = Array2::from_elem((n, k), false);
+        let mut iterations = Vec::with_capacity(k);
+        let mut converged = Vec::with_capacity(k);
+        let mut diagnostics = Vec::new();
+        for (t, &lambda) in thresholds.iter().enumerate() {
+            let fit = self.solve_target(&system, t, lambda)?;
+            for (&j, &c) in fit.support.iter().zip(&fit.coef) {
+                coefficients[(j, t)] = c;
+                support[(j, t)] = true;
+            }
+            iterations.push(fit.solves);
+            converged.push(fit.converged);
+            diagnostics.extend(fit.diagnostics);
+        }
+        system.to_user_units(&mut coefficients);
+        Ok(Solution {
+            coefficients,
+            support,
+            iterations,
+            converged,
+            diagnostics,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+    use sins_core::NormalEquations;
+
+    /// y0 = 3·c0 + 0.05·c1 (c2 unused), y1 = 0.5·c2; orthogonal columns, so least squares on
+    /// any support gives exactly these values.
+    fn problem() -> LinearProblem<'static> {
+        let psi = array![
+            [1.0, 1.0, 1.0],
+            [1.0, -1.0, 1.0],
+            [1.0, 1.0, -1.0],
+            [1.0, -1.0, -1.0]
+        ];
+        let phi = array![[3.0, 0.0], [0.05, 0.0], [0.0, 0.5]];
+        let y = psi.dot(&phi);
+        let ne = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+        LinearProblem::from_normal(ne, vec![true, false, false]).unwrap()
+    }
+
+    #[test]
+    fn thresholds_strictly_below_lambda() {
+        let p = problem();
+        let sol = Stlsq::new(0.1).unwrap().solve(&p).unwrap();
+        assert_eq!(sol.support.column(0).to_vec(), [true, false, false]);
+        assert_eq!(sol.support.column(1).to_vec(), [false, false, true]);
+        assert!((sol.coefficients[(0, 0)] - 3.0).abs() < 1e-14);
+        assert!((sol.coefficients[(2, 1)] - 0.5).abs() < 1e-14);
+        // Solve, threshold (drops), refit, threshold (keeps): 2 solves.
+        assert_eq!(sol.iterations, [2, 2]);
+        assert_eq!(sol.converged, [true, true]);
+        assert!(sol.diagnostics.is_empty());
+        // A coefficient equal to λ survives: 0.5 at λ = 0.5 (computed exactly here).
+        let sol = Stlsq::new(0.5).unwrap().solve(&p).unwrap();
+        assert!(sol.support[(2, 1)]);
+    }
+
+    #[test]
+    fn all_eliminated_is_a_diagnostic_with_zeros() {
+        let p = problem();
+        let sol = Stlsq::new(10.0).unwrap().solve(&p).unwrap();
+        assert!(sol.coefficients.iter().all(|&c| c == 0.0));
+        assert!(sol.support.iter().all(|&s| !s));
+        assert_eq!(
+            sol.diagnostics,
+            [
+                Diagnostic::AllTermsEliminated { target: 0 },
+                Diagnostic::AllTermsEliminated { target: 1 }
+            ]
+        );
+        assert_eq!(sol.iterations, [1, 1]);
+        assert_eq!(sol.nonzeros(), [0, 0]);
+    }
+
+    #[test]
+    fn per_target_thresholds_and_their_length() {
+        let p = problem();
+        let s = StlsqParams::new(0.0)
+            .per_target_thresholds(vec![0.01, 1.0])
+            .check()
+            .unwrap();
+        let sol = s.solve(&p).unwrap();
+        assert_eq!(sol.nonzeros(), [2, 0]);
+        let bad = StlsqParams::new(0.0)
+            .per_target_thresholds(vec![0.1, 0.1, 0.1])
+            .check()
+            .unwrap();
+        let err = bad.solve(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("--threshold") && err.contains("2 targets"),
+            "{err}"
+        );
+        assert_eq!(s.config()["thresholds"], json!([0.01, 1.0]));
+    }
+
+    #[test]
+    fn not_converged_within_max_iter() {
+        // Pass 1 drops term 0; the refit pushes term 1 below λ = 0.5, which pass 2 drops; the
+        // refit on {2} is the fixed point ψ₂ᵀy/‖ψ₂‖² = −12/18.
+        let psi = array![
+            [0.0, -2.0, 2.0],
+            [1.0, 2.0, -1.0],
+            [1.0, -2.0, 2.0],
+            [0.0, 1.0, -1.0],
+            [0.0, 0.0, 2.0],
+            [-1.0, 2.0, 2.0]
+        ];
+        let y = array![[0.0], [0.0], [-1.0], [0.0], [-3.0], [-2.0]];
+        let ne = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+        let p = LinearProblem::from_normal(ne, vec![false; 3]).unwrap();
+        let ten = Stlsq::new(0.5).unwrap().solve(&p).unwrap();
+        assert_eq!((ten.iterations[0], ten.converged[0]), (3, true));
+        assert!(ten.diagnostics.is_empty());
+        assert_eq!(ten.support.column(0).to_vec(), [false, false, true]);
+        assert!((ten.coefficients[(2, 0)] + 2.0 / 3.0).abs() < 1e-14);
+        // One pass: solve, threshold, refit = 2 solves; the refit keeps a |φ| < λ, so the
+        // support has not converged, and the refit's values are returned.
+        let one = StlsqParams::new(0.5)
+            .max_iter(1)
+            .check()
+            .unwrap()
+            .solve(&p)
+            .unwrap();
+        assert_eq!((one.iterations[0], one.converged[0]), (2, false));
+        assert_eq!(
+            one.diagnostics,
+            [Diagnostic::NotConverged {
+                target: 0,
+                iterations: 2
+            }]
+        );
+        assert_eq!(one.support.column(0).to_vec(), [false, true, true]);
+        assert!(one.coefficients[(1, 0)].abs() < 0.5);
+    }
+
+    #[test]
+    fn bad_parameters_name_the_option() {
+        for (params, name) in [
+            (StlsqParams::new(-1.0), "--threshold"),
+            (StlsqParams::new(f64::NAN), "--threshold"),
+            (StlsqParams::new(f64::INFINITY), "--threshold"),
+            (
+                StlsqParams::new(0.1).per_target_thresholds(vec![0.1, -0.1]),
+                "--threshold",
+            ),
+            (
+                StlsqParams::new(0.1).per_target_thresholds(vec![]),
+                "--threshold",
+            ),
+            (StlsqParams::new(0.1).max_iter(0), "--max-iter"),
+            (StlsqParams::new(0.1).ridge_alpha(-1e-3), "--alpha"),
+            (StlsqParams::new(0.1).ridge_alpha(f64::NAN), "--alpha"),
+        ] {
+            let err = params.check().unwrap_err();
+            assert!(
+                matches!(&err, CoreError::InvalidParameter { name: n, .. } if *n == name),
+                "{err}"
+            );
+        }
+    }
+
+    #[test]
+    fn config_and_defaults() {
+        let s = StlsqParams::default().check().unwrap();
+        assert_eq!(s.name(), "stlsq");
+        assert_eq!(
+            s.config(),
+            json!({"solver": "stlsq", "threshold": 0.001, "max_iter": 10, "ridge_alpha": 0.0, "normalize": false})
+        );
+        assert_eq!(
+            (s.max_iter(), s.ridge_alpha(), s.normalize()),
+            (10, 0.0, false)
+        );
+        assert_eq!(s.thresholds(), &Thresholds::Uniform(0.001));
+    }
+
+    #[test]
+    fn solver_is_send_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<Stlsq>();
+        check::<StlsqParams>();
+    }
+}
