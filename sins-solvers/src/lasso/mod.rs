@@ -1,0 +1,527 @@
+//! LASSO and elastic net on the Gram form, solved by Clarabel or by coordinate descent.
+//!
+//! Per target the objective is
+//!
+//! ```text
+//! (1/(2m))·‖y − Ψφ‖² + α·( l1_ratio·Σ_j |φ_j| + (1 − l1_ratio)/2·Σ_j φ_j² ),   j not constant
+//! ```
+//!
+//! scikit-learn's `Lasso`/`ElasticNet` convention: the constant term (the intercept) is not
+//! penalised; `l1_ratio = 1` is the LASSO, `l1_ratio = 0` ridge with weight α.
+//!
+//! Both algorithms solve the same reduced problem, built once per [`LinearProblem`] from the
+//! normal equations alone (no pass over the data):
+//! 1. the unpenalised columns U are eliminated exactly (their optimal coefficients are a linear
+//!    function of the others, φ_U = A_UU⁻¹(b_U − A_UP·φ_P)), which is the Gram-form equivalent
+//!    of centring the data as scikit-learn does for its intercept;
+//! 2. the remaining columns are scaled to unit variance (θ_j = φ_j/s_j), so the problem handed
+//!    to the inner solver is well scaled whatever the units of the inputs (mm and mm² side by
+//!    side would otherwise make the interior point's tolerances and the coordinate-descent
+//!    stopping rule meaningless). The penalty is carried over exactly (weights α·s_j), so this is
+//!    a change of variables, not a change of the problem.
+//!
+//! Both solvers finish with the same exact *active-set polish*: on the sign pattern they found,
+//! the KKT conditions are linear and are solved directly; the polished point is kept only when it
+//! verifies every KKT condition. This is why Clarabel and coordinate descent agree to rounding
+//! error, and why Clarabel's interior-point "zeros" (≈1e-10) become exact zeros.
+
+mod clarabel;
+mod coordinate_descent;
+
+use faer::{Mat, Side};
+use ndarray::Array2;
+use serde::{Deserialize, Serialize};
+use sins_core::{CoreError, Diagnostic, LinearProblem, Result, Solution, Solver};
+
+use crate::linalg;
+use crate::normalize::ScaledProblem;
+
+pub(crate) use coordinate_descent::CdControl;
+
+/// The algorithm that solves the (reduced, scaled) problem of each target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LassoMethod {
+    /// Clarabel's interior-point method on the quadratic program
+    /// `z = [θ; t]`, `−t ≤ θ ≤ t`, cost `½θᵀQθ − cᵀθ + Σ w_j t_j`.
+    #[default]
+    Clarabel,
+    /// Cyclic coordinate descent with covariance updates (cost per sweep independent of m).
+    CoordinateDescent,
+}
+
+/// Tolerances of the Clarabel interior-point solver.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ClarabelOptions {
+    /// Absolute duality-gap tolerance (Clarabel's `tol_gap_abs`).
+    pub eps_abs: f64,
+    /// Relative duality-gap and feasibility tolerance (`tol_gap_rel`, `tol_feas`).
+    pub eps_rel: f64,
+    /// Interior-point iteration limit.
+    pub max_iter: u32,
+}
+
+impl Default for ClarabelOptions {
+    fn default() -> Self {
+        Self {
+            eps_abs: 1e-8,
+            eps_rel: 1e-8,
+            max_iter: 200,
+        }
+    }
+}
+
+/// Unchecked LASSO / elastic-net hyperparameters; [`LassoParams::check`] turns them into a
+/// [`Lasso`] solver.
+///
+/// ```
+/// use sins_solvers::{LassoMethod, LassoParams};
+/// let lasso = LassoParams::new(0.01).method(LassoMethod::CoordinateDescent).check().unwrap();
+/// assert_eq!(lasso.params().alpha, 0.01);
+/// assert!(LassoParams::new(-1.0).check().is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LassoParams {
+    /// Penalty weight α ≥ 0.
+    pub alpha: f64,
+    /// Share of the L1 penalty in [0, 1]: 1 = LASSO, 0 = ridge.
+    pub l1_ratio: f64,
+    /// The inner algorithm.
+    pub method: LassoMethod,
+    /// Refit the selected support by unpenalised least squares (removes the LASSO's shrinkage).
+    pub unbias: bool,
+    /// Penalise the coefficients of unit-norm columns (PySINDy's `normalize_columns`, through the
+    /// shared normalisation step): the penalty on term j becomes α·‖ψ_j‖₂·|φ_j|. Coefficients
+    /// are reported in the data's units either way.
+    pub normalize: bool,
+    /// Coordinate-descent stopping tolerance: the largest violation of the KKT conditions,
+    /// relative to the target's standard deviation.
+    pub tol: f64,
+    /// Coordinate-descent sweep limit.
+    pub max_iter: usize,
+    /// Clarabel's tolerances.
+    pub clarabel: ClarabelOptions,
+    /// Interior-point solutions are never exactly sparse: a coefficient of a standardised column
+    /// whose magnitude is at most `zero_tol` × the target's standard deviation is set to zero
+    /// before the active-set polish. Coordinate descent gives exact zeros and ignores it.
+    pub zero_tol: f64,
+}
+
+impl Default for LassoParams {
+    fn default() -> Self {
+        Self::new(1.0)
+    }
+}
+
+impl LassoParams {
+    /// LASSO with penalty `alpha` and the default options (Clarabel, no unbias).
+    pub fn new(alpha: f64) -> Self {
+        Self {
+            alpha,
+            l1_ratio: 1.0,
+            method: LassoMethod::Clarabel,
+            unbias: false,
+            normalize: false,
+            tol: 1e-9,
+            max_iter: 100_000,
+            clarabel: ClarabelOptions::default(),
+            zero_tol: 1e-7,
+        }
+    }
+
+    /// Sets α.
+    pub fn alpha(mut self, alpha: f64) -> Self {
+        self.alpha = alpha;
+        self
+    }
+
+    /// Sets the L1 share (elastic net for values below 1).
+    pub fn l1_ratio(mut self, l1_ratio: f64) -> Self {
+        self.l1_ratio = l1_ratio;
+        self
+    }
+
+    /// Sets the algorithm.
+    pub fn method(mut self, method: LassoMethod) -> Self {
+        self.method = method;
+        self
+    }
+
+    /// Enables or disables the least-squares refit on the selected support.
+    pub fn unbias(mut self, unbias: bool) -> Self {
+        self.unbias = unbias;
+        self
+    }
+
+    /// Enables or disables column normalisation.
+    pub fn normalize(mut self, normalize: bool) -> Self {
+        self.normalize = normalize;
+        self
+    }
+
+    /// Sets the coordinate-descent tolerance.
+    pub fn tol(mut self, tol: f64) -> Self {
+        self.tol = tol;
+        self
+    }
+
+    /// Sets the coordinate-descent sweep limit.
+    pub fn max_iter(mut self, max_iter: usize) -> Self {
+        self.max_iter = max_iter;
+        self
+    }
+
+    /// Sets Clarabel's tolerances.
+    pub fn clarabel(mut self, options: ClarabelOptions) -> Self {
+        self.clarabel = options;
+        self
+    }
+
+    /// Validates every hyperparameter.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] naming the first parameter out of range.
+    pub fn check(self) -> Result<Lasso> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
+            return Err(CoreError::invalid(
+                "--alpha",
+                self.alpha,
+                "must be a finite number ≥ 0 (the LASSO penalty weight)",
+            ));
+        }
+        if !(self.l1_ratio.is_finite() && (0.0..=1.0).contains(&self.l1_ratio)) {
+            return Err(CoreError::invalid(
+                "--l1-ratio",
+                self.l1_ratio,
+                "must lie in [0, 1]: 1 is the LASSO, 0 ridge",
+            ));
+        }
+        if !positive(self.tol) {
+            return Err(CoreError::invalid(
+                "--tol",
+                self.tol,
+                "must be a finite number > 0",
+            ));
+        }
+        if self.max_iter == 0 {
+            return Err(CoreError::invalid("--max-iter", 0, "must be at least 1"));
+        }
+        let c = &self.clarabel;
+        if !positive(c.eps_abs) || !positive(c.eps_rel) {
+            return Err(CoreError::invalid(
+                "--eps",
+                format!("abs {} rel {}", c.eps_abs, c.eps_rel),
+                "Clarabel's tolerances must be finite numbers > 0",
+            ));
+        }
+        if c.max_iter == 0 {
+            return Err(CoreError::invalid(
+                "--clarabel-max-iter",
+                0,
+                "must be at least 1",
+            ));
+        }
+        if !(self.zero_tol.is_finite() && self.zero_tol >= 0.0) {
+            return Err(CoreError::invalid(
+                "--zero-tol",
+                self.zero_tol,
+                "must be a finite number ≥ 0",
+            ));
+        }
+        Ok(Lasso { params: self })
+    }
+}
+
+/// The LASSO / elastic-net solver (see the [module documentation](self)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lasso {
+    params: LassoParams,
+}
+
+impl Lasso {
+    /// The validated hyperparameters.
+    pub fn params(&self) -> &LassoParams {
+        &self.params
+    }
+}
+
+impl Solver for Lasso {
+    fn name(&self) -> &'static str {
+        if self.params.l1_ratio < 1.0 {
+            "elastic_net"
+        } else {
+            "lasso"
+        }
+    }
+
+    fn config(&self) -> serde_json::Value {
+        serde_json::to_value(&self.params).unwrap_or(serde_json::Value::Null)
+    }
+
+    fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
+        let reduced = Reduced::new(problem, self.params.normalize)?;
+        let k = problem.n_targets();
+        let mut warm = vec![vec![0.0; reduced.n_free()]; k];
+        reduced.solve_all(problem, &self.params, &mut warm)
+    }
+}
+
+/// The reduced, scaled problem shared by every target, α and algorithm:
+/// minimise `½θᵀQθ − c_tᵀθ + Σ_j λ_j|θ_j| + ½Σ_j μ_j θ_j²` with `φ_P = s∘θ`.
+#[derive(Debug, Clone)]
+pub(crate) struct Reduced {
+    n_terms: usize,
+    /// d_j of the shared normalisation (1 without it): user-unit φ_j = d_j·(working φ_j).
+    user_units: Vec<f64>,
+    /// Original indices of the free (penalised, non-degenerate) columns.
+    free: Vec<usize>,
+    /// Original indices of the unpenalised columns.
+    unpen: Vec<usize>,
+    /// s_j: φ_j = s_j·θ_j (the inverse standard deviation of the centred column).
+    scale: Vec<f64>,
+    /// Q = S·(A_PP − A_PU A_UU⁻¹ A_UP)·S, unit diagonal.
+    q: Mat<f64>,
+    /// c = S·(b_P − A_PU A_UU⁻¹ b_U), one column per target.
+    c: Mat<f64>,
+    /// φ_U = base − H·θ: base = A_UU⁻¹ b_U (per target), H = A_UU⁻¹ A_UP S.
+    base: Mat<f64>,
+    h: Mat<f64>,
+    /// Standard deviation of each target after the intercept (the scale of θ and of the KKT
+    /// residuals).
+    y_scale: Vec<f64>,
+}
+
+/// Below this share of its raw second moment, a column's variance after eliminating the
+/// intercept is rounding noise: the column is (numerically) constant and gets coefficient 0.
+const DEGENERATE: f64 = 1e-12;
+
+impl Reduced {
+    /// Builds the reduced problem from the normal equations (A = ΨᵀΨ/m, b = ΨᵀY/m), in the
+    /// shared normalisation's working space when `normalize` is set.
+    pub(crate) fn new(problem: &LinearProblem<'_>, normalize: bool) -> Result<Self> {
+        let ne = problem.normal();
+        let working = ScaledProblem::new(problem, normalize);
+        let (gram, xty) = (working.gram(), working.xty());
+        let (n, k) = (ne.n_terms(), ne.n_targets());
+        let m = ne.n_rows() as f64;
+        let a = |i: usize, j: usize| gram[(i, j)] / m;
+        let b = |i: usize, t: usize| xty[(i, t)] / m;
+        let constant = problem.constant_terms();
+        let unpen: Vec<usize> = (0..n).filter(|&j| constant[j]).collect();
+        let cand: Vec<usize> = (0..n).filter(|&j| !constant[j]).collect();
+        let nu = unpen.len();
+        // A_UU⁻¹ [A_UP | b_U]: one small Cholesky solve.
+        let mut rhs = Mat::<f64>::zeros(nu, cand.len() + k);
+        for (r, &u) in unpen.iter().enumerate() {
+            for (col, &j) in cand.iter().enumerate() {
+                rhs[(r, col)] = a(u, j);
+            }
+            for t in 0..k {
+                rhs[(r, cand.len() + t)] = b(u, t);
+            }
+        }
+        let sol = if nu == 0 {
+            rhs
+        } else {
+            let auu = Mat::<f64>::from_fn(nu, nu, |r, c| a(unpen[r], unpen[c]));
+            let llt = auu.llt(Side::Lower).map_err(|_| {
+                CoreError::invalid(
+                    "library",
+                    format!("{nu} constant terms"),
+                    "LASSO needs at most one constant term (duplicates make its intercept \
+                     undetermined); remove the repeated constant from the library",
+                )
+            })?;
+            faer::linalg::solvers::Solve::solve(&llt, rhs.as_ref())
+        };
+        // Centred second moments decide which candidates are free.
+        let centred = |ci: usize, cj: usize| {
+            let mut v = a(cand[ci], cand[cj]);
+            for r in 0..nu {
+                v -= a(cand[ci], unpen[r]) * sol[(r, cj)];
+            }
+            v
+        };
+        let mut free_pos = Vec::new();
+        let mut scale = Vec::new();
+        for (ci, &j) in cand.iter().enumerate() {
+            let var = centred(ci, ci);
+            if var > DEGENERATE * a(j, j) && var > 0.0 {
+                free_pos.push(ci);
+                scale.push(1.0 / var.sqrt());
+            }
+        }
+        let p = free_pos.len();
+        let q = Mat::<f64>::from_fn(p, p, |i, j| {
+            if i == j {
+                1.0
+            } else {
+                centred(free_pos[i], free_pos[j]) * scale[i] * scale[j]
+            }
+        });
+        let c = Mat::<f64>::from_fn(p, k, |i, t| {
+            let j = cand[free_pos[i]];
+            let mut v = b(j, t);
+            for r in 0..nu {
+                v -= a(j, unpen[r]) * sol[(r, cand.len() + t)];
+            }
+            v * scale[i]
+        });
+        let base = Mat::<f64>::from_fn(nu, k, |r, t| sol[(r, cand.len() + t)]);
+        let h = Mat::<f64>::from_fn(nu, p, |r, i| sol[(r, free_pos[i])] * scale[i]);
+        let y_scale = (0..k)
+            .map(|t| {
+                let mut ss = ne.yty()[t] / m;
+                for r in 0..nu {
+                    ss -= b(unpen[r], t) * base[(r, t)];
+                }
+                let sd = ss.max(0.0).sqrt();
+                if sd > 0.0 { sd } else { 1.0 }
+            })
+            .collect();
+        Ok(Self {
+            n_terms: n,
+            user_units: (0..n).map(|j| working.scale(j)).collect(),
+            free: free_pos.iter().map(|&ci| cand[ci]).collect(),
+            unpen,
+            scale,
+            q,
+            c,
+            base,
+            h,
+            y_scale,
+        })
+    }
+
+    /// Number of free (penalised) coordinates: the length of a warm start.
+    pub(crate) fn n_free(&self) -> usize {
+        self.free.len()
+    }
+
+    /// The smallest α at which every penalised coefficient of `target` is zero:
+    /// `max_j |Ψ_jᵀ(y − ȳ)|/m / l1_ratio` (scikit-learn's `alpha_max`).
+    pub(crate) fn alpha_max(&self, target: usize, l1_ratio: f64) -> f64 {
+        let mut best = 0.0_f64;
+        for i in 0..self.n_free() {
+            best = best.max((self.c[(i, target)] / self.scale[i]).abs());
+        }
+        best / l1_ratio.max(f64::MIN_POSITIVE)
+    }
+
+    /// Solves every target at `params`, starting from and updating `warm` (one θ per target).
+    pub(crate) fn solve_all(
+        &self,
+        problem: &LinearProblem<'_>,
+        params: &LassoParams,
+        warm: &mut [Vec<f64>],
+    ) -> Result<Solution> {
+        let k = self.c.ncols();
+        let n = self.n_terms;
+        let mut solution = Solution {
+            coefficients: Array2::zeros((n, k)),
+            support: Array2::from_elem((n, k), false),
+            iterations: vec![0; k],
+            converged: vec![false; k],
+            diagnostics: Vec::new(),
+        };
+        for (t, theta) in warm.iter_mut().enumerate() {
+            let sub = self.target(t, params);
+            let outcome = match params.method {
+                LassoMethod::CoordinateDescent => sub.coordinate_descent(theta),
+                LassoMethod::Clarabel => sub.clarabel(theta, &params.clarabel, params.zero_tol),
+            };
+            solution.iterations[t] = outcome.iterations;
+            solution.converged[t] = outcome.converged;
+            if let Some(status) = outcome.status {
+                solution
+                    .diagnostics
+                    .push(Diagnostic::SolverStatus { target: t, status });
+            }
+            if !outcome.converged && params.method == LassoMethod::CoordinateDescent {
+                solution.diagnostics.push(Diagnostic::NotConverged {
+                    target: t,
+                    iterations: outcome.iterations,
+                });
+            }
+            self.write_target(t, theta, &mut solution);
+        }
+        if params.unbias {
+            unbias(problem, params.normalize, &mut solution)?;
+        }
+        Ok(solution)
+    }
+
+    /// The subproblem of one target at one α.
+    fn target(&self, t: usize, params: &LassoParams) -> Subproblem<'_> {
+        let l1 = params.alpha * params.l1_ratio;
+        let l2 = params.alpha * (1.0 - params.l1_ratio);
+        let y_scale = self.y_scale[t];
+        Subproblem {
+            q: &self.q,
+            c: self.c.col_as_slice(t),
+            lambda: self.scale.iter().map(|s| l1 * s).collect(),
+            mu: self.scale.iter().map(|s| l2 * s * s).collect(),
+            control: CdControl {
+                tol: params.tol * y_scale,
+                max_sweeps: params.max_iter,
+            },
+            y_scale,
+        }
+    }
+
+    /// Maps θ of target `t` back to φ in the user's units.
+    fn write_target(&self, t: usize, theta: &[f64], out: &mut Solution) {
+        for (i, &j) in self.free.iter().enumerate() {
+            out.coefficients[(j, t)] = self.user_units[j] * self.scale[i] * theta[i];
+            out.support[(j, t)] = theta[i] != 0.0;
+        }
+        for (r, &u) in self.unpen.iter().enumerate() {
+            let mut v = self.base[(r, t)];
+            for (i, th) in theta.iter().enumerate() {
+                v -= self.h[(r, i)] * th;
+            }
+            out.coefficients[(u, t)] = self.user_units[u] * v;
+            // The intercept is fitted, not selected: it is always part of the model.
+            out.support[(u, t)] = true;
+        }
+    }
+}
+
+/// Replaces each target's coefficients by the least-squares fit on its support (the shared
+/// kernel, in the same working space as the LASSO), keeping the support.
+fn unbias(problem: &LinearProblem<'_>, normalize: bool, solution: &mut Solution) -> Result<()> {
+    let working = ScaledProblem::new(problem, normalize);
+    let mut coef = Array2::<f64>::zeros(solution.coefficients.dim());
+    for t in 0..problem.n_targets() {
+        let support: Vec<usize> = (0..problem.n_terms())
+            .filter(|&j| solution.support[(j, t)])
+            .collect();
+        let fit = linalg::least_squares_on_support(&working, t, &support, 0.0)?;
+        for (&j, &c) in support.iter().zip(&fit.coef) {
+            coef[(j, t)] = c;
+        }
+        solution.diagnostics.extend(fit.diagnostic);
+    }
+    working.to_user_units(&mut coef);
+    solution.coefficients = coef;
+    Ok(())
+}
+
+/// One target's reduced problem at one α.
+pub(crate) struct Subproblem<'a> {
+    q: &'a Mat<f64>,
+    c: &'a [f64],
+    lambda: Vec<f64>,
+    mu: Vec<f64>,
+    control: CdControl,
+    y_scale: f64,
+}
+
+/// How an inner solve ended.
+pub(crate) struct Outcome {
+    iterations: usize,
+    converged: bool,
+    /// A status worth reporting (Clarabel's, or a fallback).
+    status: Option<String>,
+}

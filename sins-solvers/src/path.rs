@@ -1,0 +1,443 @@
+//! Regularisation paths: one solver family swept over a grid of its sparsity parameter.
+//!
+//! A path solves the training problem (one pass over the training rows for its normal
+//! equations) at every grid value — STLSQ's threshold λ or the LASSO's α — and scores each point
+//! on a time-ordered holdout: train on the first ⌊p·m⌋ rows, validate on the rest (p = 0.7 by
+//! default), never shuffled. The LASSO path warm-starts each point from the previous one, so a
+//! descending grid (the default) costs little more than one fit.
+//!
+//! Default grids, log-spaced and descending (sparse to dense):
+//! - LASSO: from `α_max = max_t max_j |Ψ_jᵀ(y_t − ȳ_t)|/m` (every penalised coefficient zero)
+//!   down to `1e-4 ×` the smallest per-target α_max, so every target sees scikit-learn's
+//!   `eps = 1e-3`…`1e-4` range even when the targets are in different units;
+//! - STLSQ: from the largest to the smallest nonzero |φ_OLS| of the training problem (in the
+//!   normalised space when the solver normalises), the range over which the first thresholding
+//!   step goes from eliminating every term to eliminating none.
+
+use std::ops::Range;
+
+use faer::{Accum, Mat, Par};
+use ndarray::ArrayView2;
+use serde::{Deserialize, Serialize};
+use sins_core::{
+    CoreError, Dataset, Features, Library, LinearProblem, Result, Solution, Solver, split,
+};
+
+use crate::lasso::{LassoMethod, LassoParams, Reduced};
+use crate::linalg;
+use crate::normalize::ScaledProblem;
+use crate::stlsq::StlsqParams;
+
+/// The solver family a path sweeps, with every setting but the swept parameter.
+#[derive(Debug, Clone)]
+pub enum PathFamily {
+    /// STLSQ over its threshold λ (the configured threshold is replaced at each point).
+    Stlsq(StlsqParams),
+    /// LASSO / elastic net over α (the configured α is replaced at each point).
+    Lasso(LassoParams),
+}
+
+impl PathFamily {
+    /// The name of the swept parameter in reports and JSON: `"lambda"` or `"alpha"`.
+    pub fn parameter(&self) -> &'static str {
+        match self {
+            Self::Stlsq(_) => "lambda",
+            Self::Lasso(_) => "alpha",
+        }
+    }
+
+    /// The solver at one grid value, validated.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] when `value` is not a valid threshold or α.
+    pub fn solver(&self, value: f64) -> Result<Box<dyn Solver>> {
+        Ok(match self {
+            Self::Stlsq(p) => Box::new(p.clone().threshold(value).check()?),
+            Self::Lasso(p) => Box::new(p.clone().alpha(value).check()?),
+        })
+    }
+}
+
+/// The grid of a path.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Grid {
+    /// These values, in this order.
+    Given(Vec<f64>),
+    /// `n_points` log-spaced values over the family's default range (see the module docs).
+    LogSpaced {
+        /// Number of points (≥ 1).
+        n_points: usize,
+    },
+}
+
+impl Grid {
+    /// The grid values for `family` on the training problem `problem`.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] for an empty grid, zero points, or a value the family
+    /// rejects (negative, NaN).
+    pub fn values(&self, problem: &LinearProblem<'_>, family: &PathFamily) -> Result<Vec<f64>> {
+        let values = match self {
+            Self::Given(v) => {
+                if v.is_empty() {
+                    return Err(CoreError::invalid(
+                        "--grid",
+                        "(empty)",
+                        "give at least one value, e.g. --grid 0.1,0.01,0.001",
+                    ));
+                }
+                v.clone()
+            }
+            Self::LogSpaced { n_points: 0 } => {
+                return Err(CoreError::invalid("--n-points", 0, "must be at least 1"));
+            }
+            Self::LogSpaced { n_points } => {
+                let (hi, lo) = default_range(problem, family)?;
+                log_spaced(hi, lo, *n_points)
+            }
+        };
+        for &v in &values {
+            family.solver(v)?;
+        }
+        Ok(values)
+    }
+}
+
+/// `n` values from `hi` down to `lo`, evenly spaced in log scale (`[hi]` for one point; all
+/// equal to `hi` when the range is empty).
+pub fn log_spaced(hi: f64, lo: f64, n: usize) -> Vec<f64> {
+    if n <= 1 || !(lo > 0.0 && hi > lo) {
+        return vec![hi; n.max(1)];
+    }
+    let ratio = (lo / hi).ln();
+    (0..n)
+        .map(|i| hi * (ratio * i as f64 / (n - 1) as f64).exp())
+        .collect()
+}
+
+/// The default (largest, smallest) grid value of `family` on `problem`.
+fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f64, f64)> {
+    match family {
+        PathFamily::Lasso(p) => {
+            let reduced = Reduced::new(problem, p.normalize)?;
+            let maxima: Vec<f64> = (0..problem.n_targets())
+                .map(|t| reduced.alpha_max(t, p.l1_ratio))
+                .filter(|&a| a > 0.0 && a.is_finite())
+                .collect();
+            let hi = maxima.iter().copied().fold(0.0, f64::max);
+            let lo = maxima.iter().copied().fold(f64::INFINITY, f64::min) * 1e-4;
+            Ok((hi, lo))
+        }
+        PathFamily::Stlsq(p) => {
+            let stlsq = p.clone().check()?;
+            let working = ScaledProblem::new(problem, stlsq.normalize());
+            let all: Vec<usize> = (0..problem.n_terms()).collect();
+            let (mut hi, mut lo) = (0.0_f64, f64::INFINITY);
+            for t in 0..problem.n_targets() {
+                let fit = linalg::least_squares_on_support(&working, t, &all, stlsq.ridge_alpha())?;
+                for c in fit.coef.iter().map(|c| c.abs()).filter(|&c| c > 0.0) {
+                    hi = hi.max(c);
+                    lo = lo.min(c);
+                }
+            }
+            Ok((hi, lo))
+        }
+    }
+}
+
+/// Solves `problem` at every value of `grid`, in order. The LASSO reuses one reduced problem
+/// and warm-starts coordinate descent from the previous point.
+///
+/// # Errors
+/// A grid value the family rejects; whatever the solver reports as an error.
+pub fn solve_grid(
+    problem: &LinearProblem<'_>,
+    family: &PathFamily,
+    grid: &[f64],
+) -> Result<Vec<Solution>> {
+    match family {
+        PathFamily::Lasso(p) => {
+            let reduced = Reduced::new(problem, p.normalize)?;
+            let mut warm = vec![vec![0.0; reduced.n_free()]; problem.n_targets()];
+            grid.iter()
+                .map(|&alpha| {
+                    let params = p.clone().alpha(alpha).check()?;
+                    reduced.solve_all(problem, params.params(), &mut warm)
+                })
+                .collect()
+        }
+        PathFamily::Stlsq(_) => grid
+            .iter()
+            .map(|&v| family.solver(v)?.solve(problem))
+            .collect(),
+    }
+}
+
+/// Mean absolute validation error of every solution, per target: `[point][target]`.
+///
+/// Ψ is evaluated on the validation rows once and reused for every point.
+///
+/// # Errors
+/// [`CoreError::Shape`] when `x` or `y` do not fit `features` or the solutions.
+pub fn validation_mae(
+    features: &Features,
+    x: ArrayView2<'_, f64>,
+    y: ArrayView2<'_, f64>,
+    solutions: &[Solution],
+) -> Result<Vec<Vec<f64>>> {
+    features.check_inputs(x)?;
+    let (m, n, k) = (x.nrows(), features.n_terms(), y.ncols());
+    if y.nrows() != m || m == 0 {
+        return Err(CoreError::Shape(format!(
+            "validation inputs have {m} rows and targets {}; both need the same, nonzero count",
+            y.nrows()
+        )));
+    }
+    if let Some(bad) = solutions.iter().find(|s| s.coefficients.dim() != (n, k)) {
+        return Err(CoreError::Shape(format!(
+            "coefficients are {:?}, expected {n} terms × {k} targets",
+            bad.coefficients.dim()
+        )));
+    }
+    let mut psi = Mat::<f64>::zeros(m, n);
+    for (j, term) in features.terms().iter().enumerate() {
+        term.eval_into(x, psi.col_as_slice_mut(j));
+    }
+    // One point at a time keeps the m_val × k prediction block in cache; stacking all points
+    // in one product wrote a 50·k-column matrix to memory and was slower.
+    let mut coef = Mat::<f64>::zeros(n, k);
+    let mut pred = Mat::<f64>::zeros(m, k);
+    let mut out = Vec::with_capacity(solutions.len());
+    for s in solutions {
+        for t in 0..k {
+            for j in 0..n {
+                coef[(j, t)] = s.coefficients[(j, t)];
+            }
+        }
+        faer::linalg::matmul::matmul(
+            pred.as_mut(),
+            Accum::Replace,
+            psi.as_ref(),
+            coef.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        out.push(
+            (0..k)
+                .map(|t| {
+                    let col = pred.col_as_slice(t);
+                    let sum: f64 = col
+                        .iter()
+                        .zip(y.column(t))
+                        .map(|(p, v)| (p - v).abs())
+                        .sum();
+                    sum / m as f64
+                })
+                .collect(),
+        );
+    }
+    Ok(out)
+}
+
+/// One point of a path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PathPoint {
+    /// The swept parameter (λ or α).
+    pub value: f64,
+    /// Active coefficients per target.
+    pub nonzeros: Vec<usize>,
+    /// Mean absolute error on the validation rows, per target.
+    pub validation_mae: Vec<f64>,
+    /// Whether each target's solve converged.
+    pub converged: Vec<bool>,
+}
+
+/// A path on a time-ordered holdout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PathReport {
+    /// `"lambda"` or `"alpha"`.
+    pub parameter: String,
+    /// The solver family (`"stlsq"` or `"lasso"`).
+    pub solver: String,
+    /// The target names.
+    pub targets: Vec<String>,
+    /// Training rows (the first ones).
+    pub train_rows: Range<usize>,
+    /// Validation rows (the rest).
+    pub validation_rows: Range<usize>,
+    /// One entry per grid value, in grid order.
+    pub points: Vec<PathPoint>,
+}
+
+impl PathReport {
+    /// The report as the CLI's JSON: `{"parameter", "solver", "targets", "n_train",
+    /// "n_validation", "points": [{"lambda"|"alpha", "nonzeros", "validation_mae",
+    /// "converged"}]}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let points: Vec<serde_json::Value> = self
+            .points
+            .iter()
+            .map(|p| {
+                let mut o = serde_json::Map::new();
+                o.insert(self.parameter.clone(), p.value.into());
+                o.insert("nonzeros".into(), p.nonzeros.clone().into());
+                o.insert("validation_mae".into(), p.validation_mae.clone().into());
+                o.insert("converged".into(), p.converged.clone().into());
+                serde_json::Value::Object(o)
+            })
+            .collect();
+        serde_json::json!({
+            "parameter": self.parameter,
+            "solver": self.solver,
+            "targets": self.targets,
+            "n_train": self.train_rows.len(),
+            "n_validation": self.validation_rows.len(),
+            "points": points,
+        })
+    }
+}
+
+/// The family's machine name.
+pub(crate) fn family_name(family: &PathFamily) -> &'static str {
+    match family {
+        PathFamily::Stlsq(_) => "stlsq",
+        PathFamily::Lasso(_) => "lasso",
+    }
+}
+
+/// Evaluates `family` over `grid` on `data`'s time-ordered split: trains on the first
+/// ⌊`train_fraction`·m⌋ rows, validates on the rest.
+///
+/// # Errors
+/// An invalid fraction (or one leaving no validation rows), fewer training rows than terms, an
+/// invalid grid, or whatever the library or solver reject — all before any output is made.
+pub fn holdout_path(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    grid: &Grid,
+    train_fraction: f64,
+) -> Result<PathReport> {
+    let (train, validation) = split::train_validation(train_fraction, data.n_rows())?;
+    let features = Features::from_library(library, data.n_inputs())?;
+    let (train_x, train_y) = rows(data, train.clone());
+    if train.len() < features.n_terms() {
+        return Err(CoreError::TooFewRows {
+            n_rows: train.len(),
+            n_terms: features.n_terms(),
+        });
+    }
+    let problem = LinearProblem::new(&features, train_x, train_y)?;
+    let values = grid.values(&problem, family)?;
+    let solutions = solve_grid(&problem, family, &values)?;
+    let (val_x, val_y) = rows(data, validation.clone());
+    let mae = validation_mae(&features, val_x, val_y, &solutions)?;
+    Ok(PathReport {
+        parameter: family.parameter().into(),
+        solver: family_name(family).into(),
+        targets: data.target_names().to_vec(),
+        train_rows: train,
+        validation_rows: validation,
+        points: values
+            .iter()
+            .zip(&solutions)
+            .zip(mae)
+            .map(|((&value, s), validation_mae)| PathPoint {
+                value,
+                nonzeros: s.nonzeros(),
+                validation_mae,
+                converged: s.converged.clone(),
+            })
+            .collect(),
+    })
+}
+
+/// Views of the inputs and targets of `range` (no copy).
+pub(crate) fn rows(
+    data: &Dataset,
+    range: Range<usize>,
+) -> (ArrayView2<'_, f64>, ArrayView2<'_, f64>) {
+    use ndarray::s;
+    (
+        data.inputs().slice_move(s![range.clone(), ..]),
+        data.targets().slice_move(s![range, ..]),
+    )
+}
+
+/// The LASSO family as the paths use it by default: coordinate descent, whose warm starts make a
+/// path nearly as cheap as one fit (Clarabel gives the same points, one interior-point solve
+/// each).
+pub fn lasso_family(params: LassoParams) -> PathFamily {
+    PathFamily::Lasso(params.method(LassoMethod::CoordinateDescent))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+    use sins_library::Polynomial;
+
+    fn data() -> Dataset {
+        // y0 = 1 + 2·x0 − x2 (+ a deterministic wiggle), y1 = 3·x1.
+        let m = 200;
+        let x = Array2::from_shape_fn((m, 3), |(i, j)| {
+            ((i * (j + 3) * 7919) % 101) as f64 / 50.0 - 1.0
+        });
+        let y = Array2::from_shape_fn((m, 2), |(i, t)| {
+            let r = x.row(i);
+            let wiggle = 0.01 * ((i * 31) % 7) as f64;
+            if t == 0 {
+                1.0 + 2.0 * r[0] - r[2] + wiggle
+            } else {
+                3.0 * r[1] + wiggle
+            }
+        });
+        let names = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect();
+        Dataset::new(x, y, names("x", 3), names("y", 2)).unwrap()
+    }
+
+    #[test]
+    fn lasso_path_runs_from_empty_to_full() {
+        let d = data();
+        let lib = Polynomial::new(1).unwrap();
+        let family = lasso_family(LassoParams::default());
+        let r = holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 20 }, 0.7).unwrap();
+        assert_eq!(r.points.len(), 20);
+        assert_eq!(
+            (r.train_rows.clone(), r.validation_rows.clone()),
+            (0..140, 140..200)
+        );
+        // α_max: only the intercepts survive; at α_max·1e-4 the true terms are all in.
+        assert_eq!(r.points[0].nonzeros, vec![1, 1]);
+        let last = r.points.last().unwrap();
+        assert!(last.nonzeros[0] >= 3 && last.nonzeros[1] >= 2);
+        assert!(last.validation_mae[0] < 0.05 && last.validation_mae[1] < 0.05);
+        assert!(r.points.windows(2).all(|w| w[0].value > w[1].value));
+        let json = r.to_json();
+        assert!(json["points"][0]["alpha"].is_f64() && json["points"][0]["nonzeros"].is_array());
+    }
+
+    #[test]
+    fn stlsq_path_and_bad_grids() {
+        let d = data();
+        let lib = Polynomial::new(1).unwrap();
+        let family = PathFamily::Stlsq(StlsqParams::default());
+        let r = holdout_path(&d, &lib, &family, &Grid::Given(vec![0.0, 0.5, 10.0]), 0.7).unwrap();
+        assert_eq!(r.points[0].nonzeros, vec![4, 4]);
+        assert_eq!(r.points[1].nonzeros, vec![3, 1]);
+        assert!(r.to_json()["points"][2]["lambda"].is_f64());
+        let bad = holdout_path(&d, &lib, &family, &Grid::Given(vec![0.1, -1.0]), 0.7).unwrap_err();
+        assert!(bad.to_string().contains("--threshold"), "{bad}");
+        assert!(holdout_path(&d, &lib, &family, &Grid::Given(vec![]), 0.7).is_err());
+        assert!(holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 0 }, 0.7).is_err());
+        assert!(holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 5 }, 1.0).is_err());
+    }
+
+    #[test]
+    fn log_spacing() {
+        let g = log_spaced(100.0, 0.01, 5);
+        let want = [100.0, 10.0, 1.0, 0.1, 0.01];
+        assert!(g.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12 * b));
+        assert_eq!(log_spaced(3.0, 0.0, 2), vec![3.0, 3.0]);
+    }
+}

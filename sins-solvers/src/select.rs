@@ -1,0 +1,347 @@
+//! Model selection by time-ordered cross-validation.
+//!
+//! The data are a time series, so folds are rolling-origin (expanding-window) splits
+//! ([`sins_core::split::rolling_origin`]): each fold trains on the rows before its validation
+//! block (minus an optional gap) — never shuffled. Every fold runs the same path (the grid is
+//! fixed once, from all rows, so the folds' errors are comparable point by point); each target
+//! then chooses its own level, since targets in different units (mm, degrees) need not share one:
+//! - [`Rule::Min`]: the grid point of least mean validation MAE over the folds;
+//! - [`Rule::OneStandardError`]: the sparsest point (fewest mean nonzeros, ties to the lower
+//!   error) whose mean MAE is within one standard error (the sample standard deviation over the
+//!   folds / √folds) of the minimum — Breiman's and glmnet's rule.
+//!
+//! [`pareto_front`] lists the points no other point beats in both sparsity and error.
+//! [`refit`] fits the chosen levels on all rows and returns the model.
+
+use std::ops::Range;
+
+use serde::{Deserialize, Serialize};
+use sins_core::{
+    Dataset, Features, Library, LinearProblem, Result, Solution, Solver, SparseModel, split,
+};
+
+use crate::path::{Grid, PathFamily, family_name, rows, solve_grid, validation_mae};
+
+/// How a level is chosen from the cross-validated path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rule {
+    /// Least mean validation error.
+    Min,
+    /// Sparsest point within one standard error of the least mean error.
+    OneStandardError,
+}
+
+/// A path evaluated on every rolling-origin fold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CvPath {
+    /// `"lambda"` or `"alpha"`.
+    pub parameter: String,
+    /// `"stlsq"` or `"lasso"`.
+    pub solver: String,
+    /// Target names.
+    pub targets: Vec<String>,
+    /// The grid, in order.
+    pub grid: Vec<f64>,
+    /// (training rows, validation rows) of each fold.
+    pub folds: Vec<(Range<usize>, Range<usize>)>,
+    /// Validation MAE, `[fold][point][target]`.
+    pub mae: Vec<Vec<Vec<f64>>>,
+    /// Active coefficients, `[fold][point][target]`.
+    pub nonzeros: Vec<Vec<Vec<usize>>>,
+}
+
+impl CvPath {
+    /// Mean validation MAE over the folds.
+    pub fn mean_mae(&self, point: usize, target: usize) -> f64 {
+        mean(self.mae.iter().map(|f| f[point][target]))
+    }
+
+    /// Standard error of the mean MAE: sample standard deviation over the folds / √folds.
+    pub fn standard_error(&self, point: usize, target: usize) -> f64 {
+        let f = self.mae.len() as f64;
+        let mu = self.mean_mae(point, target);
+        let ss: f64 = self
+            .mae
+            .iter()
+            .map(|fold| (fold[point][target] - mu).powi(2))
+            .sum();
+        (ss / (f - 1.0).max(1.0)).sqrt() / f.sqrt()
+    }
+
+    /// Mean number of active coefficients over the folds.
+    pub fn mean_nonzeros(&self, point: usize, target: usize) -> f64 {
+        mean(self.nonzeros.iter().map(|f| f[point][target] as f64))
+    }
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values {
+        sum += v;
+        n += 1;
+    }
+    sum / n.max(1) as f64
+}
+
+/// Runs `family` over `grid` on `n_folds` rolling-origin folds of `data` with `gap` rows between
+/// each fold's training and validation rows.
+///
+/// # Errors
+/// Invalid fold count or gap, a fold with fewer training rows than library terms, an invalid
+/// grid, or whatever the library or solver reject.
+pub fn cross_validate(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    grid: &Grid,
+    n_folds: usize,
+    gap: usize,
+) -> Result<CvPath> {
+    let folds = split::rolling_origin(data.n_rows(), n_folds, gap)?;
+    let features = Features::from_library(library, data.n_inputs())?;
+    let n_terms = features.n_terms();
+    if let Some((train, _)) = folds.iter().find(|(train, _)| train.len() < n_terms) {
+        return Err(sins_core::CoreError::TooFewRows {
+            n_rows: train.len(),
+            n_terms,
+        });
+    }
+    let values = {
+        let all = LinearProblem::new(&features, data.inputs(), data.targets())?;
+        grid.values(&all, family)?
+    };
+    let mut mae = Vec::with_capacity(folds.len());
+    let mut nonzeros = Vec::with_capacity(folds.len());
+    for (train, validation) in &folds {
+        let (x, y) = rows(data, train.clone());
+        let problem = LinearProblem::new(&features, x, y)?;
+        let solutions = solve_grid(&problem, family, &values)?;
+        let (vx, vy) = rows(data, validation.clone());
+        mae.push(validation_mae(&features, vx, vy, &solutions)?);
+        nonzeros.push(solutions.iter().map(Solution::nonzeros).collect());
+    }
+    Ok(CvPath {
+        parameter: family.parameter().into(),
+        solver: family_name(family).into(),
+        targets: data.target_names().to_vec(),
+        grid: values,
+        folds,
+        mae,
+        nonzeros,
+    })
+}
+
+/// The level chosen for one target.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Choice {
+    /// Target name.
+    pub target: String,
+    /// Index into the grid.
+    pub index: usize,
+    /// The chosen λ or α.
+    pub value: f64,
+    /// Its mean validation MAE over the folds.
+    pub mean_mae: f64,
+    /// The standard error of that mean.
+    pub standard_error: f64,
+    /// Its mean number of active coefficients over the folds.
+    pub mean_nonzeros: f64,
+    /// Grid indices on the Pareto front of (mean nonzeros, mean MAE), sparsest first.
+    pub pareto: Vec<usize>,
+}
+
+/// Chooses one grid point per target by `rule` (see the [module documentation](self)).
+///
+/// # Panics
+/// Never for a [`CvPath`] made by [`cross_validate`]; an empty grid or fold list built by hand
+/// is a programming error.
+pub fn select(cv: &CvPath, rule: Rule) -> Vec<Choice> {
+    let points = cv.grid.len();
+    (0..cv.targets.len())
+        .map(|t| {
+            let err: Vec<f64> = (0..points).map(|i| cv.mean_mae(i, t)).collect();
+            let nnz: Vec<f64> = (0..points).map(|i| cv.mean_nonzeros(i, t)).collect();
+            // Lexicographic (error, nonzeros): among equal errors the sparser point wins.
+            let by_error = |a: &usize, b: &usize| {
+                err[*a]
+                    .total_cmp(&err[*b])
+                    .then(nnz[*a].total_cmp(&nnz[*b]))
+            };
+            let best = (0..points).min_by(by_error).unwrap_or(0);
+            let index = match rule {
+                Rule::Min => best,
+                Rule::OneStandardError => {
+                    let limit = err[best] + cv.standard_error(best, t);
+                    (0..points)
+                        .filter(|&i| err[i] <= limit)
+                        .min_by(|a, b| {
+                            nnz[*a]
+                                .total_cmp(&nnz[*b])
+                                .then(err[*a].total_cmp(&err[*b]))
+                        })
+                        .unwrap_or(best)
+                }
+            };
+            Choice {
+                target: cv.targets[t].clone(),
+                index,
+                value: cv.grid[index],
+                mean_mae: err[index],
+                standard_error: cv.standard_error(index, t),
+                mean_nonzeros: nnz[index],
+                pareto: pareto_front(&nnz, &err),
+            }
+        })
+        .collect()
+}
+
+/// Indices of the points not dominated in (nonzeros, error): no other point has at most as many
+/// nonzeros and a strictly lower error, or fewer nonzeros and an error at most as low. Sorted by
+/// nonzeros, sparsest first; of exact duplicates the first is kept.
+pub fn pareto_front(nonzeros: &[f64], errors: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..nonzeros.len().min(errors.len())).collect();
+    order.sort_by(|&a, &b| {
+        nonzeros[a]
+            .total_cmp(&nonzeros[b])
+            .then(errors[a].total_cmp(&errors[b]))
+            .then(a.cmp(&b))
+    });
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for i in order {
+        if errors[i] < best {
+            best = errors[i];
+            front.push(i);
+        }
+    }
+    front
+}
+
+/// A solver that solves each target with its own configuration (the per-target levels a
+/// selection chose), so the refitted model is one [`SparseModel`] with one fit report.
+#[derive(Debug)]
+pub struct PerTarget {
+    name: &'static str,
+    solvers: Vec<Box<dyn Solver>>,
+}
+
+impl PerTarget {
+    /// One solver per target, in the targets' order; `name` is the family's (`"lasso"`).
+    pub fn new(name: &'static str, solvers: Vec<Box<dyn Solver>>) -> Self {
+        Self { name, solvers }
+    }
+}
+
+impl Solver for PerTarget {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+
+    fn config(&self) -> serde_json::Value {
+        serde_json::json!({
+            "per_target": self.solvers.iter().map(|s| s.config()).collect::<Vec<_>>()
+        })
+    }
+
+    fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
+        let k = problem.n_targets();
+        if self.solvers.len() != k {
+            return Err(sins_core::CoreError::Shape(format!(
+                "{} per-target solvers for {k} targets",
+                self.solvers.len()
+            )));
+        }
+        let (n, k) = (problem.n_terms(), k);
+        let mut out = Solution {
+            coefficients: ndarray::Array2::zeros((n, k)),
+            support: ndarray::Array2::from_elem((n, k), false),
+            iterations: vec![0; k],
+            converged: vec![false; k],
+            diagnostics: Vec::new(),
+        };
+        // Targets that share a configuration share one solve.
+        let configs: Vec<serde_json::Value> = self.solvers.iter().map(|s| s.config()).collect();
+        for t in 0..k {
+            if configs[..t].contains(&configs[t]) {
+                continue;
+            }
+            let s = self.solvers[t].solve(problem)?;
+            let group = |u: usize| configs[u] == configs[t];
+            for u in (t..k).filter(|&u| group(u)) {
+                out.coefficients
+                    .column_mut(u)
+                    .assign(&s.coefficients.column(u));
+                out.support.column_mut(u).assign(&s.support.column(u));
+                out.iterations[u] = s.iterations[u];
+                out.converged[u] = s.converged[u];
+            }
+            out.diagnostics.extend(
+                s.diagnostics
+                    .into_iter()
+                    .filter(|d| d.target() < k && group(d.target())),
+            );
+        }
+        Ok(out)
+    }
+}
+
+/// Fits each target at its chosen level on **all** rows of `data` (cross-validation chose the
+/// level; the final model uses every observation, as `LassoCV` does).
+///
+/// # Errors
+/// As [`SparseModel::fit`], or a chosen value the family rejects.
+pub fn refit(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    choices: &[Choice],
+) -> Result<SparseModel> {
+    let solvers = choices
+        .iter()
+        .map(|c| family.solver(c.value))
+        .collect::<Result<Vec<_>>>()?;
+    SparseModel::fit(data, library, &PerTarget::new(family_name(family), solvers))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cv(mae: Vec<Vec<Vec<f64>>>, nonzeros: Vec<Vec<Vec<usize>>>) -> CvPath {
+        CvPath {
+            parameter: "alpha".into(),
+            solver: "lasso".into(),
+            targets: vec!["y".into()],
+            grid: vec![1.0, 0.1, 0.01],
+            folds: vec![(0..1, 1..2), (0..2, 2..3)],
+            mae,
+            nonzeros,
+        }
+    }
+
+    #[test]
+    fn min_and_one_standard_error_rules() {
+        // Mean MAE 2.0, 1.05, 1.0 with SEs 0, 0.05, 0.1; nonzeros 1, 3, 6.
+        let c = cv(
+            vec![
+                vec![vec![2.0], vec![1.0], vec![0.9]],
+                vec![vec![2.0], vec![1.1], vec![1.1]],
+            ],
+            vec![vec![vec![1], vec![3], vec![6]]; 2],
+        );
+        assert!((c.standard_error(2, 0) - 0.1).abs() < 1e-12);
+        assert_eq!(select(&c, Rule::Min)[0].index, 2);
+        // Within 1.0 + 0.1: points 1 and 2; the sparser is point 1.
+        let one_se = &select(&c, Rule::OneStandardError)[0];
+        assert_eq!((one_se.index, one_se.value), (1, 0.1));
+        assert_eq!(one_se.pareto, vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn pareto_front_drops_dominated_points() {
+        let nnz = [1.0, 2.0, 2.0, 3.0, 4.0];
+        let err = [5.0, 3.0, 4.0, 3.0, 1.0];
+        assert_eq!(pareto_front(&nnz, &err), vec![0, 1, 4]);
+    }
+}
