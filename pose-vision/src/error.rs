@@ -1,0 +1,88 @@
+//! The one error type of `pose-vision`.
+//!
+//! Every message says what is wrong and how to fix it, so the CLI can print it as is.
+
+use std::path::PathBuf;
+
+/// Everything `pose-vision` can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum VisionError {
+    /// Camera intrinsics that cannot describe a real camera.
+    #[error(
+        "invalid camera: {0} (fx, fy must be finite and > 0, cx, cy and the 5 distortion \
+         coefficients finite, width and height > 0)"
+    )]
+    InvalidCamera(String),
+
+    /// A camera-target design that cannot be built.
+    #[error("invalid target design: {0}")]
+    InvalidTarget(String),
+
+    /// Roll and yaw are not separable because pitch is (almost) ±90°.
+    #[error(
+        "gimbal lock: pitch {pitch_deg:.6}° is within {tolerance_deg}° of ±90°, so roll and yaw \
+         are not separable; use the rotation matrix, quaternion or Rodrigues vector instead"
+    )]
+    GimbalLock {
+        /// The pitch angle found, in degrees.
+        pitch_deg: f64,
+        /// The tolerance used, in degrees.
+        tolerance_deg: f64,
+    },
+
+    /// A point at or behind the camera's image plane cannot be projected.
+    #[error(
+        "point is not in front of the camera (depth z = {z} in the camera frame); only points \
+         with z > 0 can be projected — check the pose convention p_cam = R·p_obj + t"
+    )]
+    BehindCamera {
+        /// Depth of the point in the camera frame (units of the object points).
+        z: f64,
+    },
+
+    /// Iterative undistortion did not reach its tolerance.
+    #[error(
+        "undistortion did not converge for normalised point ({x}, {y}): residual {residual:e} \
+         after {iterations} iterations; the point is probably outside the region where the \
+         distortion model is invertible (check the distortion coefficients)"
+    )]
+    UndistortNotConverged {
+        /// Distorted normalised x coordinate.
+        x: f64,
+        /// Distorted normalised y coordinate.
+        y: f64,
+        /// Remaining residual ‖distort(x̂) − x_d‖.
+        residual: f64,
+        /// Iterations performed.
+        iterations: usize,
+    },
+
+    /// A parameter or argument outside its valid range.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+
+    /// Input whose geometry does not determine the answer (e.g. collinear points).
+    #[error("degenerate configuration: {0}")]
+    Degenerate(String),
+
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        source: std::io::Error,
+    },
+
+    /// JSON that does not have the expected shape or values.
+    #[error("{context} is not valid: {source}")]
+    Json {
+        /// What was being parsed (a path or a description).
+        context: String,
+        /// The parser's error, which names the line and column.
+        source: serde_json::Error,
+    },
+}
+
+/// `Result` with [`VisionError`].
+pub type Result<T, E = VisionError> = std::result::Result<T, E>;

@@ -1,0 +1,29 @@
+//! The vision side of SINS: the camera that produces the pose estimates X that the sparse model
+//! corrects.
+//!
+//! - [`pose`]: [`Pose`] with the one convention of the workspace, `p_cam = R·p_obj + t`, and
+//!   conversions between rotation matrix, Rodrigues vector, unit quaternion and roll/pitch/yaw
+//!   in degrees (Z-Y-X, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`), with gimbal lock reported.
+//! - [`camera`]: [`Camera`], a pinhole with OpenCV's Brown–Conrady distortion, pixel-centre
+//!   coordinates, projection with analytic Jacobians, undistortion, JSON.
+//! - [`target`]: the paper's camera target (5 faces × 8 DICT_4X4_100 markers, 4 of them on 60°
+//!   facets) built by code, and [`TargetBuilder`] for other designs.
+//! - [`visibility`]: the sweep that checks the paper's claim that every direction within 90° of
+//!   the target's axis, at 1–3 m, shows markers on two non-parallel planes.
+//!
+//! Units: mm and degrees at file and CLI boundaries, radians inside the geometry.
+#![warn(missing_docs)]
+
+pub mod camera;
+pub mod error;
+pub mod pnp;
+pub mod pose;
+pub mod target;
+pub mod visibility;
+
+pub use camera::{Camera, ParamProjector, Projection};
+pub use error::{Result, VisionError};
+pub use pnp::{PnpError, PnpParams, PnpResult, PnpSolver, solve_pnp};
+pub use pose::Pose;
+pub use target::{Face, Marker, Target, TargetBuilder};
+pub use visibility::{VisibilityParams, VisibilityReport, analyse as analyse_visibility};
