@@ -1,0 +1,102 @@
+//! PnP with 40 points at 1–3 m and 0.5 px corner noise: closed-form initialisation plus
+//! Levenberg–Marquardt refinement, per solve (issue 4 target: < 15 µs on one core).
+//!
+//! The points are the corners of the 10 markers of the paper's target that face a camera looking
+//! at it obliquely (the +z face's 8 markers, on two planes, and 2 of a side face). Cases are
+//! seeded, so every run solves the same 64 problems in turn.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use pose_vision::pnp::{ReprojectionProblem, initial_pose};
+use pose_vision::{Camera, PnpParams, Pose, Target};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use sins_solvers::lm::LeastSquaresProblem;
+
+/// The object points and `count` seeded noisy images of them. (A closure, not a function, so
+/// that nalgebra's point types need not be named: the root package does not depend on nalgebra.)
+fn bench(c: &mut Criterion) {
+    let make_cases = |camera: &Camera, count: usize| {
+        let target = Target::paper();
+        // View direction in the target frame: mostly along +z, tilted towards +x and +y.
+        let view = [0.45, 0.2, 1.0];
+        let mut markers: Vec<_> = target.markers().iter().collect();
+        let facing = |n: &[f64]| -(n[0] * view[0] + n[1] * view[1] + n[2] * view[2]);
+        markers.sort_by(|a, b| facing(a.normal.as_slice()).total_cmp(&facing(b.normal.as_slice())));
+        let object: Vec<_> = markers.iter().take(10).flat_map(|m| m.corners).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(2024);
+        let noise = Normal::new(0.0, 0.5).unwrap();
+        let images: Vec<Vec<_>> = (0..count)
+            .map(|_| {
+                let z = rng.random_range(1000.0..3000.0);
+                // Roll 180° turns the target's +z towards the camera; small extra rotations.
+                let pose = Pose::from_rpy_deg(
+                    180.0 + 20.0 + rng.random_range(-10.0..10.0),
+                    -25.0 + rng.random_range(-10.0..10.0),
+                    rng.random_range(-30.0..30.0),
+                    &[
+                        rng.random_range(-0.03..0.03) * z,
+                        rng.random_range(-0.02..0.02) * z,
+                        z,
+                    ]
+                    .into(),
+                );
+                object
+                    .iter()
+                    .map(|p| {
+                        let mut uv = camera.project(&pose, p).unwrap();
+                        uv.x += noise.sample(&mut rng);
+                        uv.y += noise.sample(&mut rng);
+                        uv
+                    })
+                    .collect()
+            })
+            .collect();
+        (object, images)
+    };
+    let distorted = Camera::new(
+        1500.0,
+        1500.0,
+        319.5,
+        239.5,
+        640,
+        480,
+        [-0.1, 0.05, 0.0005, -0.0005, 0.0],
+    )
+    .unwrap();
+    let solver = PnpParams::default().check().unwrap();
+    for (name, camera) in [
+        ("paper_camera", Camera::paper_default()),
+        ("distorted", distorted),
+    ] {
+        let (object, images) = make_cases(&camera, 64);
+        let mut i = 0;
+        c.bench_function(&format!("pnp_40pts_{name}"), |b| {
+            b.iter(|| {
+                let image = &images[i % images.len()];
+                i += 1;
+                black_box(solver.solve(&camera, black_box(&object), black_box(image)))
+            })
+        });
+        let mut i = 0;
+        c.bench_function(&format!("pnp_40pts_{name}_init_only"), |b| {
+            b.iter(|| {
+                let image = &images[i % images.len()];
+                i += 1;
+                black_box(initial_pose(&camera, black_box(&object), black_box(image)))
+            })
+        });
+        // One evaluation of the reprojection normal equations (JᵀJ, Jᵀr over 40 points): the
+        // unit of work of each Levenberg–Marquardt iteration.
+        let start = initial_pose(&camera, &object, &images[0]).unwrap().params();
+        let problem = ReprojectionProblem::new(&camera, &object, &images[0]).unwrap();
+        c.bench_function(&format!("pnp_40pts_{name}_one_evaluation"), |b| {
+            b.iter(|| black_box(problem.normal_equations(black_box(&start))))
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
