@@ -168,8 +168,22 @@ mod tests {
     fn the_papers_28_terms_in_order() {
         let s = shown(Polynomial::default(), 6);
         assert_eq!(s.len(), 28);
-        assert_eq!(&s[..8], ["1", "x_tx", "x_ty", "x_tz", "x_roll", "x_pitch", "x_yaw", "x_tx^2"]);
-        assert_eq!(&s[8..13], ["x_tx*x_ty", "x_tx*x_tz", "x_tx*x_roll", "x_tx*x_pitch", "x_tx*x_yaw"]);
+        assert_eq!(
+            &s[..8],
+            [
+                "1", "x_tx", "x_ty", "x_tz", "x_roll", "x_pitch", "x_yaw", "x_tx^2"
+            ]
+        );
+        assert_eq!(
+            &s[8..13],
+            [
+                "x_tx*x_ty",
+                "x_tx*x_tz",
+                "x_tx*x_roll",
+                "x_tx*x_pitch",
+                "x_tx*x_yaw"
+            ]
+        );
         assert_eq!(s[13], "x_ty^2");
         assert_eq!(&s[25..], ["x_pitch^2", "x_pitch*x_yaw", "x_yaw^2"]);
     }
@@ -182,10 +196,20 @@ mod tests {
         }
         for n in 1..=6 {
             for d in 1..=4u32 {
-                let p = Polynomial { degree: d, include_bias: true, interaction_only: false };
+                let p = Polynomial {
+                    degree: d,
+                    include_bias: true,
+                    interaction_only: false,
+                };
                 assert_eq!(p.terms(n).unwrap().len(), binom(n + d as usize, d as usize));
-                let q = Polynomial { degree: d, include_bias: false, interaction_only: true };
-                let expect: usize = (1..=d as usize).map(|k| if k <= n { binom(n, k) } else { 0 }).sum();
+                let q = Polynomial {
+                    degree: d,
+                    include_bias: false,
+                    interaction_only: true,
+                };
+                let expect: usize = (1..=d as usize)
+                    .map(|k| if k <= n { binom(n, k) } else { 0 })
+                    .sum();
                 assert_eq!(q.terms(n).unwrap().len(), expect);
             }
         }
@@ -193,17 +217,55 @@ mod tests {
 
     #[test]
     fn higher_powers_and_interaction_only() {
-        let p = Polynomial { degree: 3, include_bias: false, interaction_only: false };
+        let p = Polynomial {
+            degree: 3,
+            include_bias: false,
+            interaction_only: false,
+        };
         let s = shown(p, 2);
-        assert_eq!(s, ["x_tx", "x_ty", "x_tx^2", "x_tx*x_ty", "x_ty^2", "x_tx^3", "x_tx^2*x_ty", "x_tx*x_ty^2", "x_ty^3"]);
-        let q = Polynomial { degree: 3, include_bias: true, interaction_only: true };
-        assert_eq!(shown(q, 3), ["1", "x_tx", "x_ty", "x_tz", "x_tx*x_ty", "x_tx*x_tz", "x_ty*x_tz", "x_tx*x_ty*x_tz"]);
+        assert_eq!(
+            s,
+            [
+                "x_tx",
+                "x_ty",
+                "x_tx^2",
+                "x_tx*x_ty",
+                "x_ty^2",
+                "x_tx^3",
+                "x_tx^2*x_ty",
+                "x_tx*x_ty^2",
+                "x_ty^3"
+            ]
+        );
+        let q = Polynomial {
+            degree: 3,
+            include_bias: true,
+            interaction_only: true,
+        };
+        assert_eq!(
+            shown(q, 3),
+            [
+                "1",
+                "x_tx",
+                "x_ty",
+                "x_tz",
+                "x_tx*x_ty",
+                "x_tx*x_tz",
+                "x_ty*x_tz",
+                "x_tx*x_ty*x_tz"
+            ]
+        );
     }
 
     #[test]
     fn rejects_bad_degrees() {
         for d in [0, 7, 100] {
-            let e = Polynomial { degree: d, ..Polynomial::default() }.terms(6).unwrap_err();
+            let e = Polynomial {
+                degree: d,
+                ..Polynomial::default()
+            }
+            .terms(6)
+            .unwrap_err();
             assert!(e.to_string().contains("--degree"), "{e}");
             assert!(Polynomial::new(d).is_err());
         }

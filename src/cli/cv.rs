@@ -1,0 +1,76 @@
+//! `sins cv`: the paper's time-series evaluation, printed as its Tables 1–3.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use sins_core::{CvReport, Dataset, evaluate_splits, render_tables};
+
+use super::CliError;
+use super::common::{DataArgs, ModelArgs, say, to_json, write_text};
+
+/// Train on the first part of the rows, validate on the rest, for several fractions.
+#[derive(Args, Debug)]
+#[command(
+    after_help = "The baseline takes the inputs as the estimate of the targets (same count, same order):
+the camera's pose against the tracker's. Example (the paper's Tables 1-3):
+  sins cv --data poses.csv \\
+      --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\
+      --targets y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw \\
+      --train-fractions 0.3,0.5,0.7 --json cv.json"
+)]
+pub struct CvArgs {
+    #[command(flatten)]
+    data: DataArgs,
+    #[command(flatten)]
+    evaluation: EvaluationArgs,
+}
+
+/// The evaluation's options, shared by `sins cv` and `sins reproduce`.
+#[derive(Args, Debug)]
+pub struct EvaluationArgs {
+    /// Training fractions, each in (0, 1).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.3,0.5,0.7",
+        allow_negative_numbers = true,
+        value_name = "P,…"
+    )]
+    train_fractions: Vec<f64>,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Also write the results as JSON.
+    #[arg(long, value_name = "out.json")]
+    json: Option<PathBuf>,
+}
+
+impl EvaluationArgs {
+    /// Checks every parameter, then gets the data from `load`, evaluates every split, prints
+    /// the tables and writes the JSON if asked.
+    pub fn run(
+        &self,
+        load: impl FnOnce() -> Result<Dataset, CliError>,
+    ) -> Result<CvReport, CliError> {
+        let library = self.model.library()?;
+        let solver = self.model.solver()?;
+        for &p in &self.train_fractions {
+            sins_core::split::check_train_fraction(p)?;
+        }
+        let data = load()?;
+        let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())?;
+        if let Some(path) = &self.json {
+            write_text(path, &to_json(&report)?)?;
+        }
+        say(&render_tables(&report))?;
+        if let Some(path) = &self.json {
+            say(&format!("results written to {}\n", path.display()))?;
+        }
+        Ok(report)
+    }
+}
+
+/// Runs `sins cv`.
+pub fn run(args: &CvArgs) -> Result<(), CliError> {
+    args.evaluation.run(|| args.data.load())?;
+    Ok(())
+}

@@ -1,0 +1,75 @@
+//! `sins fit`: fit a sparse model on the first part of a CSV file and save it.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use sins_core::{CoreError, SparseModel, split};
+
+use super::CliError;
+use super::common::{DataArgs, ModelArgs, print_diagnostics, say};
+
+/// Fit the sparse static model Y = Ψ(X)·Φ and save it as JSON.
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Example (the paper's configuration, trained on the first 70 % of the rows):
+  sins fit --data poses.csv \\
+      --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\
+      --targets y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw \\
+      --train-fraction 0.7 --degree 2 --threshold 0.001 --max-iter 10 --out model.json"
+)]
+pub struct FitArgs {
+    #[command(flatten)]
+    data: DataArgs,
+    /// Fit on the first ⌊P·m⌋ rows (time order); P in (0, 1].
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        allow_negative_numbers = true,
+        value_name = "P"
+    )]
+    train_fraction: f64,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Where to write the model (JSON).
+    #[arg(long, value_name = "model.json")]
+    out: PathBuf,
+}
+
+/// Runs `sins fit`.
+pub fn run(args: &FitArgs) -> Result<(), CliError> {
+    // Every parameter is checked before the data are read.
+    split::check_train_fraction(args.train_fraction)?;
+    let library = args.model.library()?;
+    let solver = args.model.solver()?;
+    let data = args.data.load()?;
+    let n = split::n_train(args.train_fraction, data.n_rows())?;
+    if n == 0 {
+        return Err(CoreError::invalid(
+            "--train-fraction",
+            args.train_fraction,
+            format!(
+                "⌊P·m⌋ = 0 of the {} rows; use a larger fraction",
+                data.n_rows()
+            ),
+        )
+        .into());
+    }
+    let train = data.rows(0..n)?;
+    let model = SparseModel::fit(&train, &library, solver.as_ref())?;
+    model.save(&args.out)?;
+    say(&model.to_string())?;
+    let report = model.fit_report();
+    print_diagnostics(&report.diagnostics, model.targets());
+    say(&format!(
+        "fitted {} on {} of {} rows in {:.3} ms: {} terms, nonzeros per target {:?}, {} iterations\n",
+        solver.name(),
+        n,
+        data.n_rows(),
+        report.seconds * 1e3,
+        model.terms().len(),
+        report.nonzeros,
+        report.iterations
+    ))?;
+    say(&format!("model written to {}\n", args.out.display()))?;
+    Ok(())
+}

@@ -1,0 +1,34 @@
+//! The `sins` command line: one module per subcommand.
+
+use std::path::PathBuf;
+
+/// Everything a subcommand can fail with. Each message names what is wrong and how to fix it.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Core(#[from] sins_core::CoreError),
+    #[error(transparent)]
+    Vision(#[from] pose_vision::VisionError),
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path} is not valid JSON for this command: {source}")]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+pub mod common;
+pub mod cv;
+pub mod fit;
+pub mod path;
+pub mod pnp;
+pub mod predict;
+pub mod reproduce;
+pub mod select;
+pub mod target;

@@ -1,0 +1,43 @@
+//! `sins predict`: apply a saved model to a CSV file.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use sins_core::{SparseModel, Table, to_csv_string};
+
+use super::CliError;
+use super::common::{say, write_text};
+
+/// Apply a saved model: read its inputs by name, write one column per target.
+#[derive(Args, Debug)]
+#[command(after_help = "Example:
+  sins predict --model model.json --data new_poses.csv --out corrected.csv")]
+pub struct PredictArgs {
+    /// A model written by `sins fit` or `sins select`.
+    #[arg(long, value_name = "model.json")]
+    model: PathBuf,
+    /// CSV file holding (at least) the model's input columns.
+    #[arg(long, value_name = "FILE.csv")]
+    data: PathBuf,
+    /// Where to write the corrected values (CSV, one column per target).
+    #[arg(long, value_name = "corrected.csv")]
+    out: PathBuf,
+}
+
+/// Runs `sins predict`.
+pub fn run(args: &PredictArgs) -> Result<(), CliError> {
+    let model = SparseModel::load(&args.model)?;
+    let table = Table::read(&args.data)?;
+    let predicted = model.predict_table(&table)?;
+    write_text(
+        &args.out,
+        &to_csv_string(model.targets(), predicted.view())?,
+    )?;
+    say(&format!(
+        "{} rows corrected ({}) written to {}\n",
+        predicted.nrows(),
+        model.targets().join(", "),
+        args.out.display()
+    ))?;
+    Ok(())
+}

@@ -1,0 +1,97 @@
+//! `sins target`: the paper's camera target — export its marker geometry and check the visibility
+//! claim (markers on two non-parallel planes from every direction within 90° of the axis).
+
+use std::path::PathBuf;
+
+use pose_vision::{Camera, Target, VisibilityParams, analyse_visibility};
+
+use super::CliError;
+use super::common::say;
+
+/// Arguments of `sins target`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "\
+Examples:
+  sins target --visibility
+  sins target --visibility --step-deg 2 --distances 1000,1500,3000 --json visibility.json
+  sins target --visibility --camera camera.json --max-view-angle-deg 60 --min-cell-px 3
+  sins target --export target.json
+
+Camera JSON: {\"fx\", \"fy\", \"cx\", \"cy\", \"width\", \"height\", \"distortion\": [k1, k2, p1, p2, k3]}
+(pixels, pixel-centre coordinates). Without --camera: 640x480, fx = fy = 1500, no distortion.
+Directions run over the hemisphere around the target's axis (the normal of the face opposite
+the flange), 0..90 degrees from the axis inclusive, at every distance.")]
+pub struct TargetArgs {
+    /// Sweep the viewing directions and report the worst case.
+    #[arg(long)]
+    pub visibility: bool,
+    /// Write the visibility report as JSON to this file (needs --visibility).
+    #[arg(long, value_name = "FILE", requires = "visibility")]
+    pub json: Option<PathBuf>,
+    /// Grid step of the directions in degrees (angle from the axis and azimuth).
+    #[arg(long, value_name = "DEG", default_value_t = 5.0)]
+    pub step_deg: f64,
+    /// Camera distances from the target centre in mm, comma separated.
+    #[arg(long, value_name = "MM,..", value_delimiter = ',', default_values_t = [1000.0, 2000.0, 3000.0])]
+    pub distances: Vec<f64>,
+    /// Camera intrinsics JSON (default: the paper's 640x480, fx = 1500 camera).
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
+    /// Largest angle between a marker's normal and the direction to the camera, degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 75.0)]
+    pub max_view_angle_deg: f64,
+    /// Smallest projected marker cell (shortest side / 6) in pixels for detection.
+    #[arg(long, value_name = "PX", default_value_t = 2.0)]
+    pub min_cell_px: f64,
+    /// Write the target's markers (id, corners, normal, in mm) as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub export: Option<PathBuf>,
+}
+
+/// Runs `sins target`.
+///
+/// # Errors
+/// Invalid parameters, an unreadable or invalid camera file, or an output file that cannot be
+/// written — each with a message naming the problem.
+pub fn run(args: &TargetArgs) -> Result<(), CliError> {
+    let target = Target::paper();
+    if let Some(path) = &args.export {
+        sins_core::io::write_atomic(path, target.to_json()?.as_bytes())?;
+        println!(
+            "wrote {} markers of the camera target to {}",
+            target.markers().len(),
+            path.display()
+        );
+    }
+    if !args.visibility {
+        if args.export.is_none() {
+            return Err(CliError::Invalid(
+                "nothing to do: pass --visibility to check the visibility claim and/or --export FILE to write the target (see sins target --help)".into(),
+            ));
+        }
+        return Ok(());
+    }
+    let camera = match &args.camera {
+        Some(path) => Camera::from_path(path)?,
+        None => Camera::paper_default(),
+    };
+    let params = VisibilityParams {
+        max_view_angle_deg: args.max_view_angle_deg,
+        min_cell_px: args.min_cell_px,
+        step_deg: args.step_deg,
+        distances_mm: args.distances.clone(),
+        ..VisibilityParams::default()
+    };
+    let report = analyse_visibility(&target, &camera, &params)?;
+    // The file first: a closed stdout must not cost the user the report.
+    if let Some(path) = &args.json {
+        let json = serde_json::to_string_pretty(&report)
+            .map_err(|e| CliError::Invalid(format!("cannot encode the visibility report: {e}")))?;
+        sins_core::io::write_atomic(path, json.as_bytes())?;
+    }
+    say(&report.to_string())?;
+    if let Some(path) = &args.json {
+        say(&format!("wrote the report to {}\n", path.display()))?;
+    }
+    Ok(())
+}

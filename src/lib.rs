@@ -1,0 +1,38 @@
+//! # sins — sparse identification of nonlinear statics
+//!
+//! A toolkit that corrects a cheap camera's 6-DoF pose estimates with a sparse static model
+//! `Y = Ψ(X)·Φ` learned against a laser tracker's ground truth, after Alcan et al. The crates:
+//! - [`core`] (`sins-core`): datasets, the sparse model, library and solver traits, metrics,
+//!   time-series evaluation and the paper's tables;
+//! - [`library`] (`sins-library`): candidate libraries such as the paper's 28-term polynomial;
+//! - [`solvers`] (`sins-solvers`): STLSQ, OLS/ridge, LASSO, paths, model selection, and
+//!   Levenberg–Marquardt;
+//! - [`vision`] (`pose-vision`): pose conventions, camera model, camera target, PnP;
+//! - [`synthetic`]: a seeded stand-in for the paper's data set.
+//!
+//! ```
+//! use sins::prelude::*;
+//!
+//! let data = sins::synthetic::paper_like(2_000, 1).unwrap();
+//! let model = SparseModel::fit(&data, &Polynomial::default(), &Stlsq::new(0.001).unwrap()).unwrap();
+//! assert_eq!(model.terms().len(), 28);
+//! let corrected = model.predict(data.inputs()).unwrap();
+//! assert_eq!(corrected.dim(), (2_000, 6));
+//! ```
+
+pub use pose_vision as vision;
+pub use sins_core as core;
+pub use sins_library as library;
+pub use sins_solvers as solvers;
+
+pub mod synthetic;
+
+/// The names most programs need.
+pub mod prelude {
+    pub use sins_core::{
+        CoreError, Dataset, ErrorStats, Library, Solver, SparseModel, Table, evaluate_splits,
+        render_tables,
+    };
+    pub use sins_library::Polynomial;
+    pub use sins_solvers::{Ols, Stlsq};
+}

@@ -1,0 +1,57 @@
+//! The `sins` command line.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// SINS — sparse identification of nonlinear statics: correct a camera's pose estimates with a
+/// sparse static model learned against ground truth.
+#[derive(Parser, Debug)]
+#[command(name = "sins", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Fit a sparse model on a CSV file and save it as JSON.
+    Fit(cli::fit::FitArgs),
+    /// Apply a saved model to a CSV file.
+    Predict(cli::predict::PredictArgs),
+    /// Time-series evaluation at several training fractions (the paper's Tables 1-3).
+    Cv(cli::cv::CvArgs),
+    /// The main job: the paper's evaluation on the seeded synthetic data set.
+    Reproduce(cli::reproduce::ReproduceArgs),
+    /// Sweep STLSQ's λ or the LASSO's α and score each point on a time-ordered holdout.
+    Path(cli::path::PathArgs),
+    /// Choose the sparsity level by rolling-origin cross-validation and save the model.
+    Select(cli::select::SelectArgs),
+    /// The paper's camera target: export it, and check its visibility guarantee.
+    Target(cli::target::TargetArgs),
+    /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
+    Pnp(cli::pnp::PnpArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Fit(a) => cli::fit::run(a),
+        Command::Predict(a) => cli::predict::run(a),
+        Command::Cv(a) => cli::cv::run(a),
+        Command::Reproduce(a) => cli::reproduce::run(a),
+        Command::Path(a) => cli::path::run(a),
+        Command::Select(a) => cli::select::run(a),
+        Command::Target(a) => cli::target::run(a),
+        Command::Pnp(a) => cli::pnp::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
