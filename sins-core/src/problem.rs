@@ -327,10 +327,77 @@ mod tests {
             }
         }
         let dense = NormalEquations::from_design(psi.view(), y.view()).unwrap();
-        assert_eq!(dense.gram(), ne.gram());
+        for i in 0..4 {
+            for j in 0..4 {
+                let (a, b) = (dense.gram()[(i, j)], ne.gram()[(i, j)]);
+                assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0));
+            }
+        }
         let coef = [0.5, -1.0, 2.0, 0.25];
         let r = &y.column(1) - &psi.dot(&ndarray::arr1(&coef));
         assert!((ne.rss(1, &coef) - r.dot(&r)).abs() < 1e-7 * r.dot(&r));
+    }
+
+    #[test]
+    fn accumulated_sums_equal_the_materialised_design_on_offset_data() {
+        // Positions near 1000 mm and angles near 0, a cubic library: the blocked pass and the
+        // products of the materialised Ψ must agree to rounding.
+        let m = 2500;
+        let x = Array2::from_shape_fn((m, 3), |(i, j)| {
+            let t = i as f64;
+            [
+                1000.0 + 300.0 * (t / 97.0).sin(),
+                -200.0 + 50.0 * (t / 31.0).cos(),
+                5.0 * (t / 13.0).sin(),
+            ][j]
+        });
+        let y = Array2::from_shape_fn((m, 2), |(i, t)| x[(i, t)] * 1.01 + (i % 7) as f64);
+        // Every monomial of degree ≤ 3 in 3 inputs (20 terms).
+        let mut terms = Vec::new();
+        for a in 0..=3u32 {
+            for b in 0..=3 - a {
+                for c in 0..=3 - a - b {
+                    let factors: Vec<(usize, u32)> = [(0, a), (1, b), (2, c)]
+                        .into_iter()
+                        .filter(|&(_, p)| p > 0)
+                        .collect();
+                    terms.push(if factors.is_empty() {
+                        Term::Constant
+                    } else {
+                        Term::Monomial { factors }
+                    });
+                }
+            }
+        }
+        assert_eq!(terms.len(), 20);
+        let f = Features::new(terms, 3).unwrap();
+        let fast = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        let psi = f.eval(x.view()).unwrap();
+        let reference = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300);
+        let n = f.n_terms();
+        for i in 0..n {
+            for j in 0..n {
+                assert!(
+                    close(fast.gram()[(i, j)], reference.gram()[(i, j)]),
+                    "gram {i},{j}"
+                );
+            }
+            for t in 0..2 {
+                assert!(
+                    close(fast.xty()[(i, t)], reference.xty()[(i, t)]),
+                    "xty {i},{t}"
+                );
+            }
+        }
+        for t in 0..2 {
+            assert!(close(fast.yty()[t], reference.yty()[t]));
+        }
+        assert_eq!(fast.n_rows(), m);
+        // A strided (row-major) input gives the same sums.
+        let xr = x.as_standard_layout().to_owned();
+        let again = NormalEquations::accumulate(&f, xr.view(), y.view()).unwrap();
+        assert_eq!(again.gram(), fast.gram());
     }
 
     #[test]
