@@ -94,7 +94,7 @@ pub enum CoreError {
     /// A model file is corrupt, of another format or version, or inconsistent.
     #[error("{path}: {message}")]
     BadModel {
-        /// The model file (or "<memory>").
+        /// The model file (or `<memory>`).
         path: PathBuf,
         /// What is wrong.
         message: String,

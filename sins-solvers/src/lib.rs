@@ -16,13 +16,13 @@ mod linalg;
 mod normalize;
 
 pub mod lm;
-mod ols;
-mod stlsq;
+pub mod ols;
+pub mod stlsq;
 
 pub use ols::{Ols, OlsParams};
-pub use stlsq::{Stlsq, StlsqParams};
+pub use stlsq::{Stlsq, StlsqParams, Thresholds};
 
-mod lasso;
+pub mod lasso;
 pub mod path;
 pub mod select;
 

@@ -4,7 +4,7 @@
 //! `(ΨᵀΨ + αI)φ = Ψᵀy` (α on every term, the constant included; with `normalize` on, α acts on
 //! the unit-norm columns, as PySINDy). The solver reports its name as `"ols"` for α = 0 and
 //! `"ridge"` otherwise. Both go through the shared kernel
-//! [`crate::linalg::least_squares_on_support`] on the full support, so OLS is bit-identical to
+//! `least_squares_on_support` on the full support, so OLS is bit-identical to
 //! STLSQ with λ = 0.
 
 use ndarray::Array2;

@@ -31,7 +31,7 @@
 //!   (PySINDy with `unbias=True` would refit the last support without α; here the result stays
 //!   the ridge fixed point). α applies to every term, the constant included.
 //! - **normalize** (default off, as the paper, which thresholds in raw units): columns are scaled
-//!   to unit norm ([`crate::normalize`]) and λ and α act on the scaled coefficients; the result
+//!   to unit norm (the shared normalisation step) and λ and α act on the scaled coefficients; the result
 //!   is mapped back to the user's units.
 //! - **per-target thresholds**: one λ per target instead of one for all.
 
