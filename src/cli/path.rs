@@ -10,7 +10,7 @@ use sins_solvers::path::{Grid, PathFamily, PathReport, holdout_path};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 use super::CliError;
-use super::common::{DataArgs, write_text};
+use super::common::{DataArgs, say, write_text};
 
 /// The solver family a sweep runs.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -164,12 +164,12 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
     let (family, grid) = args.sweep.family_and_grid()?;
     let data = args.data.load()?;
     let report = holdout_path(&data, &library, &family, &grid, args.train_fraction)?;
-    print!("{}", table(&report));
+    say(&table(&report))?;
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report.to_json())
             .map_err(|e| CliError::Invalid(format!("cannot encode the path: {e}")))?;
         write_text(path, &text)?;
-        println!("path written to {}", path.display());
+        say(&format!("path written to {}\n", path.display()))?;
     }
     Ok(())
 }

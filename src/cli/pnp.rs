@@ -8,6 +8,7 @@ use pose_vision::{Camera, PnpParams, PnpResult, VisionError};
 use serde::{Deserialize, Serialize};
 
 use super::CliError;
+use super::common::say;
 
 /// Arguments of `sins pnp`.
 #[derive(clap::Args, Debug)]
@@ -135,11 +136,11 @@ pub fn run(args: &PnpArgs) -> Result<(), CliError> {
     })?;
     sins_core::io::write_atomic(&args.out, &bytes)?;
     let not_converged = results.iter().filter(|r| !r.converged).count();
-    println!(
-        "solved {} case(s) in {seconds:.6} s ({not_converged} not converged); wrote {}",
+    say(&format!(
+        "solved {} case(s) in {seconds:.6} s ({not_converged} not converged); wrote {}\n",
         results.len(),
         args.out.display()
-    );
+    ))?;
     Ok(())
 }
 

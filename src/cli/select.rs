@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use sins_solvers::select::{Choice, CvPath, Rule, cross_validate, refit, select};
 
 use super::CliError;
-use super::common::{DataArgs, print_diagnostics, write_text};
+use super::common::{DataArgs, print_diagnostics, say, write_text};
 use super::path::SweepArgs;
 
 /// The selection rule.
@@ -83,19 +83,22 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         ),
         None => None,
     };
-    print!("{}", describe(&cv, &choices));
+    say(&describe(&cv, &choices))?;
     model.save(&args.out)?;
     if let (Some(path), Some(text)) = (&args.json, cv_json) {
         write_text(path, &text)?;
-        println!("cross-validation results written to {}", path.display());
+        say(&format!(
+            "cross-validation results written to {}\n",
+            path.display()
+        ))?;
     }
-    print!("{model}");
+    say(&model.to_string())?;
     print_diagnostics(&model.fit_report().diagnostics, model.targets());
-    println!(
-        "refitted on all {} rows; model written to {}",
+    say(&format!(
+        "refitted on all {} rows; model written to {}\n",
         data.n_rows(),
         args.out.display()
-    );
+    ))?;
     Ok(())
 }
 

@@ -57,11 +57,11 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
     let target = Target::paper();
     if let Some(path) = &args.export {
         sins_core::io::write_atomic(path, target.to_json()?.as_bytes())?;
-        println!(
-            "wrote {} markers of the camera target to {}",
+        say(&format!(
+            "wrote {} markers of the camera target to {}\n",
             target.markers().len(),
             path.display()
-        );
+        ))?;
     }
     if !args.visibility {
         if args.export.is_none() {
