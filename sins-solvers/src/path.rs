@@ -173,9 +173,16 @@ pub fn solve_grid(
     }
 }
 
+/// Rows per block of the validation pass: the block of Ψ and its predictions for every distinct
+/// coefficient column (up to 50 points × 6 targets) stay in L2 cache.
+const VALIDATION_BLOCK_ROWS: usize = 256;
+
 /// Mean absolute validation error of every solution, per target: `[point][target]`.
 ///
-/// Ψ is evaluated on the validation rows once and reused for every point.
+/// One blocked pass over the validation rows: each block of Ψ is evaluated once and multiplied,
+/// in one matrix product, by the coefficients of every point and target at once. A target whose
+/// coefficients did not change from the previous point (common at both ends of a path) shares
+/// that point's column and error.
 ///
 /// # Errors
 /// [`CoreError::Shape`] when `x` or `y` do not fit `features` or the solutions.
@@ -199,44 +206,79 @@ pub fn validation_mae(
             bad.coefficients.dim()
         )));
     }
-    let mut psi = Mat::<f64>::zeros(m, n);
-    for (j, term) in features.terms().iter().enumerate() {
-        term.eval_into(x, psi.col_as_slice_mut(j));
+    // The distinct coefficient columns: `slot[point][target]` indexes `columns` (point, target).
+    let mut columns: Vec<(usize, usize)> = Vec::new();
+    let mut slot: Vec<Vec<usize>> = Vec::with_capacity(solutions.len());
+    for (i, s) in solutions.iter().enumerate() {
+        let point = (0..k)
+            .map(|t| match slot.last() {
+                Some(prev)
+                    if solutions[i - 1].coefficients.column(t) == s.coefficients.column(t) =>
+                {
+                    prev[t]
+                }
+                _ => {
+                    columns.push((i, t));
+                    columns.len() - 1
+                }
+            })
+            .collect();
+        slot.push(point);
     }
-    // One point at a time keeps the m_val × k prediction block in cache; stacking all points
-    // in one product wrote a 50·k-column matrix to memory and was slower.
-    let mut coef = Mat::<f64>::zeros(n, k);
-    let mut pred = Mat::<f64>::zeros(m, k);
-    let mut out = Vec::with_capacity(solutions.len());
-    for s in solutions {
-        for t in 0..k {
-            for j in 0..n {
-                coef[(j, t)] = s.coefficients[(j, t)];
-            }
+    let coef = Mat::<f64>::from_fn(n, columns.len(), |j, c| {
+        let (i, t) = columns[c];
+        solutions[i].coefficients[(j, t)]
+    });
+    let targets: Vec<Vec<f64>> = (0..k).map(|t| y.column(t).to_vec()).collect();
+    let rows_per_block = VALIDATION_BLOCK_ROWS.min(m);
+    let mut psi = Mat::<f64>::zeros(rows_per_block, n);
+    let mut pred = Mat::<f64>::zeros(rows_per_block, columns.len());
+    let mut sums = vec![0.0; columns.len()];
+    let mut start = 0;
+    while start < m {
+        let rows = rows_per_block.min(m - start);
+        let xb = x.slice(ndarray::s![start..start + rows, ..]);
+        for (j, term) in features.terms().iter().enumerate() {
+            term.eval_into(xb, &mut psi.col_as_slice_mut(j)[..rows]);
         }
         faer::linalg::matmul::matmul(
-            pred.as_mut(),
+            pred.as_mut().subrows_mut(0, rows),
             Accum::Replace,
-            psi.as_ref(),
+            psi.as_ref().subrows(0, rows),
             coef.as_ref(),
             1.0,
             Par::Seq,
         );
-        out.push(
-            (0..k)
-                .map(|t| {
-                    let col = pred.col_as_slice(t);
-                    let sum: f64 = col
-                        .iter()
-                        .zip(y.column(t))
-                        .map(|(p, v)| (p - v).abs())
-                        .sum();
-                    sum / m as f64
-                })
-                .collect(),
-        );
+        for (c, &(_, t)) in columns.iter().enumerate() {
+            sums[c] += abs_diff_sum(
+                &pred.col_as_slice(c)[..rows],
+                &targets[t][start..start + rows],
+            );
+        }
+        start += rows;
     }
-    Ok(out)
+    Ok(slot
+        .iter()
+        .map(|point| point.iter().map(|&c| sums[c] / m as f64).collect())
+        .collect())
+}
+
+/// Σ|a_i − b_i| with eight independent partial sums, so the loop vectorises.
+fn abs_diff_sum(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(p, v)| (p - v).abs())
+        .sum();
+    for (pa, pb) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] += (pa[l] - pb[l]).abs();
+        }
+    }
+    acc.iter().sum::<f64>() + tail
 }
 
 /// One point of a path.

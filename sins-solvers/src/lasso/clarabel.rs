@@ -10,9 +10,9 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeCone
 use super::{ClarabelOptions, Outcome, Subproblem};
 
 impl Subproblem<'_> {
-    /// Solves with Clarabel, snaps interior-point zeros, polishes (refining by coordinate descent
-    /// when the pattern is off by a hair); falls back to coordinate
-    /// descent (from the warm start) when Clarabel does not return a solution.
+    /// Solves with Clarabel, snaps interior-point zeros and finishes with the exact active-set
+    /// search (coordinate descent should that stall); falls back to coordinate descent (from the
+    /// warm start) when Clarabel does not return a solution.
     pub(crate) fn clarabel(
         &self,
         theta: &mut [f64],
@@ -30,6 +30,10 @@ impl Subproblem<'_> {
             tol_gap_abs: options.eps_abs,
             tol_gap_rel: options.eps_rel,
             tol_feas: options.eps_rel,
+            // The active-set finish below solves the final pattern exactly, so the interior
+            // point only has to find the pattern (or a point close to it): its iterative
+            // refinement of every KKT solve cost ~20 % of the time and changed no result.
+            iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
         let (pm, q, a, b) = self.qp();
@@ -52,11 +56,11 @@ impl Subproblem<'_> {
         }
         let mut iterations = sol.iterations as usize;
         let mut converged = true;
-        // The interior point stops at its gap tolerance (coefficients good to ~1e-7 relative),
-        // which can leave a would-be zero just above the snap tolerance; then the polish finds
-        // the sign pattern inconsistent, and coordinate descent, warm-started at Clarabel's
-        // point, settles the pattern in a few sweeps and polishes it.
-        if !self.polish(theta) {
+        // The interior point stops at its gap tolerance, which can leave would-be zeros above
+        // the snap tolerance or a sign pattern off by a term; the active-set search repairs the
+        // pattern from Clarabel's point (usually in one or two solves) and ends on its exact
+        // solution. Coordinate descent, warm-started there, is the safety net should it stall.
+        if self.polish(theta).is_none() {
             let refine = self.coordinate_descent(theta);
             iterations += refine.iterations;
             converged = refine.converged;

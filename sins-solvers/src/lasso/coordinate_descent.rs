@@ -6,8 +6,6 @@
 //! violation of the KKT conditions, which — unlike the largest coefficient change — cannot stop
 //! early on a slowly converging, ill-conditioned problem.
 
-use faer::{Mat, Side};
-
 use super::{Outcome, Subproblem};
 
 /// Coordinate-descent stopping rule.
@@ -32,7 +30,7 @@ fn soft(z: f64, lambda: f64) -> f64 {
 
 impl Subproblem<'_> {
     /// g = c − Qθ.
-    fn gradient(&self, theta: &[f64]) -> Vec<f64> {
+    pub(super) fn gradient(&self, theta: &[f64]) -> Vec<f64> {
         let p = theta.len();
         let mut g = self.c.to_vec();
         for (j, &th) in theta.iter().enumerate() {
@@ -103,7 +101,7 @@ impl Subproblem<'_> {
             }
             stable = if pattern_changed { 0 } else { stable + 1 };
             if stable >= wait {
-                if self.polish(theta) {
+                if self.polish(theta).is_some() {
                     return Outcome {
                         iterations: sweep,
                         converged: true,
@@ -118,44 +116,6 @@ impl Subproblem<'_> {
             iterations: self.control.max_sweeps,
             converged: false,
             status: None,
-        }
-    }
-
-    /// Solves the KKT conditions exactly on the sign pattern of `theta`:
-    /// `(Q_SS + diag μ_S)·θ_S = c_S − λ_S∘σ_S`, θ_j = 0 elsewhere. The result replaces `theta`
-    /// only when it keeps the signs and satisfies every KKT condition within the tolerance;
-    /// returns whether it did.
-    pub(crate) fn polish(&self, theta: &mut [f64]) -> bool {
-        let support: Vec<usize> = (0..theta.len()).filter(|&j| theta[j] != 0.0).collect();
-        let s = support.len();
-        let mut candidate = vec![0.0; theta.len()];
-        if s > 0 {
-            let lhs = Mat::<f64>::from_fn(s, s, |a, b| {
-                let (i, j) = (support[a], support[b]);
-                self.q[(i, j)] + if a == b { self.mu[i] } else { 0.0 }
-            });
-            let Ok(llt) = lhs.llt(Side::Lower) else {
-                return false;
-            };
-            let rhs = Mat::<f64>::from_fn(s, 1, |a, _| {
-                let j = support[a];
-                self.c[j] - self.lambda[j] * theta[j].signum()
-            });
-            let x = faer::linalg::solvers::Solve::solve(&llt, rhs.as_ref());
-            for (a, &j) in support.iter().enumerate() {
-                let v = x[(a, 0)];
-                if !v.is_finite() || v.signum() != theta[j].signum() || v == 0.0 {
-                    return false;
-                }
-                candidate[j] = v;
-            }
-        }
-        let g = self.gradient(&candidate);
-        if self.kkt_violation(&candidate, &g) <= self.control.tol {
-            theta.copy_from_slice(&candidate);
-            true
-        } else {
-            false
         }
     }
 }

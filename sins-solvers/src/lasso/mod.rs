@@ -20,11 +20,14 @@
 //!    stopping rule meaningless). The penalty is carried over exactly (weights α·s_j), so this is
 //!    a change of variables, not a change of the problem.
 //!
-//! Both solvers finish with the same exact *active-set polish*: on the sign pattern they found,
-//! the KKT conditions are linear and are solved directly; the polished point is kept only when it
-//! verifies every KKT condition. This is why Clarabel and coordinate descent agree to rounding
-//! error, and why Clarabel's interior-point "zeros" (≈1e-10) become exact zeros.
+//! Both solvers finish with the same exact *active-set polish* (a feature-sign search, see
+//! `active_set.rs`): from the point they reached it repairs the sign pattern and solves the KKT
+//! conditions on it directly, and the result is kept only when it verifies every KKT condition.
+//! This is why Clarabel and coordinate descent agree to rounding error, why Clarabel's
+//! interior-point "zeros" (≈1e-10) become exact zeros, and why coordinate descent need not crawl
+//! through the thousands of sweeps an ill-conditioned raw-unit Gram matrix would cost it.
 
+mod active_set;
 mod clarabel;
 mod coordinate_descent;
 
@@ -51,6 +54,10 @@ pub enum LassoMethod {
 }
 
 /// Tolerances of the Clarabel interior-point solver.
+///
+/// The interior point only has to locate the solution's sign pattern: the exact active-set finish
+/// ([`Lasso`]'s module documentation) then solves that pattern to rounding error, so the
+/// defaults (1e-6) give the same coefficients as tighter ones in about half the iterations.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ClarabelOptions {
     /// Absolute duality-gap tolerance (Clarabel's `tol_gap_abs`).
@@ -64,8 +71,8 @@ pub struct ClarabelOptions {
 impl Default for ClarabelOptions {
     fn default() -> Self {
         Self {
-            eps_abs: 1e-8,
-            eps_rel: 1e-8,
+            eps_abs: 1e-6,
+            eps_rel: 1e-6,
             max_iter: 200,
         }
     }
