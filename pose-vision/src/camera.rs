@@ -270,7 +270,8 @@ impl Camera {
     }
 
     /// Distorted normalised point and `∂x_d/∂x` (2×2).
-    fn distort_with_jacobian(&self, xn: &Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
+    #[inline]
+    pub(crate) fn distort_with_jacobian(&self, xn: &Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
         let [k1, k2, p1, p2, k3] = self.distortion;
         let (x, y) = (xn.x, xn.y);
         let r2 = x * x + y * y;
@@ -303,7 +304,17 @@ impl Camera {
             )));
         }
         let tol = UNDISTORT_TOL * xd.norm().max(1.0);
-        let mut x = *xd;
+        // Start from one step of the fixed-point iteration x = x_d / radial(x_d) (OpenCV's),
+        // which removes the leading radial term and saves about one Newton step; only where the
+        // radial factor is moderate, so that the start stays on the near side of a fold.
+        let [k1, k2, _, _, k3] = self.distortion;
+        let r2 = xd.norm_squared();
+        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        let mut x = if (0.5..=2.0).contains(&radial) {
+            xd / radial
+        } else {
+            *xd
+        };
         let (mut f, mut j) = self.distort_with_jacobian(&x);
         let mut res = (f - xd).norm();
         for _ in 0..UNDISTORT_MAX_ITER {

@@ -106,7 +106,9 @@ pub enum LmTermination {
     /// The gradient is orthogonal to the residuals up to `gtol`: the largest cosine between `r`
     /// and a column of `J` is at most `gtol` (zero residuals included).
     SmallGradient,
-    /// An accepted step decreased the cost by at most `ftol` relative to the cost before it.
+    /// An accepted step decreased the cost by at most `ftol` relative to the cost before it, or
+    /// the next step's predicted decrease was at most `ftol_predicted` relative (then the run
+    /// stops before that step).
     SmallCostDecrease,
     /// `max_iters` iterations were done without meeting a convergence test.
     MaxIterations,
@@ -216,6 +218,14 @@ pub struct LmParams {
     pub gtol: f64,
     /// Relative cost-decrease tolerance (≥ 0).
     pub ftol: f64,
+    /// Relative *predicted* cost-decrease tolerance (≥ 0; 0 disables the test). Before a trial
+    /// step is evaluated, if its decrease predicted by the damped quadratic model,
+    /// `−δᵀJᵀr − ½δᵀJᵀJδ`, is at most `ftol_predicted` times the cost, the run stops at the
+    /// current parameters with [`LmTermination::SmallCostDecrease`], saving the confirming
+    /// evaluation that the `ftol` test needs. Applied only to the first trial of an iteration
+    /// and while λ ≤ `lambda0`, where the model is trusted (a step shortened by heavy damping
+    /// predicts little for another reason).
+    pub ftol_predicted: f64,
     /// Floor of the scaling diagonal relative to its largest entry (> 0), so that a parameter
     /// with a vanishing column of `J` still gets damped instead of making the system singular.
     pub diag_floor: f64,
@@ -232,6 +242,7 @@ impl Default for LmParams {
             xtol: 1e-10,
             gtol: 1e-12,
             ftol: 1e-12,
+            ftol_predicted: 0.0,
             diag_floor: 1e-12,
             max_iters: 100,
         }
@@ -265,6 +276,7 @@ impl LmParams {
             ("xtol", self.xtol),
             ("gtol", self.gtol),
             ("ftol", self.ftol),
+            ("ftol_predicted", self.ftol_predicted),
         ] {
             if !ok(value) {
                 return invalid(name, value, "finite and ≥ 0");
@@ -469,12 +481,24 @@ impl LevenbergMarquardt {
         let jtr = state.take_gradient().ok_or_else(missing)?;
         let cost = state.get_cost();
         let p_norm = p.norm();
+        let mut first_trial = true;
         while self.status.is_none() {
             if let Some(delta) = self.damped_step(&jtj, &jtr) {
                 if delta.norm() <= self.params.xtol * (p_norm + self.params.xtol) {
                     self.status = Some(LmTermination::SmallStep);
                     break;
                 }
+                if first_trial
+                    && self.params.ftol_predicted > 0.0
+                    && self.lambda <= self.params.lambda0
+                {
+                    let predicted = -delta.dot(&jtr) - 0.5 * delta.dot(&(&jtj * &delta));
+                    if predicted <= self.params.ftol_predicted * cost {
+                        self.status = Some(LmTermination::SmallCostDecrease);
+                        break;
+                    }
+                }
+                first_trial = false;
                 let trial = &p + delta;
                 let ne = problem.normal_equations(&trial)?;
                 *evaluations += 1;
@@ -785,6 +809,46 @@ mod tests {
         );
         // The reported JᵀJ is the normal matrix, ready for a covariance.
         assert_eq!(report.jtj.shape(), (4, 4));
+    }
+
+    #[test]
+    fn the_predicted_decrease_test_saves_the_confirming_evaluation() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let a = DMatrix::from_fn(30, 4, |_, _| rng.random_range(-1.0..1.0));
+        let b = DVector::from_fn(30, |_, _| rng.random_range(-1.0..1.0));
+        let problem = Linear { a, b };
+        let plain = LmParams {
+            ftol: 1e-10,
+            ..LmParams::default()
+        };
+        let with_prediction = LmParams {
+            ftol_predicted: 1e-12,
+            ..plain.clone()
+        };
+        let full = plain
+            .check()
+            .unwrap()
+            .minimize(&problem, DVector::zeros(4))
+            .unwrap();
+        let early = with_prediction
+            .check()
+            .unwrap()
+            .minimize(&problem, DVector::zeros(4))
+            .unwrap();
+        assert_eq!(early.termination, LmTermination::SmallCostDecrease);
+        assert!(
+            early.evaluations < full.evaluations,
+            "{} vs {}",
+            early.evaluations,
+            full.evaluations
+        );
+        // The same minimum: the cost within the predicted-decrease tolerance.
+        assert!(
+            (early.cost - full.cost).abs() <= 1e-12 * full.cost,
+            "{} vs {}",
+            early.cost,
+            full.cost
+        );
     }
 
     #[test]

@@ -1,8 +1,8 @@
 //! Closed-form initial pose: DLT for non-planar points, homography for planar ones.
 
 use nalgebra::{
-    DMatrix, Matrix3, Matrix3x4, Rotation3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3,
-    Vector4,
+    DMatrix, Matrix3, Matrix3x4, Matrix4, Rotation3, SMatrix, SVector, SymmetricEigen, Vector2,
+    Vector3, Vector4,
 };
 
 use super::{PnpError, check_input};
@@ -63,15 +63,23 @@ pub(super) fn initial_pose_with(
             got: n,
         });
     }
-    let normalised = image
-        .iter()
-        .enumerate()
-        .map(|(index, uv)| {
-            camera
-                .undistort_pixel(uv)
-                .map_err(|source| PnpError::Undistort { index, source })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    // Without distortion, undistortion is the identity (exactly: Newton's first residual is 0).
+    let normalised = if camera.distortion().iter().all(|&k| k == 0.0) {
+        image
+            .iter()
+            .map(|uv| camera.pixel_to_normalized(uv))
+            .collect::<Vec<_>>()
+    } else {
+        image
+            .iter()
+            .enumerate()
+            .map(|(index, uv)| {
+                camera
+                    .undistort_pixel(uv)
+                    .map_err(|source| PnpError::Undistort { index, source })
+            })
+            .collect::<Result<Vec<_>, _>>()?
+    };
     check_image_spread(&normalised)?;
     let pose = if planar {
         homography_pose(object, &normalised, &shape)?
@@ -210,23 +218,57 @@ fn dlt_rows<const K: usize>(
     let chol = s0.cholesky().ok_or(PnpError::Singular(what))?;
     let (ax, ay) = (chol.solve(&sx), chol.solve(&sy));
     let c = sr - sx * ax - sy * ay;
-    // Symmetrise against rounding before the eigen-decomposition. Dynamic storage because
-    // nalgebra's eigen-decomposition cannot be called on a matrix of generic const size.
+    // Symmetrise against rounding before the eigen-decomposition.
     let c = (c + c.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(DMatrix::from_column_slice(K, K, c.as_slice()));
-    let order: [usize; K] = ascending_order(eig.eigenvalues.as_slice());
-    let largest = eig.eigenvalues[order[K - 1]];
-    if !(largest.is_finite() && largest > 0.0)
-        || eig.eigenvalues[order[1]] <= NULL_SPACE_REL * largest
+    let (eigenvalues, eigenvectors) = symmetric_eigen(&c);
+    let order: [usize; K] = ascending_order(eigenvalues.as_slice());
+    let largest = eigenvalues[order[K - 1]];
+    if !(largest.is_finite() && largest > 0.0) || eigenvalues[order[1]] <= NULL_SPACE_REL * largest
     {
         return Err(PnpError::Singular(what));
     }
-    let p3 = SVector::<f64, K>::from_iterator(eig.eigenvectors.column(order[0]).iter().copied());
+    let p3: SVector<f64, K> = eigenvectors.column(order[0]).into_owned();
     let mut rows = SMatrix::<f64, 3, K>::zeros();
     rows.set_row(0, &(ax * p3).transpose());
     rows.set_row(1, &(ay * p3).transpose());
     rows.set_row(2, &p3.transpose());
     Ok(rows)
+}
+
+/// Eigenvalues and eigenvectors (columns) of a small symmetric matrix. nalgebra's
+/// eigen-decomposition cannot be called on a matrix of generic const size, so the two sizes the
+/// DLTs use (3, 4) go through the concrete stack-allocated types (no heap allocation) and any
+/// other through dynamic storage.
+fn symmetric_eigen<const K: usize>(
+    c: &SMatrix<f64, K, K>,
+) -> (SVector<f64, K>, SMatrix<f64, K, K>) {
+    let (values, vectors): (Vec<f64>, Vec<f64>) = match K {
+        3 => {
+            let e = SymmetricEigen::new(Matrix3::from_column_slice(c.as_slice()));
+            return (
+                SVector::from_column_slice(e.eigenvalues.as_slice()),
+                SMatrix::from_column_slice(e.eigenvectors.as_slice()),
+            );
+        }
+        4 => {
+            let e = SymmetricEigen::new(Matrix4::from_column_slice(c.as_slice()));
+            return (
+                SVector::from_column_slice(e.eigenvalues.as_slice()),
+                SMatrix::from_column_slice(e.eigenvectors.as_slice()),
+            );
+        }
+        _ => {
+            let e = SymmetricEigen::new(DMatrix::from_column_slice(K, K, c.as_slice()));
+            (
+                e.eigenvalues.as_slice().to_vec(),
+                e.eigenvectors.as_slice().to_vec(),
+            )
+        }
+    };
+    (
+        SVector::from_column_slice(&values),
+        SMatrix::from_column_slice(&vectors),
+    )
 }
 
 /// `T⁻¹·m` for the image normalisation `x̃ = s·(x − c)`: undoes it on the left of a 3×C matrix.

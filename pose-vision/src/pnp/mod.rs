@@ -129,6 +129,10 @@ impl Default for PnpParams {
             // stops about one confirming evaluation earlier than 1e-12, ~15 % of a solve);
             // noise-free data still converge to rounding because their cost falls quadratically
             // and they stop on the step or gradient test instead.
+            //
+            // The solver's predicted-decrease test (`ftol_predicted`) stays off: at 1e-10 it
+            // saves ~0.7 of ~4.6 evaluations per solve at the same RMSE (to 5e-11), but stops
+            // ~1e-7 rad short of the minimum the tests pin the pose to; at 1e-14 it saves ~1 %.
             lm: LmParams {
                 ftol: 1e-8,
                 ..LmParams::default()

@@ -457,3 +457,79 @@ fn normal_equations_match_finite_differences() {
         );
     }
 }
+
+#[test]
+fn left_jacobian_gives_the_rodrigues_derivative() {
+    use crate::pose::rotate_rodrigues;
+    let p = Vector3::new(80.0, -60.0, 40.0);
+    for r in [
+        Vector3::new(0.2, -0.3, 0.1),
+        Vector3::new(1e-4, 2e-4, -3e-4),
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(2.8, 0.5, -0.4),
+        Vector3::new(3.1, 0.0, 0.05),
+    ] {
+        let (q, exact) = rotate_rodrigues(&r, &p);
+        let ours = -q.cross_matrix() * super::refine::left_jacobian(&r);
+        assert!(
+            (ours - exact).amax() <= 1e-12 * p.norm(),
+            "r = {r}: {ours} vs {exact}"
+        );
+        // And against central finite differences directly.
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = 1e-6;
+            let fd = (rotate_rodrigues(&(r + e), &p).0 - rotate_rodrigues(&(r - e), &p).0) / 2e-6;
+            let an = ours.column(k).into_owned();
+            assert!(
+                (an - fd).norm() <= 1e-6 * an.norm().max(1.0),
+                "r = {r}, {k}: {an} vs {fd}"
+            );
+        }
+    }
+}
+
+#[test]
+fn fused_normal_equations_equal_the_per_point_jacobians() {
+    use sins_solvers::lm::LeastSquaresProblem;
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    // 70 points: more than one chunk of the fused pass, and an odd number of rows per chunk.
+    let object: Vec<_> = (0..70)
+        .map(|_| {
+            Vector3::new(
+                rng.random_range(-120.0..120.0),
+                rng.random_range(-120.0..120.0),
+                rng.random_range(-120.0..120.0),
+            )
+        })
+        .collect();
+    for camera in [Camera::paper_default(), distorted_camera()] {
+        let truth = random_pose(&mut rng, 40.0);
+        let image = add_noise(&mut rng, &project_all(&camera, &truth, &object), 2.0);
+        let problem = ReprojectionProblem::new(&camera, &object, &image).unwrap();
+        let p = truth.params();
+        let ne = problem.normal_equations(&p).unwrap();
+        let (mut jtj, mut jtr, mut cost) =
+            (nalgebra::Matrix6::zeros(), nalgebra::Vector6::zeros(), 0.0);
+        for (xo, uv) in object.iter().zip(&image) {
+            let pr = camera.project_params(&p, xo).unwrap();
+            let r = pr.uv - uv;
+            cost += 0.5 * r.norm_squared();
+            jtj += pr.d_params.transpose() * pr.d_params;
+            jtr += pr.d_params.transpose() * r;
+        }
+        assert!((ne.cost - cost).abs() <= 1e-12 * cost);
+        assert!(
+            (ne.jtj - jtj).amax() <= 1e-10 * jtj.amax(),
+            "{} vs {}",
+            ne.jtj,
+            jtj
+        );
+        assert!(
+            (ne.jtr - jtr).amax() <= 1e-10 * jtr.amax().max(1.0),
+            "{} vs {}",
+            ne.jtr,
+            jtr
+        );
+    }
+}
