@@ -2,24 +2,16 @@
 //! with a non-zero exit, a message naming the problem, and no output file.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::{fails, s, sins, stderr};
 
 use sins::core::SparseModel;
 use sins::synthetic;
 
 const INPUTS: &str = "x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw";
 const TARGETS: &str = "y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw";
-
-fn sins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sins"))
-        .args(args)
-        .output()
-        .expect("the sins binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
@@ -51,10 +43,6 @@ impl Fixture {
         let d = synthetic::paper_like(rows, 3).expect("synthetic data");
         self.write("poses.csv", &d.to_csv_string().expect("csv"))
     }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
 }
 
 fn fit_args<'a>(data: &'a str, out: &'a str) -> Vec<&'a str> {
@@ -240,18 +228,6 @@ fn cv_prints_the_tables_and_writes_the_json() {
             );
         }
     }
-}
-
-/// Runs a command that must fail: non-zero exit, stderr containing every `needle`, no `out`.
-fn fails(args: &[&str], out: &Path, needles: &[&str]) {
-    let o = sins(args);
-    let err = stderr(&o);
-    assert!(!o.status.success(), "expected failure for {args:?}");
-    assert!(!err.contains("panicked"), "panic for {args:?}: {err}");
-    for n in needles {
-        assert!(err.contains(n), "stderr for {args:?} lacks {n:?}: {err}");
-    }
-    assert!(!out.exists(), "{args:?} left an output file");
 }
 
 #[test]

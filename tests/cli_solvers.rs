@@ -2,33 +2,19 @@
 //! contracts, the λ/α semantics, and bad parameters refused with no output written.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{fails, ok, s, sins};
 
 use sins::core::SparseModel;
 
 const INPUTS: &str = "x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw";
 const TARGETS: &str = "y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw";
 
-fn sins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sins"))
-        .args(args)
-        .output()
-        .expect("the sins binary runs")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
 fn poses(dir: &Path) -> PathBuf {
     let p = dir.join("poses.csv");
     let d = sins::synthetic::paper_like(4000, 5).unwrap();
     std::fs::write(&p, d.to_csv_string().unwrap()).unwrap();
     p
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]
@@ -175,12 +161,7 @@ fn bad_solver_parameters_are_named_and_write_nothing() {
     let out = dir.path().join("out.json");
     let run = |args: &[String], needle: &str| {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        let o = sins(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{args:?} accepted");
-        assert!(err.contains(needle), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{err}");
-        assert!(!out.exists());
+        fails(&args, &out, &[needle]);
     };
     let d = ["--data", s(&data), "--inputs", INPUTS, "--targets", TARGETS];
     let with = |cmd: &'static str, extra: &[&str]| -> Vec<String> {

@@ -1,27 +1,12 @@
 //! `sins target` and `sins pnp` on real files: the JSON contracts, exact poses from exact
 //! correspondences, and bad input refused with no output written.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
+use common::{read_json, s, sins};
 
 use nalgebra::Vector3;
 use sins::vision::visibility::camera_looking_at_centre;
 use sins::vision::{Camera, Pose, Target};
-
-fn sins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sins"))
-        .args(args)
-        .output()
-        .expect("the sins binary runs")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn read_json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).expect("output exists")).expect("valid JSON")
-}
 
 #[test]
 fn target_visibility_json_reports_the_minima_and_where_they_occur() {
