@@ -384,6 +384,14 @@ mod tests {
         LinearProblem::from_normal(ne, vec![false; psi.ncols()]).unwrap()
     }
 
+    /// Coefficients of the scaled problem mapped back to the data's units.
+    fn in_user_units(s: &ScaledProblem<'_, '_>, coef: &[f64]) -> Vec<f64> {
+        coef.iter()
+            .enumerate()
+            .map(|(j, c)| c * s.scale(j))
+            .collect()
+    }
+
     fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
         a.len() == b.len()
             && a.iter()
@@ -491,12 +499,7 @@ mod tests {
             assert_eq!(fallback, QR_FALLBACK);
             assert!(*reciprocal_condition < RCOND_TOLERANCE);
             // Any least-squares solution: the duplicates share 2, the rest is exact.
-            let c: Vec<f64> = fit
-                .coef
-                .iter()
-                .enumerate()
-                .map(|(j, c)| c * s.scale(j))
-                .collect();
+            let c = in_user_units(&s, &fit.coef);
             assert!(
                 (c[0] - 1.0).abs() < 1e-9
                     && (c[1] + c[2] - 2.0).abs() < 1e-9
@@ -534,12 +537,7 @@ mod tests {
         let fit = least_squares_on_support(&s, 0, &[0, 1, 2], 0.0).unwrap();
         assert!(fit.diagnostic.is_some());
         // The zero column gets 0, the rest fits exactly: 1 + 1·2 = 3, 1 − 1 = 0.
-        let c: Vec<f64> = fit
-            .coef
-            .iter()
-            .enumerate()
-            .map(|(j, c)| c * s.scale(j))
-            .collect();
+        let c = in_user_units(&s, &fit.coef);
         assert!(close(&c, &[1.0, 0.0, 1.0], 1e-9), "{c:?}");
     }
 
