@@ -36,6 +36,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // SIGINT/SIGTERM/SIGHUP: remove the temporaries of outputs still being written, so an
+    // interrupted run leaves the old files and no hidden `.sins-*.tmp` beside them. If a
+    // handler cannot be installed the run goes on; only that clean-up is lost.
+    let _ = ctrlc::set_handler(|| {
+        sins_core::io::remove_pending_temporaries();
+        eprintln!("interrupted: no output was written");
+        std::process::exit(130);
+    });
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Fit(a) => cli::fit::run(a),

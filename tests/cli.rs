@@ -339,7 +339,7 @@ fn bad_parameters_are_refused_before_any_work() {
             s(&json),
         ],
         &json,
-        &["validation"],
+        &["--train-fractions", "(0, 1)"],
     );
 }
 

@@ -38,7 +38,7 @@ impl Dataset {
     ///
     /// # Errors
     /// [`CoreError::Shape`] when the row counts differ or a name list does not match its
-    /// matrix, [`CoreError::Empty`] for zero rows or zero columns,
+    /// matrix or a matrix has no columns, [`CoreError::Empty`] for zero rows,
     /// [`CoreError::DuplicateColumn`] for a repeated name, [`CoreError::NonFinite`] for a NaN or
     /// infinite value.
     pub fn new(
@@ -161,9 +161,13 @@ impl Dataset {
     }
 }
 
-fn check_names(names: &[String], ncols: usize, what: &str) -> Result<()> {
+/// Checks one name per column, each non-empty and unique (a set, so a file with 10⁵ columns
+/// is checked in linear time).
+pub(crate) fn check_names(names: &[String], ncols: usize, what: &str) -> Result<()> {
     if ncols == 0 {
-        return Err(CoreError::Empty(format!("the {what} (no columns)")));
+        return Err(CoreError::Shape(format!(
+            "there are no {what}; name at least one column"
+        )));
     }
     if names.len() != ncols {
         return Err(CoreError::Shape(format!(
@@ -171,6 +175,7 @@ fn check_names(names: &[String], ncols: usize, what: &str) -> Result<()> {
             names.len()
         )));
     }
+    let mut seen = std::collections::HashSet::with_capacity(names.len());
     for (i, n) in names.iter().enumerate() {
         if n.is_empty() {
             return Err(CoreError::invalid(
@@ -179,7 +184,7 @@ fn check_names(names: &[String], ncols: usize, what: &str) -> Result<()> {
                 format!("{what} column {} needs a non-empty name", i + 1),
             ));
         }
-        if names[..i].contains(n) {
+        if !seen.insert(n.as_str()) {
             return Err(CoreError::DuplicateColumn {
                 column: n.clone(),
                 source_name: format!("the {what}"),

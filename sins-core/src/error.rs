@@ -67,13 +67,30 @@ pub enum CoreError {
         /// The offending value.
         value: f64,
     },
+    /// A model's prediction is NaN or infinite: an input far outside the range the model was
+    /// fitted on, or a term that overflows.
+    #[error(
+        "the prediction of \"{target}\" for {location} is {value}: {cause}; check that the \
+         inputs are in the units and range the model was fitted on"
+    )]
+    NonFinitePrediction {
+        /// The row, as the caller can name it (`data row 7`, `data.csv line 9`).
+        location: String,
+        /// The target.
+        target: String,
+        /// The prediction.
+        value: f64,
+        /// The first term that is not finite, or the sum that overflowed.
+        cause: String,
+    },
     /// The data hold no rows.
     #[error("{0} holds no data rows")]
     Empty(String),
     /// Too few rows to determine the model.
     #[error(
         "{n_rows} training rows are fewer than the {n_terms} library terms: the least-squares \
-         problem is underdetermined; use more rows (a larger --train-fraction) or a smaller library"
+         problem is underdetermined; train on more rows or use a smaller library (a lower \
+         --degree)"
     )]
     TooFewRows {
         /// Training rows.

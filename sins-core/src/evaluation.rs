@@ -9,7 +9,7 @@ use crate::error::{CoreError, Result};
 use crate::library::Library;
 use crate::metrics::ErrorStats;
 use crate::model::SparseModel;
-use crate::solver::Solver;
+use crate::solver::{Diagnostic, Solver};
 use crate::split::train_validation;
 
 /// The outcome of one split.
@@ -29,6 +29,9 @@ pub struct SplitEvaluation {
     pub nonzeros: Vec<usize>,
     /// Seconds spent fitting (normal equations and solve).
     pub fit_seconds: f64,
+    /// What the solver reported beside its result (ill-conditioning, eliminated targets…).
+    #[serde(default)]
+    pub diagnostics: Vec<Diagnostic>,
 }
 
 /// The evaluation of every requested split.
@@ -69,17 +72,21 @@ pub fn evaluate_splits(
             "give at least one fraction, e.g. 0.3,0.5,0.7",
         ));
     }
-    // Validate every fraction before any work starts.
+    // Validate every fraction before any work starts; the standard deviation of the error
+    // needs two validation rows.
     let ranges = fractions
         .iter()
-        .map(|&p| train_validation(p, data.n_rows()))
+        .map(|&p| train_validation("--train-fractions", p, data.n_rows(), 2))
         .collect::<Result<Vec<_>>>()?;
     let mut splits = Vec::with_capacity(fractions.len());
     for (&p, (train, validation)) in fractions.iter().zip(ranges) {
         let train_data = data.rows(train.clone())?;
         let model = SparseModel::fit(&train_data, library, solver)?;
         let val = data.rows(validation.clone())?;
-        let predicted = model.predict(val.inputs())?;
+        let first = validation.start;
+        let predicted = model.predict_located(val.inputs(), &|row| {
+            format!("data row {} (a validation row)", first + row + 1)
+        })?;
         splits.push(SplitEvaluation {
             train_fraction: p,
             n_train: train.len(),
@@ -88,6 +95,7 @@ pub fn evaluate_splits(
             corrected: ErrorStats::compute(val.targets(), predicted.view())?,
             nonzeros: model.fit_report().nonzeros.clone(),
             fit_seconds: model.fit_report().seconds,
+            diagnostics: model.fit_report().diagnostics.clone(),
         });
     }
     Ok(CvReport {

@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use ndarray::{Array2, ArrayView2, ShapeBuilder};
+use ndarray::{Array2, ArrayView1, ArrayView2, ShapeBuilder};
 
 use crate::error::{CoreError, Result};
 use crate::term::Term;
@@ -34,8 +34,8 @@ impl Features {
     /// Wraps a list of terms for `n_inputs` inputs.
     ///
     /// # Errors
-    /// [`CoreError::InvalidParameter`] for an empty list or a term that reads an input index
-    /// `≥ n_inputs`.
+    /// [`CoreError::InvalidParameter`] for an empty list, a term not in canonical form
+    /// ([`Term::check`]) or a term that reads an input index `≥ n_inputs`.
     pub fn new(terms: Vec<Term>, n_inputs: usize) -> Result<Self> {
         if terms.is_empty() {
             return Err(CoreError::invalid(
@@ -43,6 +43,11 @@ impl Features {
                 "no terms",
                 "a library must produce at least one term",
             ));
+        }
+        for (j, term) in terms.iter().enumerate() {
+            term.check().map_err(|problem| {
+                CoreError::invalid("library", term.name(&[]), format!("term {j}: {problem}"))
+            })?;
         }
         if let Some(bad) = terms
             .iter()
@@ -100,6 +105,43 @@ impl Features {
             }
         }
         Ok(out)
+    }
+
+    /// The first row where `Ψ(x)·coef` is not finite, with that prediction and the term to
+    /// blame (`"its term x_tx^3 evaluates to inf"`, `"its term … times the coefficient …
+    /// overflows"`, or the sum), or `None` when every prediction is finite. Term names are
+    /// built from `input_names`. Meant for error messages, so it favours clarity over speed.
+    ///
+    /// # Panics
+    /// If `x` does not have [`Features::n_inputs`] columns or `coef` one entry per term.
+    pub fn first_non_finite(
+        &self,
+        x: ArrayView2<'_, f64>,
+        coef: ArrayView1<'_, f64>,
+        input_names: &[String],
+    ) -> Option<(usize, f64, String)> {
+        let psi = self.eval(x).ok()?;
+        let predicted = psi.dot(&coef);
+        let row = predicted.iter().position(|v| !v.is_finite())?;
+        let cause = psi
+            .row(row)
+            .iter()
+            .zip(coef)
+            .zip(&self.terms)
+            .find_map(|((&v, &c), term)| {
+                let name = term.name(input_names);
+                if !v.is_finite() {
+                    Some(format!("its term {name} evaluates to {v}"))
+                } else if !(c * v).is_finite() {
+                    Some(format!(
+                        "its term {name} = {v:e} times the coefficient {c:e} overflows"
+                    ))
+                } else {
+                    None
+                }
+            })
+            .unwrap_or_else(|| "the sum of its terms overflows".into());
+        Some((row, predicted[row], cause))
     }
 
     /// Checks that `x` has one column per input.

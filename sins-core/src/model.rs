@@ -7,9 +7,9 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2};
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::{Dataset, check_finite};
+use crate::dataset::{Dataset, check_finite, check_names};
 use crate::error::{CoreError, Result};
-use crate::io::write_atomic;
+use crate::io::write_output;
 use crate::library::{Features, Library};
 use crate::problem::LinearProblem;
 use crate::solver::{Diagnostic, Solver};
@@ -113,22 +113,7 @@ impl SparseModel {
         coefficients: Array2<f64>,
     ) -> Result<Self> {
         let features = Features::new(terms, inputs.len())?;
-        if coefficients.dim() != (features.n_terms(), targets.len()) {
-            return Err(CoreError::Shape(format!(
-                "coefficients are {:?} but the model has {} terms and {} targets",
-                coefficients.dim(),
-                features.n_terms(),
-                targets.len()
-            )));
-        }
-        // Reuse the dataset's name and value checks: Φ's columns are named by the targets.
-        Dataset::new(
-            Array2::zeros((1, inputs.len())),
-            Array2::zeros((1, targets.len())),
-            inputs.clone(),
-            targets.clone(),
-        )?;
-        check_finite(coefficients.view(), &targets, "coefficients")?;
+        check_parts(&inputs, &targets, &features, coefficients.view(), None)?;
         let support = coefficients.mapv(|c| c != 0.0);
         let nonzeros = support
             .columns()
@@ -204,20 +189,57 @@ impl SparseModel {
     ///
     /// # Errors
     /// [`CoreError::Shape`] for the wrong number of columns, [`CoreError::NonFinite`] for a NaN
-    /// or infinite input.
+    /// or infinite input, [`CoreError::NonFinitePrediction`] naming the first row, target and
+    /// term when a prediction overflows (an input far outside the fitted range): a model never
+    /// returns NaN or infinity.
     pub fn predict(&self, x: ArrayView2<'_, f64>) -> Result<Array2<f64>> {
-        self.features.check_inputs(x)?;
-        check_finite(x, &self.inputs, "inputs")?;
-        let psi = self.features.eval(x)?;
-        Ok(psi.dot(&self.coefficients))
+        self.predict_located(x, &|row| {
+            format!("row {row} (counting from 0) of the inputs")
+        })
     }
 
-    /// Predicts from a CSV table, looking the model's inputs up by name.
+    /// [`SparseModel::predict`] with the rows named by `locate` in errors (a file's line, a row
+    /// of the whole data set).
     ///
     /// # Errors
-    /// A model input absent from the table, or a bad cell in one of its columns.
+    /// As [`SparseModel::predict`].
+    pub fn predict_located(
+        &self,
+        x: ArrayView2<'_, f64>,
+        locate: &dyn Fn(usize) -> String,
+    ) -> Result<Array2<f64>> {
+        self.features.check_inputs(x)?;
+        check_finite(x, &self.inputs, "inputs")?;
+        let predicted = self.features.eval(x)?.dot(&self.coefficients);
+        // A prediction is finite or the call fails: find the first row (in row order) whose
+        // prediction for some target is not, and blame its term.
+        if let Some(((_, t), _)) = predicted.indexed_iter().find(|(_, v)| !v.is_finite()) {
+            let column = self.coefficients.column(t);
+            if let Some((row, value, cause)) =
+                self.features.first_non_finite(x, column, &self.inputs)
+            {
+                return Err(CoreError::NonFinitePrediction {
+                    location: locate(row),
+                    target: self.targets[t].clone(),
+                    value,
+                    cause,
+                });
+            }
+        }
+        Ok(predicted)
+    }
+
+    /// Predicts from a CSV table, looking the model's inputs up by name; errors name the file's
+    /// line.
+    ///
+    /// # Errors
+    /// A model input absent from the table, a bad cell in one of its columns, or a prediction
+    /// that is not finite.
     pub fn predict_table(&self, table: &Table) -> Result<Array2<f64>> {
-        self.predict(table.columns(&self.inputs)?.view())
+        let x = table.columns(&self.inputs)?;
+        self.predict_located(x.view(), &|row| {
+            format!("{}, line {}", table.source().display(), table.line(row))
+        })
     }
 
     /// One equation per target, e.g. `y_tz = -2.343 + 0.9346 x_tz + 0.134 roll^2`; every active
@@ -234,7 +256,7 @@ impl SparseModel {
                         continue;
                     }
                     let c = self.coefficients[(j, t)];
-                    let mag = format_significant(c.abs(), 6);
+                    let mag = crate::numbers::significant(c.abs(), 6);
                     let sign = if c < 0.0 { "-" } else { "+" };
                     if rhs.is_empty() {
                         rhs = if c < 0.0 { format!("-{mag}") } else { mag };
@@ -286,6 +308,8 @@ impl SparseModel {
             path: path.to_path_buf(),
             message,
         };
+        // Editors on some systems put a byte-order mark before the text; it is not part of it.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
             bad(format!(
                 "not valid JSON ({e}); the file is corrupt or not a model"
@@ -294,6 +318,11 @@ impl SparseModel {
         match (value.get("format"), value.get("format_version")) {
             (Some(f), _) if f != FORMAT => {
                 return Err(bad(format!("format is {f}, not \"{FORMAT}\"")));
+            }
+            (_, Some(v)) if !v.is_u64() => {
+                return Err(bad(format!(
+                    "format_version must be the number {FORMAT_VERSION}, not {v}"
+                )));
             }
             (_, Some(v)) if v.as_u64() != Some(u64::from(FORMAT_VERSION)) => {
                 return Err(bad(format!(
@@ -321,9 +350,14 @@ impl SparseModel {
         let (n, k) = (features.n_terms(), file.targets.len());
         let coefficients = matrix_of(&file.coefficients, n, k, "coefficients").map_err(&bad)?;
         let support = matrix_of(&file.support, n, k, "support").map_err(&bad)?;
-        if coefficients.iter().any(|c| !c.is_finite()) {
-            return Err(bad("a coefficient is not finite".into()));
-        }
+        check_parts(
+            &file.inputs,
+            &file.targets,
+            &features,
+            coefficients.view(),
+            Some(support.view()),
+        )
+        .map_err(|e| bad(e.to_string()))?;
         Ok(Self {
             inputs: file.inputs,
             targets: file.targets,
@@ -339,9 +373,9 @@ impl SparseModel {
     /// Writes the model to `path` atomically.
     ///
     /// # Errors
-    /// As [`write_atomic`].
+    /// As [`write_output`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        write_atomic(path, self.to_json()?.as_bytes())
+        write_output(path, self.to_json()?.as_bytes())
     }
 
     /// Reads a model file.
@@ -382,6 +416,45 @@ struct ModelFile {
     fit: FitReport,
 }
 
+/// The checks every model passes, however it was made: unique, non-empty input and target
+/// names (so a prediction's CSV header is one `sins` reads back), Φ of shape terms × targets with
+/// finite values, and — for a stored support — no coefficient outside it (the printed equations
+/// show the supported terms, so a nonzero coefficient off the support would make `predict`
+/// apply a model other than the one printed).
+fn check_parts(
+    inputs: &[String],
+    targets: &[String],
+    features: &Features,
+    coefficients: ArrayView2<'_, f64>,
+    support: Option<ArrayView2<'_, bool>>,
+) -> Result<()> {
+    check_names(inputs, inputs.len(), "inputs")?;
+    check_names(targets, targets.len(), "targets")?;
+    if coefficients.dim() != (features.n_terms(), targets.len()) {
+        return Err(CoreError::Shape(format!(
+            "coefficients are {:?} but the model has {} terms and {} targets",
+            coefficients.dim(),
+            features.n_terms(),
+            targets.len()
+        )));
+    }
+    check_finite(coefficients, targets, "coefficients")?;
+    if let Some(support) = support {
+        let outside = coefficients
+            .indexed_iter()
+            .find(|&((j, t), &c)| c != 0.0 && !support[(j, t)]);
+        if let Some(((j, t), &c)) = outside {
+            return Err(CoreError::Shape(format!(
+                "the coefficient {c:e} of term {} for target \"{}\" is outside the support; a \
+                 coefficient off the support must be 0",
+                features.terms()[j].name(inputs),
+                targets[t]
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn rows_of<T: Clone>(m: ArrayView2<'_, T>) -> Vec<Vec<T>> {
     m.rows().into_iter().map(|r| r.to_vec()).collect()
 }
@@ -399,25 +472,6 @@ fn matrix_of<T: Clone>(
     }
     let flat: Vec<T> = rows.iter().flatten().cloned().collect();
     Array2::from_shape_vec((n, k), flat).map_err(|e| e.to_string())
-}
-
-/// `v ≥ 0` with `digits` significant digits, trailing zeros trimmed, scientific notation for
-/// very small or large magnitudes.
-fn format_significant(v: f64, digits: usize) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let exp = v.log10().floor() as i32;
-    if !(-4..6).contains(&exp) {
-        return format!("{:.*e}", digits - 1, v);
-    }
-    let decimals = (digits as i32 - 1 - exp).max(0) as usize;
-    let s = format!("{v:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_owned()
-    } else {
-        s
-    }
 }
 
 #[cfg(test)]
@@ -505,14 +559,5 @@ mod tests {
             .is_err()
         );
         assert!(SparseModel::from_parts(names(&["a"]), names(&["y"]), terms, coef).is_err());
-    }
-
-    #[test]
-    fn significant_digits() {
-        assert_eq!(format_significant(2.342681, 6), "2.34268");
-        assert_eq!(format_significant(0.00318, 6), "0.00318");
-        assert_eq!(format_significant(1234567.8, 6), "1.23457e6");
-        assert_eq!(format_significant(1.5e-7, 3), "1.50e-7");
-        assert_eq!(format_significant(5.0, 6), "5");
     }
 }

@@ -3,6 +3,7 @@
 use std::fmt::Write;
 
 use crate::evaluation::{CvReport, SplitEvaluation};
+use crate::numbers::{fixed, ratio};
 
 /// Renders one table per split: baseline and corrected MAE per target with the standard
 /// deviation in parentheses below, then the improvement ratios (baseline / corrected) of the
@@ -48,27 +49,21 @@ fn render_split(out: &mut String, number: usize, s: &SplitEvaluation, targets: &
         }
         out.push('\n');
     };
-    let plain = |v: f64| format!("{v:.4}");
-    let paren = |v: f64| format!("({v:.4})");
-    let ratio = |v: f64| format!("{v:.2}x");
+    let plain = |v: f64| fixed(v, 4);
+    let paren = |v: f64| format!("({})", fixed(v, 4));
     row(out, "baseline", &s.baseline.mae, &plain);
     row(out, "", &s.baseline.std, &paren);
     row(out, "corrected (SINS)", &s.corrected.mae, &plain);
     row(out, "", &s.corrected.std, &paren);
-    let ratios =
-        |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x / y).collect() };
-    row(
-        out,
-        "improvement MAE",
-        &ratios(&s.baseline.mae, &s.corrected.mae),
-        &ratio,
-    );
-    row(
-        out,
-        "improvement std",
-        &ratios(&s.baseline.std, &s.corrected.std),
-        &ratio,
-    );
+    let ratios = |out: &mut String, name: &str, a: &[f64], b: &[f64]| {
+        let _ = write!(out, "{name:<label$}");
+        for (&x, &y) in a.iter().zip(b) {
+            let _ = write!(out, "{:>width$}", ratio(x, y));
+        }
+        out.push('\n');
+    };
+    ratios(out, "improvement MAE", &s.baseline.mae, &s.corrected.mae);
+    ratios(out, "improvement std", &s.baseline.std, &s.corrected.std);
     let nz: Vec<f64> = s.nonzeros.iter().map(|&n| n as f64).collect();
     row(out, "nonzero terms", &nz, &|v| format!("{v:.0}"));
     let _ = writeln!(
@@ -101,6 +96,7 @@ mod tests {
                 corrected: stats(8.0),
                 nonzeros: vec![4, 5],
                 fit_seconds: 0.0,
+                diagnostics: Vec::new(),
             }],
         };
         let text = render_tables(&report);

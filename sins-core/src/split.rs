@@ -33,24 +33,54 @@ pub fn n_train(p: f64, m: usize) -> Result<usize> {
     Ok(((p * m as f64).floor() as usize).min(m))
 }
 
-/// The training and validation row ranges for fraction `p` of `m` rows.
+/// Checks a fraction that splits the rows into training and validation parts: it must lie in
+/// (0, 1), since both parts need rows. `option` names it in the error.
 ///
 /// # Errors
-/// An invalid fraction, or one that leaves no training or no validation rows.
-pub fn train_validation(p: f64, m: usize) -> Result<(Range<usize>, Range<usize>)> {
-    let n = n_train(p, m)?;
+/// [`CoreError::InvalidParameter`] naming `option`.
+pub fn check_holdout_fraction(option: &'static str, p: f64) -> Result<f64> {
+    if p.is_finite() && p > 0.0 && p < 1.0 {
+        Ok(p)
+    } else {
+        Err(CoreError::invalid(
+            option,
+            p,
+            "must be a number in (0, 1): train on the first part of the rows, validate on the \
+             rest (e.g. 0.7)",
+        ))
+    }
+}
+
+/// The training and validation row ranges for fraction `p` of `m` rows; `option` is the
+/// option that gave `p` (`--train-fraction`, `--train-fractions`), named in errors.
+///
+/// # Errors
+/// A fraction outside (0, 1) — a holdout needs rows on both sides — or one that leaves fewer
+/// than `min_validation` validation rows or no training rows.
+pub fn train_validation(
+    option: &'static str,
+    p: f64,
+    m: usize,
+    min_validation: usize,
+) -> Result<(Range<usize>, Range<usize>)> {
+    let n = n_train(check_holdout_fraction(option, p)?, m)?;
     if n == 0 {
         return Err(CoreError::invalid(
-            "--train-fraction",
+            option,
             p,
             format!("⌊{p}·{m}⌋ = 0 leaves no training rows; use a larger fraction"),
         ));
     }
-    if n == m {
+    let min_validation = min_validation.max(1);
+    if m - n < min_validation {
         return Err(CoreError::invalid(
-            "--train-fractions",
+            option,
             p,
-            format!("leaves no validation rows of the {m}; use a fraction below 1"),
+            format!(
+                "leaves {} validation row(s) of the {m}, fewer than the {min_validation} the \
+                 evaluation needs; use a smaller fraction",
+                m - n
+            ),
         ));
     }
     Ok((0..n, n..m))
@@ -112,7 +142,10 @@ mod tests {
         assert_eq!(n_train(0.3, 63551).unwrap(), 19065);
         assert_eq!(n_train(0.5, 63551).unwrap(), 31775);
         assert_eq!(n_train(0.7, 63551).unwrap(), 44485);
-        assert_eq!(train_validation(0.7, 10).unwrap(), (0..7, 7..10));
+        assert_eq!(
+            train_validation("--train-fraction", 0.7, 10, 1).unwrap(),
+            (0..7, 7..10)
+        );
         assert_eq!(n_train(1.0, 10).unwrap(), 10);
     }
 
@@ -132,7 +165,17 @@ mod tests {
         for p in [0.0, -0.1, 1.5, f64::NAN, f64::INFINITY] {
             assert!(check_train_fraction(p).is_err());
         }
-        assert!(train_validation(1.0, 10).is_err());
-        assert!(train_validation(0.05, 10).is_err());
+        for (p, min) in [(1.0, 1), (0.05, 1), (0.0, 1), (0.9, 2)] {
+            let e = train_validation("--train-fractions", p, 10, min).unwrap_err();
+            assert!(e.to_string().contains("--train-fractions"), "{e}");
+        }
+        let e = train_validation("--train-fraction", 1.0, 10, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("(0, 1)"), "{e}");
+        assert_eq!(
+            train_validation("--train-fraction", 0.8, 10, 2).unwrap(),
+            (0..8, 8..10)
+        );
     }
 }

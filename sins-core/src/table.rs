@@ -4,6 +4,7 @@
 //! for, so a log may carry timestamps or notes beside its numbers. Every failure names the file,
 //! the 1-based line and the column.
 
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use ndarray::{Array2, ShapeBuilder};
@@ -58,6 +59,8 @@ impl Table {
                     .into(),
             ));
         }
+        // A set, not a scan of the names before each one: a file may have 10⁵ columns.
+        let mut seen = HashSet::with_capacity(headers.len());
         for (i, h) in headers.iter().enumerate() {
             if h.is_empty() {
                 return Err(csv_err(format!(
@@ -65,9 +68,9 @@ impl Table {
                     i + 1
                 )));
             }
-            if headers[..i].contains(h) {
+            if !seen.insert(h.as_str()) {
                 return Err(CoreError::DuplicateColumn {
-                    column: h.clone(),
+                    column: quoted(h),
                     source_name: source.display().to_string(),
                 });
             }
@@ -101,6 +104,14 @@ impl Table {
         self.rows.len()
     }
 
+    /// The 1-based line of the file where data row `row` (0-based) starts.
+    pub fn line(&self, row: usize) -> u64 {
+        self.rows
+            .get(row)
+            .and_then(csv::StringRecord::position)
+            .map_or(row as u64 + 2, csv::Position::line)
+    }
+
     /// Parses the named columns into an `n_rows × names.len()` column-major matrix.
     ///
     /// # Errors
@@ -115,8 +126,8 @@ impl Table {
                 let cell = record.get(col).unwrap_or("");
                 out[(i, j)] = parse_cell(cell).map_err(|problem| CoreError::BadCell {
                     path: self.source.clone(),
-                    line: record.position().map_or(i as u64 + 2, |p| p.line()),
-                    column: name.clone(),
+                    line: self.line(i),
+                    column: quoted(name),
                     problem,
                 })?;
             }
@@ -125,24 +136,56 @@ impl Table {
     }
 
     fn column_indices(&self, names: &[String]) -> Result<Vec<usize>> {
-        let mut indices = Vec::with_capacity(names.len());
-        for (k, name) in names.iter().enumerate() {
-            if names[..k].contains(name) {
-                return Err(CoreError::DuplicateColumn {
-                    column: name.clone(),
-                    source_name: "the requested columns".into(),
-                });
-            }
-            let idx = self.headers.iter().position(|h| h == name).ok_or_else(|| {
-                CoreError::MissingColumn {
-                    column: name.clone(),
-                    source_name: self.source.display().to_string(),
-                    available: self.headers.join(", "),
+        let by_name: HashMap<&str, usize> = self
+            .headers
+            .iter()
+            .enumerate()
+            .map(|(i, h)| (h.as_str(), i))
+            .collect();
+        let mut requested = HashSet::with_capacity(names.len());
+        names
+            .iter()
+            .map(|name| {
+                if !requested.insert(name.as_str()) {
+                    return Err(CoreError::DuplicateColumn {
+                        column: quoted(name),
+                        source_name: "the requested columns".into(),
+                    });
                 }
-            })?;
-            indices.push(idx);
-        }
-        Ok(indices)
+                by_name
+                    .get(name.as_str())
+                    .copied()
+                    .ok_or_else(|| CoreError::MissingColumn {
+                        column: quoted(name),
+                        source_name: self.source.display().to_string(),
+                        available: list_of(&self.headers),
+                    })
+            })
+            .collect()
+    }
+}
+
+/// Longest text quoted back in a message: enough to recognise a cell or a name, never the
+/// gigabyte a broken file can hold in one field.
+const MAX_QUOTED: usize = 60;
+
+/// Names listed in a message before the rest are counted.
+const MAX_LISTED: usize = 20;
+
+/// `text`, cut to [`MAX_QUOTED`] characters with the omitted length said.
+fn quoted(text: &str) -> String {
+    match text.char_indices().nth(MAX_QUOTED) {
+        None => text.to_owned(),
+        Some((cut, _)) => format!("{}… ({} bytes in all)", &text[..cut], text.len()),
+    }
+}
+
+/// The first [`MAX_LISTED`] names, comma-separated, then how many more there are.
+fn list_of(names: &[String]) -> String {
+    let shown: Vec<String> = names.iter().take(MAX_LISTED).map(|n| quoted(n)).collect();
+    match names.len().saturating_sub(MAX_LISTED) {
+        0 => shown.join(", "),
+        more => format!("{}, … and {more} more", shown.join(", ")),
     }
 }
 
@@ -152,11 +195,11 @@ fn parse_cell(cell: &str) -> std::result::Result<f64, String> {
     }
     let v: f64 = cell
         .parse()
-        .map_err(|_| format!("\"{cell}\" is not a number"))?;
+        .map_err(|_| format!("\"{}\" is not a number", quoted(cell)))?;
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("\"{cell}\" is not a finite number"))
+        Err(format!("\"{}\" is not a finite number", quoted(cell)))
     }
 }
 
@@ -199,7 +242,9 @@ pub fn to_csv_string(headers: &[String], data: ndarray::ArrayView2<'_, f64>) -> 
     };
     wtr.write_record(headers).map_err(fail)?;
     for row in data.rows() {
-        wtr.write_record(row.iter().map(|v| v.to_string()))
+        // Debug is Rust's shortest exact form with an exponent where it is shorter (`1e300`,
+        // not 301 digits); it reads back to the same f64.
+        wtr.write_record(row.iter().map(|v| format!("{v:?}")))
             .map_err(fail)?;
     }
     let bytes = wtr.into_inner().map_err(|e| CoreError::Csv {

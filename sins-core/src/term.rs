@@ -8,6 +8,10 @@
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
+/// The largest power of one input in a monomial: far beyond any library's degree, and small
+/// enough that evaluating it stays exact integer arithmetic on the exponent.
+pub const MAX_POWER: u32 = 64;
+
 /// One candidate function ψ(x) of the input vector x.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -46,6 +50,51 @@ impl Term {
     pub fn linear(input: usize) -> Self {
         Self::Monomial {
             factors: vec![(input, 1)],
+        }
+    }
+
+    /// Checks that the term is in the one form the toolkit writes, so a model file edited by
+    /// hand cannot mean something its name does not say: a monomial has at least one factor,
+    /// its inputs strictly increasing (each input once) and powers in `1..=`[`MAX_POWER`]; a
+    /// trigonometric term has a finite frequency; a product has factors, each valid.
+    ///
+    /// # Errors
+    /// A sentence saying what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        match self {
+            Self::Constant => Ok(()),
+            Self::Monomial { factors } => {
+                if factors.is_empty() {
+                    return Err(
+                        "a monomial needs at least one factor (the constant is {\"kind\": \"constant\"})"
+                            .into(),
+                    );
+                }
+                if let Some(w) = factors.windows(2).find(|w| w[0].0 >= w[1].0) {
+                    return Err(format!(
+                        "a monomial lists each input once, in increasing order; input {} follows \
+                         input {} (write x*x as the power x^2)",
+                        w[1].0, w[0].0
+                    ));
+                }
+                match factors
+                    .iter()
+                    .find(|&&(_, p)| !(1..=MAX_POWER).contains(&p))
+                {
+                    Some(&(i, p)) => Err(format!(
+                        "the power {p} of input {i} is outside 1..={MAX_POWER}"
+                    )),
+                    None => Ok(()),
+                }
+            }
+            Self::Sin { frequency, .. } | Self::Cos { frequency, .. } if !frequency.is_finite() => {
+                Err(format!("the frequency {frequency} is not finite"))
+            }
+            Self::Sin { .. } | Self::Cos { .. } => Ok(()),
+            Self::Product { factors } if factors.is_empty() => {
+                Err("a product needs at least one factor".into())
+            }
+            Self::Product { factors } => factors.iter().try_for_each(Self::check),
         }
     }
 
@@ -265,6 +314,31 @@ mod tests {
         }
         .eval_into(x.view(), &mut out);
         assert_eq!(out, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn only_canonical_terms_pass_the_check() {
+        let mono = |factors: Vec<(usize, u32)>| Term::Monomial { factors };
+        assert!(mono(vec![(0, 1), (2, 3)]).check().is_ok());
+        for bad in [
+            mono(vec![]),
+            mono(vec![(1, 1), (1, 1)]),
+            mono(vec![(2, 1), (0, 1)]),
+            mono(vec![(0, 0)]),
+            mono(vec![(0, MAX_POWER + 1)]),
+            Term::Sin {
+                input: 0,
+                frequency: f64::NAN,
+            },
+            Term::Product { factors: vec![] },
+            Term::Product {
+                factors: vec![Term::linear(0), mono(vec![])],
+            },
+        ] {
+            assert!(bad.check().is_err(), "{bad:?}");
+        }
+        let e = mono(vec![(1, 1), (1, 1)]).check().unwrap_err();
+        assert!(e.contains("x^2"), "{e}");
     }
 
     #[test]

@@ -20,7 +20,8 @@ use faer::{Accum, Mat, Par};
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 use sins_core::{
-    CoreError, Dataset, Features, Library, LinearProblem, Result, Solution, Solver, split,
+    CoreError, Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver,
+    split,
 };
 
 use crate::lasso::{LassoMethod, LassoParams, Reduced};
@@ -65,10 +66,14 @@ pub enum Grid {
     Given(Vec<f64>),
     /// `n_points` log-spaced values over the family's default range (see the module docs).
     LogSpaced {
-        /// Number of points (≥ 1).
+        /// Number of points, 1 to [`MAX_GRID_POINTS`].
         n_points: usize,
     },
 }
+
+/// The most points a default grid may have: far more than a path resolves (50 is the usual
+/// number), and few enough that the solutions of every point fit in memory.
+pub const MAX_GRID_POINTS: usize = 10_000;
 
 impl Grid {
     /// The grid values for `family` on the training problem `problem`.
@@ -88,8 +93,12 @@ impl Grid {
                 }
                 v.clone()
             }
-            Self::LogSpaced { n_points: 0 } => {
-                return Err(CoreError::invalid("--n-points", 0, "must be at least 1"));
+            Self::LogSpaced { n_points } if !(1..=MAX_GRID_POINTS).contains(n_points) => {
+                return Err(CoreError::invalid(
+                    "--n-points",
+                    n_points,
+                    format!("must be between 1 and {MAX_GRID_POINTS}"),
+                ));
             }
             Self::LogSpaced { n_points } => {
                 let (hi, lo) = default_range(problem, family)?;
@@ -116,9 +125,23 @@ pub fn log_spaced(hi: f64, lo: f64, n: usize) -> Vec<f64> {
 }
 
 /// The default (largest, smallest) grid value of `family` on `problem`.
+///
+/// # Errors
+/// [`CoreError::InvalidParameter`] when there is no such range: ridge (`l1_ratio = 0`) has no
+/// α at which every coefficient is zero (scikit-learn refuses it too), and targets that are
+/// constant on the training rows (or whose OLS coefficients are all zero) give an empty range.
 fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f64, f64)> {
-    match family {
+    let (hi, lo) = match family {
         PathFamily::Lasso(p) => {
+            if p.l1_ratio == 0.0 {
+                return Err(CoreError::invalid(
+                    "--l1-ratio",
+                    0,
+                    "has no default α grid: the grid starts at the α where every penalised \
+                     coefficient is zero, which a pure ridge penalty never reaches; give the \
+                     values with --grid (e.g. --grid 100,10,1,0.1), or an --l1-ratio above 0",
+                ));
+            }
             let reduced = Reduced::new(problem, p.normalize)?;
             let maxima: Vec<f64> = (0..problem.n_targets())
                 .map(|t| reduced.alpha_max(t, p.l1_ratio))
@@ -126,7 +149,7 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
                 .collect();
             let hi = maxima.iter().copied().fold(0.0, f64::max);
             let lo = maxima.iter().copied().fold(f64::INFINITY, f64::min) * 1e-4;
-            Ok((hi, lo))
+            (hi, lo)
         }
         PathFamily::Stlsq(p) => {
             let stlsq = p.clone().check()?;
@@ -140,9 +163,21 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
                     lo = lo.min(c);
                 }
             }
-            Ok((hi, lo))
+            (hi, lo)
         }
+    };
+    if !(hi > 0.0 && hi.is_finite()) {
+        return Err(CoreError::invalid(
+            "--n-points",
+            "(default grid)",
+            format!(
+                "there is no default {} grid on these data: every target is constant on the \
+                 training rows (or no term relates to it); give the values with --grid",
+                family.parameter()
+            ),
+        ));
     }
+    Ok((hi, lo))
 }
 
 /// Solves `problem` at every value of `grid`, in order. The LASSO reuses one reduced problem
@@ -177,7 +212,8 @@ pub fn solve_grid(
 /// coefficient column (up to 50 points × 6 targets) stay in L2 cache.
 const VALIDATION_BLOCK_ROWS: usize = 256;
 
-/// Mean absolute validation error of every solution, per target: `[point][target]`.
+/// Mean absolute validation error of every solution on the rows `validation` of `data`, per
+/// target: `[point][target]`.
 ///
 /// One blocked pass over the validation rows: each block of Ψ is evaluated once and multiplied,
 /// in one matrix product, by the coefficients of every point and target at once. A target whose
@@ -185,21 +221,27 @@ const VALIDATION_BLOCK_ROWS: usize = 256;
 /// that point's column and error.
 ///
 /// # Errors
-/// [`CoreError::Shape`] when `x` or `y` do not fit `features` or the solutions.
+/// [`CoreError::Shape`] when the rows or the solutions do not fit `features` or `data`;
+/// [`CoreError::NonFinitePrediction`] naming the data row, target and term when a prediction
+/// overflows (an error that is not finite would otherwise rank the grid points by NaN).
 pub fn validation_mae(
     features: &Features,
-    x: ArrayView2<'_, f64>,
-    y: ArrayView2<'_, f64>,
+    data: &Dataset,
+    validation: Range<usize>,
     solutions: &[Solution],
 ) -> Result<Vec<Vec<f64>>> {
-    features.check_inputs(x)?;
-    let (m, n, k) = (x.nrows(), features.n_terms(), y.ncols());
-    if y.nrows() != m || m == 0 {
+    if validation.is_empty() || validation.end > data.n_rows() {
         return Err(CoreError::Shape(format!(
-            "validation inputs have {m} rows and targets {}; both need the same, nonzero count",
-            y.nrows()
+            "validation rows {}..{} are empty or outside the {} rows of the data",
+            validation.start,
+            validation.end,
+            data.n_rows()
         )));
     }
+    let first = validation.start;
+    let (x, y) = rows(data, validation);
+    features.check_inputs(x)?;
+    let (m, n, k) = (x.nrows(), features.n_terms(), y.ncols());
     if let Some(bad) = solutions.iter().find(|s| s.coefficients.dim() != (n, k)) {
         return Err(CoreError::Shape(format!(
             "coefficients are {:?}, expected {n} terms × {k} targets",
@@ -257,6 +299,19 @@ pub fn validation_mae(
         }
         start += rows;
     }
+    if let Some(c) = sums.iter().position(|v| !v.is_finite()) {
+        let (point, t) = columns[c];
+        let coef = solutions[point].coefficients.column(t);
+        let (row, value, cause) = features
+            .first_non_finite(x, coef, data.input_names())
+            .unwrap_or((0, f64::NAN, "the sum of its terms overflows".into()));
+        return Err(CoreError::NonFinitePrediction {
+            location: format!("data row {} (a validation row)", first + row + 1),
+            target: data.target_names()[t].clone(),
+            value,
+            cause,
+        });
+    }
     Ok(slot
         .iter()
         .map(|point| point.iter().map(|&c| sums[c] / m as f64).collect())
@@ -292,6 +347,9 @@ pub struct PathPoint {
     pub validation_mae: Vec<f64>,
     /// Whether each target's solve converged.
     pub converged: Vec<bool>,
+    /// What the solver reported beside its result at this point.
+    #[serde(default)]
+    pub diagnostics: Vec<Diagnostic>,
 }
 
 /// A path on a time-ordered holdout.
@@ -314,7 +372,7 @@ pub struct PathReport {
 impl PathReport {
     /// The report as the CLI's JSON: `{"parameter", "solver", "targets", "n_train",
     /// "n_validation", "points": [{"lambda"|"alpha", "nonzeros", "validation_mae",
-    /// "converged"}]}`.
+    /// "converged", "diagnostics"}]}`.
     pub fn to_json(&self) -> serde_json::Value {
         let points: Vec<serde_json::Value> = self
             .points
@@ -325,6 +383,10 @@ impl PathReport {
                 o.insert("nonzeros".into(), p.nonzeros.clone().into());
                 o.insert("validation_mae".into(), p.validation_mae.clone().into());
                 o.insert("converged".into(), p.converged.clone().into());
+                o.insert(
+                    "diagnostics".into(),
+                    serde_json::to_value(&p.diagnostics).unwrap_or_default(),
+                );
                 serde_json::Value::Object(o)
             })
             .collect();
@@ -360,7 +422,8 @@ pub fn holdout_path(
     grid: &Grid,
     train_fraction: f64,
 ) -> Result<PathReport> {
-    let (train, validation) = split::train_validation(train_fraction, data.n_rows())?;
+    let (train, validation) =
+        split::train_validation("--train-fraction", train_fraction, data.n_rows(), 1)?;
     let features = Features::from_library(library, data.n_inputs())?;
     let (train_x, train_y) = rows(data, train.clone());
     if train.len() < features.n_terms() {
@@ -372,8 +435,7 @@ pub fn holdout_path(
     let problem = LinearProblem::new(&features, train_x, train_y)?;
     let values = grid.values(&problem, family)?;
     let solutions = solve_grid(&problem, family, &values)?;
-    let (val_x, val_y) = rows(data, validation.clone());
-    let mae = validation_mae(&features, val_x, val_y, &solutions)?;
+    let mae = validation_mae(&features, data, validation.clone(), &solutions)?;
     Ok(PathReport {
         parameter: family.parameter().into(),
         solver: family_name(family).into(),
@@ -389,6 +451,7 @@ pub fn holdout_path(
                 nonzeros: s.nonzeros(),
                 validation_mae,
                 converged: s.converged.clone(),
+                diagnostics: s.diagnostics.clone(),
             })
             .collect(),
     })

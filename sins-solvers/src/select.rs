@@ -17,7 +17,8 @@ use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
 use sins_core::{
-    Dataset, Features, Library, LinearProblem, Result, Solution, Solver, SparseModel, split,
+    Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver, SparseModel,
+    split,
 };
 
 use crate::path::{Grid, PathFamily, family_name, rows, solve_grid, validation_mae};
@@ -49,6 +50,9 @@ pub struct CvPath {
     pub mae: Vec<Vec<Vec<f64>>>,
     /// Active coefficients, `[fold][point][target]`.
     pub nonzeros: Vec<Vec<Vec<usize>>>,
+    /// What the solver reported beside its results, over every fold and point.
+    #[serde(default)]
+    pub diagnostics: Vec<Diagnostic>,
 }
 
 impl CvPath {
@@ -113,13 +117,19 @@ pub fn cross_validate(
     };
     let mut mae = Vec::with_capacity(folds.len());
     let mut nonzeros = Vec::with_capacity(folds.len());
+    let mut diagnostics = Vec::new();
     for (train, validation) in &folds {
         let (x, y) = rows(data, train.clone());
         let problem = LinearProblem::new(&features, x, y)?;
         let solutions = solve_grid(&problem, family, &values)?;
-        let (vx, vy) = rows(data, validation.clone());
-        mae.push(validation_mae(&features, vx, vy, &solutions)?);
+        mae.push(validation_mae(
+            &features,
+            data,
+            validation.clone(),
+            &solutions,
+        )?);
         nonzeros.push(solutions.iter().map(Solution::nonzeros).collect());
+        diagnostics.extend(solutions.into_iter().flat_map(|s| s.diagnostics));
     }
     Ok(CvPath {
         parameter: family.parameter().into(),
@@ -129,6 +139,7 @@ pub fn cross_validate(
         folds,
         mae,
         nonzeros,
+        diagnostics,
     })
 }
 
@@ -317,6 +328,7 @@ mod tests {
             folds: vec![(0..1, 1..2), (0..2, 2..3)],
             mae,
             nonzeros,
+            diagnostics: Vec::new(),
         }
     }
 

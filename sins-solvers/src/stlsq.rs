@@ -17,15 +17,15 @@
 //! reported as [`Diagnostic::NotConverged`] — unless thresholding that refit would keep all of
 //! it, in which case it is a fixed point after all and counts as converged.
 //!
-//! **Iterations** ([`Solution::iterations`]) are the number of least-squares solves, including
-//! the first, so `1 ≤ iterations ≤ max_iter + 1`. This matches both references exactly:
-//! Brunton et al.'s `sparsifyDynamics` (one initial solve, then `max_iter` threshold-and-refit
-//! loops; stopping once the support is fixed does not change its result) and PySINDy's `STLSQ`
-//! (`max_iter` passes of regress-then-threshold, converged when a pass keeps the support, then
-//! the `unbias` refit on the final support). A converged PySINDy fit with `k` passes
-//! (`len(history_) - 1`) has `iterations = k` here; a non-converged one `max_iter + 1` (its loop
-//! regressions plus the unbias refit; PySINDy's extra initial-guess `lstsq` is not counted).
-//!
+//! **Iterations** ([`Solution::iterations`]) are the thresholding passes run, so
+//! `1 ≤ iterations ≤ max_iter`: a fit whose first pass keeps every term reports 1, one that
+//! stops changing its support at pass `k` reports `k`, one still changing after the limit
+//! reports `max_iter`. This is PySINDy's count (`len(history_) - 1` for a converged `STLSQ`);
+//! the least-squares solves are one more than the passes that changed the support (the first
+//! solve comes before any pass). Results match Brunton et al.'s `sparsifyDynamics` (one
+//! initial solve, then `max_iter` threshold-and-refit loops; stopping once the support is fixed
+//! does not change its result) and PySINDy's `STLSQ` with its `unbias` refit.
+
 //! # Options
 //! - **ridge α** (default 0): every solve is `(G + αI)φ = b`, the final one included
 //!   (PySINDy with `unbias=True` would refit the last support without α; here the result stays
@@ -216,7 +216,8 @@ impl Stlsq {
 struct TargetFit {
     coef: Vec<f64>,
     support: Vec<usize>,
-    solves: usize,
+    /// Thresholding passes run (the reported iterations).
+    passes: usize,
     converged: bool,
     diagnostics: Vec<Diagnostic>,
 }
@@ -243,9 +244,10 @@ impl Stlsq {
 
         let mut support: Vec<usize> = (0..system.n_terms()).collect();
         let mut coef = fit(&support)?;
-        let mut solves = 1;
+        let mut passes = 0;
         let mut converged = false;
-        for _pass in 0..self.params.max_iter {
+        while passes < self.params.max_iter {
+            passes += 1;
             let kept = keep_large(&support, &coef, lambda);
             if kept.len() == support.len() {
                 converged = true;
@@ -257,7 +259,6 @@ impl Stlsq {
                 break;
             }
             coef = fit(&support)?;
-            solves += 1;
         }
         let eliminated = support.is_empty();
         // After the last pass's refit: converged if thresholding would keep it all.
@@ -270,13 +271,13 @@ impl Stlsq {
         } else if !converged {
             diagnostics.push(Diagnostic::NotConverged {
                 target,
-                iterations: solves,
+                iterations: passes,
             });
         }
         Ok(TargetFit {
             coef,
             support,
-            solves,
+            passes,
             converged,
             diagnostics,
         })
@@ -337,7 +338,7 @@ impl Solver for Stlsq {
                 coefficients[(j, t)] = c;
                 support[(j, t)] = true;
             }
-            iterations.push(fit.solves);
+            iterations.push(fit.passes);
             converged.push(fit.converged);
             diagnostics.extend(fit.diagnostics);
         }
@@ -381,7 +382,7 @@ mod tests {
         assert_eq!(sol.support.column(1).to_vec(), [false, false, true]);
         assert!((sol.coefficients[(0, 0)] - 3.0).abs() < 1e-14);
         assert!((sol.coefficients[(2, 1)] - 0.5).abs() < 1e-14);
-        // Solve, threshold (drops), refit, threshold (keeps): 2 solves.
+        // Solve, pass 1 (drops, refit), pass 2 (keeps): 2 passes.
         assert_eq!(sol.iterations, [2, 2]);
         assert_eq!(sol.converged, [true, true]);
         assert!(sol.diagnostics.is_empty());
@@ -448,20 +449,20 @@ mod tests {
         assert!(ten.diagnostics.is_empty());
         assert_eq!(ten.support.column(0).to_vec(), [false, false, true]);
         assert!((ten.coefficients[(2, 0)] + 2.0 / 3.0).abs() < 1e-14);
-        // One pass: solve, threshold, refit = 2 solves; the refit keeps a |φ| < λ, so the
-        // support has not converged, and the refit's values are returned.
+        // One pass: solve, threshold, refit; the refit keeps a |φ| < λ, so the support has not
+        // converged, and the refit's values are returned. One pass is one iteration.
         let one = StlsqParams::new(0.5)
             .max_iter(1)
             .check()
             .unwrap()
             .solve(&p)
             .unwrap();
-        assert_eq!((one.iterations[0], one.converged[0]), (2, false));
+        assert_eq!((one.iterations[0], one.converged[0]), (1, false));
         assert_eq!(
             one.diagnostics,
             [Diagnostic::NotConverged {
                 target: 0,
-                iterations: 2
+                iterations: 1
             }]
         );
         assert_eq!(one.support.column(0).to_vec(), [false, true, true]);

@@ -150,11 +150,11 @@ proptest! {
             }
             if sol.converged[t] {
                 prop_assert!(s.iter().all(|&j| sol.coefficients[(j, t)].abs() >= lambda));
-                prop_assert!(sol.iterations[t] <= 11);
+                prop_assert!(sol.iterations[t] <= 10);
             } else {
-                prop_assert_eq!(sol.iterations[t], 11);
+                prop_assert_eq!(sol.iterations[t], 10);
                 prop_assert!(
-                    sol.diagnostics.contains(&Diagnostic::NotConverged { target: t, iterations: 11 }),
+                    sol.diagnostics.contains(&Diagnostic::NotConverged { target: t, iterations: 10 }),
                     "{:?}",
                     sol.diagnostics
                 );

@@ -1,13 +1,47 @@
-//! Options shared by the subcommands that read data and fit models.
+//! Options shared by the subcommands that read data and fit models, and the helpers every
+//! subcommand uses to check its numbers, write its files and print.
 
+use std::collections::BTreeMap;
+use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use sins_core::{Dataset, Solver, Table};
+use sins_core::io::NamedPath;
+use sins_core::{CoreError, Dataset, Diagnostic, Solver, Table};
 use sins_library::Polynomial;
 use sins_solvers::{LassoParams, OlsParams, StlsqParams};
 
 use super::CliError;
+
+/// An integer as typed on the command line. Wide and signed, so that `-5` or
+/// `18446744073709551616` reach [`count`] and get a message naming the option and its range,
+/// instead of clap's "unexpected argument" or an allocation that aborts.
+pub type IntArg = i128;
+
+/// Checks an integer option against its stated range and converts it.
+///
+/// # Errors
+/// [`CoreError::InvalidParameter`] naming `option` and the range.
+pub fn count(
+    option: &'static str,
+    value: IntArg,
+    range: RangeInclusive<u64>,
+) -> Result<usize, CliError> {
+    let fits = u64::try_from(value).is_ok_and(|v| range.contains(&v));
+    match usize::try_from(value) {
+        Ok(v) if fits => Ok(v),
+        _ => Err(CoreError::invalid(
+            option,
+            value,
+            format!(
+                "must be an integer from {} to {}",
+                range.start(),
+                range.end()
+            ),
+        )
+        .into()),
+    }
+}
 
 /// Where the data are and which columns play which part.
 #[derive(Args, Debug, Clone)]
@@ -33,6 +67,11 @@ impl DataArgs {
             &trimmed(&self.targets),
         )?)
     }
+
+    /// The data file as an input that no output may overwrite.
+    pub fn input(&self) -> NamedPath<'_> {
+        NamedPath::new("--data", &self.data)
+    }
 }
 
 fn trimmed(names: &[String]) -> Vec<String> {
@@ -52,24 +91,29 @@ pub enum SolverKind {
     Lasso,
 }
 
+/// Largest STLSQ pass or coordinate-descent sweep limit: far beyond what converges (STLSQ
+/// settles in a handful of passes), small enough that a typo cannot keep a fit running for
+/// hours.
+pub const MAX_ITER_LIMIT: u64 = 10_000_000;
+
 /// The library and solver configuration; the defaults are the paper's.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
     /// Degree of the polynomial library (1–6); 2 gives the paper's 28 terms for 6 inputs.
-    #[arg(long, default_value_t = 2)]
-    pub degree: u32,
+    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
+    pub degree: IntArg,
     /// STLSQ threshold λ: coefficients with |φ| < λ are eliminated.
-    #[arg(long, default_value_t = 0.001, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.001, allow_hyphen_values = true)]
     pub threshold: f64,
-    /// STLSQ iteration limit.
-    #[arg(long, default_value_t = 10)]
-    pub max_iter: usize,
+    /// STLSQ iteration limit: thresholding passes (1 to 10 000 000).
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
+    pub max_iter: IntArg,
     /// The solver.
     #[arg(long, value_enum, default_value_t = SolverKind::Stlsq)]
     pub solver: SolverKind,
     /// Regularisation weight: the L1 penalty for --solver lasso, the ridge penalty for
     /// --solver ridge, an optional ridge term for stlsq (default 0).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub alpha: Option<f64>,
     /// Scale every library column to unit 2-norm before solving (thresholds then apply to the
     /// scaled coefficients); coefficients are reported in the data's units either way.
@@ -80,7 +124,7 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// The polynomial library, validated.
     pub fn library(&self) -> Result<Polynomial, CliError> {
-        Ok(Polynomial::new(self.degree)?)
+        library_of_degree(self.degree)
     }
 
     /// The solver, validated before any data are read.
@@ -92,10 +136,11 @@ impl ModelArgs {
                 ))
             })
         };
+        let max_iter = count("--max-iter", self.max_iter, 1..=MAX_ITER_LIMIT)?;
         Ok(match self.solver {
             SolverKind::Stlsq => Box::new(
                 StlsqParams::new(self.threshold)
-                    .max_iter(self.max_iter)
+                    .max_iter(max_iter)
                     .ridge_alpha(self.alpha.unwrap_or(0.0))
                     .normalize(self.normalize)
                     .check()?,
@@ -115,9 +160,56 @@ impl ModelArgs {
     }
 }
 
-/// Writes `text` to `path` atomically.
-pub fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
-    Ok(sins_core::io::write_atomic(path, text.as_bytes())?)
+/// The polynomial library of the `--degree` given, validated.
+pub fn library_of_degree(degree: IntArg) -> Result<Polynomial, CliError> {
+    let max = u64::from(sins_library::MAX_DEGREE);
+    let degree = count("--degree", degree, 1..=max)?;
+    // `count` bounded it by MAX_DEGREE, a u32.
+    Ok(Polynomial::new(degree as u32)?)
+}
+
+/// The files a command writes, gathered so that nothing is written until everything is ready
+/// and all of them are made visible together (see [`sins_core::io::write_outputs`]).
+#[derive(Debug, Default)]
+pub struct Outputs {
+    files: Vec<(PathBuf, Vec<u8>)>,
+}
+
+impl Outputs {
+    /// Adds a file to write.
+    pub fn add(&mut self, path: &Path, bytes: impl Into<Vec<u8>>) {
+        self.files.push((path.to_path_buf(), bytes.into()));
+    }
+
+    /// Writes every file: all are written and synced first, then renamed into place.
+    ///
+    /// # Errors
+    /// The first file that cannot be written; then none is changed.
+    pub fn write(self) -> Result<(), CliError> {
+        let refs: Vec<(&Path, &[u8])> = self
+            .files
+            .iter()
+            .map(|(p, b)| (p.as_path(), b.as_slice()))
+            .collect();
+        Ok(sins_core::io::write_outputs(&refs)?)
+    }
+}
+
+/// Refuses outputs that coincide with each other or with an input, before any work (see
+/// [`sins_core::io::check_distinct_paths`]). `outputs` pairs each option with its path, when
+/// the option was given.
+///
+/// # Errors
+/// [`CliError::Core`] naming both options.
+pub fn check_paths(
+    inputs: &[NamedPath<'_>],
+    outputs: &[(&'static str, Option<&Path>)],
+) -> Result<(), CliError> {
+    let outputs: Vec<NamedPath<'_>> = outputs
+        .iter()
+        .filter_map(|&(option, path)| path.map(|p| NamedPath::new(option, p)))
+        .collect();
+    Ok(sins_core::io::check_distinct_paths(inputs, &outputs)?)
 }
 
 /// Pretty JSON of any serialisable value, for output files.
@@ -126,10 +218,55 @@ pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
         .map_err(|e| CliError::Invalid(format!("cannot serialise the output: {e}")))
 }
 
-/// Prints the solver's diagnostics, one line each, to stderr.
-pub fn print_diagnostics(diagnostics: &[sins_core::Diagnostic], targets: &[String]) {
+/// Prints the diagnostics of one fit, one line each, to stderr.
+pub fn print_diagnostics(diagnostics: &[Diagnostic], targets: &[String]) {
     for d in diagnostics {
         eprintln!("warning: {}", d.describe(targets));
+    }
+}
+
+/// Prints the diagnostics of many fits of one kind (the points of a path, the folds of a
+/// cross-validation, the splits of an evaluation) without repeating them: one line per target
+/// and kind, the worst case described, with how many of the `n_fits` fits reported it.
+pub fn print_diagnostic_summary<'a>(
+    diagnostics: impl IntoIterator<Item = &'a Diagnostic>,
+    n_fits: usize,
+    what: &str,
+    targets: &[String],
+) {
+    let mut worst: BTreeMap<(usize, &'static str), (usize, &Diagnostic)> = BTreeMap::new();
+    for d in diagnostics {
+        let entry = worst.entry((d.target(), kind(d))).or_insert((0, d));
+        entry.0 += 1;
+        if severity(d) > severity(entry.1) {
+            entry.1 = d;
+        }
+    }
+    for (count, d) in worst.values() {
+        eprintln!(
+            "warning: {} (in {count} of the {n_fits} {what})",
+            d.describe(targets)
+        );
+    }
+}
+
+fn kind(d: &Diagnostic) -> &'static str {
+    match d {
+        Diagnostic::AllTermsEliminated { .. } => "eliminated",
+        Diagnostic::IllConditioned { .. } => "ill-conditioned",
+        Diagnostic::NotConverged { .. } => "not converged",
+        Diagnostic::SolverStatus { .. } => "status",
+    }
+}
+
+/// Which of two diagnostics of one kind to show: the worse conditioned one.
+fn severity(d: &Diagnostic) -> f64 {
+    match d {
+        Diagnostic::IllConditioned {
+            reciprocal_condition,
+            ..
+        } => -reciprocal_condition,
+        _ => 0.0,
     }
 }
 
@@ -142,5 +279,27 @@ pub fn say(text: &str) -> Result<(), CliError> {
             Err(CliError::Invalid(format!("cannot write to stdout: {e}")))
         }
         _ => Ok(()),
+    }
+}
+
+/// Prints a summary of a command whose main output goes to `out`: to stdout, or to stderr when
+/// that output is itself standard output (`--out -`), so the data stay clean for the next
+/// program in the pipe.
+pub fn say_beside(out: &Path, text: &str) -> Result<(), CliError> {
+    if out.as_os_str() == "-" {
+        eprint!("{text}");
+        Ok(())
+    } else {
+        say(text)
+    }
+}
+
+/// Maps a fit's errors into the CLI's, adding to "fewer rows than terms" the command's own way
+/// of getting more training rows (`"a larger --train-fraction"`, `"fewer --folds"`): the core's
+/// message cannot know which options the command has.
+pub fn with_rows_advice(advice: &'static str) -> impl Fn(CoreError) -> CliError {
+    move |e| match e {
+        CoreError::TooFewRows { .. } => CliError::Invalid(format!("{e} (here: {advice})")),
+        e => e.into(),
     }
 }

@@ -1,12 +1,16 @@
 //! `sins cv`: the paper's time-series evaluation, printed as its Tables 1–3.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
+use sins_core::io::NamedPath;
 use sins_core::{CvReport, Dataset, evaluate_splits, render_tables};
 
 use super::CliError;
-use super::common::{DataArgs, ModelArgs, say, to_json, write_text};
+use super::common::{
+    DataArgs, ModelArgs, Outputs, check_paths, print_diagnostic_summary, say, to_json,
+    with_rows_advice,
+};
 
 /// Train on the first part of the rows, validate on the rest, for several fractions.
 #[derive(Args, Debug)]
@@ -33,7 +37,7 @@ pub struct EvaluationArgs {
         long,
         value_delimiter = ',',
         default_value = "0.3,0.5,0.7",
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         value_name = "P,…"
     )]
     train_fractions: Vec<f64>,
@@ -45,23 +49,40 @@ pub struct EvaluationArgs {
 }
 
 impl EvaluationArgs {
-    /// Checks every parameter, then gets the data from `load`, evaluates every split, prints
-    /// the tables and writes the JSON if asked.
+    /// Checks every parameter and that the outputs (`--json` and `also_written`) are distinct
+    /// from each other and from `inputs`, then gets the data from `load`, evaluates every split,
+    /// prints the tables and writes the JSON and `extra_outputs` together.
     pub fn run(
         &self,
+        inputs: &[NamedPath<'_>],
+        also_written: &[(&'static str, Option<&Path>)],
         load: impl FnOnce() -> Result<Dataset, CliError>,
+        extra_outputs: impl FnOnce(&Dataset, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
         let library = self.model.library()?;
         let solver = self.model.solver()?;
         for &p in &self.train_fractions {
-            sins_core::split::check_train_fraction(p)?;
+            sins_core::split::check_holdout_fraction("--train-fractions", p)?;
         }
+        let mut outputs = vec![("--json", self.json.as_deref())];
+        outputs.extend_from_slice(also_written);
+        check_paths(inputs, &outputs)?;
         let data = load()?;
-        let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())?;
+        let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())
+            .map_err(with_rows_advice("larger --train-fractions"))?;
+        let mut files = Outputs::default();
         if let Some(path) = &self.json {
-            write_text(path, &to_json(&report)?)?;
+            files.add(path, to_json(&report)?);
         }
+        extra_outputs(&data, &mut files)?;
+        files.write()?;
         say(&render_tables(&report))?;
+        print_diagnostic_summary(
+            report.splits.iter().flat_map(|s| &s.diagnostics),
+            report.splits.len(),
+            "splits",
+            &report.targets,
+        );
         if let Some(path) = &self.json {
             say(&format!("results written to {}\n", path.display()))?;
         }
@@ -71,6 +92,11 @@ impl EvaluationArgs {
 
 /// Runs `sins cv`.
 pub fn run(args: &CvArgs) -> Result<(), CliError> {
-    args.evaluation.run(|| args.data.load())?;
+    args.evaluation.run(
+        &[args.data.input()],
+        &[],
+        || args.data.load(),
+        |_, _| Ok(()),
+    )?;
     Ok(())
 }

@@ -3,10 +3,13 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use sins_core::numbers::fixed;
 use sins_core::{CoreError, SparseModel, split};
 
 use super::CliError;
-use super::common::{DataArgs, ModelArgs, print_diagnostics, say};
+use super::common::{
+    DataArgs, ModelArgs, check_paths, print_diagnostics, say_beside, with_rows_advice,
+};
 
 /// Fit the sparse static model Y = Ψ(X)·Φ and save it as JSON.
 #[derive(Args, Debug)]
@@ -24,23 +27,24 @@ pub struct FitArgs {
     #[arg(
         long,
         default_value_t = 1.0,
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         value_name = "P"
     )]
     train_fraction: f64,
     #[command(flatten)]
     model: ModelArgs,
-    /// Where to write the model (JSON).
+    /// Where to write the model (JSON; `-` for standard output).
     #[arg(long, value_name = "model.json")]
     out: PathBuf,
 }
 
 /// Runs `sins fit`.
 pub fn run(args: &FitArgs) -> Result<(), CliError> {
-    // Every parameter is checked before the data are read.
+    // Every parameter and path is checked before the data are read.
     split::check_train_fraction(args.train_fraction)?;
     let library = args.model.library()?;
     let solver = args.model.solver()?;
+    check_paths(&[args.data.input()], &[("--out", Some(&args.out))])?;
     let data = args.data.load()?;
     let n = split::n_train(args.train_fraction, data.n_rows())?;
     if n == 0 {
@@ -55,21 +59,23 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         .into());
     }
     let train = data.rows(0..n)?;
-    let model = SparseModel::fit(&train, &library, solver.as_ref())?;
+    let model = SparseModel::fit(&train, &library, solver.as_ref())
+        .map_err(with_rows_advice("a larger --train-fraction"))?;
     model.save(&args.out)?;
-    say(&model.to_string())?;
+    let show = |text: &str| say_beside(&args.out, text);
+    show(&model.to_string())?;
     let report = model.fit_report();
     print_diagnostics(&report.diagnostics, model.targets());
-    say(&format!(
-        "fitted {} on {} of {} rows in {:.3} ms: {} terms, nonzeros per target {:?}, {} iterations\n",
+    show(&format!(
+        "fitted {} on {} of {} rows in {} ms: {} terms, nonzeros per target {:?}, {} iterations\n",
         solver.name(),
         n,
         data.n_rows(),
-        report.seconds * 1e3,
+        fixed(report.seconds * 1e3, 3),
         model.terms().len(),
         report.nonzeros,
         report.iterations
     ))?;
-    say(&format!("model written to {}\n", args.out.display()))?;
+    show(&format!("model written to {}\n", args.out.display()))?;
     Ok(())
 }

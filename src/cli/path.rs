@@ -5,12 +5,16 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use sins_core::numbers::fixed;
 use sins_library::Polynomial;
-use sins_solvers::path::{Grid, PathFamily, PathReport, holdout_path};
+use sins_solvers::path::{Grid, MAX_GRID_POINTS, PathFamily, PathReport, holdout_path};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 use super::CliError;
-use super::common::{DataArgs, say, write_text};
+use super::common::{
+    DataArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
+    print_diagnostic_summary, say, with_rows_advice,
+};
 
 /// The solver family a sweep runs.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,31 +41,33 @@ pub struct SweepArgs {
     #[arg(long, value_enum, default_value_t = SweepSolver::Stlsq)]
     pub solver: SweepSolver,
     /// Degree of the polynomial library (2: the paper's 28 terms for 6 inputs).
-    #[arg(long, default_value_t = 2)]
-    pub degree: u32,
+    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
+    pub degree: IntArg,
     /// Grid values, comma-separated (λ for stlsq, α for lasso), used in the order given.
     #[arg(
         long,
         value_delimiter = ',',
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         conflicts_with = "n_points",
         value_name = "a,b,…"
     )]
     pub grid: Option<Vec<f64>>,
-    /// Number of log-spaced points of the default grid (α_max … α_max·1e-4 for lasso; the
-    /// range of the OLS coefficient magnitudes for stlsq).
-    #[arg(long, default_value_t = 50)]
-    pub n_points: usize,
-    /// Iteration limit: STLSQ passes (default 10) or coordinate-descent sweeps (default 100000).
-    #[arg(long)]
-    pub max_iter: Option<usize>,
+    /// Number of log-spaced points of the default grid, 1 to 10 000 (α_max … α_max·1e-4 for
+    /// lasso; the range of the OLS coefficient magnitudes for stlsq).
+    #[arg(long, default_value_t = 50, allow_hyphen_values = true)]
+    pub n_points: IntArg,
+    /// Iteration limit: STLSQ passes (default 10) or coordinate-descent sweeps (default
+    /// 100000); 1 to 10 000 000.
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_iter: Option<IntArg>,
     /// Scale library columns to unit norm before thresholding / penalising.
     #[arg(long)]
     pub normalize: bool,
-    /// Elastic-net L1 share in [0, 1] (lasso only; 1 = LASSO).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    /// Elastic-net L1 share in [0, 1] (lasso only; 1 = LASSO; 0, pure ridge, needs --grid).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub l1_ratio: f64,
-    /// The LASSO's algorithm.
+    /// The LASSO's algorithm. Clarabel gives the same points but cannot warm-start, so a
+    /// 50-point path costs it ~8× coordinate descent's time.
     #[arg(long, value_enum, default_value_t = MethodArg::Cd)]
     pub lasso_method: MethodArg,
     /// Refit each LASSO support by least squares (removes the shrinkage).
@@ -72,15 +78,19 @@ pub struct SweepArgs {
 impl SweepArgs {
     /// The library, validated.
     pub fn library(&self) -> Result<Polynomial, CliError> {
-        Ok(Polynomial::new(self.degree)?)
+        library_of_degree(self.degree)
     }
 
     /// The family and grid, every parameter validated before any data are read.
     pub fn family_and_grid(&self) -> Result<(PathFamily, Grid), CliError> {
+        let max_iter = self
+            .max_iter
+            .map(|n| count("--max-iter", n, 1..=MAX_ITER_LIMIT))
+            .transpose()?;
         let family = match self.solver {
             SweepSolver::Stlsq => {
                 let mut p = StlsqParams::default().normalize(self.normalize);
-                if let Some(n) = self.max_iter {
+                if let Some(n) = max_iter {
                     p = p.max_iter(n);
                 }
                 PathFamily::Stlsq(p)
@@ -94,7 +104,7 @@ impl SweepArgs {
                         MethodArg::Cd => LassoMethod::CoordinateDescent,
                         MethodArg::Clarabel => LassoMethod::Clarabel,
                     });
-                if let Some(n) = self.max_iter {
+                if let Some(n) = max_iter {
                     p = p.max_iter(n);
                 }
                 PathFamily::Lasso(p)
@@ -110,15 +120,19 @@ impl SweepArgs {
                 }
                 Grid::Given(values.clone())
             }
-            None if self.n_points == 0 => {
-                return Err(CliError::Invalid("--n-points must be at least 1".into()));
-            }
             None => {
+                let n_points = count("--n-points", self.n_points, 1..=MAX_GRID_POINTS as u64)?;
                 // Validates the other parameters (the swept one is replaced at each point).
                 family.solver(1.0)?;
-                Grid::LogSpaced {
-                    n_points: self.n_points,
+                if matches!(&family, PathFamily::Lasso(p) if p.l1_ratio == 0.0) {
+                    return Err(CliError::Invalid(
+                        "--l1-ratio 0 (pure ridge) has no default α grid: it starts where every \
+                         penalised coefficient is zero, which ridge never reaches; give the \
+                         values with --grid (e.g. --grid 100,10,1,0.1)"
+                            .into(),
+                    ));
                 }
+                Grid::LogSpaced { n_points }
             }
         };
         Ok((family, grid))
@@ -144,7 +158,7 @@ pub struct PathArgs {
     #[arg(
         long,
         default_value_t = 0.7,
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         value_name = "P"
     )]
     train_fraction: f64,
@@ -159,16 +173,26 @@ pub struct PathArgs {
 /// Invalid parameters (named, before the data are read), unreadable data, too few rows, or an
 /// output file that cannot be written; nothing is written on failure.
 pub fn run(args: &PathArgs) -> Result<(), CliError> {
-    sins_core::split::check_train_fraction(args.train_fraction)?;
+    sins_core::split::check_holdout_fraction("--train-fraction", args.train_fraction)?;
     let library = args.sweep.library()?;
     let (family, grid) = args.sweep.family_and_grid()?;
+    check_paths(&[args.data.input()], &[("--json", args.json.as_deref())])?;
     let data = args.data.load()?;
-    let report = holdout_path(&data, &library, &family, &grid, args.train_fraction)?;
-    say(&table(&report))?;
+    let report = holdout_path(&data, &library, &family, &grid, args.train_fraction)
+        .map_err(with_rows_advice("a larger --train-fraction"))?;
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report.to_json())
             .map_err(|e| CliError::Invalid(format!("cannot encode the path: {e}")))?;
-        write_text(path, &text)?;
+        sins_core::io::write_output(path, text.as_bytes())?;
+    }
+    say(&table(&report))?;
+    print_diagnostic_summary(
+        report.points.iter().flat_map(|p| &p.diagnostics),
+        report.points.len(),
+        "grid points",
+        &report.targets,
+    );
+    if let Some(path) = &args.json {
         say(&format!("path written to {}\n", path.display()))?;
     }
     Ok(())
@@ -193,8 +217,8 @@ fn table(report: &PathReport) -> String {
     out.push('\n');
     for p in &report.points {
         let _ = write!(out, "{:>12.4e}", p.value);
-        for (n, e) in p.nonzeros.iter().zip(&p.validation_mae) {
-            let _ = write!(out, " {:>18}", format!("{n} / {e:.5}"));
+        for (n, &e) in p.nonzeros.iter().zip(&p.validation_mae) {
+            let _ = write!(out, " {:>18}", format!("{n} / {}", fixed(e, 5)));
         }
         if p.converged.iter().any(|c| !c) {
             out.push_str("  (not converged)");

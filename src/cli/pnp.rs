@@ -134,7 +134,7 @@ pub fn run(args: &PnpArgs) -> Result<(), CliError> {
         path: args.out.clone(),
         source,
     })?;
-    sins_core::io::write_atomic(&args.out, &bytes)?;
+    sins_core::io::write_output(&args.out, &bytes)?;
     let not_converged = results.iter().filter(|r| !r.converged).count();
     say(&format!(
         "solved {} case(s) in {seconds:.6} s ({not_converged} not converged); wrote {}\n",

@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use sins_core::io::NamedPath;
 use sins_core::{SparseModel, Table, to_csv_string};
 
 use super::CliError;
-use super::common::{say, write_text};
+use super::common::{check_paths, say_beside};
 
 /// Apply a saved model: read its inputs by name, write one column per target.
 #[derive(Args, Debug)]
@@ -19,25 +20,33 @@ pub struct PredictArgs {
     /// CSV file holding (at least) the model's input columns.
     #[arg(long, value_name = "FILE.csv")]
     data: PathBuf,
-    /// Where to write the corrected values (CSV, one column per target).
+    /// Where to write the corrected values (CSV, one column per target; `-` for standard
+    /// output).
     #[arg(long, value_name = "corrected.csv")]
     out: PathBuf,
 }
 
 /// Runs `sins predict`.
 pub fn run(args: &PredictArgs) -> Result<(), CliError> {
+    check_paths(
+        &[
+            NamedPath::new("--model", &args.model),
+            NamedPath::new("--data", &args.data),
+        ],
+        &[("--out", Some(&args.out))],
+    )?;
     let model = SparseModel::load(&args.model)?;
     let table = Table::read(&args.data)?;
     let predicted = model.predict_table(&table)?;
-    write_text(
+    sins_core::io::write_output(
         &args.out,
-        &to_csv_string(model.targets(), predicted.view())?,
+        to_csv_string(model.targets(), predicted.view())?.as_bytes(),
     )?;
-    say(&format!(
+    let summary = format!(
         "{} rows corrected ({}) written to {}\n",
         predicted.nrows(),
         model.targets().join(", "),
         args.out.display()
-    ))?;
-    Ok(())
+    );
+    say_beside(&args.out, &summary)
 }

@@ -5,10 +5,14 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use sins_core::numbers::fixed;
 use sins_solvers::select::{Choice, CvPath, Rule, cross_validate, refit, select};
 
 use super::CliError;
-use super::common::{DataArgs, print_diagnostics, say, write_text};
+use super::common::{
+    DataArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary, print_diagnostics,
+    say_beside, to_json, with_rows_advice,
+};
 use super::path::SweepArgs;
 
 /// The selection rule.
@@ -37,16 +41,16 @@ pub struct SelectArgs {
     data: DataArgs,
     #[command(flatten)]
     sweep: SweepArgs,
-    /// Number of rolling-origin folds (≥ 2).
-    #[arg(long, default_value_t = 5)]
-    folds: usize,
+    /// Number of rolling-origin folds (2 to 1000).
+    #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
+    folds: IntArg,
     /// Rows left out between each fold's training rows and its validation block.
-    #[arg(long, default_value_t = 0)]
-    gap: usize,
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    gap: IntArg,
     /// How the level is chosen.
     #[arg(long, value_enum, default_value_t = RuleArg::Min)]
     rule: RuleArg,
-    /// Where to write the model (JSON).
+    /// Where to write the model (JSON; `-` for standard output).
     #[arg(long, value_name = "model.json")]
     out: PathBuf,
     /// Also write the cross-validation results (grid, per-fold errors, choices) as JSON.
@@ -60,47 +64,60 @@ pub struct SelectArgs {
 /// Invalid parameters (named, before the data are read), unreadable data, folds too small for
 /// the library, or an output file that cannot be written; nothing is written on failure.
 pub fn run(args: &SelectArgs) -> Result<(), CliError> {
-    if args.folds < 2 {
-        return Err(
-            sins_core::CoreError::invalid("--folds", args.folds, "must be at least 2").into(),
-        );
-    }
+    let folds = count("--folds", args.folds, 2..=MAX_FOLDS)?;
+    let gap = count("--gap", args.gap, 0..=u64::MAX)?;
     let library = args.sweep.library()?;
     let (family, grid) = args.sweep.family_and_grid()?;
     let rule = match args.rule {
         RuleArg::Min => Rule::Min,
         RuleArg::OneSe => Rule::OneStandardError,
     };
+    check_paths(
+        &[args.data.input()],
+        &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],
+    )?;
     let data = args.data.load()?;
-    let cv = cross_validate(&data, &library, &family, &grid, args.folds, args.gap)?;
+    let advice = with_rows_advice("fewer --folds or a smaller --gap");
+    let cv = cross_validate(&data, &library, &family, &grid, folds, gap).map_err(&advice)?;
     let choices = select(&cv, rule);
-    let model = refit(&data, &library, &family, &choices)?;
-    // Both outputs are encoded before either is written, so a failure leaves neither.
-    let cv_json = match &args.json {
-        Some(_) => Some(
-            serde_json::to_string_pretty(&serde_json::json!({ "cv": cv, "choices": choices }))
-                .map_err(|e| CliError::Invalid(format!("cannot encode the selection: {e}")))?,
-        ),
-        None => None,
-    };
-    say(&describe(&cv, &choices))?;
-    model.save(&args.out)?;
-    if let (Some(path), Some(text)) = (&args.json, cv_json) {
-        write_text(path, &text)?;
-        say(&format!(
+    let model = refit(&data, &library, &family, &choices).map_err(&advice)?;
+    // Both outputs are encoded, then written together: a failure leaves neither.
+    let mut files = Outputs::default();
+    files.add(&args.out, model.to_json()?);
+    if let Some(path) = &args.json {
+        files.add(
+            path,
+            to_json(&serde_json::json!({ "cv": cv, "choices": choices }))?,
+        );
+    }
+    files.write()?;
+    let show = |text: &str| say_beside(&args.out, text);
+    show(&describe(&cv, &choices))?;
+    print_diagnostic_summary(
+        &cv.diagnostics,
+        cv.folds.len() * cv.grid.len(),
+        "cross-validation fits",
+        &cv.targets,
+    );
+    if let Some(path) = &args.json {
+        show(&format!(
             "cross-validation results written to {}\n",
             path.display()
         ))?;
     }
-    say(&model.to_string())?;
+    show(&model.to_string())?;
     print_diagnostics(&model.fit_report().diagnostics, model.targets());
-    say(&format!(
+    show(&format!(
         "refitted on all {} rows; model written to {}\n",
         data.n_rows(),
         args.out.display()
     ))?;
     Ok(())
 }
+
+/// The most folds `select` runs: each is a path over the whole grid, and more than a few dozen
+/// folds only shrink the validation blocks.
+const MAX_FOLDS: u64 = 1000;
 
 /// The choice per target, with its error, spread and the size of the Pareto front.
 fn describe(cv: &CvPath, choices: &[Choice]) -> String {
@@ -120,12 +137,12 @@ fn describe(cv: &CvPath, choices: &[Choice]) -> String {
             .collect();
         let _ = writeln!(
             out,
-            "  {}: {} = {:.4e}  mean MAE {:.5} ± {:.5} (SE), {:.1} nonzeros; Pareto front nonzeros [{}]",
+            "  {}: {} = {:.4e}  mean MAE {} ± {} (SE), {:.1} nonzeros; Pareto front nonzeros [{}]",
             c.target,
             cv.parameter,
             c.value,
-            c.mean_mae,
-            c.standard_error,
+            fixed(c.mean_mae, 5),
+            fixed(c.standard_error, 5),
             c.mean_nonzeros,
             front.join(", ")
         );

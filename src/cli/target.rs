@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use pose_vision::{Camera, Target, VisibilityParams, analyse_visibility};
 
 use super::CliError;
-use super::common::say;
+use super::common::{Outputs, check_paths, say, to_json};
+use sins_core::io::NamedPath;
 
 /// Arguments of `sins target`.
 #[derive(clap::Args, Debug)]
@@ -29,19 +30,40 @@ pub struct TargetArgs {
     #[arg(long, value_name = "FILE", requires = "visibility")]
     pub json: Option<PathBuf>,
     /// Grid step of the directions in degrees (angle from the axis and azimuth).
-    #[arg(long, value_name = "DEG", default_value_t = 5.0)]
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 5.0,
+        allow_hyphen_values = true
+    )]
     pub step_deg: f64,
     /// Camera distances from the target centre in mm, comma separated.
-    #[arg(long, value_name = "MM,..", value_delimiter = ',', default_values_t = [1000.0, 2000.0, 3000.0])]
+    #[arg(
+        long,
+        value_name = "MM,..",
+        value_delimiter = ',',
+        default_values_t = [1000.0, 2000.0, 3000.0],
+        allow_hyphen_values = true
+    )]
     pub distances: Vec<f64>,
     /// Camera intrinsics JSON (default: the paper's 640x480, fx = 1500 camera).
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
     /// Largest angle between a marker's normal and the direction to the camera, degrees.
-    #[arg(long, value_name = "DEG", default_value_t = 75.0)]
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 75.0,
+        allow_hyphen_values = true
+    )]
     pub max_view_angle_deg: f64,
     /// Smallest projected marker cell (shortest side / 6) in pixels for detection.
-    #[arg(long, value_name = "PX", default_value_t = 2.0)]
+    #[arg(
+        long,
+        value_name = "PX",
+        default_value_t = 2.0,
+        allow_hyphen_values = true
+    )]
     pub min_cell_px: f64,
     /// Write the target's markers (id, corners, normal, in mm) as JSON to this file.
     #[arg(long, value_name = "FILE")]
@@ -54,42 +76,62 @@ pub struct TargetArgs {
 /// Invalid parameters, an unreadable or invalid camera file, or an output file that cannot be
 /// written — each with a message naming the problem.
 pub fn run(args: &TargetArgs) -> Result<(), CliError> {
+    if !args.visibility && args.export.is_none() {
+        return Err(CliError::Invalid(
+            "nothing to do: pass --visibility to check the visibility claim and/or --export FILE \
+             to write the target (see sins target --help)"
+                .into(),
+        ));
+    }
+    let inputs: Vec<NamedPath<'_>> = args
+        .camera
+        .iter()
+        .map(|c| NamedPath::new("--camera", c))
+        .collect();
+    check_paths(
+        &inputs,
+        &[
+            ("--export", args.export.as_deref()),
+            ("--json", args.json.as_deref()),
+        ],
+    )?;
     let target = Target::paper();
+    let mut files = Outputs::default();
     if let Some(path) = &args.export {
-        sins_core::io::write_atomic(path, target.to_json()?.as_bytes())?;
+        files.add(path, target.to_json()?);
+    }
+    let report = if args.visibility {
+        let camera = match &args.camera {
+            Some(path) => Camera::from_path(path)?,
+            None => Camera::paper_default(),
+        };
+        let params = VisibilityParams {
+            max_view_angle_deg: args.max_view_angle_deg,
+            min_cell_px: args.min_cell_px,
+            step_deg: args.step_deg,
+            distances_mm: args.distances.clone(),
+            ..VisibilityParams::default()
+        };
+        let report = analyse_visibility(&target, &camera, &params)?;
+        if let Some(path) = &args.json {
+            files.add(path, to_json(&report)?);
+        }
+        Some(report)
+    } else {
+        None
+    };
+    // The files first, together: a closed stdout must not cost the user the report.
+    files.write()?;
+    if let Some(path) = &args.export {
         say(&format!(
             "wrote {} markers of the camera target to {}\n",
             target.markers().len(),
             path.display()
         ))?;
     }
-    if !args.visibility {
-        if args.export.is_none() {
-            return Err(CliError::Invalid(
-                "nothing to do: pass --visibility to check the visibility claim and/or --export FILE to write the target (see sins target --help)".into(),
-            ));
-        }
-        return Ok(());
+    if let Some(report) = report {
+        say(&report.to_string())?;
     }
-    let camera = match &args.camera {
-        Some(path) => Camera::from_path(path)?,
-        None => Camera::paper_default(),
-    };
-    let params = VisibilityParams {
-        max_view_angle_deg: args.max_view_angle_deg,
-        min_cell_px: args.min_cell_px,
-        step_deg: args.step_deg,
-        distances_mm: args.distances.clone(),
-        ..VisibilityParams::default()
-    };
-    let report = analyse_visibility(&target, &camera, &params)?;
-    // The file first: a closed stdout must not cost the user the report.
-    if let Some(path) = &args.json {
-        let json = serde_json::to_string_pretty(&report)
-            .map_err(|e| CliError::Invalid(format!("cannot encode the visibility report: {e}")))?;
-        sins_core::io::write_atomic(path, json.as_bytes())?;
-    }
-    say(&report.to_string())?;
     if let Some(path) = &args.json {
         say(&format!("wrote the report to {}\n", path.display()))?;
     }
