@@ -1,63 +1,12 @@
 //! The `sins` command on real files: the happy paths and every bad input of the issue, each
 //! with a non-zero exit, a message naming the problem, and no output file.
 
-use std::path::{Path, PathBuf};
-use std::process::Output;
+use std::path::Path;
 
 mod common;
-use common::{fails, s, sins, stderr};
+use common::{Fixture, INPUTS, TARGETS, fails, fit_args, s, sins, stderr, stdout};
 
 use sins::core::SparseModel;
-use sins::synthetic;
-
-const INPUTS: &str = "x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw";
-const TARGETS: &str = "y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw";
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-struct Fixture {
-    dir: tempfile::TempDir,
-}
-
-impl Fixture {
-    fn new() -> Self {
-        Self {
-            dir: tempfile::tempdir().expect("temp dir"),
-        }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.path(name);
-        std::fs::write(&p, text).expect("write fixture");
-        p
-    }
-
-    /// The seeded synthetic data set as CSV.
-    fn poses(&self, rows: usize) -> PathBuf {
-        let d = synthetic::paper_like(rows, 3).expect("synthetic data");
-        self.write("poses.csv", &d.to_csv_string().expect("csv"))
-    }
-}
-
-fn fit_args<'a>(data: &'a str, out: &'a str) -> Vec<&'a str> {
-    vec![
-        "fit",
-        "--data",
-        data,
-        "--inputs",
-        INPUTS,
-        "--targets",
-        TARGETS,
-        "--out",
-        out,
-    ]
-}
 
 #[test]
 fn fit_writes_the_documented_model_json() {

@@ -241,6 +241,15 @@ pub fn write_outputs(outputs: &[(&Path, &[u8])]) -> Result<(), CoreError> {
     staged.into_iter().try_for_each(OutputFile::commit)
 }
 
+/// Whether `path` names the process's standard output (`-`, `/dev/stdout`, `/dev/fd/1`,
+/// `/proc/self/fd/1`), so a command can send its chatter to stderr instead and keep the data
+/// clean.
+pub fn is_stdout(path: &Path) -> bool {
+    ["-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"]
+        .iter()
+        .any(|p| path.as_os_str() == *p)
+}
+
 /// What an output path leads to.
 enum Destination {
     Stdout,
@@ -359,14 +368,14 @@ fn sync_directory(dir: &Path) {
 #[derive(Debug, Clone, Copy)]
 pub struct NamedPath<'a> {
     /// The option as the command line spells it, e.g. `--out`.
-    pub option: &'a str,
+    pub option: &'static str,
     /// The path given.
     pub path: &'a Path,
 }
 
 impl<'a> NamedPath<'a> {
     /// Pairs an option with its path.
-    pub fn new(option: &'a str, path: &'a Path) -> Self {
+    pub fn new(option: &'static str, path: &'a Path) -> Self {
         Self { option, path }
     }
 }
@@ -403,16 +412,16 @@ pub fn check_distinct_paths(
                     .map(|(other, _)| (*other, "another output"))
             });
         if let Some((other, role)) = clash {
-            return Err(CoreError::InvalidParameter {
-                name: "output path",
-                value: format!("{} {}", out.option, out.path.display()),
-                expected: format!(
+            return Err(CoreError::invalid(
+                out.option,
+                out.path.display(),
+                format!(
                     "is the same file as {role} {} {}; give each output its own path, never an \
                      input's",
                     other.option,
                     other.path.display()
                 ),
-            });
+            ));
         }
     }
     Ok(())

@@ -228,14 +228,21 @@ pub fn print_diagnostics(diagnostics: &[Diagnostic], targets: &[String]) {
 /// Prints the diagnostics of many fits of one kind (the points of a path, the folds of a
 /// cross-validation, the splits of an evaluation) without repeating them: one line per target
 /// and kind, the worst case described, with how many of the `n_fits` fits reported it.
+///
+/// A sweep (`sweep = true`) starts where every term is eliminated on purpose, and its table
+/// shows the nonzeros: eliminated targets are not worth a warning there.
 pub fn print_diagnostic_summary<'a>(
     diagnostics: impl IntoIterator<Item = &'a Diagnostic>,
     n_fits: usize,
     what: &str,
     targets: &[String],
+    sweep: bool,
 ) {
     let mut worst: BTreeMap<(usize, &'static str), (usize, &Diagnostic)> = BTreeMap::new();
-    for d in diagnostics {
+    let shown = diagnostics
+        .into_iter()
+        .filter(|d| !(sweep && matches!(d, Diagnostic::AllTermsEliminated { .. })));
+    for d in shown {
         let entry = worst.entry((d.target(), kind(d))).or_insert((0, d));
         entry.0 += 1;
         if severity(d) > severity(entry.1) {
@@ -283,10 +290,10 @@ pub fn say(text: &str) -> Result<(), CliError> {
 }
 
 /// Prints a summary of a command whose main output goes to `out`: to stdout, or to stderr when
-/// that output is itself standard output (`--out -`), so the data stay clean for the next
-/// program in the pipe.
+/// that output is itself standard output (`--out -`, `/dev/stdout`), so the data stay clean for
+/// the next program in the pipe.
 pub fn say_beside(out: &Path, text: &str) -> Result<(), CliError> {
-    if out.as_os_str() == "-" {
+    if sins_core::io::is_stdout(out) {
         eprint!("{text}");
         Ok(())
     } else {

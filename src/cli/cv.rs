@@ -82,6 +82,7 @@ impl EvaluationArgs {
             report.splits.len(),
             "splits",
             &report.targets,
+            false,
         );
         if let Some(path) = &self.json {
             say(&format!("results written to {}\n", path.display()))?;

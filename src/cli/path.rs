@@ -191,6 +191,7 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
         report.points.len(),
         "grid points",
         &report.targets,
+        true,
     );
     if let Some(path) = &args.json {
         say(&format!("path written to {}\n", path.display()))?;

@@ -98,6 +98,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         cv.folds.len() * cv.grid.len(),
         "cross-validation fits",
         &cv.targets,
+        true,
     );
     if let Some(path) = &args.json {
         show(&format!(

@@ -2,7 +2,7 @@
 
 #![allow(dead_code)] // each test file uses its own subset
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Runs the `sins` binary built for these tests.
@@ -33,15 +33,101 @@ pub fn read_json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).expect("output exists")).expect("valid JSON")
 }
 
-/// Asserts that a run failed cleanly: non-zero exit, no panic, every `needle` in its standard
-/// error, and no file at `out`.
-pub fn fails(args: &[&str], out: &Path, needles: &[&str]) {
+/// Asserts that a run failed cleanly: exit status 1 (an error) or 2 (command-line syntax) —
+/// never a panic (101) or an abort —, every `needle` in its standard error, no file at `out`
+/// and no temporary (`.sins-*.tmp`) beside it.
+pub fn fails(args: &[&str], out: &Path, needles: &[&str]) -> Output {
     let o = sins(args);
     let err = stderr(&o);
-    assert!(!o.status.success(), "expected failure for {args:?}");
+    let code = o.status.code();
+    assert!(
+        matches!(code, Some(1 | 2)),
+        "expected exit 1 or 2 for {args:?}, got {code:?}: {err}"
+    );
     assert!(!err.contains("panicked"), "panic for {args:?}: {err}");
     for n in needles {
         assert!(err.contains(n), "stderr for {args:?} lacks {n:?}: {err}");
     }
     assert!(!out.exists(), "{args:?} left an output file");
+    assert_no_temporaries(out.parent().unwrap_or(Path::new(".")));
+    o
+}
+
+/// As [`fails`], and the exit status is exactly `status`.
+pub fn fails_with(status: i32, args: &[&str], out: &Path, needles: &[&str]) -> Output {
+    let o = fails(args, out, needles);
+    assert_eq!(o.status.code(), Some(status), "{args:?}: {}", stderr(&o));
+    o
+}
+
+/// Asserts that `dir` holds no hidden temporary of an output writer.
+pub fn assert_no_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        assert!(
+            !(name.starts_with(".sins-") && name.ends_with(".tmp")),
+            "temporary {name} left in {}",
+            dir.display()
+        );
+    }
+}
+
+/// The process's standard output as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The camera-estimate and tracker columns of the seeded data set.
+pub const INPUTS: &str = "x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw";
+/// See [`INPUTS`].
+pub const TARGETS: &str = "y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw";
+
+/// A temporary directory for one test's files.
+pub struct Fixture {
+    dir: tempfile::TempDir,
+}
+
+impl Fixture {
+    /// A new, empty directory (removed when the fixture is dropped).
+    pub fn new() -> Self {
+        Self {
+            dir: tempfile::tempdir().expect("temp dir"),
+        }
+    }
+
+    /// A path in the directory.
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    /// Writes `text` to `name` in the directory.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).expect("write fixture");
+        p
+    }
+
+    /// The seeded synthetic data set as CSV (`poses.csv`).
+    pub fn poses(&self, rows: usize) -> PathBuf {
+        let d = sins::synthetic::paper_like(rows, 3).expect("synthetic data");
+        self.write("poses.csv", &d.to_csv_string().expect("csv"))
+    }
+}
+
+/// `sins fit` of the data set's columns on `data`, writing `out`.
+pub fn fit_args<'a>(data: &'a str, out: &'a str) -> Vec<&'a str> {
+    vec![
+        "fit",
+        "--data",
+        data,
+        "--inputs",
+        INPUTS,
+        "--targets",
+        TARGETS,
+        "--out",
+        out,
+    ]
 }
