@@ -385,7 +385,8 @@ impl Camera {
     /// Projects a point given in the camera frame.
     ///
     /// # Errors
-    /// [`VisionError::BehindCamera`] unless [`Camera::is_in_front`].
+    /// [`VisionError::BehindCamera`] unless [`Camera::is_in_front`];
+    /// [`VisionError::InvalidInput`] when the pixel would not be finite.
     pub fn project_camera_point(&self, pc: &Vector3<f64>) -> Result<Vector2<f64>> {
         self.project_camera_point_with_jacobian(pc)
             .map(|(uv, _)| uv)
@@ -404,7 +405,18 @@ impl Camera {
         let (xd, jd) = self.distort_with_jacobian(&xn);
         let d_xn = Matrix2x3::new(iz, 0.0, -xn.x * iz, 0.0, iz, -xn.y * iz);
         let f = Matrix2::new(self.fx, 0.0, 0.0, self.fy);
-        Ok((self.normalized_to_pixel(&xd), f * jd * d_xn))
+        let uv = self.normalized_to_pixel(&xd);
+        if !(uv.x.is_finite() && uv.y.is_finite()) {
+            // Finite inputs can still overflow: a huge distortion coefficient, or a point at a
+            // grazing angle (x/z ~ 1e100). A projection is a pixel or an error, never ±inf.
+            return Err(VisionError::InvalidInput(format!(
+                "the projection of the camera-frame point ({}, {}, {}) overflows (distortion \
+                 {:?}); the point is far outside the field of view or the distortion \
+                 coefficients are not a real lens's",
+                pc.x, pc.y, pc.z, self.distortion
+            )));
+        }
+        Ok((uv, f * jd * d_xn))
     }
 
     /// Projects an object-frame point seen from `pose` (`p_cam = R·p_obj + t`).

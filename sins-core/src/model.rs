@@ -72,6 +72,21 @@ impl SparseModel {
         let problem = LinearProblem::new(&features, data.inputs(), data.targets())?;
         let solution = solver.solve(&problem)?;
         let seconds = start.elapsed().as_secs_f64();
+        // Whatever a solver does, a model holds finite coefficients or is not made.
+        if let Some(t) = (0..solution.coefficients.ncols()).find(|&t| {
+            solution
+                .coefficients
+                .column(t)
+                .iter()
+                .any(|c| !c.is_finite())
+        }) {
+            return Err(CoreError::Numerical(format!(
+                "{} gave non-finite coefficients for target \"{}\"; the data are too \
+                 ill-scaled for it (try --normalize, another solver, or scaled inputs)",
+                solver.name(),
+                data.target_names()[t]
+            )));
+        }
         drop(problem);
         let fit = FitReport {
             seconds,

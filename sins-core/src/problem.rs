@@ -77,6 +77,15 @@ impl NormalEquations {
         &self.yty
     }
 
+    /// Whether every sum is finite (values near 1e154 and beyond overflow when squared).
+    pub fn is_finite(&self) -> bool {
+        let finite =
+            |m: MatRef<'_, f64>| (0..m.ncols()).all(|j| m.col(j).iter().all(|v| v.is_finite()));
+        finite(self.gram.as_ref())
+            && finite(self.xty.as_ref())
+            && self.yty.iter().all(|v| v.is_finite())
+    }
+
     /// Number of rows m the sums run over.
     pub fn n_rows(&self) -> usize {
         self.n_rows
@@ -221,13 +230,24 @@ impl<'a> LinearProblem<'a> {
     /// Builds the problem for `features` on inputs `x` and targets `y` (rows = samples).
     ///
     /// # Errors
-    /// As [`NormalEquations::accumulate`].
+    /// As [`NormalEquations::accumulate`], and [`CoreError::Numerical`] when the sums overflow
+    /// (no solver can recover from infinite normal equations).
     pub fn new(
         features: &'a Features,
         x: ArrayView2<'a, f64>,
         y: ArrayView2<'a, f64>,
     ) -> Result<Self> {
         let normal = NormalEquations::accumulate(features, x, y)?;
+        if !normal.is_finite() {
+            let largest = |m: ArrayView2<'_, f64>| m.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            return Err(CoreError::Numerical(format!(
+                "the sums of products of the library's columns overflow f64 (the largest input \
+                 magnitude is {:e}, the largest target {:e}); scale the data (e.g. mm to m) or \
+                 use a lower degree",
+                largest(x),
+                largest(y)
+            )));
+        }
         Ok(Self {
             normal,
             constant: features.terms().iter().map(|t| t.is_constant()).collect(),
