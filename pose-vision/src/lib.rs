@@ -6,6 +6,8 @@
 //!   in degrees (Z-Y-X, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`), with gimbal lock reported.
 //! - [`camera`]: [`Camera`], a pinhole with OpenCV's Brown–Conrady distortion, pixel-centre
 //!   coordinates, projection with analytic Jacobians, undistortion, JSON.
+//! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
+//!   gates ([`DetectionRule`]).
 //! - [`target`]: the paper's camera target (5 faces × 8 DICT_4X4_100 markers, 4 of them on 60°
 //!   facets) built by code, and [`TargetBuilder`] for other designs.
 //! - [`visibility`]: the sweep that checks the paper's claim that every direction within 90° of
@@ -15,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod detectability;
 pub mod error;
 pub mod pnp;
 pub mod pose;
@@ -22,6 +25,7 @@ pub mod target;
 pub mod visibility;
 
 pub use camera::{Camera, ParamProjector, Projection};
+pub use detectability::{DetectionRule, SeenMarker, seen_markers};
 pub use error::{Result, VisionError};
 pub use pnp::{PnpError, PnpParams, PnpResult, PnpSolver, solve_pnp};
 pub use pose::Pose;
