@@ -61,6 +61,18 @@ pub enum VisionError {
     #[error("invalid input: {0}")]
     InvalidInput(String),
 
+    /// A named parameter outside its valid range; `name` is the field as a scenario file spells
+    /// it (`duration_s`, `orientation.amplitude_deg[1]`), so a caller can point at it.
+    #[error("invalid parameter {name} = {value}: {expected}")]
+    InvalidParameter {
+        /// The parameter's field path.
+        name: String,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: String,
+    },
+
     /// Input whose geometry does not determine the answer (e.g. collinear points).
     #[error("degenerate configuration: {0}")]
     Degenerate(String),
@@ -82,6 +94,21 @@ pub enum VisionError {
         /// The parser's error, which names the line and column.
         source: serde_json::Error,
     },
+}
+
+impl VisionError {
+    /// Shorthand for [`VisionError::InvalidParameter`].
+    pub fn invalid(
+        name: impl Into<String>,
+        value: impl ToString,
+        expected: impl Into<String>,
+    ) -> Self {
+        Self::InvalidParameter {
+            name: name.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
 }
 
 /// `Result` with [`VisionError`].

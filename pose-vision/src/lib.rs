@@ -16,6 +16,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod experiment;
 pub mod pnp;
 pub mod pose;
 pub mod target;
