@@ -23,7 +23,12 @@
 //!
 //! # This stage
 //! - [`iso9283`]: the test box, its four diagonal planes, the test points P1–P5.
+//! - [`path`]: lines and arcs, and the four path shapes through P1–P5.
+//! - [`profile`]: the minimum-jerk motion profile of every move.
 
 pub mod iso9283;
+pub mod path;
+pub mod profile;
 
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
+pub use path::{PathShape, Segment, SegmentPath};
