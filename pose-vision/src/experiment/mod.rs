@@ -25,10 +25,13 @@
 //! - [`iso9283`]: the test box, its four diagonal planes, the test points P1–P5.
 //! - [`path`]: lines and arcs, and the four path shapes through P1–P5.
 //! - [`profile`]: the minimum-jerk motion profile of every move.
+//! - [`orientation`]: the continuous orientation program about a facing orientation.
 
 pub mod iso9283;
+pub mod orientation;
 pub mod path;
 pub mod profile;
 
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
+pub use orientation::{OrientationParams, OrientationProgram};
 pub use path::{PathShape, Segment, SegmentPath};
