@@ -26,12 +26,33 @@
 //! - [`path`]: lines and arcs, and the four path shapes through P1–P5.
 //! - [`profile`]: the minimum-jerk motion profile of every move.
 //! - [`orientation`]: the continuous orientation program about a facing orientation.
+//! - [`trajectory`]: the run: parameters, the timeline, samples at any time, speeds.
+//!
+//! ```
+//! use nalgebra::Rotation3;
+//! use pose_vision::experiment::{Run, TestPoint, TrajectoryParams};
+//!
+//! // The paper's run, the flange facing the base's axes.
+//! let run = Run::new(&TrajectoryParams::default(), &Rotation3::identity())?;
+//! let samples: Vec<_> = run.samples().collect();
+//! assert_eq!(samples.len(), 63_551);
+//! // 16 trajectories × 5 stops × 5 s at ≈ 10 Hz.
+//! let stopped = samples.iter().filter(|s| s.stop.is_some()).count();
+//! assert!((4000..=4080).contains(&stopped));
+//! let at_p4 = samples.iter().find(|s| s.stop == Some(TestPoint::P4)).unwrap();
+//! assert_eq!(at_p4.velocity_mm_s.norm(), 0.0);
+//! # Ok::<(), pose_vision::VisionError>(())
+//! ```
 
 pub mod iso9283;
 pub mod orientation;
 pub mod path;
 pub mod profile;
+pub mod trajectory;
 
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
 pub use orientation::{OrientationParams, OrientationProgram};
 pub use path::{PathShape, Segment, SegmentPath};
+pub use trajectory::{
+    MotionSummary, Run, Sample, StopInfo, TrajectoryId, TrajectoryInfo, TrajectoryParams,
+};
