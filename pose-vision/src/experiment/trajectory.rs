@@ -173,7 +173,8 @@ pub struct MotionSummary {
     /// Average angular speed while moving (°/s): the rotation angle travelled over the motion
     /// time.
     pub average_angular_speed_deg_s: f64,
-    /// Peak angular speed (°/s).
+    /// Peak angular speed (°/s), the largest on the grid (2e-6 below the true peak with the
+    /// defaults).
     pub peak_angular_speed_deg_s: f64,
 }
 
@@ -495,7 +496,7 @@ impl Run {
             let mut integral = 0.0;
             for j in 0..=SUMMARY_GRID {
                 let tau = j as f64 / SUMMARY_GRID as f64;
-                let sample = self.state(phase.start_s + span * tau);
+                let sample = self.state_in(phase, phase.start_s + span * tau);
                 let f = minimum_jerk(tau);
                 let speed = length * f.rate / span;
                 let along = length * f.acceleration / (span * span);
