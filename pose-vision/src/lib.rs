@@ -19,6 +19,7 @@
 pub mod camera;
 pub mod detectability;
 pub mod error;
+pub mod experiment;
 pub mod pnp;
 pub mod pose;
 pub mod target;
