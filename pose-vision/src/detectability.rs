@@ -142,7 +142,7 @@ pub fn seen_markers(
         .filter_map(|(index, marker)| {
             let to_camera = (camera_centre - marker.centre).normalize();
             let cos_view = marker.normal.dot(&to_camera);
-            if !(cos_view >= cos_max) {
+            if cos_view.is_nan() || cos_view < cos_max {
                 return None;
             }
             if marker
