@@ -25,6 +25,8 @@ pub use sins_core as core;
 pub use sins_library as library;
 pub use sins_solvers as solvers;
 
+pub mod paper;
+pub mod report;
 pub mod synthetic;
 
 /// The names most programs need.
