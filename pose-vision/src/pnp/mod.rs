@@ -1,26 +1,44 @@
 //! Perspective-n-point: the pose of a known rigid point set from its image, as OpenCV's
-//! `SOLVEPNP_ITERATIVE` does it, refined by the workspace's Levenberg–Marquardt solver.
+//! `SOLVEPNP_ITERATIVE` does it, made robust for nearly planar point sets, refined by the
+//! workspace's Levenberg–Marquardt solver.
 //!
-//! 1. **Closed-form start** ([`initial_pose`]): image points are undistorted to normalised
-//!    coordinates; the object points are tested for planarity by the singular values of their
-//!    centred coordinates (`σ3/σ2 <` [`PnpParams::planarity_threshold`]).
-//!    - non-planar, ≥ 6 points: the 12-parameter DLT with Hartley normalisation; `R` is the
-//!      nearest rotation (SVD, det +1) to the left 3×3 block and the scale is the mean of its
-//!      singular values;
-//!    - planar, ≥ 4 points: a homography (normalised DLT) from the plane's own 2-D frame,
-//!      decomposed into `R` (orthonormalised) and `t`.
-//! 2. **Refinement** ([`PnpSolver::refine`], [`ReprojectionProblem`]): Levenberg–Marquardt on the reprojection error in pixels, with
-//!    the camera's analytic Jacobian (distortion included), over `[rvec; tvec]`.
+//! 1. **Closed-form starts** ([`initial_pose`], module `starts`): image points are undistorted
+//!    to normalised coordinates; the shape of the object points is measured by the singular
+//!    values of their centred coordinates, `σ3/σ2`:
+//!    - planar (`<` [`PnpParams::planarity_threshold`]), ≥ 4 points: the two rotations IPPE
+//!      (Collins & Bartoli 2014) reads from the plane's homography, one per side of the flip
+//!      ambiguity;
+//!    - non-planar, ≥ 6 points: the 12-parameter DLT with Hartley normalisation, its sign chosen
+//!      by the points' depths; `R` is the nearest rotation (SVD, det +1) to the left 3×3 block;
+//!      the best-fit plane's two IPPE rotations join it when the DLT is not to be trusted alone
+//!      (fewer than 11 points, a reflected block, points behind the camera) or its refinement
+//!      does not converge.
+//!
+//!    Every start's translation is the least-squares fit to all points at its rotation.
+//! 2. **Refinement** ([`PnpSolver::refine`], [`ReprojectionProblem`]): Levenberg–Marquardt on the
+//!    reprojection error in pixels, with the camera's analytic Jacobian (distortion included),
+//!    over `[rvec; tvec]`, from every start; the lowest reprojection error wins (ties: the first
+//!    start). The solver works in units where the object points are of size one (a power of two,
+//!    so exact) and reports in the caller's units.
 //!
 //! The result carries the reprojection RMSE, the iterations, the termination reason and the
 //! covariance `σ²·(JᵀJ)⁻¹` of `[rvec; tvec]` with `σ² = ‖r‖²/(2N − 6)`.
 //!
-//! Degenerate input is an error ([`PnpError`]), never a panic.
+//! Degenerate or out-of-range input is an error ([`PnpError`]), never a panic or a hang: object
+//! and image coordinates must be finite and at most [`MAX_COORDINATE`] in absolute value, and
+//! the object points must reach at least [`MIN_OBJECT_SIZE`] from their origin.
 
+mod dlt;
 mod init;
+mod ippe;
+mod linalg;
+mod multistart;
 mod refine;
+mod scale;
+mod shape;
+mod starts;
 
-use nalgebra::{Matrix6, Vector2, Vector3};
+use nalgebra::{Matrix6, SVector, Vector2, Vector3};
 use sins_solvers::lm::{LevenbergMarquardt, LmError, LmParams, LmTermination};
 
 use crate::camera::Camera;
@@ -29,6 +47,17 @@ use crate::pose::Pose;
 
 pub use init::initial_pose;
 pub use refine::ReprojectionProblem;
+use scale::UnitScale;
+use starts::Starts;
+
+/// Largest absolute object or image coordinate PnP accepts. Squares of every intermediate
+/// quantity then stay far inside `f64` (1e200 of 1.8e308), including the covariance of a
+/// translation of this size.
+pub const MAX_COORDINATE: f64 = 1e100;
+
+/// Smallest largest-absolute-coordinate of the object points PnP accepts: below it the
+/// covariance of the translation (its square) would underflow.
+pub const MIN_OBJECT_SIZE: f64 = 1e-100;
 
 /// Why PnP could not produce a pose. Each message names the fix.
 #[derive(Debug, thiserror::Error)]
@@ -64,6 +93,29 @@ pub enum PnpError {
         /// Index of the point.
         index: usize,
     },
+    /// A coordinate beyond [`MAX_COORDINATE`].
+    #[error(
+        "{which} point {index} has a coordinate of magnitude {value:e}, outside the supported \
+         range (absolute values up to {MAX_COORDINATE:e}); express the points in other units or \
+         check the file"
+    )]
+    TooLarge {
+        /// `"object"`, `"image"` or `"normalised image"` (pixels over the focal length).
+        which: &'static str,
+        /// Index of the point.
+        index: usize,
+        /// The offending coordinate.
+        value: f64,
+    },
+    /// Object points all within [`MIN_OBJECT_SIZE`] of their origin.
+    #[error(
+        "the object points' largest coordinate is {size:e}, below the supported magnitude \
+         {MIN_OBJECT_SIZE:e}; express the points in smaller units (e.g. µm instead of m)"
+    )]
+    TooSmall {
+        /// The largest absolute object coordinate.
+        size: f64,
+    },
     /// Point geometry that does not determine a pose.
     #[error("degenerate correspondences: {0}")]
     Degenerate(String),
@@ -75,16 +127,30 @@ pub enum PnpError {
         /// The camera's error.
         source: VisionError,
     },
-    /// The closed-form pose puts object points behind the camera.
+    /// Every closed-form start puts object points behind the camera.
     #[error(
         "the closed-form pose puts {behind} of {total} object points behind the camera; the \
-         correspondences are inconsistent (check their order and the camera intrinsics)"
+         correspondences are inconsistent (check their order, the camera intrinsics and that the \
+         object coordinates are right-handed)"
     )]
     BehindCamera {
-        /// Points with depth ≤ 0.
+        /// Points with depth ≤ 0 at the start with the fewest.
         behind: usize,
         /// All points.
         total: usize,
+    },
+    /// The image fits a mirror image of the (non-planar) object points far better than any pose.
+    #[error(
+        "the image points fit a mirror image of the object points ({mirror_rmse_px:.3} px) far \
+         better than any pose ({rmse_px:.3} px): as if the points were behind the camera or the \
+         object coordinates left-handed; check the object coordinates' handedness and that the \
+         image points are in the order of the object points"
+    )]
+    MirrorImage {
+        /// Reprojection RMSE of the best pose found, pixels.
+        rmse_px: f64,
+        /// Reprojection RMSE of the DLT's mirror-image fit, pixels.
+        mirror_rmse_px: f64,
     },
     /// A linear system of the method was (numerically) singular.
     #[error("singular system in {0}; the correspondences are (nearly) degenerate")]
@@ -103,11 +169,14 @@ impl From<PnpError> for VisionError {
             PnpError::TooFewPoints { .. }
             | PnpError::CountMismatch { .. }
             | PnpError::NonFinite { .. }
+            | PnpError::TooLarge { .. }
+            | PnpError::TooSmall { .. }
             | PnpError::Undistort { .. }
             | PnpError::Solver(_) => VisionError::InvalidInput(message),
-            PnpError::Degenerate(_) | PnpError::BehindCamera { .. } | PnpError::Singular(_) => {
-                VisionError::Degenerate(message)
-            }
+            PnpError::Degenerate(_)
+            | PnpError::BehindCamera { .. }
+            | PnpError::MirrorImage { .. }
+            | PnpError::Singular(_) => VisionError::Degenerate(message),
         }
     }
 }
@@ -192,19 +261,31 @@ pub struct PnpResult {
 }
 
 impl PnpSolver {
-    /// Closed-form start, then refinement.
+    /// Closed-form starts, then the refinement of each; the lowest reprojection error wins.
     ///
     /// # Errors
-    /// See [`PnpError`]: counts, non-finite values, degenerate geometry, points behind the
-    /// camera, singular systems.
+    /// See [`PnpError`]: counts, non-finite or out-of-range values, degenerate geometry, points
+    /// behind the camera, singular systems.
     pub fn solve(
         &self,
         camera: &Camera,
         object: &[Vector3<f64>],
         image: &[Vector2<f64>],
     ) -> Result<PnpResult, PnpError> {
-        let start = init::initial_pose_with(camera, object, image, self.planarity_threshold)?;
-        self.refine(camera, object, image, &start)
+        check_input(object, image)?;
+        let unit = UnitScale::of(object);
+        let scaled = unit.points(object);
+        let mut starts = Starts::new(camera, &scaled, image, self.planarity_threshold)?;
+        let best = multistart::refine_starts(&self.lm, camera, &scaled, image, &mut starts)?;
+        if let Some(mirror_rmse_px) = starts.mirror_rmse_px
+            && dlt::is_mirror_image(best.rmse_px, mirror_rmse_px, object.len())
+        {
+            return Err(PnpError::MirrorImage {
+                rmse_px: best.rmse_px,
+                mirror_rmse_px,
+            });
+        }
+        Ok(unit.result_out(best))
     }
 
     /// Refines `start` by Levenberg–Marquardt (e.g. to explore another local minimum).
@@ -219,7 +300,11 @@ impl PnpSolver {
         image: &[Vector2<f64>],
         start: &Pose,
     ) -> Result<PnpResult, PnpError> {
-        refine::refine_with(&self.lm, camera, object, image, start)
+        check_input(object, image)?;
+        let unit = UnitScale::of(object);
+        let scaled = unit.points(object);
+        let result = refine::refine_with(&self.lm, camera, &scaled, image, &unit.pose_in(start))?;
+        Ok(unit.result_out(result))
     }
 }
 
@@ -235,7 +320,8 @@ pub fn solve_pnp(
     PnpParams::default().check()?.solve(camera, object, image)
 }
 
-/// Shared input checks: equal counts and finite coordinates.
+/// Shared input checks: equal counts, then [`check_object_values`], then finite image
+/// coordinates within [`MAX_COORDINATE`].
 fn check_input(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<(), PnpError> {
     if object.len() != image.len() {
         return Err(PnpError::CountMismatch {
@@ -243,19 +329,46 @@ fn check_input(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<(), Pn
             image: image.len(),
         });
     }
-    if let Some(index) = object.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-        return Err(PnpError::NonFinite {
-            which: "object",
-            index,
-        });
-    }
-    if let Some(index) = image.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-        return Err(PnpError::NonFinite {
-            which: "image",
-            index,
-        });
+    check_object_values(object)?;
+    check_points("image", image).map(|_| ())
+}
+
+/// Finite object coordinates within [`MAX_COORDINATE`], reaching [`MIN_OBJECT_SIZE`] (unless all
+/// at the origin, which the shape analysis reports as coincident).
+fn check_object_values(object: &[Vector3<f64>]) -> Result<(), PnpError> {
+    let size = check_points("object", object)?;
+    if size > 0.0 && size < MIN_OBJECT_SIZE {
+        return Err(PnpError::TooSmall { size });
     }
     Ok(())
+}
+
+/// [`PnpError::NonFinite`] or [`PnpError::TooLarge`] for the first point with a non-finite
+/// coordinate or one beyond [`MAX_COORDINATE`]; else the largest absolute coordinate. One pass,
+/// as it runs on every solve.
+fn check_points<const D: usize>(
+    which: &'static str,
+    points: &[SVector<f64, D>],
+) -> Result<f64, PnpError> {
+    let mut size = 0.0_f64;
+    for (index, p) in points.iter().enumerate() {
+        let mut largest = 0.0_f64;
+        for &v in p.iter() {
+            if !v.is_finite() {
+                return Err(PnpError::NonFinite { which, index });
+            }
+            largest = largest.max(v.abs());
+        }
+        if largest > MAX_COORDINATE {
+            return Err(PnpError::TooLarge {
+                which,
+                index,
+                value: largest,
+            });
+        }
+        size = size.max(largest);
+    }
+    Ok(size)
 }
 
 #[cfg(test)]

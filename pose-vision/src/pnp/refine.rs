@@ -35,11 +35,20 @@ impl<'a> ReprojectionProblem<'a> {
         image: &'a [Vector2<f64>],
     ) -> Result<Self, PnpError> {
         check_input(object, image)?;
-        Ok(Self {
+        Ok(Self::new_checked(camera, object, image))
+    }
+
+    /// The problem for points that have passed [`check_input`].
+    fn new_checked(
+        camera: &'a Camera,
+        object: &'a [Vector3<f64>],
+        image: &'a [Vector2<f64>],
+    ) -> Self {
+        Self {
             camera,
             object,
             image,
-        })
+        }
     }
 }
 
@@ -254,7 +263,8 @@ pub(crate) fn left_jacobian(r: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * b + k * k * c
 }
 
-/// Refines `start` with `lm` and assembles the result.
+/// Refines `start` with `lm` and assembles the result, for points that have passed
+/// [`check_input`] (both callers check once, before any start is refined).
 pub(super) fn refine_with(
     lm: &LevenbergMarquardt,
     camera: &Camera,
@@ -262,7 +272,7 @@ pub(super) fn refine_with(
     image: &[Vector2<f64>],
     start: &Pose,
 ) -> Result<PnpResult, PnpError> {
-    let problem = ReprojectionProblem::new(camera, object, image)?;
+    let problem = ReprojectionProblem::new_checked(camera, object, image);
     if object.len() < 3 {
         return Err(PnpError::TooFewPoints {
             method: "the refinement",

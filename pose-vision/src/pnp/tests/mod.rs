@@ -1,4 +1,9 @@
-//! PnP tests on seeded synthetic correspondences.
+//! PnP tests on seeded synthetic correspondences: the shared helpers and the core cases here,
+//! the paper target's near head-on views, scale handling and random geometry in the submodules.
+
+mod near_planar;
+mod properties;
+mod scale;
 
 use nalgebra::{Matrix6, Rotation3, Unit, Vector2, Vector3};
 use rand::{Rng, SeedableRng};
@@ -19,6 +24,14 @@ fn distorted_camera() -> Camera {
         [-0.12, 0.08, 0.001, -0.0015, 0.0],
     )
     .unwrap()
+}
+
+/// The target's +z side facing a camera `z` away along the optical axis.
+fn facing(z: f64) -> Pose {
+    Pose::new(
+        Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        Vector3::new(0.0, 0.0, z),
+    )
 }
 
 /// Corners of 30 mm squares centred at `centres` on the plane through the origin spanned by
@@ -104,6 +117,33 @@ fn add_noise(rng: &mut ChaCha8Rng, image: &[Vector2<f64>], sigma: f64) -> Vec<Ve
         .collect()
 }
 
+/// RMSEs of refinements that stop at the same minimum from different starts agree to this,
+/// relative: the refinement stops on a relative cost decrease of 1e-8 (`PnpParams::default`),
+/// and on flat minima the cost still left is a few times that (the RMSE's half of it).
+const SAME_RMSE_REL: f64 = 1e-7;
+
+/// Two refinements reached the same minimum: RMSEs equal to [`SAME_RMSE_REL`], poses apart by at
+/// most 1e-2 of `b`'s standard deviations (rotation and translation). The refinement stops on a
+/// relative cost decrease of 1e-8 (`PnpParams::default`), which leaves it short of the minimum
+/// by ~1e-4 standard deviations on well-conditioned views and up to ~2e-3 on the flattest
+/// (near head-on at 3 m, 8° standard deviation), from whichever side its start lies; distinct
+/// minima are standard deviations apart.
+fn assert_same_minimum(a: &PnpResult, b: &PnpResult) {
+    let cov = b.covariance.expect("a covariance at the minimum");
+    let sd_rotation = (cov[(0, 0)] + cov[(1, 1)] + cov[(2, 2)]).sqrt();
+    let sd_translation = (cov[(3, 3)] + cov[(4, 4)] + cov[(5, 5)]).sqrt();
+    let angle = a.pose.angular_distance_rad(&b.pose);
+    let dt = (a.pose.translation - b.pose.translation).norm();
+    let dcost = (a.rmse_px - b.rmse_px).abs() / b.rmse_px;
+    assert!(
+        angle <= 1e-2 * sd_rotation && dt <= 1e-2 * sd_translation && dcost <= SAME_RMSE_REL,
+        "not the same minimum: {angle:e} rad (sd {sd_rotation:e}), {dt:e} (sd \
+         {sd_translation:e}), RMSE {} vs {} px",
+        a.rmse_px,
+        b.rmse_px
+    );
+}
+
 fn assert_same_pose(a: &Pose, b: &Pose, rel: f64) {
     let angle = a.angular_distance_rad(b);
     let dt = (a.translation - b.translation).norm() / b.translation.norm();
@@ -173,7 +213,7 @@ fn noisy_random_poses_converge_from_the_closed_form_start() {
             if unique_basin {
                 assert!(result.iterations <= 10, "{} iterations", result.iterations);
                 let from_truth = solver.refine(&camera, &object, &image, &truth).unwrap();
-                assert_same_pose(&result.pose, &from_truth.pose, 1e-7);
+                assert_same_minimum(&result, &from_truth);
             }
             worst_deg = worst_deg.max(result.pose.angular_distance_deg(&truth));
             worst_rel_t = worst_rel_t
@@ -300,10 +340,7 @@ fn covariance_is_symmetric_positive_definite_and_matches_the_scatter() {
 #[test]
 fn degenerate_inputs_get_named_errors() {
     let camera = Camera::paper_default();
-    let truth = Pose::new(
-        Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
-        Vector3::new(0.0, 0.0, 2000.0),
-    );
+    let truth = facing(2000.0);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let cloud = random_cloud(&mut rng);
     let image = project_all(&camera, &truth, &cloud);
@@ -398,7 +435,8 @@ fn degenerate_inputs_get_named_errors() {
         "{err}"
     );
 
-    // Every point behind the camera: a pinhole "image" with negative depths.
+    // Every point behind the camera: a pinhole "image" with negative depths, which is the image
+    // of the object's mirror image in front of it.
     let behind = Pose::new(truth.rotation, Vector3::new(0.0, 0.0, -2000.0));
     let image_behind: Vec<_> = cloud
         .iter()
@@ -409,15 +447,15 @@ fn degenerate_inputs_get_named_errors() {
         .collect();
     let err = solve_pnp(&camera, &cloud, &image_behind).unwrap_err();
     assert!(
-        matches!(
-            err,
-            PnpError::BehindCamera {
-                behind: 40,
-                total: 40
-            }
-        ),
+        matches!(err, PnpError::MirrorImage { rmse_px, mirror_rmse_px }
+            if rmse_px > 1.0 && mirror_rmse_px < 1e-6),
         "{err}"
     );
+    assert!(err.to_string().contains("handedness"), "{err}");
+    // The same cloud mirrored (x → −x, a left-handed copy) seen from the front.
+    let left_handed: Vec<_> = cloud.iter().map(|p| Vector3::new(-p.x, p.y, p.z)).collect();
+    let err = solve_pnp(&camera, &left_handed, &image).unwrap_err();
+    assert!(matches!(err, PnpError::MirrorImage { .. }), "{err}");
 
     // Four planar points with three on a line leave the homography undetermined.
     let square: Vec<_> = [(0.0, 0.0), (50.0, 0.0), (100.0, 0.0), (0.0, 80.0)]
