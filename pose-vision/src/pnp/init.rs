@@ -2,7 +2,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use super::shape::COLLINEAR_REL;
+use super::shape::{COLLINEAR_REL, PointShape};
 use super::starts::Starts;
 use super::{PnpError, check_input};
 use crate::camera::Camera;
@@ -43,6 +43,18 @@ pub fn initial_pose(
             .map_or(&poses[0], |(_, pose)| pose)
     };
     Ok(*best)
+}
+
+/// The checks that depend on the object points alone, as a batch applies them once for all its
+/// cases: [`check_object_values`](super::check_object_values), at least 4 points, neither
+/// coincident nor collinear.
+///
+/// # Errors
+/// As [`initial_pose`], for those conditions.
+pub(super) fn check_object(object: &[Vector3<f64>]) -> Result<(), PnpError> {
+    super::check_object_values(object)?;
+    check_count(object.len())?;
+    PointShape::analyse(object).map(|_| ())
 }
 
 /// At least the 4 points any of the methods needs.

@@ -20,6 +20,8 @@
 //!    over `[rvec; tvec]`, from every start; the lowest reprojection error wins (ties: the first
 //!    start). The solver works in units where the object points are of size one (a power of two,
 //!    so exact) and reports in the caller's units.
+//! 3. **Batches** ([`batch`]): the `sins pnp` input file, parsed and validated, solved case by
+//!    case with one outcome per case.
 //!
 //! The result carries the reprojection RMSE, the iterations, the termination reason and the
 //! covariance `σ²·(JᵀJ)⁻¹` of `[rvec; tvec]` with `σ² = ‖r‖²/(2N − 6)`.
@@ -28,6 +30,7 @@
 //! and image coordinates must be finite and at most [`MAX_COORDINATE`] in absolute value, and
 //! the object points must reach at least [`MIN_OBJECT_SIZE`] from their origin.
 
+pub mod batch;
 mod dlt;
 mod init;
 mod ippe;
