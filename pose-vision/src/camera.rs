@@ -50,9 +50,9 @@ pub struct Camera {
     distortion: [f64; 5],
 }
 
-/// The file shape; converting it into a [`Camera`] validates it.
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// The file shape; converting it into a [`Camera`] validates it. It is read field by field
+/// ([`CameraVisitor`]) so that every message names the field at fault and what it takes.
+#[derive(Serialize)]
 struct CameraJson {
     fx: f64,
     fy: f64,
@@ -61,6 +61,128 @@ struct CameraJson {
     width: u32,
     height: u32,
     distortion: [f64; 5],
+}
+
+/// The camera JSON's fields, in file order.
+const FIELDS: [&str; 7] = ["fx", "fy", "cx", "cy", "width", "height", "distortion"];
+
+impl<'de> Deserialize<'de> for CameraJson {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_map(CameraVisitor)
+    }
+}
+
+/// Reads the camera object's fields in any order, refusing unknown and repeated ones.
+///
+/// serde's derived reader reports the distortion array's 6th value as "trailing characters" and
+/// a number out of `f64`'s range without its field; this one says which field is wrong and what
+/// it takes.
+struct CameraVisitor;
+
+impl<'de> serde::de::Visitor<'de> for CameraVisitor {
+    type Value = CameraJson;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(
+            "a camera object {\"fx\", \"fy\", \"cx\", \"cy\", \"width\", \"height\", \
+             \"distortion\": [k1, k2, p1, p2, k3]}",
+        )
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<CameraJson, A::Error> {
+        use serde::de::Error;
+        let mut pixels: [Option<f64>; 4] = [None; 4];
+        let mut size: [Option<u32>; 2] = [None; 2];
+        let mut distortion: Option<[f64; 5]> = None;
+        while let Some(key) = map.next_key::<String>()? {
+            let field = FIELDS.iter().position(|f| *f == key).ok_or_else(|| {
+                A::Error::custom(format!(
+                    "unknown camera field `{key}`; a camera has the fields {}",
+                    FIELDS.join(", ")
+                ))
+            })?;
+            let bad = |what: &str, e: A::Error| {
+                A::Error::custom(format!(
+                    "camera field `{key}` takes {what}: {}",
+                    without_position(&e.to_string())
+                ))
+            };
+            let repeated = match field {
+                0..=3 => pixels[field]
+                    .replace(
+                        map.next_value()
+                            .map_err(|e| bad("a finite number of pixels", e))?,
+                    )
+                    .is_some(),
+                4 | 5 => size[field - 4]
+                    .replace(
+                        map.next_value()
+                            .map_err(|e| bad("a whole number of pixels, at least 1", e))?,
+                    )
+                    .is_some(),
+                _ => {
+                    let values: Vec<f64> = map.next_value().map_err(|e| {
+                        bad(
+                            "a list of 5 numbers [k1, k2, p1, p2, k3] (OpenCV's order)",
+                            e,
+                        )
+                    })?;
+                    let values: [f64; 5] = values.try_into().map_err(|v: Vec<f64>| {
+                        A::Error::custom(format!(
+                            "camera field `distortion` takes 5 values [k1, k2, p1, p2, k3] \
+                             (OpenCV's order), got {}{}",
+                            v.len(),
+                            if v.len() > 5 {
+                                "; this camera model has no higher terms (OpenCV's rational \
+                                 k4–k6, thin-prism s1–s4 or tilt τx, τy): recalibrate with the \
+                                 5-coefficient model"
+                            } else {
+                                ""
+                            }
+                        ))
+                    })?;
+                    distortion.replace(values).is_some()
+                }
+            };
+            if repeated {
+                return Err(A::Error::custom(format!(
+                    "camera field `{key}` is given twice"
+                )));
+            }
+        }
+        let missing = |name: &str| {
+            A::Error::custom(format!(
+                "missing field `{name}`: a camera needs {}",
+                FIELDS.join(", ")
+            ))
+        };
+        let [fx, fy, cx, cy] = [0, 1, 2, 3].map(|i| pixels[i].ok_or_else(|| missing(FIELDS[i])));
+        let [width, height] = [0, 1].map(|i| size[i].ok_or_else(|| missing(FIELDS[4 + i])));
+        Ok(CameraJson {
+            fx: fx?,
+            fy: fy?,
+            cx: cx?,
+            cy: cy?,
+            width: width?,
+            height: height?,
+            distortion: distortion.ok_or_else(|| missing("distortion"))?,
+        })
+    }
+}
+
+/// A parser message without its trailing " at line L column C": the message it goes into gets
+/// the position of its own.
+fn without_position(message: &str) -> &str {
+    match message.rfind(" at line ") {
+        Some(at)
+            if message[at + 9..]
+                .split(" column ")
+                .all(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())) =>
+        {
+            &message[..at]
+        }
+        _ => message,
+    }
 }
 
 impl TryFrom<CameraJson> for Camera {
@@ -247,7 +369,9 @@ impl Camera {
             path: path.to_path_buf(),
             source,
         })?;
-        serde_json::from_str(&text).map_err(|source| VisionError::Json {
+        // A UTF-8 byte-order mark, as some Windows editors write, is not JSON.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+        serde_json::from_str(text).map_err(|source| VisionError::Json {
             context: format!("camera file {}", path.display()),
             source,
         })
@@ -618,7 +742,7 @@ mod tests {
             (make("1500", "0", "[0,0,0,0,0]"), "zero side"),
             (make("1500", "-640", "[0,0,0,0,0]"), "expected u32"),
             (make("1500", "640", "[0,0,0,0]"), "5"),
-            (make("1500", "640", "[0,0,0,0,0,0]"), ""),
+            (make("1500", "640", "[0,0,0,0,0,0]"), "got 6"),
             (r#"{"fx": 1}"#.to_string(), "missing field"),
             (
                 make("1500", "640", "[0,0,0,0,0]").replace("\"cx\"", "\"c_x\""),
@@ -634,6 +758,88 @@ mod tests {
         assert!(Camera::new(1.0, 1.0, f64::INFINITY, 0.0, 1, 1, [0.0; 5]).is_err());
         let e = Camera::new(1.0, 1.0, 0.0, 0.0, 1, 1, [0.0, f64::NAN, 0.0, 0.0, 0.0]).unwrap_err();
         assert!(e.to_string().contains("k2"), "{e}");
+    }
+
+    #[test]
+    fn malformed_camera_files_get_messages_naming_the_field() {
+        let good = r#"{"fx": 1500, "fy": 1500, "cx": 319.5, "cy": 239.5, "width": 640,
+            "height": 480, "distortion": [0, 0, 0, 0, 0]}"#;
+        let cases = [
+            // OpenCV's 8-coefficient rational model.
+            (
+                good.replace(
+                    "[0, 0, 0, 0, 0]",
+                    "[0.1, -0.2, 0, 0, 0.01, 0.3, -0.1, 0.02]",
+                ),
+                &[
+                    "camera field `distortion` takes 5 values [k1, k2, p1, p2, k3] (OpenCV's order), got 8",
+                    "k4–k6",
+                ][..],
+            ),
+            (
+                good.replace(r#""fy": 1500, "#, ""),
+                &["missing field `fy`"][..],
+            ),
+            (
+                good.replace(r#""fx": 1500"#, r#""fx": 1e400"#),
+                &[
+                    "camera field `fx` takes a finite number of pixels",
+                    "out of range",
+                ][..],
+            ),
+            (
+                good.replace(r#""cy": 239.5"#, r#""cy": "centre""#),
+                &[
+                    "camera field `cy` takes a finite number of pixels",
+                    "string",
+                ][..],
+            ),
+            (
+                good.replace(r#""fx": 1500"#, r#""fx": -1500"#),
+                &["fx = -1500 is not a positive focal length"][..],
+            ),
+            (
+                good.replace(r#""height": 480"#, r#""height": 480.5"#),
+                &["camera field `height` takes a whole number of pixels"][..],
+            ),
+            (
+                good.replace(r#""fy": 1500"#, r#""fy": 1500, "fx": 1400"#),
+                &["camera field `fx` is given twice"][..],
+            ),
+            (
+                good.replace(r#""fx": 1500"#, r#""f": 1500"#),
+                &[
+                    "unknown camera field `f`",
+                    "fx, fy, cx, cy, width, height, distortion",
+                ][..],
+            ),
+            ("[1500, 1500]".to_owned(), &["a camera object"][..]),
+        ];
+        for (json, needles) in cases {
+            let err = Camera::from_json_str(&json).unwrap_err().to_string();
+            for needle in needles {
+                assert!(err.contains(needle), "{json}: {err} lacks {needle}");
+            }
+            // At most one position, at the end, from the parser (value checks after parsing
+            // have none; their field names them).
+            assert!(err.matches(" at line ").count() <= 1, "{err}");
+            assert!(!err.contains("trailing characters"), "{err}");
+        }
+    }
+
+    #[test]
+    fn camera_files_may_start_with_a_byte_order_mark() {
+        let dir = std::env::temp_dir().join(format!("sins-camera-bom-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("camera.json");
+        let text = format!(
+            "\u{feff}{}",
+            Camera::paper_default().to_json_string().unwrap()
+        );
+        std::fs::write(&path, text).unwrap();
+        let read = Camera::from_path(&path);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(read.unwrap(), Camera::paper_default());
     }
 
     #[test]
