@@ -9,11 +9,6 @@ pub enum CliError {
     Core(#[from] sins_core::CoreError),
     #[error(transparent)]
     Vision(#[from] pose_vision::VisionError),
-    #[error("cannot read {path}: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
     #[error("{path} is not valid JSON for this command: {source}")]
     Json {
         path: PathBuf,

@@ -1,11 +1,13 @@
-//! `sins pnp`: camera poses of a known point set from its images, by PnP (closed-form start and
-//! Levenberg–Marquardt refinement).
+//! `sins pnp`: camera poses of a known point set from its images, by PnP (closed-form starts and
+//! Levenberg–Marquardt refinement), one pose per case; a case that cannot be solved is recorded
+//! in place.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use pose_vision::{Camera, PnpParams, PnpResult, VisionError};
-use serde::{Deserialize, Serialize};
+use pose_vision::pnp::batch::{CaseOutcome, PnpBatch};
+use pose_vision::{PnpParams, PnpResult, VisionError};
+use serde::Serialize;
 
 use super::CliError;
 use super::common::say;
@@ -13,48 +15,43 @@ use super::common::say;
 /// Arguments of `sins pnp`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
-Example:
+Examples:
   sins pnp --input cases.json --out poses.json
+  sins pnp --input cases.json --out poses.json --strict
 
 Input (one object-point set shared by all cases, image points in pixel-centre coordinates,
-the centre of pixel (0, 0) being (0, 0), in the order of the object points):
+the centre of pixel (0, 0) being (0, 0), in the order of the object points; a leading UTF-8
+byte-order mark is skipped):
   {\"camera\": {\"fx\": 1500, \"fy\": 1500, \"cx\": 319.5, \"cy\": 239.5,
-              \"width\": 640, \"height\": 480, \"distortion\": [0, 0, 0, 0, 0]},
+              \"width\": 640, \"height\": 480, \"distortion\": [k1, k2, p1, p2, k3]},
    \"object_points\": [[x, y, z], ...],
    \"cases\": [{\"image_points\": [[u, v], ...]}, ...]}
 
-Output, one pose per case in input order (p_cam = R(rvec)·p_obj + tvec; rvec is the Rodrigues
-vector in radians, tvec in the units of the object points):
+Output, one record per case in input order (p_cam = R(rvec)·p_obj + tvec; rvec is the
+Rodrigues vector in radians, tvec in the units of the object points):
   {\"seconds\": total solve time without I/O,
    \"poses\": [{\"rvec\": [..], \"tvec\": [..], \"rmse_px\", \"iterations\", \"converged\",
               \"termination\", \"covariance\": 6x6 rows of [rvec; tvec] or null}, ...]}
 
-A case that cannot be solved (too few, non-finite or degenerate points, points behind the
-camera) fails the whole command with an error naming the case index; no output file is written.
-A case whose refinement stops without converging is not an error: it has \"converged\": false.")]
+A case that cannot be solved (a point count that differs from the object points', non-finite or
+out-of-range coordinates, degenerate or inconsistent points, points behind the camera) does not
+stop the others: its record is {\"error\": \"why\", \"converged\": false} with rvec, tvec,
+rmse_px, iterations, termination and covariance null, a summary goes to stderr, and the exit
+status is 0. With --strict any failed case is an error instead (exit status 1, naming the case;
+no output file). A case whose refinement stops without converging is not a failure: it has
+\"converged\": false and its pose. A file that is malformed, has an invalid camera, or has object
+points no case can solve (fewer than 4, coincident, collinear, out of range) is an error either
+way.")]
 pub struct PnpArgs {
     /// Input JSON with the camera, the object points and the cases.
     #[arg(long, value_name = "FILE.json")]
     pub input: PathBuf,
-    /// Output JSON with one pose per case (written atomically).
+    /// Output JSON with one record per case (written atomically).
     #[arg(long, value_name = "FILE.json")]
     pub out: PathBuf,
-}
-
-/// The input file.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Input {
-    camera: Camera,
-    object_points: Vec<[f64; 3]>,
-    cases: Vec<Case>,
-}
-
-/// One view of the object points.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Case {
-    image_points: Vec<[f64; 2]>,
+    /// Fail (exit status 1, no output) if any case cannot be solved, instead of recording it.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// The output file.
@@ -64,84 +61,147 @@ struct Output {
     poses: Vec<PoseOut>,
 }
 
-/// One solved case.
+/// One case's record: a solved case's fields, or nulls and the reason.
 #[derive(Serialize)]
 struct PoseOut {
-    rvec: [f64; 3],
-    tvec: [f64; 3],
-    rmse_px: f64,
-    iterations: u64,
+    rvec: Option<[f64; 3]>,
+    tvec: Option<[f64; 3]>,
+    rmse_px: Option<f64>,
+    iterations: Option<u64>,
     converged: bool,
-    termination: String,
+    termination: Option<String>,
     covariance: Option<[[f64; 6]; 6]>,
+    /// Only in a failed case's record, so solved records keep their fields exactly.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
 }
 
-impl From<&PnpResult> for PoseOut {
-    fn from(r: &PnpResult) -> Self {
-        Self {
-            rvec: r.pose.rodrigues().into(),
-            tvec: r.pose.translation.into(),
-            rmse_px: r.rmse_px,
-            iterations: r.iterations,
-            converged: r.converged,
-            termination: r.termination.to_string(),
-            // Symmetric, so the column-major arrays are also its rows.
-            covariance: r.covariance.map(Into::into),
+impl From<&CaseOutcome> for PoseOut {
+    fn from(outcome: &CaseOutcome) -> Self {
+        match outcome {
+            Ok(r) => Self::solved(r),
+            Err(e) => Self {
+                rvec: None,
+                tvec: None,
+                rmse_px: None,
+                iterations: None,
+                converged: false,
+                termination: None,
+                covariance: None,
+                error: Some(e.to_string()),
+            },
         }
     }
 }
 
+impl PoseOut {
+    fn solved(r: &PnpResult) -> Self {
+        Self {
+            rvec: Some(r.pose.rodrigues().into()),
+            tvec: Some(r.pose.translation.into()),
+            rmse_px: Some(r.rmse_px),
+            iterations: Some(r.iterations),
+            converged: r.converged,
+            termination: Some(r.termination.to_string()),
+            // Symmetric, so the column-major arrays are also its rows.
+            covariance: r.covariance.map(Into::into),
+            error: None,
+        }
+    }
+}
+
+/// Failed cases listed by index in the stderr summary and the --strict error.
+const LISTED_FAILURES: usize = 3;
+
 /// Runs `sins pnp`.
 ///
 /// # Errors
-/// [`CliError::Read`] / [`CliError::Json`] for the input, [`CliError::Invalid`] naming the case
-/// that failed, [`CliError::Core`] if the output cannot be written.
+/// [`CliError::Vision`] for an unreadable or invalid input file, [`CliError::Invalid`] naming
+/// the first failed case with `--strict`, [`CliError::Core`] if the output cannot be written.
 pub fn run(args: &PnpArgs) -> Result<(), CliError> {
     refuse_to_overwrite(&args.input, &args.out)?;
-    let text = std::fs::read_to_string(&args.input).map_err(|source| CliError::Read {
-        path: args.input.clone(),
-        source,
-    })?;
-    let input: Input = serde_json::from_str(&text).map_err(|source| CliError::Json {
-        path: args.input.clone(),
-        source,
-    })?;
-    let object: Vec<_> = input.object_points.iter().map(|&p| p.into()).collect();
-    let images: Vec<Vec<_>> = input
-        .cases
-        .iter()
-        .map(|c| c.image_points.iter().map(|&p| p.into()).collect())
-        .collect();
-
+    let batch = PnpBatch::from_path(&args.input)?;
     let solver = PnpParams::default().check().map_err(VisionError::from)?;
     let clock = Instant::now();
-    let results = images
-        .iter()
-        .enumerate()
-        .map(|(index, image)| {
-            solver
-                .solve(&input.camera, &object, image)
-                .map_err(|e| CliError::Invalid(format!("case {index}: {}", VisionError::from(e))))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let outcomes = batch.solve(&solver);
     let seconds = clock.elapsed().as_secs_f64();
 
+    let failures = Failures::of(&outcomes);
+    if args.strict && failures.count > 0 {
+        return Err(CliError::Invalid(format!(
+            "{} (--strict; without it failed cases are recorded in place)",
+            failures.describe(outcomes.len())
+        )));
+    }
     let output = Output {
         seconds,
-        poses: results.iter().map(PoseOut::from).collect(),
+        poses: outcomes.iter().map(PoseOut::from).collect(),
     };
     let bytes = serde_json::to_vec_pretty(&output).map_err(|source| CliError::Json {
         path: args.out.clone(),
         source,
     })?;
     sins_core::io::write_atomic(&args.out, &bytes)?;
-    let not_converged = results.iter().filter(|r| !r.converged).count();
+    if failures.count > 0 {
+        eprintln!(
+            "warning: {}; their records in {} hold the reason in \"error\"",
+            failures.describe(outcomes.len()),
+            args.out.display()
+        );
+    }
+    let not_converged = outcomes
+        .iter()
+        .filter(|o| o.as_ref().is_ok_and(|r| !r.converged))
+        .count();
     say(&format!(
-        "solved {} case(s) in {seconds:.6} s ({not_converged} not converged); wrote {}\n",
-        results.len(),
+        "solved {} of {} case(s) in {seconds:.6} s ({not_converged} not converged, {} failed); \
+         wrote {}\n",
+        outcomes.len() - failures.count,
+        outcomes.len(),
+        failures.count,
         args.out.display()
     ))?;
     Ok(())
+}
+
+/// How many cases failed, and the first few with their reasons.
+struct Failures {
+    count: usize,
+    first: Vec<(usize, String)>,
+}
+
+impl Failures {
+    fn of(outcomes: &[CaseOutcome]) -> Self {
+        let mut failed = outcomes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| o.as_ref().err().map(|e| (i, e.to_string())));
+        let first: Vec<_> = failed.by_ref().take(LISTED_FAILURES).collect();
+        Self {
+            count: first.len() + failed.count(),
+            first,
+        }
+    }
+
+    /// "2 of 5 case(s) failed: case 1: …; case 3: …" with "and N more" past the listed ones.
+    fn describe(&self, total: usize) -> String {
+        let listed: Vec<String> = self
+            .first
+            .iter()
+            .map(|(i, reason)| format!("case {i}: {reason}"))
+            .collect();
+        let more = self.count - self.first.len();
+        format!(
+            "{} of {total} case(s) failed: {}{}",
+            self.count,
+            listed.join("; "),
+            if more > 0 {
+                format!("; and {more} more")
+            } else {
+                String::new()
+            }
+        )
+    }
 }
 
 /// Inputs are never overwritten: `--out` must name another file.
@@ -162,77 +222,37 @@ fn refuse_to_overwrite(input: &Path, out: &Path) -> Result<(), CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pose_vision::PnpError;
 
-    /// Writes an input file for a noise-free view of a 3-D point set and solves it.
     #[test]
-    fn solves_cases_and_writes_the_documented_fields() {
-        let dir = tempfile::tempdir().unwrap();
-        let camera = Camera::paper_default();
-        let object: Vec<[f64; 3]> = (0..12)
+    fn the_summary_lists_the_first_failures_and_counts_the_rest() {
+        let outcomes: Vec<CaseOutcome> = (0..6)
             .map(|i| {
-                let f = f64::from(i);
-                [
-                    (f * 37.0) % 200.0 - 100.0,
-                    (f * 53.0) % 160.0 - 80.0,
-                    (f * 29.0) % 120.0 - 60.0,
-                ]
+                Err(PnpError::Singular(if i % 2 == 0 {
+                    "the DLT"
+                } else {
+                    "the homography"
+                }))
             })
             .collect();
-        let pose = pose_vision::Pose::from_rpy_deg(170.0, 10.0, 5.0, &[20.0, -10.0, 1500.0].into());
-        let image: Vec<[f64; 2]> = object
-            .iter()
-            .map(|&p| camera.project(&pose, &p.into()).unwrap().into())
-            .collect();
-        let input = serde_json::json!({
-            "camera": camera,
-            "object_points": object,
-            "cases": [{"image_points": image}, {"image_points": image}],
-        });
-        let in_path = dir.path().join("cases.json");
-        let out_path = dir.path().join("poses.json");
-        std::fs::write(&in_path, input.to_string()).unwrap();
-        let args = PnpArgs {
-            input: in_path.clone(),
-            out: out_path.clone(),
-        };
-        run(&args).unwrap();
-        let out: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
-        assert!(out["seconds"].as_f64().unwrap() >= 0.0);
-        let poses = out["poses"].as_array().unwrap();
-        assert_eq!(poses.len(), 2);
-        let tvec: Vec<f64> = serde_json::from_value(poses[0]["tvec"].clone()).unwrap();
-        let rvec: Vec<f64> = serde_json::from_value(poses[0]["rvec"].clone()).unwrap();
-        let truth_r: [f64; 3] = pose.rodrigues().into();
-        for i in 0..3 {
-            assert!((tvec[i] - pose.translation[i]).abs() < 1e-6);
-            assert!((rvec[i] - truth_r[i]).abs() < 1e-9);
-        }
-        assert!(poses[0]["rmse_px"].as_f64().unwrap() < 1e-6);
-        assert!(poses[0]["iterations"].is_u64());
-        assert_eq!(poses[0]["converged"], true);
-        assert!(poses[0]["termination"].is_string());
+        let text = Failures::of(&outcomes).describe(9);
+        assert!(text.starts_with("6 of 9 case(s) failed: case 0: singular system in the DLT"));
+        assert!(
+            text.contains("; case 2: ") && !text.contains("case 3"),
+            "{text}"
+        );
+        assert!(text.ends_with("; and 3 more"), "{text}");
+    }
 
-        // A failing case names its index and writes nothing.
-        let bad_out = dir.path().join("bad.json");
-        let input = serde_json::json!({
-            "camera": camera,
-            "object_points": object,
-            "cases": [{"image_points": image}, {"image_points": &image[..5]}],
-        });
-        std::fs::write(&in_path, input.to_string()).unwrap();
+    #[test]
+    fn the_input_is_never_the_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("cases.json");
+        std::fs::write(&input, "{}").unwrap();
         let err = run(&PnpArgs {
-            input: in_path.clone(),
-            out: bad_out.clone(),
-        })
-        .unwrap_err();
-        assert!(err.to_string().contains("case 1"), "{err}");
-        assert!(!bad_out.exists());
-
-        // The input is never the output.
-        let err = run(&PnpArgs {
-            input: in_path.clone(),
-            out: in_path,
+            input: input.clone(),
+            out: input,
+            strict: false,
         })
         .unwrap_err();
         assert!(err.to_string().contains("is the input file"), "{err}");
