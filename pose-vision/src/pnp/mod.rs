@@ -11,8 +11,8 @@
 //!    - non-planar, ≥ 6 points: the 12-parameter DLT with Hartley normalisation, its sign chosen
 //!      by the points' depths; `R` is the nearest rotation (SVD, det +1) to the left 3×3 block;
 //!      the best-fit plane's two IPPE rotations join it when the DLT is not to be trusted alone
-//!      (fewer than 11 points, a reflected block, points behind the camera) or its refinement
-//!      does not converge.
+//!      (nearly planar points, `σ3/σ2 < 0.1`; fewer than 11 points; a reflected block; points
+//!      behind the camera) or its refinement does not converge.
 //!
 //!    Every start's translation is the least-squares fit to all points at its rotation.
 //! 2. **Refinement** ([`PnpSolver::refine`], [`ReprojectionProblem`]): Levenberg–Marquardt on the

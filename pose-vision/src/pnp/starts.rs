@@ -7,22 +7,23 @@
 //! | a trusted DLT start | the DLT's; the best-fit plane's two IPPE rotations as well if its refinement does not converge |
 //! | any other non-planar case | the DLT's (if usable) and the two IPPE rotations of the best-fit plane |
 //!
-//! The DLT's start is trusted when there are at least [`WELL_DETERMINED_POINTS`], its 3×3 block
-//! is not a reflection and its pose has every point in front of the camera. Each start's
-//! translation is fitted to every point at its rotation ([`translation_given_rotation`]); starts
-//! that put a point behind the camera are dropped.
+//! The DLT's start is trusted when the points are not nearly planar (`σ3/σ2 ≥` [`NEAR_PLANAR`]),
+//! there are at least [`WELL_DETERMINED_POINTS`], its 3×3 block is not a reflection and its pose
+//! has every point in front of the camera. Each start's translation is fitted to every point at
+//! its rotation ([`translation_given_rotation`]); starts that put a point behind the camera are
+//! dropped.
 //!
 //! # Why these starts (measured)
-//! On 25 000 seeded views of the paper's target at 2–3 m, fx 600–1000 px, 0.3–1 px noise,
+//! On 17 000 seeded views of the paper's target at 2–3 m, fx 600–1000 px, 0.3–1 px noise,
 //! visible markers only — near head-on to a face, and from every direction within 90° of the
 //! axis, `σ3/σ2` from 0 to 0.8 — the old single start (homography if planar, else the DLT with
 //! its sign from the determinant) failed or stopped in the worse minimum in 16 % of the near
-//! head-on views (46 % of those showing 5 markers, σ3/σ2 ≈ 0.15). With these starts, every view
-//! converges and none ends above the minimum the refinement from the true pose reaches. Adding
-//! the plane's starts for every nearly planar set (`σ3/σ2 <` 0.1–0.25) as well changed no
-//! outcome in those views, so the plane is consulted only when the DLT gives cause; views of
-//! 8–10 markers over two faces (`σ3/σ2` ≈ 0.22, the benchmark's) keep the single start and its
-//! cost.
+//! head-on views (46 % of those showing 5 markers, `σ3/σ2` ≈ 0.15). With these starts, every
+//! view converges and none ends above the minimum the refinement from the true pose reaches.
+//! On 20 000 seeded random slabs (6–60 points over 250 mm, relief 0–100 %, 0.5–5 m, fx
+//! 400–2000 px, ≤ 1 px noise), trusting the DLT down to `σ3/σ2` = 0 leaves 81 views in the worse
+//! flip minimum, 77 of them below `σ3/σ2` = 0.05; with [`NEAR_PLANAR`] at 0.1, 2 views (a
+//! planar one 0.2 % above the truth's minimum, and one in a flat valley 4e-7 above it).
 
 use nalgebra::{Rotation3, Vector2, Vector3};
 
@@ -34,6 +35,13 @@ use super::linalg::translation_given_rotation;
 use super::shape::PointShape;
 use crate::camera::Camera;
 use crate::pose::Pose;
+
+/// `σ3/σ2` below which the points are nearly planar: the DLT's start is not trusted alone,
+/// because such sets have the plane's flip ambiguity and the DLT picks a side by the noise in
+/// its weakest column. At 0.1 the common views of the paper's target (5 markers near head-on,
+/// `σ3/σ2` ≈ 0.15; 8–10 markers over two faces, ≈ 0.22) keep the single start and its cost, and
+/// setting it to 0.2 changes no outcome in the measurements of the module docs.
+pub(super) const NEAR_PLANAR: f64 = 0.1;
 
 /// The closed-form starts of one case: the poses to refine, and what is needed to add the
 /// plane's starts later.
@@ -105,7 +113,8 @@ impl<'a> Starts<'a> {
             });
             let trusted = starts.offer(dlt.rotation)
                 && starts.mirror_rmse_px.is_none()
-                && n >= WELL_DETERMINED_POINTS;
+                && n >= WELL_DETERMINED_POINTS
+                && starts.shape.flatness() >= NEAR_PLANAR;
             if !trusted {
                 starts.add_plane_starts();
             }

@@ -119,8 +119,9 @@ fn add_noise(rng: &mut ChaCha8Rng, image: &[Vector2<f64>], sigma: f64) -> Vec<Ve
 
 /// RMSEs of refinements that stop at the same minimum from different starts agree to this,
 /// relative: the refinement stops on a relative cost decrease of 1e-8 (`PnpParams::default`),
-/// and on flat minima the cost still left is a few times that (the RMSE's half of it).
-const SAME_RMSE_REL: f64 = 1e-7;
+/// and in the flattest valleys seen (nearly planar sets far away) the cost still left was up to
+/// 4e-7 of the RMSE. Distinct minima differ by 1e-3 and more.
+const SAME_RMSE_REL: f64 = 1e-6;
 
 /// Two refinements reached the same minimum: RMSEs equal to [`SAME_RMSE_REL`], poses apart by at
 /// most 1e-2 of `b`'s standard deviations (rotation and translation). The refinement stops on a

@@ -1,8 +1,8 @@
 //! The paper's target seen near head-on to a face at 2–3 m through a wide lens (fx 600–1000 px,
 //! 640×480), visible markers only, 0.3–1 px corner noise: the nearly coplanar point sets on
-//! which the DLT's determinant sign test used to put every point behind the camera (38 % of the
-//! 20-point views), and the six coplanar points on which the single homography start landed in
-//! the worse flip minimum (17 %).
+//! which the DLT's determinant sign test used to put every point behind the camera (in these
+//! seeded views: 42 of the 92 with 20 points, 63 of 400 in all), and the six coplanar points on
+//! which the single homography start landed in the worse flip minimum (50 of 300).
 //!
 //! The reference is the refinement started from the true pose: PnP must reach a minimum at
 //! least as good, and the same one whenever that is the truth's.
