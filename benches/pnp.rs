@@ -4,11 +4,16 @@
 //! The points are the corners of the 10 markers of the paper's target that face a camera looking
 //! at it obliquely (the +z face's 8 markers, on two planes, and 2 of a side face). Cases are
 //! seeded, so every run solves the same 64 problems in turn.
+//!
+//! `pnp_20pts_near_head_on` times the views that need more than one start: near head-on to the
+//! top face at 2–3 m through an 800 px lens, where only the 4 planar markers and one 60° facet
+//! are resolved (20 points, σ3/σ2 ≈ 0.15, 0.5 px noise).
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pose_vision::pnp::{ReprojectionProblem, initial_pose};
+use pose_vision::visibility::{VisibilityParams, camera_looking_at_centre, marker_detectable};
 use pose_vision::{Camera, PnpParams, Pose, Target};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -98,5 +103,53 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// Near head-on views of the top face showing exactly 5 markers (see the module docs).
+fn bench_near_head_on(c: &mut Criterion) {
+    let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let target = Target::paper();
+    let visible = VisibilityParams {
+        min_cell_px: 1.0,
+        ..VisibilityParams::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(2025);
+    let noise = Normal::new(0.0, 0.5).unwrap();
+    let mut cases = Vec::new();
+    while cases.len() < 64 {
+        let pose = camera_looking_at_centre(
+            rng.random_range(0.0..5.0_f64).to_radians(),
+            rng.random_range(0.0..std::f64::consts::TAU),
+            rng.random_range(2000.0..3000.0),
+        );
+        let object: Vec<_> = target
+            .markers()
+            .iter()
+            .filter(|m| marker_detectable(m, &target, &camera, &pose, &visible))
+            .flat_map(|m| m.corners)
+            .collect();
+        if object.len() != 20 {
+            continue;
+        }
+        let image: Vec<_> = object
+            .iter()
+            .map(|p| {
+                let mut uv = camera.project(&pose, p).unwrap();
+                uv.x += noise.sample(&mut rng);
+                uv.y += noise.sample(&mut rng);
+                uv
+            })
+            .collect();
+        cases.push((object, image));
+    }
+    let solver = PnpParams::default().check().unwrap();
+    let mut i = 0;
+    c.bench_function("pnp_20pts_near_head_on", |b| {
+        b.iter(|| {
+            let (object, image) = &cases[i % cases.len()];
+            i += 1;
+            black_box(solver.solve(&camera, black_box(object), black_box(image)))
+        })
+    });
+}
+
+criterion_group!(benches, bench, bench_near_head_on);
 criterion_main!(benches);
