@@ -4,6 +4,7 @@ use std::path::Path;
 
 use nalgebra::{Vector2, Vector3};
 use ndarray::Array2;
+use pose_vision::pnp::batch::PnpBatch;
 use pose_vision::{Camera, PnpParams, Pose};
 use sins_core::{Dataset, SparseModel, Table};
 use sins_library::Polynomial;
@@ -186,32 +187,12 @@ impl Target for PnpCases {
         let Ok(text) = std::str::from_utf8(input) else {
             return Ok(Verdict::Rejected);
         };
-        let Ok(file) = serde_json::from_str::<serde_json::Value>(text) else {
-            return Ok(Verdict::Rejected);
-        };
-        let camera = file
-            .get("camera")
-            .and_then(|c| Camera::from_json_str(&c.to_string()).ok());
-        let object: Option<Vec<[f64; 3]>> = file
-            .get("object_points")
-            .and_then(|v| serde_json::from_value(v.clone()).ok());
-        let cases: Option<Vec<Vec<[f64; 2]>>> = file.get("cases").and_then(|v| {
-            v.as_array()?
-                .iter()
-                .map(|c| serde_json::from_value(c.get("image_points")?.clone()).ok())
-                .collect()
-        });
-        let (Some(camera), Some(object), Some(cases)) = (camera, object, cases) else {
+        let Ok(batch) = PnpBatch::from_json(text) else {
             return Ok(Verdict::Rejected);
         };
         let solver = PnpParams::default().check().map_err(|e| e.to_string())?;
-        let object: Vec<Vector3<f64>> = object.into_iter().map(Into::into).collect();
-        for case in cases {
-            let image: Vec<Vector2<f64>> = case.into_iter().map(Into::into).collect();
-            let result = solver.solve(&camera, &object, &image);
-            if let Ok(r) = &result {
-                check_pnp(r)?;
-            }
+        for result in batch.solve(&solver).iter().flatten() {
+            check_pnp(result)?;
         }
         Ok(Verdict::Accepted)
     }
