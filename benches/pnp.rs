@@ -68,7 +68,7 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     let solver = PnpParams::default().check().unwrap();
     for (name, camera) in [
-        ("paper_camera", Camera::paper_default()),
+        ("telephoto", Camera::telephoto_640x480()),
         ("distorted", distorted),
     ] {
         let (object, images) = make_cases(&camera, 64);

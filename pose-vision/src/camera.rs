@@ -176,12 +176,15 @@ impl Camera {
         })
     }
 
-    /// The camera the simulations assume: 640×480, fx = fy = 1500 px, principal point at the
-    /// image centre (319.5, 239.5 in pixel-centre coordinates), no distortion.
+    /// A long-focus 640×480 camera: fx = fy = 1500 px, principal point at the image centre
+    /// (319.5, 239.5 in pixel-centre coordinates), no distortion — a fixture for tests and
+    /// benchmarks, not the paper's camera.
     ///
-    /// 640×480 is the paper's image size; fx ≈ 1500 px fits the ~250 mm target in the image at
-    /// 1 m and still resolves a 30 mm 4×4 marker at 3 m (15 px, 2.5 px per cell face-on).
-    pub fn paper_default() -> Self {
+    /// 640×480 is the paper's image size; the paper names no lens or focal length, so 1500 px
+    /// is our choice: it resolves a 30 mm 4×4 marker at 3 m (15 px, 2.5 px per cell head-on)
+    /// but its 24° field of view cannot hold the paper's workspace in view from 1 m (that needs
+    /// fx ≈ 440–600 px).
+    pub fn telephoto_640x480() -> Self {
         Self {
             fx: 1500.0,
             fy: 1500.0,
@@ -547,7 +550,7 @@ mod tests {
 
     #[test]
     fn centre_projects_to_principal_point_and_behind_is_an_error() {
-        let cam = Camera::paper_default();
+        let cam = Camera::telephoto_640x480();
         let id = Pose::identity();
         let uv = cam.project(&id, &Vector3::new(0.0, 0.0, 1000.0)).unwrap();
         assert_eq!(uv, Vector2::new(319.5, 239.5));
@@ -610,11 +613,11 @@ mod tests {
         let keys: Vec<_> = v.as_object().unwrap().keys().cloned().collect();
         assert_eq!(keys.len(), 7);
         assert_eq!(v["distortion"].as_array().unwrap().len(), 5);
-        let paper = r#"{"fx": 1500, "fy": 1500, "cx": 319.5, "cy": 239.5, "width": 640,
+        let telephoto = r#"{"fx": 1500, "fy": 1500, "cx": 319.5, "cy": 239.5, "width": 640,
             "height": 480, "distortion": [0, 0, 0, 0, 0]}"#;
         assert_eq!(
-            Camera::from_json_str(paper).unwrap(),
-            Camera::paper_default()
+            Camera::from_json_str(telephoto).unwrap(),
+            Camera::telephoto_640x480()
         );
     }
 

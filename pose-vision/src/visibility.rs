@@ -489,7 +489,7 @@ mod tests {
 
     #[test]
     fn camera_looks_at_the_centre_with_the_axis_up() {
-        let cam = Camera::paper_default();
+        let cam = Camera::telephoto_640x480();
         for (t, p) in [(0.0, 0.0), (0.7, 2.0), (std::f64::consts::FRAC_PI_2, 4.0)] {
             let pose = camera_looking_at_centre(t, p, 2000.0);
             let uv = cam.project(&pose, &Vector3::zeros()).unwrap();
@@ -575,7 +575,7 @@ mod tests {
     fn face_on_marker_resolution_follows_focal_length() {
         // 30 mm at 3 m with fx = 1500: 15 px, 2.5 px per cell: detectable face-on.
         let t = Target::paper();
-        let cam = Camera::paper_default();
+        let cam = Camera::telephoto_640x480();
         let v = evaluate_view(
             &t,
             &cam,
@@ -599,7 +599,12 @@ mod tests {
         }
         .build()
         .unwrap();
-        let r = analyse(&t, &Camera::paper_default(), &VisibilityParams::default()).unwrap();
+        let r = analyse(
+            &t,
+            &Camera::telephoto_640x480(),
+            &VisibilityParams::default(),
+        )
+        .unwrap();
         assert!(!r.claim_holds);
         assert_eq!(r.min_distinct_planes, 0);
         assert_eq!(r.failing_views, r.views);
@@ -608,7 +613,7 @@ mod tests {
     #[test]
     fn bad_parameters_are_rejected() {
         let t = Target::paper();
-        let cam = Camera::paper_default();
+        let cam = Camera::telephoto_640x480();
         for p in [
             VisibilityParams {
                 step_deg: 0.0,
@@ -661,7 +666,7 @@ mod paper_figures {
     fn paper_target_report() {
         let r = analyse(
             &Target::paper(),
-            &Camera::paper_default(),
+            &Camera::telephoto_640x480(),
             &VisibilityParams::default(),
         )
         .unwrap();
@@ -717,7 +722,7 @@ mod paper_figures {
     fn off_the_face_normals_two_planes_are_seen_at_3_m() {
         // 5° away from a face normal the facets already resolve: the failures are isolated.
         let t = Target::paper();
-        let cam = Camera::paper_default();
+        let cam = Camera::telephoto_640x480();
         let p = VisibilityParams::default();
         for (th, az) in [(5.0, 0.0), (85.0, 0.0), (90.0, 5.0), (90.0, 45.0)] {
             let v = evaluate_view(&t, &cam, &p, at(th, az, 3000.0));

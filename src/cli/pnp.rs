@@ -167,7 +167,7 @@ mod tests {
     #[test]
     fn solves_cases_and_writes_the_documented_fields() {
         let dir = tempfile::tempdir().unwrap();
-        let camera = Camera::paper_default();
+        let camera = Camera::telephoto_640x480();
         let object: Vec<[f64; 3]> = (0..12)
             .map(|i| {
                 let f = f64::from(i);

@@ -103,7 +103,7 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
     let report = if args.visibility {
         let camera = match &args.camera {
             Some(path) => Camera::from_path(path)?,
-            None => Camera::paper_default(),
+            None => Camera::telephoto_640x480(),
         };
         let params = VisibilityParams {
             max_view_angle_deg: args.max_view_angle_deg,

@@ -119,7 +119,7 @@ impl Target for CameraJson {
         let distorted = r#"{"fx": 612.5, "fy": 611.9, "cx": 320.2, "cy": 238.7, "width": 640,
             "height": 480, "distortion": [-0.12, 0.03, 0.001, -0.0005, 0.002]}"#;
         vec![
-            Camera::paper_default()
+            Camera::telephoto_640x480()
                 .to_json_string()
                 .expect("camera json")
                 .into_bytes(),
@@ -158,7 +158,7 @@ impl Target for PnpCases {
     }
 
     fn seeds(&self) -> Vec<Vec<u8>> {
-        let camera = Camera::paper_default();
+        let camera = Camera::telephoto_640x480();
         let object: Vec<[f64; 3]> = (0..10)
             .map(|i| {
                 let f = f64::from(i);

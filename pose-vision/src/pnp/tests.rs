@@ -202,7 +202,7 @@ fn mirrored(pose: &Pose, centre: &Vector3<f64>) -> Pose {
 #[test]
 fn one_plane_target_shows_the_flip_ambiguity_and_two_planes_do_not() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let solver = PnpParams::default().check().unwrap();
     // Nearly facing the camera and far away, where perspective barely tells the two tilts
     // apart (at larger tilts or closer, the second minimum's cost grows: see the paper's design).
@@ -299,7 +299,7 @@ fn covariance_is_symmetric_positive_definite_and_matches_the_scatter() {
 
 #[test]
 fn degenerate_inputs_get_named_errors() {
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let truth = Pose::new(
         Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
         Vector3::new(0.0, 0.0, 2000.0),
@@ -503,7 +503,7 @@ fn fused_normal_equations_equal_the_per_point_jacobians() {
             )
         })
         .collect();
-    for camera in [Camera::paper_default(), distorted_camera()] {
+    for camera in [Camera::telephoto_640x480(), distorted_camera()] {
         let truth = random_pose(&mut rng, 40.0);
         let image = add_noise(&mut rng, &project_all(&camera, &truth, &object), 2.0);
         let problem = ReprojectionProblem::new(&camera, &object, &image).unwrap();
