@@ -18,6 +18,9 @@
 //!    (4) pixels per cell; the bits survive when a cell spans at least `min_cell_px` pixels of
 //!    the source image along the marker's shortest side (each bit then rests on real pixels
 //!    rather than on interpolation between neighbours).
+//!
+//! [`seen_markers`] lists the markers found; [`judge_markers`] also names, for each one missed,
+//! the first [`Gate`] that rejected it.
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -25,7 +28,7 @@ use serde::{Deserialize, Serialize};
 use crate::camera::Camera;
 use crate::error::{Result, VisionError};
 use crate::pose::Pose;
-use crate::target::Target;
+use crate::target::{Marker, Target};
 use crate::visibility::segment_hits_box;
 
 /// The detector's gates (see the [module documentation](self)).
@@ -73,13 +76,13 @@ impl DetectionRule {
     /// Checks every field.
     ///
     /// # Errors
-    /// [`VisionError::InvalidInput`] naming the field and its range.
+    /// [`VisionError::InvalidParameter`] naming the field and its range.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(VisionError::InvalidInput(m));
         if !(self.max_view_angle_deg > 0.0 && self.max_view_angle_deg < 90.0) {
-            return bad(format!(
-                "max_view_angle_deg = {} must be in (0, 90)",
-                self.max_view_angle_deg
+            return Err(VisionError::invalid(
+                "max_view_angle_deg",
+                self.max_view_angle_deg,
+                "must be in (0, 90) degrees",
             ));
         }
         for (name, v) in [
@@ -89,19 +92,31 @@ impl DetectionRule {
             ("min_cell_px", self.min_cell_px),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return bad(format!("{name} = {v} must be finite and ≥ 0"));
+                return Err(VisionError::invalid(name, v, "must be finite and ≥ 0"));
             }
         }
         if !(self.max_perimeter_rate.is_finite()
             && self.max_perimeter_rate > self.min_perimeter_rate)
         {
-            return bad(format!(
-                "max_perimeter_rate = {} must be finite and above min_perimeter_rate = {}",
-                self.max_perimeter_rate, self.min_perimeter_rate
+            return Err(VisionError::invalid(
+                "max_perimeter_rate",
+                self.max_perimeter_rate,
+                format!(
+                    "must be finite and above min_perimeter_rate = {}",
+                    self.min_perimeter_rate
+                ),
             ));
         }
-        if self.cells_across == 0 || self.perspective_remove_pixel_per_cell == 0 {
-            return bad("cells_across and perspective_remove_pixel_per_cell must be ≥ 1".into());
+        for (name, v) in [
+            ("cells_across", self.cells_across),
+            (
+                "perspective_remove_pixel_per_cell",
+                self.perspective_remove_pixel_per_cell,
+            ),
+        ] {
+            if v == 0 {
+                return Err(VisionError::invalid(name, v, "must be ≥ 1"));
+            }
         }
         Ok(())
     }
@@ -122,6 +137,104 @@ pub struct SeenMarker {
     pub view_angle_deg: f64,
 }
 
+/// A gate of the [module documentation](self), in the order they are applied: a missed marker
+/// is reported with the first one it fails.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gate {
+    /// Turned away from the camera by more than `max_view_angle_deg`.
+    ViewAngle,
+    /// A corner's line of sight to the camera passes through the body.
+    Hidden,
+    /// A corner is not in front of the camera.
+    BehindCamera,
+    /// Perimeter outside `min_perimeter_rate ..= max_perimeter_rate` × the image's larger side.
+    Perimeter,
+    /// Two corners closer than `min_corner_distance_rate` × the perimeter.
+    CornerDistance,
+    /// A corner nearer the image border than `min_distance_to_border_px`, or outside.
+    Border,
+    /// Fewer than `min_cell_px` pixels per cell along the shortest side.
+    CellSize,
+}
+
+/// Every marker of `target`, in marker order: found by a detector with `rule` in the image of
+/// `camera` at `pose` (target → camera), or the first [`Gate`] that rejects it. This is
+/// [`seen_markers`] with the reasons kept, for analyses that must say why a marker is missed.
+pub fn judge_markers(
+    target: &Target,
+    camera: &Camera,
+    pose: &Pose,
+    rule: &DetectionRule,
+) -> Vec<Result<SeenMarker, Gate>> {
+    let camera_centre = pose.inverse().translation;
+    let half = target.half_extents();
+    let larger_side = f64::from(camera.width().max(camera.height()));
+    let cos_max = rule.max_view_angle_deg.to_radians().cos();
+    let judge = |(index, marker): (usize, &Marker)| {
+        let to_camera = (camera_centre - marker.centre).normalize();
+        let cos_view = marker.normal.dot(&to_camera);
+        if cos_view.is_nan() || cos_view < cos_max {
+            return Err(Gate::ViewAngle);
+        }
+        if marker
+            .corners
+            .iter()
+            .any(|c| segment_hits_box(c, &camera_centre, &half))
+        {
+            return Err(Gate::Hidden);
+        }
+        let mut corners_px = [Vector2::zeros(); 4];
+        for (px, corner) in corners_px.iter_mut().zip(&marker.corners) {
+            *px = camera
+                .project(pose, corner)
+                .map_err(|_| Gate::BehindCamera)?;
+        }
+        let sides: [f64; 4] =
+            std::array::from_fn(|i| (corners_px[(i + 1) % 4] - corners_px[i]).norm());
+        let perimeter: f64 = sides.iter().sum();
+        let shortest_side_px = sides.iter().copied().fold(f64::INFINITY, f64::min);
+        let diagonals = [
+            (corners_px[2] - corners_px[0]).norm(),
+            (corners_px[3] - corners_px[1]).norm(),
+        ];
+        let closest_corners = diagonals.iter().copied().fold(shortest_side_px, f64::min);
+        // Each image gate's verdict, in the order of the module docs.
+        let image_gates = [
+            (
+                perimeter >= rule.min_perimeter_rate * larger_side
+                    && perimeter <= rule.max_perimeter_rate * larger_side,
+                Gate::Perimeter,
+            ),
+            (
+                closest_corners >= rule.min_corner_distance_rate * perimeter,
+                Gate::CornerDistance,
+            ),
+            (
+                corners_px
+                    .iter()
+                    .all(|p| inside_with_margin(camera, p, rule.min_distance_to_border_px)),
+                Gate::Border,
+            ),
+            (
+                shortest_side_px / f64::from(rule.cells_across) >= rule.min_cell_px,
+                Gate::CellSize,
+            ),
+        ];
+        if let Some(&(_, gate)) = image_gates.iter().find(|(passes, _)| !passes) {
+            return Err(gate);
+        }
+        Ok(SeenMarker {
+            index,
+            id: marker.id,
+            corners_px,
+            shortest_side_px,
+            view_angle_deg: cos_view.clamp(-1.0, 1.0).acos().to_degrees(),
+        })
+    };
+    target.markers().iter().enumerate().map(judge).collect()
+}
+
 /// The markers of `target` that a detector with `rule` finds in the image of `camera` at
 /// `pose` (target → camera), in marker order. `target` is the physical target: pass the one
 /// whose markers sit where they really are.
@@ -131,55 +244,9 @@ pub fn seen_markers(
     pose: &Pose,
     rule: &DetectionRule,
 ) -> Vec<SeenMarker> {
-    let camera_centre = pose.inverse().translation;
-    let half = target.half_extents();
-    let larger_side = f64::from(camera.width().max(camera.height()));
-    let cos_max = rule.max_view_angle_deg.to_radians().cos();
-    target
-        .markers()
-        .iter()
-        .enumerate()
-        .filter_map(|(index, marker)| {
-            let to_camera = (camera_centre - marker.centre).normalize();
-            let cos_view = marker.normal.dot(&to_camera);
-            if cos_view.is_nan() || cos_view < cos_max {
-                return None;
-            }
-            if marker
-                .corners
-                .iter()
-                .any(|c| segment_hits_box(c, &camera_centre, &half))
-            {
-                return None;
-            }
-            let mut corners_px = [Vector2::zeros(); 4];
-            for (px, corner) in corners_px.iter_mut().zip(&marker.corners) {
-                *px = camera.project(pose, corner).ok()?;
-            }
-            let sides: [f64; 4] =
-                std::array::from_fn(|i| (corners_px[(i + 1) % 4] - corners_px[i]).norm());
-            let perimeter: f64 = sides.iter().sum();
-            let shortest_side_px = sides.iter().copied().fold(f64::INFINITY, f64::min);
-            let diagonals = [
-                (corners_px[2] - corners_px[0]).norm(),
-                (corners_px[3] - corners_px[1]).norm(),
-            ];
-            let closest_corners = diagonals.iter().copied().fold(shortest_side_px, f64::min);
-            let found = perimeter >= rule.min_perimeter_rate * larger_side
-                && perimeter <= rule.max_perimeter_rate * larger_side
-                && closest_corners >= rule.min_corner_distance_rate * perimeter
-                && corners_px
-                    .iter()
-                    .all(|p| inside_with_margin(camera, p, rule.min_distance_to_border_px))
-                && shortest_side_px / f64::from(rule.cells_across) >= rule.min_cell_px;
-            found.then(|| SeenMarker {
-                index,
-                id: marker.id,
-                corners_px,
-                shortest_side_px,
-                view_angle_deg: cos_view.clamp(-1.0, 1.0).acos().to_degrees(),
-            })
-        })
+    judge_markers(target, camera, pose, rule)
+        .into_iter()
+        .filter_map(Result::ok)
         .collect()
 }
 
@@ -276,14 +343,84 @@ mod tests {
         );
     }
 
+    /// Head on to the top face at distance `d` from the centre, its four planar markers are
+    /// fronto-parallel at depth `d − 125` mm, so each side spans exactly `30·f/(d − 125)` px.
+    fn planar_top_verdicts(d: f64, rule: &DetectionRule) -> Vec<Result<SeenMarker, Gate>> {
+        let pose = camera_looking_at_centre(0.0, 0.0, d);
+        let mut v = judge_markers(&Target::paper(), &camera(500.0), &pose, rule);
+        v.truncate(4);
+        v
+    }
+
+    #[test]
+    fn gates_bite_where_the_closed_forms_say() {
+        // Perimeter alone (no cell gate): 4·side ≥ 0.03·640 = 19.2 px, side ≥ 4.8 px, so
+        // 30·500/(d − 125) ≥ 4.8 holds up to d = 3250 mm.
+        let perimeter_only = DetectionRule {
+            min_cell_px: 0.0,
+            ..DetectionRule::default()
+        };
+        for m in planar_top_verdicts(3240.0, &perimeter_only) {
+            let m = m.unwrap();
+            assert!(
+                (m.shortest_side_px - 30.0 * 500.0 / 3115.0).abs() < 1e-9,
+                "{m:?}"
+            );
+        }
+        assert!(
+            planar_top_verdicts(3260.0, &perimeter_only)
+                .iter()
+                .all(|v| *v == Err(Gate::Perimeter))
+        );
+        // The default cell gate, 1 px per cell of 6, needs a 6 px side: d ≤ 2625 mm.
+        let rule = DetectionRule::default();
+        assert!(planar_top_verdicts(2615.0, &rule).iter().all(Result::is_ok));
+        assert!(
+            planar_top_verdicts(2635.0, &rule)
+                .iter()
+                .all(|v| *v == Err(Gate::CellSize))
+        );
+    }
+
+    #[test]
+    fn judge_reports_the_first_gate_and_agrees_with_seen_markers() {
+        let target = Target::paper();
+        let pose = camera_looking_at_centre(0.3, 0.4, 1500.0);
+        let cam = camera(600.0);
+        let rule = DetectionRule::default();
+        let verdicts = judge_markers(&target, &cam, &pose, &rule);
+        assert_eq!(verdicts.len(), target.markers().len());
+        let found: Vec<SeenMarker> = verdicts.iter().filter_map(|v| v.clone().ok()).collect();
+        assert_eq!(found, seen_markers(&target, &cam, &pose, &rule));
+        // The camera is above the +x/+y quadrant: the −x face's planar markers turn away.
+        assert!(verdicts[24..28].iter().all(|v| *v == Err(Gate::ViewAngle)));
+        // A cell gate no marker can pass turns every found marker into a cell-size miss and
+        // leaves the others' reasons alone.
+        let strict = DetectionRule {
+            min_cell_px: 100.0,
+            ..rule
+        };
+        for (before, after) in verdicts
+            .iter()
+            .zip(judge_markers(&target, &cam, &pose, &strict))
+        {
+            match before {
+                Ok(_) => assert_eq!(after, Err(Gate::CellSize)),
+                Err(gate) => assert_eq!(after, Err(*gate)),
+            }
+        }
+    }
+
     #[test]
     fn validation_names_the_field() {
         let bad = DetectionRule {
             min_cell_px: f64::NAN,
             ..DetectionRule::default()
         };
-        let e = bad.validate().unwrap_err().to_string();
-        assert!(e.contains("min_cell_px"), "{e}");
+        match bad.validate() {
+            Err(VisionError::InvalidParameter { name, .. }) => assert_eq!(name, "min_cell_px"),
+            other => panic!("expected InvalidParameter, got {other:?}"),
+        }
         assert!(DetectionRule::default().validate().is_ok());
     }
 }

@@ -26,7 +26,7 @@ pub mod target;
 pub mod visibility;
 
 pub use camera::{Camera, ParamProjector, Projection};
-pub use detectability::{DetectionRule, SeenMarker, seen_markers};
+pub use detectability::{DetectionRule, Gate, SeenMarker, judge_markers, seen_markers};
 pub use error::{Result, VisionError};
 pub use pnp::{PnpError, PnpParams, PnpResult, PnpSolver, solve_pnp};
 pub use pose::Pose;
