@@ -1,5 +1,5 @@
-//! `sins target` and `sins pnp` on real files: the JSON contracts, exact poses from exact
-//! correspondences, and bad input refused with no output written.
+//! `sins pnp` on real files: the JSON contract, exact poses from exact correspondences, and bad
+//! input refused with no output written (`sins target` is in `cli_target.rs`).
 
 mod common;
 use common::{read_json, s, sins};
@@ -7,37 +7,6 @@ use common::{read_json, s, sins};
 use nalgebra::Vector3;
 use sins::vision::visibility::camera_looking_at_centre;
 use sins::vision::{Camera, Pose, Target};
-
-#[test]
-fn target_visibility_json_reports_the_minima_and_where_they_occur() {
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("vis.json");
-    let export = dir.path().join("target.json");
-    let o = sins(&[
-        "target",
-        "--visibility",
-        "--json",
-        s(&json),
-        "--export",
-        s(&export),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v = read_json(&json);
-    assert_eq!(v["min_visible_markers"], 2);
-    assert_eq!(v["min_distinct_planes"], 1);
-    for key in ["min_visible_markers_at", "min_distinct_planes_at"] {
-        for field in ["angle_from_axis_deg", "azimuth_deg", "distance_mm"] {
-            assert!(v[key][field].is_number(), "{key}.{field}");
-        }
-    }
-    assert_eq!(
-        v["claim_holds"], false,
-        "the paper's design fails head-on at 2-3 m, as found"
-    );
-    let t = read_json(&export);
-    let markers = t["markers"].as_array().expect("markers");
-    assert_eq!(markers.len(), 40);
-}
 
 /// A `sins pnp` input: the paper's target seen from three directions with exact projections.
 fn pnp_cases(camera: &Camera, poses: &[Pose]) -> String {

@@ -11,7 +11,8 @@
 //! - [`target`]: the paper's camera target (5 faces × 8 DICT_4X4_100 markers, 4 of them on 60°
 //!   facets) built by code, and [`TargetBuilder`] for other designs.
 //! - [`visibility`]: the sweep that checks the paper's claim that every direction within 90° of
-//!   the target's axis, at 1–3 m, shows markers on two non-parallel planes.
+//!   the target's axis, at 1–3 m, shows markers on two non-parallel planes — a table over
+//!   distance and focal length, with the detector gate that makes it fail where it does.
 //!
 //! Units: mm and degrees at file and CLI boundaries, radians inside the geometry.
 #![warn(missing_docs)]

@@ -1,39 +1,62 @@
-//! `sins target`: the paper's camera target — export its marker geometry and check the visibility
-//! claim (markers on two non-parallel planes from every direction within 90° of the axis).
+//! `sins target`: the paper's camera target — export its marker geometry, and check the paper's
+//! claim (markers on two distinct non-parallel planes from every direction within 90° of the
+//! axis) as a table over distance and focal length, with OpenCV's ArUco detector gates.
 
 use std::path::PathBuf;
 
-use pose_vision::{Camera, Target, VisibilityParams, analyse_visibility};
+use pose_vision::{
+    Camera, DetectionRule, Target, VisibilityParams, VisionError, analyse_visibility,
+};
 
 use super::CliError;
 use super::common::{Outputs, check_paths, say, to_json};
+use sins_core::CoreError;
 use sins_core::io::NamedPath;
+
+/// The scenario's camera: 640×480, fx = fy = 440 px, principal point at the image centre, no
+/// distortion — what the experiment simulator derives from keeping the workspace with the
+/// target in view from 1 m. The sweep's default, and the base of `--focal-lengths` (each a copy
+/// of it with another focal length). Point this at the scenario's camera and everything
+/// follows.
+fn default_camera() -> Result<Camera, CliError> {
+    Ok(Camera::new(440.0, 440.0, 319.5, 239.5, 640, 480, [0.0; 5])?)
+}
 
 /// Arguments of `sins target`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
 Examples:
   sins target --visibility
-  sins target --visibility --step-deg 2 --distances 1000,1500,3000 --json visibility.json
-  sins target --visibility --camera camera.json --max-view-angle-deg 60 --min-cell-px 3
+  sins target --visibility --focal-lengths 440,1500 --distances 1000,1500,3000 --json vis.json
+  sins target --visibility --camera camera.json --max-view-angle-deg 60 --min-cell-px 2
   sins target --export target.json
 
-Camera JSON: {\"fx\", \"fy\", \"cx\", \"cy\", \"width\", \"height\", \"distortion\": [k1, k2, p1, p2, k3]}
-(pixels, pixel-centre coordinates). Without --camera: 640x480, fx = fy = 1500, no distortion.
+Without --camera the sweep runs the scenario's camera (640x480, fx = fy = 440 px, principal
+point at the centre, no distortion) at each of --focal-lengths. Camera JSON: {\"fx\", \"fy\",
+\"cx\", \"cy\", \"width\", \"height\", \"distortion\": [k1, k2, p1, p2, k3]} (pixels, pixel-centre
+coordinates).
+
+A marker counts as detected when it passes OpenCV's ArUco detector defaults: perimeter at
+least 0.03 x the image's larger side, corners at least 3 px from the border, at least
+--min-cell-px source pixels per cell along its shortest side (the detector reads the bits from
+the marker warped to 4 px per cell); and ours: facing the camera within --max-view-angle-deg,
+not hidden by the body.
 Directions run over the hemisphere around the target's axis (the normal of the face opposite
-the flange), 0..90 degrees from the axis inclusive, at every distance.")]
+the flange), 0..90 degrees from the axis inclusive, at every distance, the camera looking at the
+target's centre. The claim holds in a cell when every direction shows markers on at least two
+planes whose normals are more than 5 degrees apart.")]
 pub struct TargetArgs {
-    /// Sweep the viewing directions and report the worst case.
+    /// Sweep the viewing directions and report, per distance and camera, where the claim holds.
     #[arg(long)]
     pub visibility: bool,
     /// Write the visibility report as JSON to this file (needs --visibility).
     #[arg(long, value_name = "FILE", requires = "visibility")]
     pub json: Option<PathBuf>,
-    /// Grid step of the directions in degrees (angle from the axis and azimuth).
+    /// Grid step of the directions in degrees (angle from the axis and azimuth), 0.5 to 90.
     #[arg(
         long,
         value_name = "DEG",
-        default_value_t = 5.0,
+        default_value_t = VisibilityParams::default().step_deg,
         allow_hyphen_values = true
     )]
     pub step_deg: f64,
@@ -41,27 +64,38 @@ pub struct TargetArgs {
     #[arg(
         long,
         value_name = "MM,..",
-        value_delimiter = ',',
-        default_values_t = [1000.0, 2000.0, 3000.0],
+        default_value = "1000,2000,3000",
         allow_hyphen_values = true
     )]
-    pub distances: Vec<f64>,
-    /// Camera intrinsics JSON (default: the paper's 640x480, fx = 1500 camera).
+    pub distances: String,
+    /// Camera intrinsics JSON: sweep this one camera instead of --focal-lengths.
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
-    /// Largest angle between a marker's normal and the direction to the camera, degrees.
+    /// Focal lengths fx = fy in pixels, comma separated: one column each, the scenario's camera
+    /// with that focal length (440 is the scenario's own).
+    #[arg(
+        long,
+        value_name = "PX,..",
+        default_value = "300,440,600,800,1000,1500",
+        allow_hyphen_values = true,
+        conflicts_with = "camera"
+    )]
+    pub focal_lengths: String,
+    /// Largest angle between a marker's normal and the direction to the camera, degrees, in
+    /// (0, 90).
     #[arg(
         long,
         value_name = "DEG",
-        default_value_t = 75.0,
+        default_value_t = DetectionRule::default().max_view_angle_deg,
         allow_hyphen_values = true
     )]
     pub max_view_angle_deg: f64,
-    /// Smallest projected marker cell (shortest side / 6) in pixels for detection.
+    /// Fewest source-image pixels per marker cell along the shortest side for the bits to be
+    /// read (6 cells across a 4x4 marker with its border).
     #[arg(
         long,
         value_name = "PX",
-        default_value_t = 2.0,
+        default_value_t = DetectionRule::default().min_cell_px,
         allow_hyphen_values = true
     )]
     pub min_cell_px: f64,
@@ -73,8 +107,8 @@ pub struct TargetArgs {
 /// Runs `sins target`.
 ///
 /// # Errors
-/// Invalid parameters, an unreadable or invalid camera file, or an output file that cannot be
-/// written — each with a message naming the problem.
+/// Invalid parameters (naming the option), an unreadable or invalid camera file, or an output
+/// file that cannot be written — each with a message naming the problem.
 pub fn run(args: &TargetArgs) -> Result<(), CliError> {
     if !args.visibility && args.export.is_none() {
         return Err(CliError::Invalid(
@@ -101,22 +135,22 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
         files.add(path, target.to_json()?);
     }
     let report = if args.visibility {
-        let camera = match &args.camera {
-            Some(path) => Camera::from_path(path)?,
-            None => Camera::telephoto_640x480(),
-        };
+        let (cameras, which) = cameras(args)?;
         let params = VisibilityParams {
-            max_view_angle_deg: args.max_view_angle_deg,
-            min_cell_px: args.min_cell_px,
+            rule: DetectionRule {
+                max_view_angle_deg: args.max_view_angle_deg,
+                min_cell_px: args.min_cell_px,
+                ..DetectionRule::default()
+            },
             step_deg: args.step_deg,
-            distances_mm: args.distances.clone(),
+            distances_mm: numbers("--distances", &args.distances)?,
             ..VisibilityParams::default()
         };
-        let report = analyse_visibility(&target, &camera, &params)?;
+        let report = analyse_visibility(&target, &cameras, &params).map_err(named_option)?;
         if let Some(path) = &args.json {
             files.add(path, to_json(&report)?);
         }
-        Some(report)
+        Some(format!("{which}\n{report}"))
     } else {
         None
     };
@@ -130,10 +164,101 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
         ))?;
     }
     if let Some(report) = report {
-        say(&report.to_string())?;
+        say(&report)?;
     }
     if let Some(path) = &args.json {
         say(&format!("wrote the report to {}\n", path.display()))?;
     }
     Ok(())
+}
+
+/// The cameras to sweep — the `--camera` file, or the scenario's camera at each of
+/// `--focal-lengths` — and a line saying which they are.
+fn cameras(args: &TargetArgs) -> Result<(Vec<Camera>, String), CliError> {
+    if let Some(path) = &args.camera {
+        let camera = Camera::from_path(path)?;
+        return Ok((vec![camera], format!("camera: {}", path.display())));
+    }
+    let base = default_camera()?;
+    let cameras = numbers("--focal-lengths", &args.focal_lengths)?
+        .into_iter()
+        .map(|f| {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(CoreError::invalid(
+                    "--focal-lengths",
+                    f,
+                    "every focal length must be finite and > 0 (pixels)",
+                )
+                .into());
+            }
+            let (w, h) = (base.width(), base.height());
+            Ok(Camera::new(
+                f,
+                f,
+                base.cx(),
+                base.cy(),
+                w,
+                h,
+                base.distortion(),
+            )?)
+        })
+        .collect::<Result<Vec<Camera>, CliError>>()?;
+    let which = format!(
+        "cameras: the scenario's ({}×{}, fx = fy = {} px, principal point ({}, {}), no \
+         distortion) at each of --focal-lengths",
+        base.width(),
+        base.height(),
+        base.fx(),
+        base.cx(),
+        base.cy()
+    );
+    Ok((cameras, which))
+}
+
+/// A comma-separated list of numbers. Parsed here rather than by clap, so that an empty list or
+/// a word is refused like every other bad value: naming the option, exit status 1.
+fn numbers(option: &'static str, text: &str) -> Result<Vec<f64>, CliError> {
+    if text.trim().is_empty() {
+        return Err(CoreError::invalid(
+            option,
+            "\"\"",
+            "give at least one number, comma separated",
+        )
+        .into());
+    }
+    text.split(',')
+        .map(|item| {
+            item.trim().parse::<f64>().map_err(|_| {
+                CoreError::invalid(option, format!("{item:?}"), "must be a number").into()
+            })
+        })
+        .collect()
+}
+
+/// A sweep parameter's error, renamed from the library's field to this command's option.
+fn named_option(e: VisionError) -> CliError {
+    let VisionError::InvalidParameter {
+        name,
+        value,
+        expected,
+    } = e
+    else {
+        return e.into();
+    };
+    // `distances_mm[2]` is `--distances`; the message keeps the value at fault.
+    let option = match name.split('[').next().unwrap_or_default() {
+        "step_deg" => "--step-deg",
+        "distances_mm" => "--distances",
+        "rule.max_view_angle_deg" => "--max-view-angle-deg",
+        "rule.min_cell_px" => "--min-cell-px",
+        _ => {
+            return VisionError::InvalidParameter {
+                name,
+                value,
+                expected,
+            }
+            .into();
+        }
+    };
+    CoreError::invalid(option, value, expected).into()
 }
