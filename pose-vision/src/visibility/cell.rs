@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::geometry::distinct_planes;
 use super::params::VisibilityParams;
-use super::viewpoint::ViewPoint;
+use super::viewpoint::{Direction, ViewPoint};
 use crate::camera::Camera;
 use crate::detectability::{Gate, judge_markers};
 use crate::target::Target;
@@ -91,6 +91,8 @@ pub struct Cell {
     pub min_distinct_planes_at: ViewPoint,
     /// Directions with fewer than two distinct planes.
     pub failing_directions: usize,
+    /// The share of the hemisphere those directions stand for (0–1), by their solid angles.
+    pub failing_fraction: f64,
     /// Smallest and largest angle from the axis (degrees) of a failing direction, if any.
     pub failing_angle_range_deg: Option<(f64, f64)>,
     /// Over the failing directions, the markers an image gate missed, by gate: why it fails.
@@ -101,24 +103,26 @@ pub struct Cell {
 }
 
 impl Cell {
-    /// Sweeps `directions` (`(θ, φ)` in degrees, in sweep order) at `distance_mm`; `None` when
-    /// there are no directions.
+    /// Sweeps `directions` (in sweep order) at `distance_mm`; `None` when there are none.
     pub fn sweep(
         target: &Target,
         camera: &Camera,
         params: &VisibilityParams,
-        directions: &[(f64, f64)],
+        directions: &[Direction],
         distance_mm: f64,
     ) -> Option<Self> {
-        let mut views = directions.iter().map(|&(t, p)| {
+        let mut views = directions.iter().map(|dir| {
             let at = ViewPoint {
-                angle_from_axis_deg: t,
-                azimuth_deg: p,
+                angle_from_axis_deg: dir.angle_from_axis_deg,
+                azimuth_deg: dir.azimuth_deg,
                 distance_mm,
             };
-            evaluate_view(target, camera, params, at)
+            (
+                evaluate_view(target, camera, params, at),
+                dir.solid_angle_sr,
+            )
         });
-        let first = views.next()?;
+        let (first, weight) = views.next()?;
         let mut cell = Self {
             distance_mm,
             directions: 0,
@@ -129,18 +133,20 @@ impl Cell {
             min_distinct_planes: first.distinct_planes,
             min_distinct_planes_at: first.at,
             failing_directions: 0,
+            failing_fraction: 0.0,
             failing_angle_range_deg: None,
             missed_in_failing: GateCounts::new(),
             worst: Vec::with_capacity(params.worst_listed + 1),
         };
-        for view in std::iter::once(first).chain(views) {
-            cell.add(view, params.worst_listed);
+        for (view, weight) in std::iter::once((first, weight)).chain(views) {
+            cell.add(view, weight, params.worst_listed);
         }
         Some(cell)
     }
 
-    /// Folds one more view (in sweep order) into the cell.
-    fn add(&mut self, view: ViewResult, worst_listed: usize) {
+    /// Folds one more view (in sweep order), standing for `solid_angle_sr` of the hemisphere,
+    /// into the cell.
+    fn add(&mut self, view: ViewResult, solid_angle_sr: f64, worst_listed: usize) {
         self.directions += 1;
         if view.visible_markers < self.min_visible_markers {
             self.min_visible_markers = view.visible_markers;
@@ -154,6 +160,7 @@ impl Cell {
         if !view.holds() {
             self.claim_holds = false;
             self.failing_directions += 1;
+            self.failing_fraction += solid_angle_sr / std::f64::consts::TAU;
             let t = view.at.angle_from_axis_deg;
             self.failing_angle_range_deg = Some(match self.failing_angle_range_deg {
                 Some((lo, hi)) => (lo.min(t), hi.max(t)),
@@ -240,6 +247,7 @@ mod tests {
         assert_eq!(cell.directions, dirs.len());
         assert_eq!(cell.max_visible_markers, 0);
         assert_eq!(cell.failing_directions, dirs.len());
+        assert!((cell.failing_fraction - 1.0).abs() < 1e-12);
         assert_eq!(cell.failing_angle_range_deg, Some((0.0, 90.0)));
         assert_eq!(cell.main_failing_gate(), Some(Gate::Perimeter));
         assert_eq!(

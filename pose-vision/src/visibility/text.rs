@@ -201,8 +201,18 @@ fn where_it_fails(cell: &Cell) -> String {
         .filter(|v| !v.holds())
         .map(|v| format!("θ {}° φ {}°", v.at.angle_from_axis_deg, v.at.azimuth_deg))
         .collect();
+    // A share of the hemisphere, because the grid is denser near the axis than on the rim.
+    let percent = 100.0 * cell.failing_fraction;
+    let share = if percent < 0.05 {
+        "under 0.1 % of the hemisphere".to_owned()
+    } else {
+        format!("{percent:.1} % of the hemisphere")
+    };
     if n <= failing.len() {
-        return format!("fails in {n} of {all} directions ({})", failing.join(", "));
+        return format!(
+            "fails in {n} of {all} directions, {share} ({})",
+            failing.join(", ")
+        );
     }
     let range = match cell.failing_angle_range_deg {
         Some((lo, hi)) if lo < hi => format!("θ {lo}°–{hi}°"),
@@ -220,7 +230,7 @@ fn where_it_fails(cell: &Cell) -> String {
             v.at.angle_from_axis_deg, v.at.azimuth_deg
         )
     });
-    format!("fails in {n} of {all} directions ({range}{worst})")
+    format!("fails in {n} of {all} directions, {share} ({range}{worst})")
 }
 
 /// Why a cell fails: the gate that missed the most markers there, with its closed form.

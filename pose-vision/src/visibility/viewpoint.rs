@@ -80,22 +80,63 @@ fn grid(step: f64, end: f64, include_end: bool) -> Vec<f64> {
     v
 }
 
-/// The camera directions of the sweep, `(θ, φ)` in degrees: θ from 0 to 90 inclusive (the rim
+/// A direction of the sweep and the share of the hemisphere it stands for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Direction {
+    /// θ, degrees from the axis.
+    pub angle_from_axis_deg: f64,
+    /// φ, degrees from `+x` towards `+y`.
+    pub azimuth_deg: f64,
+    /// Solid angle of the grid cell around it, steradians: the ring between the midpoints to
+    /// the neighbouring θ, split between the azimuths by their midpoints. The weights of a sweep
+    /// add up to the hemisphere's 2π, so failing directions can be told as a share of it — the
+    /// grid itself is denser near the axis.
+    pub solid_angle_sr: f64,
+}
+
+/// The camera directions of the sweep, θ ascending then φ: θ from 0 to 90 inclusive (the rim
 /// is always there, whether or not `step_deg` divides 90), φ over [0, 360) — a single φ on the
 /// axis, where every azimuth is the same view turned in the image. `step_deg` must be > 0.
-pub fn sweep_directions(step_deg: f64) -> Vec<(f64, f64)> {
+pub fn sweep_directions(step_deg: f64) -> Vec<Direction> {
+    let thetas = grid(step_deg, 90.0, true);
     let azimuths = grid(step_deg, 360.0, false);
-    grid(step_deg, 90.0, true)
-        .into_iter()
-        .flat_map(|t| {
-            let az = if t == 0.0 {
-                vec![0.0]
+    // Each azimuth's share of a ring: half the gaps to its neighbours, around the circle.
+    let n = azimuths.len();
+    let shares: Vec<f64> = (0..n)
+        .map(|j| {
+            let next = azimuths[(j + 1) % n] + if j + 1 == n { 360.0 } else { 0.0 };
+            let prev = if j == 0 {
+                azimuths[n - 1] - 360.0
             } else {
-                azimuths.clone()
+                azimuths[j - 1]
             };
-            az.into_iter().map(move |p| (t, p))
+            (next - prev) / 2.0 / 360.0
         })
-        .collect()
+        .collect();
+    let mut out = Vec::with_capacity(1 + (thetas.len() - 1) * n);
+    for (i, &t) in thetas.iter().enumerate() {
+        let lo = if i == 0 {
+            0.0
+        } else {
+            (thetas[i - 1] + t) / 2.0
+        };
+        let hi = thetas.get(i + 1).map_or(90.0, |next| (t + next) / 2.0);
+        let ring = std::f64::consts::TAU * (lo.to_radians().cos() - hi.to_radians().cos());
+        if t == 0.0 {
+            out.push(Direction {
+                angle_from_axis_deg: t,
+                azimuth_deg: 0.0,
+                solid_angle_sr: ring,
+            });
+            continue;
+        }
+        out.extend(azimuths.iter().zip(&shares).map(|(&p, share)| Direction {
+            angle_from_axis_deg: t,
+            azimuth_deg: p,
+            solid_angle_sr: ring * share,
+        }));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -131,15 +172,37 @@ mod tests {
         assert_eq!(at.pose(), pose);
     }
 
+    fn angles(d: &[Direction]) -> Vec<(f64, f64)> {
+        d.iter()
+            .map(|d| (d.angle_from_axis_deg, d.azimuth_deg))
+            .collect()
+    }
+
     #[test]
     fn sweep_includes_axis_and_rim() {
-        let d = sweep_directions(5.0);
+        let d = angles(&sweep_directions(5.0));
         assert_eq!(d.len(), 1 + 18 * 72);
         assert_eq!(d[0], (0.0, 0.0));
         assert!(d.contains(&(90.0, 355.0)));
         // A step that does not divide 90 still ends on the rim: 0, 7, …, 84, then 90.
-        let d7 = sweep_directions(7.0);
+        let d7 = angles(&sweep_directions(7.0));
         assert_eq!(d7.len(), 1 + 13 * 52);
         assert_eq!(d7.last(), Some(&(90.0, 357.0)));
+    }
+
+    #[test]
+    fn solid_angles_tile_the_hemisphere() {
+        for step in [5.0, 7.0, 13.0, 90.0] {
+            let d = sweep_directions(step);
+            let total: f64 = d.iter().map(|d| d.solid_angle_sr).sum();
+            assert_relative_eq!(total, std::f64::consts::TAU, epsilon = 1e-12);
+        }
+        // The axis stands for the cap within 2.5° of it: 2π(1 − cos 2.5°).
+        let d = sweep_directions(5.0);
+        let cap = std::f64::consts::TAU * (1.0 - 2.5f64.to_radians().cos());
+        assert_relative_eq!(d[0].solid_angle_sr, cap, epsilon = 1e-15);
+        // A rim direction: the band 87.5°–90° over 5° of azimuth, 2π·cos 87.5°/72.
+        let rim = std::f64::consts::TAU * 87.5f64.to_radians().cos() / 72.0;
+        assert_relative_eq!(d[d.len() - 1].solid_angle_sr, rim, epsilon = 1e-15);
     }
 }
