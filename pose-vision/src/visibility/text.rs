@@ -1,7 +1,7 @@
-//! The report as text: two tables over distance (rows) and camera (columns), then one sentence
-//! per camera saying where the claim holds, where it fails and which gate makes it fail, with
-//! the closed form behind the gate (a marker of side `s` at distance `d` head-on spans `s·f/d`
-//! pixels).
+//! The report as text: two tables over distance (rows) and camera (columns), then per camera a
+//! line saying where the claim holds and where it fails, and per failing distance a line saying
+//! where and which gate makes it fail, with the closed form behind the gate (a marker of side
+//! `s` at distance `d` head-on spans `s·f/d` pixels).
 
 use std::fmt;
 
@@ -27,7 +27,8 @@ impl fmt::Display for VisibilityReport {
             f,
             "detected = OpenCV's ArUco gates: perimeter ≥ {} × the image's larger side, corners \
              ≥ {} px from the border, ≥ {} px per cell along the shortest side (bits read from \
-             the marker warped to {} px per cell); viewing angle ≤ {}°; not hidden by the body",
+             the marker warped to {} px per cell); and ours: viewing angle ≤ {}°, not hidden by \
+             the body",
             r.min_perimeter_rate,
             r.min_distance_to_border_px,
             r.min_cell_px,
