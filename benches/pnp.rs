@@ -12,8 +12,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use pose_vision::detectability::{DetectionRule, seen_markers};
 use pose_vision::pnp::{ReprojectionProblem, initial_pose};
-use pose_vision::visibility::{VisibilityParams, camera_looking_at_centre, marker_detectable};
+use pose_vision::visibility::camera_looking_at_centre;
 use pose_vision::{Camera, PnpParams, Pose, Target};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -73,7 +74,7 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     let solver = PnpParams::default().check().unwrap();
     for (name, camera) in [
-        ("paper_camera", Camera::paper_default()),
+        ("telephoto", Camera::telephoto_640x480()),
         ("distorted", distorted),
     ] {
         let (object, images) = make_cases(&camera, 64);
@@ -107,9 +108,10 @@ fn bench(c: &mut Criterion) {
 fn bench_near_head_on(c: &mut Criterion) {
     let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
     let target = Target::paper();
-    let visible = VisibilityParams {
+    let visible = DetectionRule {
         min_cell_px: 1.0,
-        ..VisibilityParams::default()
+        max_view_angle_deg: 75.0,
+        ..DetectionRule::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(2025);
     let noise = Normal::new(0.0, 0.5).unwrap();
@@ -120,11 +122,9 @@ fn bench_near_head_on(c: &mut Criterion) {
             rng.random_range(0.0..std::f64::consts::TAU),
             rng.random_range(2000.0..3000.0),
         );
-        let object: Vec<_> = target
-            .markers()
+        let object: Vec<_> = seen_markers(&target, &camera, &pose, &visible)
             .iter()
-            .filter(|m| marker_detectable(m, &target, &camera, &pose, &visible))
-            .flat_map(|m| m.corners)
+            .flat_map(|m| target.markers()[m.index].corners)
             .collect();
         if object.len() != 20 {
             continue;

@@ -1,5 +1,5 @@
-//! `sins target` and `sins pnp` on real files: the JSON contracts, exact poses from exact
-//! correspondences, and bad input refused with no output written.
+//! `sins pnp` on real files: the JSON contract, exact poses from exact correspondences, and bad
+//! input refused with no output written (`sins target` is in `cli_target.rs`).
 
 mod common;
 use common::{ok, read_json, s, sins, stderr};
@@ -10,37 +10,6 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 use sins::vision::visibility::camera_looking_at_centre;
 use sins::vision::{Camera, Pose, Target};
-
-#[test]
-fn target_visibility_json_reports_the_minima_and_where_they_occur() {
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("vis.json");
-    let export = dir.path().join("target.json");
-    let o = sins(&[
-        "target",
-        "--visibility",
-        "--json",
-        s(&json),
-        "--export",
-        s(&export),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v = read_json(&json);
-    assert_eq!(v["min_visible_markers"], 2);
-    assert_eq!(v["min_distinct_planes"], 1);
-    for key in ["min_visible_markers_at", "min_distinct_planes_at"] {
-        for field in ["angle_from_axis_deg", "azimuth_deg", "distance_mm"] {
-            assert!(v[key][field].is_number(), "{key}.{field}");
-        }
-    }
-    assert_eq!(
-        v["claim_holds"], false,
-        "the paper's design fails head-on at 2-3 m, as found"
-    );
-    let t = read_json(&export);
-    let markers = t["markers"].as_array().expect("markers");
-    assert_eq!(markers.len(), 40);
-}
 
 /// A `sins pnp` input: the paper's target seen from three directions with exact projections.
 fn pnp_cases(camera: &Camera, poses: &[Pose]) -> String {
@@ -146,7 +115,7 @@ fn assert_refused(o: &std::process::Output, out: &Path, needles: &[&str]) {
 /// The three exact views of [`pnp_recovers_exact_poses_and_writes_the_documented_fields`]'
 /// kind, with a case of too few points and a degenerate case between them.
 fn batch_with_failures(dir: &Path) -> (PathBuf, [Pose; 2]) {
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let poses = [
         camera_looking_at_centre(0.3, 0.5, 1500.0),
         camera_looking_at_centre(0.7, 2.5, 2500.0),
@@ -258,7 +227,7 @@ fn pnp_strict_fails_on_the_first_failed_case_without_writing() {
 #[test]
 fn pnp_reads_a_file_with_a_byte_order_mark() {
     let dir = tempfile::tempdir().unwrap();
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let pose = camera_looking_at_centre(0.4, 1.0, 2000.0);
     let input = dir.path().join("bom.json");
     std::fs::write(&input, format!("\u{feff}{}", pnp_cases(&camera, &[pose]))).unwrap();
@@ -270,7 +239,7 @@ fn pnp_reads_a_file_with_a_byte_order_mark() {
 #[test]
 fn pnp_solves_object_points_in_any_unit_within_the_range_and_names_the_range_beyond() {
     let dir = tempfile::tempdir().unwrap();
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let pose = camera_looking_at_centre(0.4, 1.0, 2000.0);
     let text = pnp_cases(&camera, &[pose]);
     let scaled = |factor: f64| {
@@ -318,7 +287,7 @@ fn pnp_solves_object_points_in_any_unit_within_the_range_and_names_the_range_bey
 #[test]
 fn pnp_names_the_distortion_layout_for_an_eight_value_calibration() {
     let dir = tempfile::tempdir().unwrap();
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let text = pnp_cases(&camera, &[camera_looking_at_centre(0.4, 1.0, 2000.0)]);
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["camera"]["distortion"] = serde_json::json!([0.1, -0.2, 0.0, 0.0, 0.01, 0.3, -0.1, 0.02]);

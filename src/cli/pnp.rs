@@ -244,6 +244,10 @@ mod tests {
             strict: false,
         })
         .unwrap_err();
-        assert!(err.to_string().contains("is the same file as the input --input"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("is the same file as the input --input"),
+            "{err}"
+        );
     }
 }

@@ -161,7 +161,7 @@ mod tests {
     /// Twelve non-coplanar points and an exact view of them, as batch JSON with the given cases.
     fn batch_json(cases: &[serde_json::Value]) -> String {
         serde_json::json!({
-            "camera": Camera::paper_default(),
+            "camera": Camera::telephoto_640x480(),
             "object_points": object(),
             "cases": cases,
         })
@@ -186,7 +186,7 @@ mod tests {
         object()
             .iter()
             .map(|&p| {
-                Camera::paper_default()
+                Camera::telephoto_640x480()
                     .project(&pose, &p.into())
                     .unwrap()
                     .into()
@@ -245,7 +245,7 @@ mod tests {
     fn object_points_no_case_can_solve_are_refused_at_load() {
         let with_object = |object: serde_json::Value| {
             serde_json::json!({
-                "camera": Camera::paper_default(),
+                "camera": Camera::telephoto_640x480(),
                 "object_points": object,
                 "cases": [],
             })

@@ -8,8 +8,9 @@
 //! least as good, and the same one whenever that is the truth's.
 
 use super::*;
+use crate::detectability::{DetectionRule, seen_markers};
 use crate::target::Target;
-use crate::visibility::{VisibilityParams, camera_looking_at_centre, marker_detectable};
+use crate::visibility::camera_looking_at_centre;
 
 /// One seeded view: camera, true pose, noise level.
 struct View {
@@ -102,20 +103,19 @@ fn near_head_on_views_of_the_paper_target_converge_to_the_best_minimum() {
     // Markers whose cells are at least 1 px (a refined detector's limit): near head-on at 2–3 m
     // that is the face's 4 planar markers and some of its 60° facets, the few-facet views being
     // the nearly coplanar ones.
-    let visible = VisibilityParams {
+    let visible = DetectionRule {
         min_cell_px: 1.0,
-        ..VisibilityParams::default()
+        max_view_angle_deg: 75.0,
+        ..DetectionRule::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let mut tally = Tally::default();
     let mut by_count = std::collections::BTreeMap::<usize, usize>::new();
     while tally.views < 400 {
         let view = near_head_on(&mut rng);
-        let object: Vec<Vector3<f64>> = target
-            .markers()
+        let object: Vec<Vector3<f64>> = seen_markers(&target, &view.camera, &view.truth, &visible)
             .iter()
-            .filter(|m| marker_detectable(m, &target, &view.camera, &view.truth, &visible))
-            .flat_map(|m| m.corners)
+            .flat_map(|m| target.markers()[m.index].corners)
             .collect();
         if object.len() < 4 {
             continue;

@@ -168,7 +168,7 @@ proptest! {
         n in 4usize..40,
         distorted in any::<bool>(),
     ) {
-        let camera = if distorted { distorted_camera() } else { Camera::paper_default() };
+        let camera = if distorted { distorted_camera() } else { Camera::telephoto_640x480() };
         let (object, image) = hostile_view(kind, seed, n);
         let solver = PnpParams::default().check().unwrap();
         let outcome = solver.solve(&camera, &object, &image);
@@ -229,7 +229,7 @@ proptest! {
 #[test]
 fn points_on_both_sides_of_the_camera_are_refused_as_behind_it() {
     let (object, image) = hostile_view(Hostile::Straddling, 33, 40);
-    let err = solve_pnp(&Camera::paper_default(), &object, &image).unwrap_err();
+    let err = solve_pnp(&Camera::telephoto_640x480(), &object, &image).unwrap_err();
     assert!(
         matches!(err, PnpError::BehindCamera { behind, total: 40 } if behind > 0 && behind < 40),
         "{err}"

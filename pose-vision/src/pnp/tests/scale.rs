@@ -118,7 +118,7 @@ fn magnitudes_beyond_the_supported_range_are_named_not_misdiagnosed() {
 
 #[test]
 fn coincidence_is_judged_relative_to_the_coordinates() {
-    let camera = Camera::paper_default();
+    let camera = Camera::telephoto_640x480();
     let truth = facing(2000.0);
     let mut rng = ChaCha8Rng::seed_from_u64(22);
     // Spread 1e-5 about a point 1e6 from the origin: below the coordinates' rounding.
