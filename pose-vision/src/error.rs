@@ -73,6 +73,16 @@ pub enum VisionError {
         expected: String,
     },
 
+    /// A field of a scenario (a path such as `detection` or `target`) that another part of the
+    /// crate rejected, with that part's own error.
+    #[error("invalid scenario field {field}: {source}")]
+    Field {
+        /// The field's path in the scenario file.
+        field: String,
+        /// Why it was rejected.
+        source: Box<VisionError>,
+    },
+
     /// Input whose geometry does not determine the answer (e.g. collinear points).
     #[error("degenerate configuration: {0}")]
     Degenerate(String),
@@ -107,6 +117,35 @@ impl VisionError {
             name: name.into(),
             value: value.to_string(),
             expected: expected.into(),
+        }
+    }
+}
+
+impl VisionError {
+    /// The error as seen from the enclosing structure `parent`: an
+    /// [`InvalidParameter`](VisionError::InvalidParameter) or [`Field`](VisionError::Field)
+    /// gets `parent.` in front of its field path (`box_min_mm[0]` →
+    /// `trajectory.box_min_mm[0]`), any other error becomes a [`Field`](VisionError::Field)
+    /// error of `parent`, so every scenario error names where in the file it is.
+    pub fn within(self, parent: &str) -> Self {
+        match self {
+            Self::InvalidParameter {
+                name,
+                value,
+                expected,
+            } => Self::InvalidParameter {
+                name: format!("{parent}.{name}"),
+                value,
+                expected,
+            },
+            Self::Field { field, source } => Self::Field {
+                field: format!("{parent}.{field}"),
+                source,
+            },
+            other => Self::Field {
+                field: parent.to_owned(),
+                source: Box::new(other),
+            },
         }
     }
 }
