@@ -48,11 +48,13 @@ pub mod iso9283;
 pub mod orientation;
 pub mod path;
 pub mod profile;
+pub mod rig;
 pub mod trajectory;
 
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
 pub use orientation::{OrientationParams, OrientationProgram};
 pub use path::{PathShape, Segment, SegmentPath};
+pub use rig::{Rig, RigParams};
 pub use trajectory::{
     MotionSummary, Run, Sample, StopInfo, TrajectoryId, TrajectoryInfo, TrajectoryParams,
 };
