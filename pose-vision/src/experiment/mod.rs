@@ -44,13 +44,16 @@
 //! # Ok::<(), pose_vision::VisionError>(())
 //! ```
 
+pub mod errors;
 pub mod iso9283;
 pub mod orientation;
 pub mod path;
+pub mod printed;
 pub mod profile;
 pub mod rig;
 pub mod trajectory;
 
+pub use errors::{ErrorSources, Source};
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
 pub use orientation::{OrientationParams, OrientationProgram};
 pub use path::{PathShape, Segment, SegmentPath};
