@@ -45,12 +45,15 @@
 //! ```
 
 pub mod errors;
+pub mod flip;
 pub mod iso9283;
 pub mod orientation;
 pub mod path;
 pub mod printed;
 pub mod profile;
 pub mod rig;
+pub mod row;
+pub mod stats;
 pub mod trajectory;
 
 pub use errors::{ErrorSources, Source};
@@ -58,6 +61,8 @@ pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
 pub use orientation::{OrientationParams, OrientationProgram};
 pub use path::{PathShape, Segment, SegmentPath};
 pub use rig::{Rig, RigParams};
+pub use row::{COLUMNS, RowConvention};
+pub use stats::AxisErrors;
 pub use trajectory::{
     MotionSummary, Run, Sample, StopInfo, TrajectoryId, TrajectoryInfo, TrajectoryParams,
 };
