@@ -45,6 +45,7 @@
 //! ```
 
 pub mod errors;
+pub mod field_of_view;
 pub mod flip;
 pub mod iso9283;
 pub mod orientation;
@@ -57,6 +58,7 @@ pub mod stats;
 pub mod trajectory;
 
 pub use errors::{ErrorSources, Source};
+pub use field_of_view::{FocalLimit, paper_camera, widest_focal_length};
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
 pub use orientation::{OrientationParams, OrientationProgram};
 pub use path::{PathShape, Segment, SegmentPath};
