@@ -1,0 +1,596 @@
+//! The simulated experiment, frame by frame: one data-set row per synchronised sample.
+//!
+//! # The stages of a frame
+//! 1. **Truth** ([`Simulator::tracker_measurement`]): the flange at the sample's time `t`, the
+//!    true rig's probe in the tracker's user frame, plus the tracker's noise — the row's y.
+//! 2. **Image** ([`Simulator::view`]): the flange at `t + time_offset_s`, the true target in the
+//!    true camera; the markers the detector finds ([`seen_markers`] on the printed target with
+//!    the true camera); their true corners projected through the true camera, plus corner noise.
+//! 3. **Estimate** ([`Simulator::estimate`]): PnP with the nominal camera and the CAD target's
+//!    corners; when every detected marker lies on one plane, with probability
+//!    `flip_probability` LM starts from that plane's mirrored pose ([`super::flip`]).
+//! 4. **Row**: the estimate through the nominal registration into the tracker's user frame —
+//!    the row's x ([`super::row`]).
+//!
+//! A frame that has too few markers, whose PnP fails or whose estimate cannot be written as
+//! angles is recorded as missing with its reason ([`Missing`]); it never stops the run.
+//!
+//! # Determinism
+//! Every random draw comes from a ChaCha8 generator seeded from the simulation's seed, one
+//! stream per (frame, stage), so a frame is a pure function of the scenario, the seed and its
+//! index: the frames are computed in parallel (rayon, in chunks) and come out bit-identical
+//! with any number of threads. The printed target's per-marker errors are drawn once, from
+//! the scenario's `rig_seed` (or the seed) on a stream of their own.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Rotation3, Vector2, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::errors::ErrorSources;
+use super::flip::mirrored_pose;
+use super::iso9283::{TestBox, TestPoint};
+use super::printed::PrintedTarget;
+use super::rig::Rig;
+use super::row::RowConvention;
+use super::scenario::Scenario;
+use super::stats::AxisErrors;
+use super::trajectory::{Run, Sample};
+use crate::camera::Camera;
+use crate::detectability::seen_markers;
+use crate::error::{Result, VisionError};
+use crate::pnp::{PnpResult, PnpSolver};
+use crate::pose::Pose;
+use crate::target::Target;
+use crate::visibility::distinct_planes;
+
+/// Frames per parallel chunk: the progress callback runs after each.
+const CHUNK: usize = 4096;
+
+/// Markers whose normals are within this angle (radians, 1°) lie on parallel planes.
+const PLANE_TOL_RAD: f64 = 0.017_453_292_519_943_295;
+
+/// The random streams of a frame.
+#[derive(Clone, Copy)]
+enum Stream {
+    Corners = 0,
+    Flip = 1,
+    Tracker = 2,
+}
+
+/// Streams per frame (the stream of frame `i`, stage `s` is `i·STREAMS + s`).
+const STREAMS: u64 = 3;
+
+/// The stream of the rig's draws, beyond every frame's.
+const RIG_STREAM: u64 = u64::MAX;
+
+fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}
+
+fn frame_rng(seed: u64, index: usize, stream: Stream) -> ChaCha8Rng {
+    rng(seed, index as u64 * STREAMS + stream as u64)
+}
+
+/// A vector of three independent standard normal draws.
+fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| rng.sample(StandardNormal))
+}
+
+/// A detected marker in the image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImagedMarker {
+    /// Index into the target's markers.
+    pub index: usize,
+    /// Its dictionary id.
+    pub id: u32,
+    /// The detected corners TL, TR, BR, BL (px): the true projection plus corner noise.
+    pub corners_px: [Vector2<f64>; 4],
+    /// The true projection's shortest side (px).
+    pub side_px: f64,
+}
+
+/// What the camera sees in a frame (stage 2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    /// The flange when the image is taken (`t + time_offset_s`).
+    pub image_sample: Sample,
+    /// The true target's pose in the true camera frame then.
+    pub target_in_camera: Pose,
+    /// The markers found, in marker order.
+    pub markers: Vec<ImagedMarker>,
+    /// Distinct non-parallel planes among them.
+    pub planes: usize,
+}
+
+/// Why a frame has no estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
+pub enum Missing {
+    /// Fewer markers detected than `pnp.min_markers`.
+    #[error("{seen} markers detected, {needed} needed")]
+    TooFewMarkers {
+        /// Markers detected.
+        seen: usize,
+        /// The scenario's minimum.
+        needed: usize,
+    },
+    /// PnP failed; its message.
+    #[error("PnP failed: {0}")]
+    Pnp(String),
+    /// PnP's pose does not explain the image: its reprojection RMSE is above
+    /// `pnp.max_rmse_px` (a wrong local minimum).
+    #[error("reprojection RMSE {rmse_px:.3} px above the limit {limit_px} px")]
+    Residual {
+        /// The pose's RMSE (px).
+        rmse_px: f64,
+        /// The scenario's limit (px).
+        limit_px: f64,
+    },
+    /// The estimate is within the gimbal-lock tolerance of pitch ±90° relative to the
+    /// reference, so it has no roll/pitch/yaw.
+    #[error("estimate at gimbal lock: {0}")]
+    GimbalLock(String),
+}
+
+impl Missing {
+    /// A short name of the reason's kind, for counts.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Missing::TooFewMarkers { .. } => "too few markers",
+            Missing::Pnp(_) => "PnP failed",
+            Missing::Residual { .. } => "reprojection error",
+            Missing::GimbalLock(_) => "gimbal lock",
+        }
+    }
+}
+
+/// The camera's estimate of a frame (stage 3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// PnP's result: the target's pose in the camera frame as the nominal camera sees it.
+    pub pnp: PnpResult,
+    /// Whether LM started from the mirrored pose of a single-plane view.
+    pub flipped_start: bool,
+}
+
+/// One synchronised sample of the data set.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Frame {
+    /// Sample index in the run.
+    pub index: usize,
+    /// Time (s).
+    pub t: f64,
+    /// Trajectory index, 0–15.
+    pub trajectory: usize,
+    /// The test point while stopped at it.
+    pub stop: Option<TestPoint>,
+    /// Markers detected.
+    pub visible_markers: usize,
+    /// Distinct non-parallel planes among them.
+    pub planes: usize,
+    /// Whether LM started from a single-plane view's mirrored pose.
+    pub flipped_start: bool,
+    /// x: the camera's estimate of the probe pose in the tracker's user frame, `[Tx, Ty, Tz]`
+    /// mm and `[roll, pitch, yaw]` degrees about the reference orientation ([`super::row`]).
+    pub estimate: Option<[f64; 6]>,
+    /// y: the tracker's measurement of the same.
+    pub truth: [f64; 6],
+    /// PnP's reprojection RMSE (px).
+    pub rmse_px: Option<f64>,
+    /// Why there is no estimate.
+    pub missing: Option<Missing>,
+}
+
+/// A checked scenario and seed, ready to produce frames.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    seed: u64,
+    errors: ErrorSources,
+    detection: crate::detectability::DetectionRule,
+    min_markers: usize,
+    max_rmse_px: f64,
+    run: Run,
+    nominal: Rig,
+    truth: Rig,
+    camera: Camera,
+    true_camera: Camera,
+    target: Target,
+    printed: PrintedTarget,
+    solver: PnpSolver,
+    rows: RowConvention,
+}
+
+impl Simulator {
+    /// Checks `scenario` and lays out the experiment for `seed`.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] or [`VisionError::Field`] naming the scenario field
+    /// at fault (its path from the scenario's root).
+    pub fn new(scenario: &Scenario, seed: u64) -> Result<Self> {
+        let traj = &scenario.trajectory;
+        let test_box =
+            TestBox::new(traj.box_min_mm, traj.box_size_mm).map_err(|e| e.within("trajectory"))?;
+        let nominal = Rig::nominal(&scenario.rig, &test_box).map_err(|e| e.within("rig"))?;
+        let p1 = (test_box.min_mm() + test_box.max_mm()) / 2.0;
+        let facing = nominal.facing(&p1).map_err(|e| e.within("rig"))?;
+        let run = Run::new(traj, &facing).map_err(|e| e.within("trajectory"))?;
+        let errors = &scenario.errors;
+        errors.validate().map_err(|e| e.within("errors"))?;
+        let true_camera = errors
+            .calibration
+            .true_camera(&scenario.camera)
+            .map_err(|e| e.within("errors"))?;
+        let target = scenario.target.build().map_err(|e| e.within("target"))?;
+        let mut rig_rng = rng(scenario.rig_seed.unwrap_or(seed), RIG_STREAM);
+        let printed = PrintedTarget::new(&scenario.target, &errors.placement, &mut rig_rng)
+            .map_err(|e| e.within("errors"))?;
+        scenario
+            .detection
+            .validate()
+            .map_err(|e| e.within("detection"))?;
+        let solver = scenario.pnp.solver().map_err(|e| e.within("pnp"))?;
+        let truth = nominal.with_registration_errors(
+            &errors.camera_registration.pose(),
+            &errors.probe_registration.pose(),
+        );
+        let reference = nominal.probe_in_tracker(&Pose::new(facing, p1)).rotation;
+        Ok(Self {
+            seed,
+            errors: errors.clone(),
+            detection: scenario.detection.clone(),
+            min_markers: scenario.pnp.min_markers,
+            max_rmse_px: scenario.pnp.max_rmse_px,
+            run,
+            nominal,
+            truth,
+            camera: scenario.camera,
+            true_camera,
+            target,
+            printed,
+            solver,
+            rows: RowConvention::new(reference),
+        })
+    }
+
+    /// The number of frames: the run's synchronised samples.
+    pub fn len(&self) -> usize {
+        self.run.params().samples
+    }
+
+    /// Whether there are no frames (never: a run has at least 2 samples).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The robot's run.
+    pub fn run(&self) -> &Run {
+        &self.run
+    }
+
+    /// The rig as calibration believes it.
+    pub fn nominal_rig(&self) -> &Rig {
+        &self.nominal
+    }
+
+    /// The rig as it is.
+    pub fn true_rig(&self) -> &Rig {
+        &self.truth
+    }
+
+    /// The nominal (calibrated) camera, which PnP uses.
+    pub fn nominal_camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// The true camera, which takes the images.
+    pub fn true_camera(&self) -> &Camera {
+        &self.true_camera
+    }
+
+    /// The CAD target, whose corners PnP uses.
+    pub fn target(&self) -> &Target {
+        &self.target
+    }
+
+    /// The printed target, which the camera sees.
+    pub fn printed_target(&self) -> &PrintedTarget {
+        &self.printed
+    }
+
+    /// The rows' convention (reference orientation).
+    pub fn rows(&self) -> &RowConvention {
+        &self.rows
+    }
+
+    /// The flange state at `t` (s); `t` is finite wherever the simulator asks.
+    fn state(&self, t: f64) -> Result<Sample> {
+        self.run.sample_at(t)
+    }
+
+    fn check_index(&self, index: usize) -> Result<()> {
+        if index < self.len() {
+            Ok(())
+        } else {
+            Err(VisionError::invalid(
+                "frame index",
+                index,
+                format!("below the run's {} samples", self.len()),
+            ))
+        }
+    }
+
+    /// Stage 1: the tracker's measurement of the probe (probe → tracker user frame) at frame
+    /// `index`'s sample, with the tracker's noise.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for an index beyond the run.
+    pub fn tracker_measurement(&self, index: usize) -> Result<(Sample, Pose)> {
+        self.check_index(index)?;
+        let sample = self.state(self.run.sample_time(index))?;
+        let actual = self.truth.probe_in_tracker(&sample.pose());
+        let noise = &self.errors.tracker;
+        let mut rng = frame_rng(self.seed, index, Stream::Tracker);
+        let in_base = self
+            .truth
+            .tracker_in_base
+            .transform_point(&actual.translation);
+        let range = (in_base - self.truth.tracker_station_mm).norm();
+        let offset = normal3(&mut rng) * noise.sigma_position_mm(range);
+        let turn = normal3(&mut rng) * noise.sigma_deg.to_radians();
+        let measured = Pose::new(
+            actual.rotation * Rotation3::from_scaled_axis(turn),
+            actual.translation + offset,
+        );
+        Ok((sample, measured))
+    }
+
+    /// Stage 2: what the camera sees at frame `index`.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for an index beyond the run.
+    pub fn view(&self, index: usize) -> Result<View> {
+        self.check_index(index)?;
+        let t = self.run.sample_time(index) + self.errors.time_offset_s;
+        let image_sample = self.state(t)?;
+        let target_in_camera = self.truth.target_in_camera(&image_sample.pose());
+        let seen = seen_markers(
+            self.printed.gates(),
+            &self.true_camera,
+            &target_in_camera,
+            &self.detection,
+        );
+        let mut rng = frame_rng(self.seed, index, Stream::Corners);
+        let markers: Vec<ImagedMarker> = seen
+            .iter()
+            .filter_map(|m| {
+                let sigma = self.errors.corner_noise.sigma(m.shortest_side_px);
+                let mut corners_px = [Vector2::zeros(); 4];
+                for (px, corner) in corners_px.iter_mut().zip(self.printed.corners(m.index)) {
+                    let noise =
+                        Vector2::new(rng.sample(StandardNormal), rng.sample(StandardNormal));
+                    *px = self.true_camera.project(&target_in_camera, corner).ok()? + noise * sigma;
+                }
+                Some(ImagedMarker {
+                    index: m.index,
+                    id: m.id,
+                    corners_px,
+                    side_px: m.shortest_side_px,
+                })
+            })
+            .collect();
+        let normals = markers
+            .iter()
+            .map(|m| &self.target.markers()[m.index].normal);
+        let planes = distinct_planes(normals, PLANE_TOL_RAD);
+        Ok(View {
+            image_sample,
+            target_in_camera,
+            markers,
+            planes,
+        })
+    }
+
+    /// Stage 3: the camera's estimate from a view of frame `index`.
+    ///
+    /// # Errors
+    /// [`Missing::TooFewMarkers`], [`Missing::Pnp`] or [`Missing::Residual`]: the frame has no
+    /// estimate.
+    pub fn estimate(&self, view: &View, index: usize) -> Result<Estimate, Missing> {
+        let estimate = self.solve(view, index)?;
+        if estimate.pnp.rmse_px > self.max_rmse_px {
+            return Err(Missing::Residual {
+                rmse_px: estimate.pnp.rmse_px,
+                limit_px: self.max_rmse_px,
+            });
+        }
+        Ok(estimate)
+    }
+
+    /// PnP on a view, with the flip mechanism.
+    fn solve(&self, view: &View, index: usize) -> Result<Estimate, Missing> {
+        if view.markers.len() < self.min_markers {
+            return Err(Missing::TooFewMarkers {
+                seen: view.markers.len(),
+                needed: self.min_markers,
+            });
+        }
+        let design = self.target.markers();
+        let object: Vec<Vector3<f64>> = view
+            .markers
+            .iter()
+            .flat_map(|m| design[m.index].corners)
+            .collect();
+        let image: Vec<Vector2<f64>> = view.markers.iter().flat_map(|m| m.corners_px).collect();
+        let pnp_error = |e: crate::pnp::PnpError| Missing::Pnp(e.to_string());
+        let first = self
+            .solver
+            .solve(&self.camera, &object, &image)
+            .map_err(pnp_error)?;
+        let mut rng = frame_rng(self.seed, index, Stream::Flip);
+        let draw: f64 = rng.random();
+        if view.planes != 1 || draw >= self.errors.flip_probability {
+            return Ok(Estimate {
+                pnp: first,
+                flipped_start: false,
+            });
+        }
+        let centre = view
+            .markers
+            .iter()
+            .map(|m| design[m.index].centre)
+            .sum::<Vector3<f64>>()
+            / view.markers.len() as f64;
+        let normal = design[view.markers[0].index].normal;
+        let start = mirrored_pose(&first.pose, &centre, &normal);
+        let second = self
+            .solver
+            .refine(&self.camera, &object, &image, &start)
+            .map_err(pnp_error)?;
+        Ok(Estimate {
+            pnp: second,
+            flipped_start: true,
+        })
+    }
+
+    /// All stages of frame `index`.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for an index beyond the run; a frame without an
+    /// estimate is not an error but a [`Frame`] with `missing` set.
+    pub fn frame(&self, index: usize) -> Result<Frame> {
+        let (sample, measured) = self.tracker_measurement(index)?;
+        let view = self.view(index)?;
+        let estimate = self.estimate(&view, index).and_then(|e| {
+            let probe = self.nominal.probe_in_tracker_from_camera(&e.pnp.pose);
+            let row = self
+                .rows
+                .row(&probe)
+                .map_err(|err| Missing::GimbalLock(err.to_string()))?;
+            Ok((e, row))
+        });
+        let (flipped_start, estimate, rmse_px, missing) = match estimate {
+            Ok((e, row)) => (e.flipped_start, Some(row), Some(e.pnp.rmse_px), None),
+            Err(m) => (false, None, None, Some(m)),
+        };
+        Ok(Frame {
+            index,
+            t: sample.time_s,
+            trajectory: sample.trajectory,
+            stop: sample.stop,
+            visible_markers: view.markers.len(),
+            planes: view.planes,
+            flipped_start,
+            estimate,
+            truth: self.rows.row_unchecked(&measured),
+            rmse_px,
+            missing,
+        })
+    }
+
+    /// Every frame, in parallel on rayon's current pool.
+    ///
+    /// # Errors
+    /// As [`Simulator::frame`] (not expected: every index is in range).
+    pub fn simulate(&self) -> Result<Simulation> {
+        self.simulate_with_progress(|_, _| {})
+    }
+
+    /// [`Simulator::simulate`], calling `progress(done, total)` on the calling thread after
+    /// each chunk of frames (for a progress bar).
+    ///
+    /// # Errors
+    /// As [`Simulator::frame`].
+    pub fn simulate_with_progress(
+        &self,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Simulation> {
+        let total = self.len();
+        let mut frames = Vec::with_capacity(total);
+        for start in (0..total).step_by(CHUNK) {
+            let end = (start + CHUNK).min(total);
+            let chunk: Vec<Frame> = (start..end)
+                .into_par_iter()
+                .map(|i| self.frame(i))
+                .collect::<Result<_>>()?;
+            frames.extend(chunk);
+            progress(end, total);
+        }
+        Ok(Simulation {
+            seed: self.seed,
+            frames,
+        })
+    }
+}
+
+/// `scenario` with `samples` synchronised samples, simulated with `seed`.
+///
+/// # Errors
+/// As [`Simulator::new`], naming the scenario's field (`trajectory.samples` for fewer than 2).
+pub fn simulate(scenario: &Scenario, samples: usize, seed: u64) -> Result<Simulation> {
+    let mut scenario = scenario.clone();
+    scenario.trajectory.samples = samples;
+    Simulator::new(&scenario, seed)?.simulate()
+}
+
+/// The simulated data set.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Simulation {
+    /// The seed it was made with.
+    pub seed: u64,
+    /// One frame per synchronised sample, in time order.
+    pub frames: Vec<Frame>,
+}
+
+impl Simulation {
+    /// The frames with an estimate and their rows `(frame, x, y)`: the data set.
+    pub fn rows(&self) -> impl Iterator<Item = (&Frame, &[f64; 6], &[f64; 6])> {
+        self.frames
+            .iter()
+            .filter_map(|f| f.estimate.as_ref().map(|x| (f, x, &f.truth)))
+    }
+
+    /// The data set as two arrays, x and y, one entry per frame with an estimate.
+    pub fn xy(&self) -> (Vec<[f64; 6]>, Vec<[f64; 6]>) {
+        self.rows().map(|(_, x, y)| (*x, *y)).unzip()
+    }
+
+    /// Frames without an estimate, counted by [`Missing::kind`].
+    pub fn missing_counts(&self) -> BTreeMap<&'static str, usize> {
+        let mut counts = BTreeMap::new();
+        for m in self.frames.iter().filter_map(|f| f.missing.as_ref()) {
+            *counts.entry(m.kind()).or_insert(0) += 1;
+        }
+        counts
+    }
+
+    /// The camera's error `|x − y|` per axis over every row.
+    pub fn errors(&self) -> AxisErrors {
+        AxisErrors::between(self.rows().map(|(_, x, y)| (x, y)))
+    }
+
+    /// The camera's error over the validation rows of a time-series split that trains on the
+    /// first `floor(train_fraction · m)` of the `m` rows (as the paper's tables do).
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] (`train_fraction`) outside (0, 1).
+    pub fn validation_errors(&self, train_fraction: f64) -> Result<AxisErrors> {
+        if !(train_fraction > 0.0 && train_fraction < 1.0) {
+            return Err(VisionError::invalid(
+                "train_fraction",
+                train_fraction,
+                "a fraction in (0, 1)",
+            ));
+        }
+        let m = self.rows().count();
+        let train = (train_fraction * m as f64).floor() as usize;
+        Ok(AxisErrors::between(
+            self.rows().skip(train).map(|(_, x, y)| (x, y)),
+        ))
+    }
+}
