@@ -52,6 +52,7 @@
 //! - [`scenario`]: every parameter as one JSON document.
 //! - [`mod@simulate`]: the frames, in parallel; the data set.
 //! - [`stats`]: per-axis MAE and standard deviation of the estimate's error.
+//! - [`budget`]: each error source alone, for the error budget.
 //!
 //! The trajectory alone:
 //!
@@ -71,6 +72,7 @@
 //! # Ok::<(), pose_vision::VisionError>(())
 //! ```
 
+pub mod budget;
 pub mod errors;
 pub mod field_of_view;
 pub mod flip;
@@ -86,6 +88,7 @@ pub mod simulate;
 pub mod stats;
 pub mod trajectory;
 
+pub use budget::{SourceEffect, source_effects};
 pub use errors::{ErrorSources, Source};
 pub use field_of_view::{FocalLimit, paper_camera, widest_focal_length};
 pub use iso9283::{DiagonalPlane, TestBox, TestPlane, TestPoint};
