@@ -298,6 +298,11 @@ mod tests {
             (r#"{"pnp": {"min_markers": 0}}"#, "pnp.min_markers"),
             (r#"{"pnp": {"ftol": -1}}"#, "pnp.ftol"),
             (r#"{"pnp": {"max_rmse_px": 0}}"#, "pnp.max_rmse_px"),
+            (r#"{"trajectory": {"samples": 1}}"#, "trajectory.samples"),
+            (
+                r#"{"trajectory": {"samples": 1000000000}}"#,
+                "trajectory.samples",
+            ),
         ] {
             assert_eq!(field(json), name, "{json}");
         }

@@ -48,6 +48,10 @@ use crate::pose::Pose;
 use crate::target::Target;
 use crate::visibility::distinct_planes;
 
+/// Most frames a simulation may have (157 paper runs): every frame is kept in memory (about
+/// 200 bytes each) and costs some 20 µs.
+pub const MAX_FRAMES: usize = 10_000_000;
+
 /// Frames per parallel chunk: the progress callback runs after each.
 const CHUNK: usize = 4096;
 
@@ -214,6 +218,13 @@ impl Simulator {
     /// at fault (its path from the scenario's root).
     pub fn new(scenario: &Scenario, seed: u64) -> Result<Self> {
         let traj = &scenario.trajectory;
+        if traj.samples > MAX_FRAMES {
+            return Err(VisionError::invalid(
+                "trajectory.samples",
+                traj.samples,
+                format!("at most {MAX_FRAMES} frames"),
+            ));
+        }
         let test_box =
             TestBox::new(traj.box_min_mm, traj.box_size_mm).map_err(|e| e.within("trajectory"))?;
         let nominal = Rig::nominal(&scenario.rig, &test_box).map_err(|e| e.within("rig"))?;
