@@ -211,7 +211,7 @@ impl Scenario {
     }
 
     /// Checks every field's range, naming its path (`errors.corner_noise.sigma_px`,
-    /// `trajectory.box_size_mm[2]`, `detection`, …). [`super::Simulator::new`] does the same
+    /// `trajectory.box_size_mm[2]`, `detection.min_cell_px`, `target`, …). [`super::Simulator::new`] does the same
     /// checks as it builds the experiment, and more (the geometry they imply).
     ///
     /// # Errors
@@ -294,7 +294,10 @@ mod tests {
                 "rig.camera_standoff_mm",
             ),
             (r#"{"target": {"tilt_deg": 95}}"#, "target"),
-            (r#"{"detection": {"min_cell_px": -1}}"#, "detection"),
+            (
+                r#"{"detection": {"min_cell_px": -1}}"#,
+                "detection.min_cell_px",
+            ),
             (r#"{"pnp": {"min_markers": 0}}"#, "pnp.min_markers"),
             (r#"{"pnp": {"ftol": -1}}"#, "pnp.ftol"),
             (r#"{"pnp": {"max_rmse_px": 0}}"#, "pnp.max_rmse_px"),
