@@ -1,6 +1,6 @@
 //! "STLSQ vs LASSO": one fit of each solver (all 6 targets, Gram pass included) and a 50-point
 //! path of each (Gram pass, 50 solves, validation MAE of every point) on the 63 551-row
-//! synthetic set at the paper's 70 % split, with the paper's 28-term degree-2 library.
+//! simulated data set at the paper's 70 % split, with the paper's 28-term degree-2 library.
 //!
 //! Run: `cargo bench --bench lasso -- --warm-up-time 1 --measurement-time 3`.
 
@@ -12,10 +12,10 @@ use sins_library::Polynomial;
 use sins_solvers::path::{Grid, PathFamily, holdout_path, lasso_family};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
-const ROWS: usize = sins::synthetic::PAPER_ROWS;
+const ROWS: usize = sins::experiment::PAPER_SAMPLES;
 
 fn benches(c: &mut Criterion) {
-    let data = sins::synthetic::paper_like(ROWS, 9283).expect("valid size");
+    let data = sins::experiment::paper_dataset(ROWS, 9283).expect("valid size");
     let n_train = split::n_train(0.7, ROWS).expect("valid fraction");
     let train = data.rows(0..n_train).expect("valid rows");
     let library = Polynomial::default();

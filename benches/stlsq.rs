@@ -1,4 +1,4 @@
-//! STLSQ on the paper's problem size: 63 551 rows × 6 inputs of seeded synthetic data, the
+//! STLSQ on the paper's problem size: 63 551 rows × 6 inputs of the simulated experiment, the
 //! 28-term degree-2 library, λ = 0.001, 10 passes, time-series splits at 30/50/70 %.
 //!
 //! Groups:
@@ -19,18 +19,18 @@ use sins_core::{Features, LinearProblem, Solver};
 use sins_library::Polynomial;
 use sins_solvers::Stlsq;
 
-const ROWS: usize = sins::synthetic::PAPER_ROWS;
+const ROWS: usize = sins::experiment::PAPER_SAMPLES;
 const INPUTS: usize = 6;
 
 /// The seeded stand-in for the paper's data set (camera estimates X, tracker truth Y), stored
 /// column-major as faer reads it.
-fn synthetic_data() -> (Array2<f64>, Array2<f64>) {
-    let data = sins::synthetic::paper_like(ROWS, 2024).expect("valid size");
+fn simulated_data() -> (Array2<f64>, Array2<f64>) {
+    let data = sins::experiment::paper_dataset(ROWS, 2024).expect("valid size");
     (data.inputs().to_owned(), data.targets().to_owned())
 }
 
 fn bench(c: &mut Criterion) {
-    let (x, y) = synthetic_data();
+    let (x, y) = simulated_data();
     assert!(x.t().is_standard_layout(), "column-major inputs");
     let library = Polynomial {
         degree: 2,

@@ -23,8 +23,12 @@ enum Command {
     Predict(cli::predict::PredictArgs),
     /// Time-series evaluation at several training fractions (the paper's Tables 1-3).
     Cv(cli::cv::CvArgs),
-    /// The main job: the paper's evaluation on the seeded synthetic data set.
+    /// The main job: simulate the paper's experiment and regenerate its Tables 1–4 and
+    /// Figures 4–5.
     Reproduce(cli::reproduce::ReproduceArgs),
+    /// Simulate the paper's experiment (ISO 9283 trajectories, rig, camera, error sources,
+    /// PnP) and write the data set as CSV.
+    Simulate(cli::simulate::SimulateArgs),
     /// Sweep STLSQ's λ or the LASSO's α and score each point on a time-ordered holdout.
     Path(cli::path::PathArgs),
     /// Choose the sparsity level by rolling-origin cross-validation and save the model.
@@ -50,6 +54,7 @@ fn main() -> ExitCode {
         Command::Predict(a) => cli::predict::run(a),
         Command::Cv(a) => cli::cv::run(a),
         Command::Reproduce(a) => cli::reproduce::run(a),
+        Command::Simulate(a) => cli::simulate::run(a),
         Command::Path(a) => cli::path::run(a),
         Command::Select(a) => cli::select::run(a),
         Command::Target(a) => cli::target::run(a),

@@ -12,7 +12,7 @@ const TARGETS: &str = "y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw";
 
 fn poses(dir: &Path) -> PathBuf {
     let p = dir.join("poses.csv");
-    let d = sins::synthetic::paper_like(4000, 5).unwrap();
+    let d = sins::experiment::paper_dataset(4000, 5).unwrap();
     std::fs::write(&p, d.to_csv_string().unwrap()).unwrap();
     p
 }

@@ -47,7 +47,7 @@ fn default_sweep_is_a_table_over_distance_and_focal_length() {
         .expect("the planes table");
     assert_eq!(
         cells(lines[table + 1]),
-        ["fx 300", "fx 440", "fx 600", "fx 800", "fx 1000", "fx 1500"]
+        ["fx 300", "fx 400", "fx 600", "fx 800", "fx 1000", "fx 1500"]
     );
     for (row, d) in lines[table + 2..table + 5]
         .iter()
@@ -63,13 +63,15 @@ fn default_sweep_is_a_table_over_distance_and_focal_length() {
             "{row:?}"
         );
     }
-    // The scenario's camera (fx = 440) at 3 m: 30·440/3000 = 4.4 px < 0.03·640/4 = 4.8 px.
-    assert!(lines.contains(&"fx 440: holds at 1000 mm; fails at 2000, 3000 mm"));
+    // The scenario's camera (fx = 400) at 3 m: 30·400/3000 = 4.0 px < 0.03·640/4 = 4.8 px;
+    // at 1 m head on, a 60° facet's 30·cos 60°·400/1000 = 6.0 px is at the cell gate's edge.
+    assert!(lines.contains(&"fx 400: fails at every distance swept"));
+    assert!(lines.contains(&"fx 600: holds at 1000 mm; fails at 2000, 3000 mm"));
     assert!(lines.contains(
         &"  3000 mm: nothing is detected from any direction: too small for the perimeter gate: \
-          a 30 mm marker head-on spans 30·440/3000 = 4.4 px a side, under 0.03 × 640 / 4 = 4.8 px"
+          a 30 mm marker head-on spans 30·400/3000 = 4.0 px a side, under 0.03 × 640 / 4 = 4.8 px"
     ));
-    assert!(text.contains("cameras: the scenario's (640×480, fx = fy = 440 px"));
+    assert!(text.contains("cameras: the scenario's (640×480, fx = fy = 400 px"));
 
     let v = read_json(&json);
     let n = 1 + 18 * 72;
@@ -84,7 +86,7 @@ fn default_sweep_is_a_table_over_distance_and_focal_length() {
         .iter()
         .map(|c| c["camera"]["fx"].as_f64().unwrap())
         .collect();
-    assert_eq!(fx, [300.0, 440.0, 600.0, 800.0, 1000.0, 1500.0]);
+    assert_eq!(fx, [300.0, 400.0, 600.0, 800.0, 1000.0, 1500.0]);
     for c in cams {
         assert_eq!(c["camera"]["cx"], 319.5);
         assert_eq!(c["camera"]["width"], 640);
@@ -136,7 +138,7 @@ fn a_camera_file_is_swept_alone_and_keeps_the_contract_fields() {
         }
     }
     // The scenario's lens at 3 m: nothing, and the report says so rather than passing.
-    let wide = camera_file(&f, 440.0);
+    let wide = camera_file(&f, 400.0);
     let o = sins(&[
         "target",
         "--visibility",
@@ -152,7 +154,7 @@ fn a_camera_file_is_swept_alone_and_keeps_the_contract_fields() {
     assert_eq!(v["min_visible_markers"], 0);
     assert_eq!(v["min_distinct_planes"], 0);
     assert_eq!(v["claim_holds"], false);
-    assert!(stdout(&o).contains("fx 440: fails at every distance swept"));
+    assert!(stdout(&o).contains("fx 400: fails at every distance swept"));
 }
 
 #[test]
@@ -165,7 +167,7 @@ fn help_states_the_defaults() {
         "[default: 1]",
         "[default: 5]",
         "[default: 1000,2000,3000]",
-        "[default: 300,440,600,800,1000,1500]",
+        "[default: 300,400,600,800,1000,1500]",
         "0.03 x the image",
         "3 px from the border",
         "4 px per cell",

@@ -49,6 +49,11 @@ pub struct EvaluationArgs {
 }
 
 impl EvaluationArgs {
+    /// The library and solver options.
+    pub fn model(&self) -> &ModelArgs {
+        &self.model
+    }
+
     /// Checks every parameter and that the outputs (`--json` and `also_written`) are distinct
     /// from each other and from `inputs`, then gets the data from `load`, evaluates every split,
     /// prints the tables and writes the JSON and `extra_outputs` together.
@@ -57,7 +62,7 @@ impl EvaluationArgs {
         inputs: &[NamedPath<'_>],
         also_written: &[(&'static str, Option<&Path>)],
         load: impl FnOnce() -> Result<Dataset, CliError>,
-        extra_outputs: impl FnOnce(&Dataset, &mut Outputs) -> Result<(), CliError>,
+        extra_outputs: impl FnOnce(&Dataset, &CvReport, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
         let library = self.model.library()?;
         let solver = self.model.solver()?;
@@ -74,7 +79,7 @@ impl EvaluationArgs {
         if let Some(path) = &self.json {
             files.add(path, to_json(&report)?);
         }
-        extra_outputs(&data, &mut files)?;
+        extra_outputs(&data, &report, &mut files)?;
         files.write()?;
         say(&render_tables(&report))?;
         print_diagnostic_summary(
@@ -97,7 +102,7 @@ pub fn run(args: &CvArgs) -> Result<(), CliError> {
         &[args.data.input()],
         &[],
         || args.data.load(),
-        |_, _| Ok(()),
+        |_, _, _| Ok(()),
     )?;
     Ok(())
 }

@@ -20,10 +20,12 @@ pub enum CliError {
 
 pub mod common;
 pub mod cv;
+pub mod experiment;
 pub mod fit;
 pub mod path;
 pub mod pnp;
 pub mod predict;
 pub mod reproduce;
 pub mod select;
+pub mod simulate;
 pub mod target;

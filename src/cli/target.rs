@@ -13,13 +13,12 @@ use super::common::{Outputs, check_paths, say, to_json};
 use sins_core::CoreError;
 use sins_core::io::NamedPath;
 
-/// The scenario's camera: 640×480, fx = fy = 440 px, principal point at the image centre, no
-/// distortion — what the experiment simulator derives from keeping the workspace with the
-/// target in view from 1 m. The sweep's default, and the base of `--focal-lengths` (each a copy
-/// of it with another focal length). Point this at the scenario's camera and everything
-/// follows.
+/// The paper scenario's nominal camera (640×480, fx = fy = 400 px, principal point at the image
+/// centre, no distortion), which the simulator derives from keeping the workspace with the
+/// target in view from 1 m: the sweep's default, and the base of `--focal-lengths` (each a copy
+/// of it with another focal length).
 fn default_camera() -> Result<Camera, CliError> {
-    Ok(Camera::new(440.0, 440.0, 319.5, 239.5, 640, 480, [0.0; 5])?)
+    Ok(pose_vision::experiment::paper_camera())
 }
 
 /// Arguments of `sins target`.
@@ -27,11 +26,11 @@ fn default_camera() -> Result<Camera, CliError> {
 #[command(after_help = "\
 Examples:
   sins target --visibility
-  sins target --visibility --focal-lengths 440,1500 --distances 1000,1500,3000 --json vis.json
+  sins target --visibility --focal-lengths 400,1500 --distances 1000,1500,3000 --json vis.json
   sins target --visibility --camera camera.json --max-view-angle-deg 60 --min-cell-px 2
   sins target --export target.json
 
-Without --camera the sweep runs the scenario's camera (640x480, fx = fy = 440 px, principal
+Without --camera the sweep runs the scenario's camera (640x480, fx = fy = 400 px, principal
 point at the centre, no distortion) at each of --focal-lengths. Camera JSON: {\"fx\", \"fy\",
 \"cx\", \"cy\", \"width\", \"height\", \"distortion\": [k1, k2, p1, p2, k3]} (pixels, pixel-centre
 coordinates).
@@ -72,11 +71,11 @@ pub struct TargetArgs {
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
     /// Focal lengths fx = fy in pixels, comma separated: one column each, the scenario's camera
-    /// with that focal length (440 is the scenario's own).
+    /// with that focal length (400 is the scenario's own).
     #[arg(
         long,
         value_name = "PX,..",
-        default_value = "300,440,600,800,1000,1500",
+        default_value = "300,400,600,800,1000,1500",
         allow_hyphen_values = true,
         conflicts_with = "camera"
     )]

@@ -110,9 +110,9 @@ impl Fixture {
         p
     }
 
-    /// The seeded synthetic data set as CSV (`poses.csv`).
+    /// `rows` samples of the simulated paper experiment as CSV (`poses.csv`).
     pub fn poses(&self, rows: usize) -> PathBuf {
-        let d = sins::synthetic::paper_like(rows, 3).expect("synthetic data");
+        let d = sins::experiment::paper_dataset(rows, 3).expect("simulated data");
         self.write("poses.csv", &d.to_csv_string().expect("csv"))
     }
 }
