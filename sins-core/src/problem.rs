@@ -3,13 +3,24 @@
 //! Solvers see the normal equations — the Gram matrix ΨᵀΨ, ΨᵀY and the targets' sums of
 //! squares — so after one pass over the data their cost does not depend on the number of rows.
 //! Ψ is never materialised for that pass: rows are evaluated in cache-sized blocks and their
-//! products accumulated. Where the data are at hand, the problem also keeps a [`Design`], from
-//! which a solver can materialise chosen columns of Ψ when the Gram matrix is too
-//! ill-conditioned to be trusted (its condition number is the square of Ψ's).
+//! products accumulated.
+//!
+//! The same pass accumulates the **centred** moments `Σ(ψ_i − ψ̄_i)(ψ_j − ψ̄_j)` and the column
+//! means, each block centred about its own mean and merged with the update of Chan, Golub and
+//! LeVeque (1979). Subtracting `m·ψ̄_iψ̄_j` from raw sums would cancel catastrophically at the
+//! product's offsets (positions ~10³ mm, their squares ~10⁶, spreads far smaller than the
+//! means): a column with mean μ and spread σ keeps a relative accuracy of about ε·μ²/σ² that
+//! way, but ε·|μ|/σ centred (the rounding of the mean itself). The raw sums are
+//! recovered as `M + m·ψ̄ψ̄ᵀ`, whose rounding error, by Cauchy–Schwarz, is no larger than that of
+//! accumulating them directly (`‖ψ − ψ̄‖² + m·ψ̄² = ‖ψ‖²`).
+//!
+//! Where the data are at hand, the problem also keeps a [`Design`], from which a solver can
+//! materialise chosen columns of Ψ when the Gram matrix is too ill-conditioned to be trusted (its
+//! condition number is the square of Ψ's).
 
-use faer::linalg::matmul::triangular::{self, BlockStructure};
 use std::ops::Range;
 
+use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::{Accum, Mat, MatRef, Par};
 use ndarray::{ArrayView2, s};
 
@@ -19,12 +30,17 @@ use crate::library::Features;
 /// Rows per block of the Gram accumulation: the block of Ψ (rows × terms) stays in L2 cache.
 const BLOCK_ROWS: usize = 512;
 
-/// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows.
+/// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows, raw and centred, and the column means.
 #[derive(Debug, Clone)]
 pub struct NormalEquations {
     gram: Mat<f64>,
     xty: Mat<f64>,
     yty: Vec<f64>,
+    centered_gram: Mat<f64>,
+    centered_xty: Mat<f64>,
+    centered_yty: Vec<f64>,
+    means: Vec<f64>,
+    target_means: Vec<f64>,
     n_rows: usize,
 }
 
@@ -42,10 +58,7 @@ impl NormalEquations {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
         Ok(blocked_pass(features.n_terms(), y, |rows, block| {
-            let xb = x.slice(s![rows, ..]);
-            for (j, term) in features.terms().iter().enumerate() {
-                term.eval_into(xb, block.col_as_slice_mut(j));
-            }
+            fill_features(features, x.slice(s![rows, ..]), block)
         }))
     }
 
@@ -75,6 +88,33 @@ impl NormalEquations {
     /// yᵀy for each target.
     pub fn yty(&self) -> &[f64] {
         &self.yty
+    }
+
+    /// The centred Gram matrix `Σ_r (ψ_ri − ψ̄_i)(ψ_rj − ψ̄_j)`, n × n, symmetric: m times the
+    /// (biased) covariance of the columns, accurate to rounding whatever the columns' offsets.
+    /// A constant column's row and column are exactly 0.
+    pub fn centered_gram(&self) -> MatRef<'_, f64> {
+        self.centered_gram.as_ref()
+    }
+
+    /// The centred cross products `Σ_r (ψ_rj − ψ̄_j)(y_rt − ȳ_t)`, n × k.
+    pub fn centered_xty(&self) -> MatRef<'_, f64> {
+        self.centered_xty.as_ref()
+    }
+
+    /// `Σ_r (y_rt − ȳ_t)²` for each target.
+    pub fn centered_yty(&self) -> &[f64] {
+        &self.centered_yty
+    }
+
+    /// The column means ψ̄_j of Ψ, one per term.
+    pub fn means(&self) -> &[f64] {
+        &self.means
+    }
+
+    /// The target means ȳ_t, one per target.
+    pub fn target_means(&self) -> &[f64] {
+        &self.target_means
     }
 
     /// Number of rows m the sums run over.
@@ -129,12 +169,21 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
     Ok(())
 }
 
+/// Writes Ψ(x) for a block of rows `x` into the first columns of `block`.
+fn fill_features(features: &Features, x: ArrayView2<'_, f64>, block: &mut Mat<f64>) {
+    for (j, term) in features.terms().iter().enumerate() {
+        term.eval_into(x, block.col_as_slice_mut(j));
+    }
+}
+
 /// The one pass over the rows behind every [`NormalEquations`].
 ///
 /// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill` writes the Ψ columns, the targets are
-/// copied beside them) and one lower-triangular product accumulates `[Ψ Y]ᵀ[Ψ Y]`, whose blocks
-/// are ΨᵀΨ, YᵀΨ and, on the diagonal, yᵀy: a single gemm call per block instead of three, which
-/// keeps the microkernel busy on the 6 target columns too.
+/// copied beside them), centred about its own column means, and one lower-triangular product
+/// accumulates its centred `[Ψ Y]ᵀ[Ψ Y]` — ΨᵀΨ, YᵀΨ and, on the diagonal, yᵀy in a single gemm
+/// call, which keeps the microkernel busy on the 6 target columns too. The blocks are merged
+/// by Chan–Golub–LeVeque: with running count `c`, mean `μ` and a block of `b` rows and mean
+/// `μ_b`, `M += M_b + (c·b/(c + b))·δδᵀ` and `μ += δ·b/(c + b)` for `δ = μ_b − μ`.
 fn blocked_pass(
     n: usize,
     y: ArrayView2<'_, f64>,
@@ -144,14 +193,23 @@ fn blocked_pass(
     let width = n + k;
     let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), width);
     let mut sums = Mat::<f64>::zeros(width, width);
+    let mut mean = vec![0.0; width];
+    let mut delta = vec![0.0; width];
     let mut start = 0;
     while start < m {
         let end = (start + BLOCK_ROWS).min(m);
+        let rows = end - start;
         fill(start..end, &mut block);
         for t in 0..k {
             copy_into(block.col_as_slice_mut(n + t), y.slice(s![start..end, t]));
         }
-        let b = block.as_ref().subrows(0, end - start);
+        for (j, d) in delta.iter_mut().enumerate() {
+            let col = &mut block.col_as_slice_mut(j)[..rows];
+            let block_mean = col.iter().sum::<f64>() / rows as f64;
+            col.iter_mut().for_each(|v| *v -= block_mean);
+            *d = block_mean - mean[j];
+        }
+        let b = block.as_ref().subrows(0, rows);
         triangular::matmul(
             sums.as_mut(),
             BlockStructure::TriangularLower,
@@ -163,12 +221,32 @@ fn blocked_pass(
             1.0,
             Par::Seq,
         );
+        let (before, total) = (start as f64, end as f64);
+        let weight = before * rows as f64 / total;
+        if start > 0 {
+            for j in 0..width {
+                let dj = weight * delta[j];
+                for i in j..width {
+                    sums[(i, j)] += delta[i] * dj;
+                }
+            }
+        }
+        for (mu, d) in mean.iter_mut().zip(&delta) {
+            *mu += d * rows as f64 / total;
+        }
         start = end;
     }
+    let centred = |i: usize, j: usize| sums[(i.max(j), i.min(j))];
+    let raw = |i: usize, j: usize| centred(i, j) + m as f64 * mean[i] * mean[j];
     NormalEquations {
-        gram: Mat::from_fn(n, n, |i, j| sums[(i.max(j), i.min(j))]),
-        xty: Mat::from_fn(n, k, |j, t| sums[(n + t, j)]),
-        yty: (0..k).map(|t| sums[(n + t, n + t)]).collect(),
+        gram: Mat::from_fn(n, n, raw),
+        xty: Mat::from_fn(n, k, |j, t| raw(n + t, j)),
+        yty: (0..k).map(|t| raw(n + t, n + t)).collect(),
+        centered_gram: Mat::from_fn(n, n, centred),
+        centered_xty: Mat::from_fn(n, k, |j, t| centred(n + t, j)),
+        centered_yty: (0..k).map(|t| centred(n + t, n + t)).collect(),
+        means: mean[..n].to_vec(),
+        target_means: mean[n..].to_vec(),
         n_rows: m,
     }
 }
@@ -398,6 +476,89 @@ mod tests {
         let xr = x.as_standard_layout().to_owned();
         let again = NormalEquations::accumulate(&f, xr.view(), y.view()).unwrap();
         assert_eq!(again.gram(), fast.gram());
+    }
+
+    /// x near 1000 with a spread of 0.01 (and a second input near −200): a degree ≤ 3 library
+    /// whose raw second moments are ~10¹⁰ times the spread's.
+    fn offset_cubic() -> (Features, Array2<f64>, Array2<f64>) {
+        let m = 3000;
+        let x = Array2::from_shape_fn((m, 2), |(i, j)| {
+            let t = i as f64;
+            [
+                1000.0 + 0.01 * (t / 37.0).sin(),
+                -200.0 + 3.0 * (t / 11.0).cos(),
+            ][j]
+        });
+        let y = Array2::from_shape_fn((m, 2), |(i, t)| 5.0 * x[(i, t)] + (i % 7) as f64 * 1e-3);
+        let mut terms = vec![Term::Constant];
+        for (a, b) in [(1, 0), (0, 1), (2, 0), (1, 1), (3, 0), (1, 2)] {
+            let factors: Vec<(usize, u32)> = [(0, a), (1, b)]
+                .into_iter()
+                .filter(|&(_, p)| p > 0)
+                .collect();
+            terms.push(Term::Monomial { factors });
+        }
+        (Features::new(terms, 2).unwrap(), x, y)
+    }
+
+    #[test]
+    fn centered_moments_equal_a_two_pass_reference() {
+        // Reference: the materialised Ψ, its column means, then Σ(ψ − ψ̄)(ψ − ψ̄) directly.
+        let (f, x, y) = offset_cubic();
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        let psi = f.eval(x.view()).unwrap();
+        let m = psi.nrows() as f64;
+        let centre = |a: &Array2<f64>| {
+            let mean = a.mean_axis(ndarray::Axis(0)).unwrap();
+            (a - &mean, mean)
+        };
+        let (pc, pmean) = centre(&psi);
+        let (yc, ymean) = centre(&y);
+        let (cg, cb) = (pc.t().dot(&pc), pc.t().dot(&yc));
+        let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
+        let n = f.n_terms();
+        let mut naive_worst = 0.0_f64;
+        for i in 0..n {
+            assert!(rel(ne.means()[i], pmean[i], pmean[i].abs().max(1.0)) < 1e-14);
+            for j in 0..n {
+                // Relative to √(M_ii M_jj), the scale of the covariance itself.
+                let scale = (cg[(i, i)] * cg[(j, j)]).sqrt().max(1e-300);
+                assert!(
+                    rel(ne.centered_gram()[(i, j)], cg[(i, j)], scale) < 1e-10,
+                    "centred gram {i},{j}: {} vs {}",
+                    ne.centered_gram()[(i, j)],
+                    cg[(i, j)]
+                );
+                let naive = ne.gram()[(i, j)] - m * pmean[i] * pmean[j];
+                if i > 0 && j > 0 {
+                    naive_worst = naive_worst.max(rel(naive, cg[(i, j)], scale));
+                }
+            }
+            for t in 0..2 {
+                let scale = (cg[(i, i)] * (yc.column(t).dot(&yc.column(t))))
+                    .sqrt()
+                    .max(1e-300);
+                assert!(rel(ne.centered_xty()[(i, t)], cb[(i, t)], scale) < 1e-10);
+            }
+        }
+        // The constant's centred row is exactly zero, and the raw sums are recovered from the
+        // centred ones.
+        assert!((0..n).all(|j| ne.centered_gram()[(0, j)] == 0.0));
+        assert_eq!(ne.gram()[(0, 0)], m);
+        let raw = psi.t().dot(&psi);
+        for i in 0..n {
+            for j in 0..n {
+                assert!(rel(ne.gram()[(i, j)], raw[(i, j)], raw[(i, j)].abs()) < 1e-13);
+            }
+        }
+        for t in 0..2 {
+            assert!(rel(ne.target_means()[t], ymean[t], ymean[t].abs()) < 1e-14);
+            let v = yc.column(t).dot(&yc.column(t));
+            assert!(rel(ne.centered_yty()[t], v, v) < 1e-10);
+        }
+        // Centred to about ε·|μ|/σ = 2e-11 above; subtracting raw moments (ε·μ²/σ²) loses
+        // five more digits.
+        assert!(naive_worst > 1e-7, "naive subtraction error {naive_worst}");
     }
 
     #[test]
