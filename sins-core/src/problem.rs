@@ -15,12 +15,16 @@
 //! accumulating them directly (`‖ψ − ψ̄‖² + m·ψ̄² = ‖ψ‖²`).
 //!
 //! Where the data are at hand, the problem also keeps a [`Design`], from which a solver can
-//! materialise chosen columns of Ψ when the Gram matrix is too ill-conditioned to be trusted (its
+//! materialise chosen columns of Ψ, or the triangular factor R of `[Ψ | Y]`
+//! ([`LinearProblem::r_factor`]), when the Gram matrix is too ill-conditioned to be trusted (its
 //! condition number is the square of Ψ's).
 
 use std::ops::Range;
+use std::sync::OnceLock;
 
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::linalg::qr::no_pivoting::factor as qr;
 use faer::{Accum, Mat, MatRef, Par};
 use ndarray::{ArrayView2, s};
 
@@ -284,6 +288,72 @@ impl<'a> Design<'a> {
     pub fn targets(&self) -> ArrayView2<'a, f64> {
         self.y
     }
+
+    /// The upper-triangular factor R of a QR factorisation `[Ψ | Y] = Q·R`, (n + k) × (n + k),
+    /// by one blocked pass over the rows without materialising Ψ (see
+    /// [`LinearProblem::r_factor`], which computes it once and keeps it).
+    ///
+    /// TSQR: chunks of rows are stacked under the R of the rows before them and factored by
+    /// faer's blocked Householder QR, `Par::Seq`; each step is backward stable, so R is the
+    /// factor of `[Ψ | Y]` plus a perturbation of rounding size in each column, and a least
+    /// squares problem on any subset of its columns keeps the accuracy of QR on Ψ itself.
+    /// A chunk holds eight times as many rows as R has columns (at least 4096), so the stacked R
+    /// adds about 10 % to the 2m(n + k)² flops of a single QR while the working set stays
+    /// 72·(n + k)² bytes instead of 8·m·(n + k).
+    pub fn r_factor(&self) -> Mat<f64> {
+        let (n, k) = (self.features.n_terms(), self.y.ncols());
+        let width = n + k;
+        let chunk = (8 * width).max(4096);
+        let m = self.x.nrows();
+        let mut stack = Mat::<f64>::zeros(width + chunk.min(m), width);
+        let block_size = qr::recommended_block_size::<f64>(stack.nrows(), width);
+        let mut householder = Mat::<f64>::zeros(block_size, width);
+        let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
+            stack.nrows(),
+            width,
+            block_size,
+            Par::Seq,
+            Default::default(),
+        ));
+        let mut start = 0;
+        while start < m {
+            let end = (start + chunk).min(m);
+            let rows = end - start;
+            {
+                // Rows `width..` of the stack take the chunk's [Ψ | Y]; rows `..width` hold R.
+                let x = self.x.slice(s![start..end, ..]);
+                for (j, term) in self.features.terms().iter().enumerate() {
+                    term.eval_into(x, &mut stack.col_as_slice_mut(j)[width..width + rows]);
+                }
+                for t in 0..k {
+                    let dst = &mut stack.col_as_slice_mut(n + t)[width..width + rows];
+                    copy_into(dst, self.y.slice(s![start..end, t]));
+                }
+            }
+            let mut active = stack.as_mut().subrows_mut(0, width + rows);
+            qr::qr_in_place(
+                active.as_mut(),
+                householder.as_mut(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            );
+            // Keep R (the upper triangle); clear the Householder vectors below it.
+            for j in 0..width {
+                active
+                    .as_mut()
+                    .col_mut(j)
+                    .subrows_mut(j + 1, width - j - 1)
+                    .fill(0.0);
+            }
+            start = end;
+        }
+        Mat::from_fn(
+            width,
+            width,
+            |i, j| if i <= j { stack[(i, j)] } else { 0.0 },
+        )
+    }
 }
 
 /// A sparse-regression problem: the normal equations, which terms are the constant, and — when
@@ -293,6 +363,8 @@ pub struct LinearProblem<'a> {
     normal: NormalEquations,
     constant: Vec<bool>,
     design: Option<Design<'a>>,
+    /// R of `[Ψ | Y]`, computed by the first fallback that needs it.
+    r_factor: OnceLock<Mat<f64>>,
 }
 
 impl<'a> LinearProblem<'a> {
@@ -310,6 +382,7 @@ impl<'a> LinearProblem<'a> {
             normal,
             constant: features.terms().iter().map(|t| t.is_constant()).collect(),
             design: Some(Design { features, x, y }),
+            r_factor: OnceLock::new(),
         })
     }
 
@@ -330,6 +403,7 @@ impl<'a> LinearProblem<'a> {
             normal,
             constant,
             design: None,
+            r_factor: OnceLock::new(),
         })
     }
 
@@ -346,6 +420,19 @@ impl<'a> LinearProblem<'a> {
     /// The data, when the problem was built from them.
     pub fn design(&self) -> Option<&Design<'a>> {
         self.design.as_ref()
+    }
+
+    /// The triangular factor R of `[Ψ | Y] = Q·R` ((n + k) × (n + k), upper triangular; see
+    /// [`Design::r_factor`]), when the problem was built from data; `None` otherwise.
+    ///
+    /// Least squares for target t on any set S of terms is `min ‖R[:n, S]·φ − R[:n, n + t]‖`,
+    /// an n-row problem equivalent to the m-row one on Ψ[:, S] but without Gram's squared
+    /// condition number. The factor costs one pass over the rows (about 2m(n + k)² flops), so
+    /// it is computed on the first call, once per problem, and shared by every later call —
+    /// every target, support and solver on this problem, from any thread.
+    pub fn r_factor(&self) -> Option<MatRef<'_, f64>> {
+        let design = self.design.as_ref()?;
+        Some(self.r_factor.get_or_init(|| design.r_factor()).as_ref())
     }
 
     /// Number of terms.
@@ -559,6 +646,75 @@ mod tests {
         // Centred to about ε·|μ|/σ = 2e-11 above; subtracting raw moments (ε·μ²/σ²) loses
         // five more digits.
         assert!(naive_worst > 1e-7, "naive subtraction error {naive_worst}");
+    }
+
+    #[test]
+    fn r_factor_equals_qr_of_the_materialised_design() {
+        // 9000 rows: the TSQR takes three chunks. Compare with faer's QR of [Ψ | Y], rows
+        // normalised to a positive diagonal (R is unique up to the signs of its rows).
+        let (f, _, _) = offset_cubic();
+        let x = Array2::from_shape_fn((9000, 2), |(i, j)| {
+            let t = i as f64;
+            [
+                1000.0 + 300.0 * (t / 37.0).sin(),
+                -200.0 + 50.0 * (t / 11.0).cos(),
+            ][j]
+        });
+        let y = Array2::from_shape_fn((9000, 2), |(i, t)| 5.0 * x[(i, t)] + (i % 7) as f64);
+        let p = LinearProblem::new(&f, x.view(), y.view()).unwrap();
+        let r = p.r_factor().unwrap().to_owned();
+        let psi = f.eval(x.view()).unwrap();
+        let (n, k) = (f.n_terms(), 2);
+        let full = Mat::from_fn(x.nrows(), n + k, |i, j| {
+            if j < n { psi[(i, j)] } else { y[(i, j - n)] }
+        });
+        let reference = full.qr().R().to_owned();
+        let positive =
+            |r: &Mat<f64>| Mat::from_fn(n + k, n + k, |i, j| r[(i, j)] * r[(i, i)].signum());
+        let (a, b) = (positive(&r), positive(&reference));
+        for j in 0..n + k {
+            // Column j of R has the norm of column j of [Ψ | Y]: errors relative to it.
+            let norm: f64 = (0..=j).map(|i| b[(i, j)] * b[(i, j)]).sum::<f64>().sqrt();
+            for i in 0..n + k {
+                assert!(
+                    (a[(i, j)] - b[(i, j)]).abs() <= 1e-9 * norm,
+                    "R {i},{j}: {} vs {}",
+                    a[(i, j)],
+                    b[(i, j)]
+                );
+                if i > j {
+                    assert_eq!(a[(i, j)], 0.0);
+                }
+            }
+        }
+        // Computed once: the second call returns the same matrix.
+        assert_eq!(p.r_factor().unwrap(), r.as_ref());
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        assert!(
+            LinearProblem::from_normal(ne, vec![false; n])
+                .unwrap()
+                .r_factor()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn r_factor_with_fewer_rows_than_columns() {
+        // 2 rows, 4 terms and 1 target: RᵀR still equals [Ψ | Y]ᵀ[Ψ | Y].
+        let f = features();
+        let x = ndarray::array![[1.0, 2.0], [3.0, -1.0]];
+        let y = ndarray::array![[0.5], [2.0]];
+        let p = LinearProblem::new(&f, x.view(), y.view()).unwrap();
+        let r = p.r_factor().unwrap();
+        let psi = f.eval(x.view()).unwrap();
+        let full = ndarray::concatenate(ndarray::Axis(1), &[psi.view(), y.view()]).unwrap();
+        let gram = full.t().dot(&full);
+        let rtr = r.transpose() * r;
+        for i in 0..5 {
+            for j in 0..5 {
+                assert!((rtr[(i, j)] - gram[(i, j)]).abs() <= 1e-12 * (1.0 + gram[(i, j)].abs()));
+            }
+        }
     }
 
     #[test]
