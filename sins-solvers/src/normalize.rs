@@ -15,14 +15,14 @@
 //! copies), so solvers have a single code path either way.
 
 use faer::{Mat, MatRef};
-use ndarray::{Array2, ArrayView2};
+use ndarray::Array2;
 use sins_core::LinearProblem;
 
 /// A problem seen in the space a solver works in: either the user's units (`D = I`) or with
 /// unit-norm columns (`D = diag(1/‖ψ_j‖₂)`).
 ///
 /// Every solver (STLSQ, OLS, ridge, LASSO and its unbias refit) builds one of these and hands it
-/// to [`crate::linalg::least_squares_on_support`].
+/// to [`crate::linalg::LeastSquares`].
 #[derive(Debug)]
 pub(crate) struct ScaledProblem<'p, 'a> {
     problem: &'p LinearProblem<'a>,
@@ -58,11 +58,6 @@ impl<'p, 'a> ScaledProblem<'p, 'a> {
         }
     }
 
-    /// Whether columns are normalised (`D ≠ I`).
-    pub(crate) fn is_normalized(&self) -> bool {
-        self.scaled.is_some()
-    }
-
     /// The Gram matrix in the working space, `D·ΨᵀΨ·D` (n × n, full symmetric).
     pub(crate) fn gram(&self) -> MatRef<'_, f64> {
         match &self.scaled {
@@ -94,25 +89,16 @@ impl<'p, 'a> ScaledProblem<'p, 'a> {
         self.problem.n_targets()
     }
 
-    /// The working-space columns `Ψ[:, cols]·D[cols]` materialised from the data, when the
-    /// problem carries them (only fallbacks need this: it costs a pass over the rows).
-    pub(crate) fn design_columns(&self, cols: &[usize]) -> Option<Mat<f64>> {
-        let design = self.problem.design()?;
-        let mut psi = design.columns(cols);
-        if self.is_normalized() {
-            for (k, &j) in cols.iter().enumerate() {
-                let d = self.scale(j);
-                for v in psi.col_as_slice_mut(k) {
-                    *v *= d;
-                }
-            }
-        }
-        Some(psi)
+    /// Number of data rows.
+    pub(crate) fn n_rows(&self) -> usize {
+        self.problem.n_rows()
     }
 
-    /// The targets Y (m × k), when the problem carries its data. Targets are never scaled.
-    pub(crate) fn targets(&self) -> Option<ArrayView2<'a, f64>> {
-        self.problem.design().map(|d| d.targets())
+    /// The triangular factor R of the **unscaled** `[Ψ | Y]` when the problem carries its data
+    /// ([`LinearProblem::r_factor`]: computed on first use, then shared). The working space's
+    /// factor is `R·diag(D, I)`: scaling columns commutes with QR.
+    pub(crate) fn r_factor(&self) -> Option<MatRef<'p, f64>> {
+        self.problem.r_factor()
     }
 
     /// Maps working-space coefficients (n × k) back to the user's units in place: `φ = D·φ'`.
@@ -170,12 +156,11 @@ mod tests {
     fn identity_without_normalisation() {
         let p = problem();
         let s = ScaledProblem::new(&p, false);
-        assert!(!s.is_normalized());
         assert_eq!(s.gram(), p.normal().gram());
         assert_eq!(s.scale(2), 1.0);
         let mut c = array![[3.0], [1.0], [2.0]];
         s.to_user_units(&mut c);
         assert_eq!(c, array![[3.0], [1.0], [2.0]]);
-        assert!(s.design_columns(&[0]).is_none() && s.targets().is_none());
+        assert!(s.r_factor().is_none());
     }
 }

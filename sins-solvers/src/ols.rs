@@ -4,14 +4,14 @@
 //! `(ΨᵀΨ + αI)φ = Ψᵀy` (α on every term, the constant included; with `normalize` on, α acts on
 //! the unit-norm columns, as PySINDy). The solver reports its name as `"ols"` for α = 0 and
 //! `"ridge"` otherwise. Both go through the shared kernel
-//! `least_squares_on_support` on the full support, so OLS is bit-identical to
+//! `LeastSquares` on the full support, so OLS is bit-identical to
 //! STLSQ with λ = 0.
 
 use ndarray::Array2;
 use serde_json::json;
 use sins_core::{LinearProblem, Result, Solution, Solver};
 
-use crate::linalg::{check_ridge_alpha, least_squares_on_support};
+use crate::linalg::{LeastSquares, check_ridge_alpha};
 use crate::normalize::ScaledProblem;
 
 /// Unchecked OLS/ridge parameters: [`OlsParams::new`] (plain OLS) or [`OlsParams::ridge`],
@@ -111,8 +111,9 @@ impl Solver for Ols {
         let all: Vec<usize> = (0..n).collect();
         let mut coefficients = Array2::<f64>::zeros((n, k));
         let mut diagnostics = Vec::new();
+        let mut kernel = LeastSquares::new(&system);
         for t in 0..k {
-            let fit = least_squares_on_support(&system, t, &all, self.params.alpha)?;
+            let fit = kernel.solve(t, &all, self.params.alpha)?;
             for (j, c) in fit.coef.into_iter().enumerate() {
                 coefficients[(j, t)] = c;
             }

@@ -133,8 +133,9 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
             let working = ScaledProblem::new(problem, stlsq.normalize());
             let all: Vec<usize> = (0..problem.n_terms()).collect();
             let (mut hi, mut lo) = (0.0_f64, f64::INFINITY);
+            let mut kernel = linalg::LeastSquares::new(&working);
             for t in 0..problem.n_targets() {
-                let fit = linalg::least_squares_on_support(&working, t, &all, stlsq.ridge_alpha())?;
+                let fit = kernel.solve(t, &all, stlsq.ridge_alpha())?;
                 for c in fit.coef.iter().map(|c| c.abs()).filter(|&c| c > 0.0) {
                     hi = hi.max(c);
                     lo = lo.min(c);

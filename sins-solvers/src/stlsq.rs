@@ -39,7 +39,7 @@ use ndarray::Array2;
 use serde_json::json;
 use sins_core::{CoreError, Diagnostic, LinearProblem, Result, Solution, Solver};
 
-use crate::linalg::{check_ridge_alpha, least_squares_on_support};
+use crate::linalg::{LeastSquares, check_ridge_alpha};
 use crate::normalize::ScaledProblem;
 
 /// The paper's threshold λ.
@@ -224,14 +224,15 @@ struct TargetFit {
 impl Stlsq {
     fn solve_target(
         &self,
-        system: &ScaledProblem<'_, '_>,
+        kernel: &mut LeastSquares<'_, '_, '_>,
+        n_terms: usize,
         target: usize,
         lambda: f64,
     ) -> Result<TargetFit> {
         let alpha = self.params.ridge_alpha;
         let mut worst_conditioning: Option<Diagnostic> = None;
         let mut fit = |support: &[usize]| -> Result<Vec<f64>> {
-            let f = least_squares_on_support(system, target, support, alpha)?;
+            let f = kernel.solve(target, support, alpha)?;
             // One fallback report per target: the worst-conditioned support seen.
             if let Some(d) = f.diagnostic
                 && rcond(&d) < worst_conditioning.as_ref().map_or(f64::INFINITY, rcond)
@@ -241,7 +242,7 @@ impl Stlsq {
             Ok(f.coef)
         };
 
-        let mut support: Vec<usize> = (0..system.n_terms()).collect();
+        let mut support: Vec<usize> = (0..n_terms).collect();
         let mut coef = fit(&support)?;
         let mut solves = 1;
         let mut converged = false;
@@ -331,8 +332,10 @@ impl Solver for Stlsq {
         let mut iterations = Vec::with_capacity(k);
         let mut converged = Vec::with_capacity(k);
         let mut diagnostics = Vec::new();
+        // One kernel for every target: they share the first, full-support solve's fallback.
+        let mut kernel = LeastSquares::new(&system);
         for (t, &lambda) in thresholds.iter().enumerate() {
-            let fit = self.solve_target(&system, t, lambda)?;
+            let fit = self.solve_target(&mut kernel, n, t, lambda)?;
             for (&j, &c) in fit.support.iter().zip(&fit.coef) {
                 coefficients[(j, t)] = c;
                 support[(j, t)] = true;

@@ -500,11 +500,12 @@ impl Reduced {
 fn unbias(problem: &LinearProblem<'_>, normalize: bool, solution: &mut Solution) -> Result<()> {
     let working = ScaledProblem::new(problem, normalize);
     let mut coef = Array2::<f64>::zeros(solution.coefficients.dim());
+    let mut kernel = linalg::LeastSquares::new(&working);
     for t in 0..problem.n_targets() {
         let support: Vec<usize> = (0..problem.n_terms())
             .filter(|&j| solution.support[(j, t)])
             .collect();
-        let fit = linalg::least_squares_on_support(&working, t, &support, 0.0)?;
+        let fit = kernel.solve(t, &support, 0.0)?;
         for (&j, &c) in support.iter().zip(&fit.coef) {
             coef[(j, t)] = c;
         }
