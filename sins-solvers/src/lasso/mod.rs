@@ -9,11 +9,11 @@
 //! scikit-learn's `Lasso`/`ElasticNet` convention: the constant term (the intercept) is not
 //! penalised; `l1_ratio = 1` is the LASSO, `l1_ratio = 0` ridge with weight α.
 //!
-//! Both algorithms solve the same reduced problem, built once per [`LinearProblem`] from the
-//! normal equations alone (no pass over the data):
-//! 1. the unpenalised columns U are eliminated exactly (their optimal coefficients are a linear
-//!    function of the others, φ_U = A_UU⁻¹(b_U − A_UP·φ_P)), which is the Gram-form equivalent
-//!    of centring the data as scikit-learn does for its intercept;
+//! Both algorithms solve the same reduced problem (`reduced.rs`), built once per
+//! [`LinearProblem`] from the normal equations alone (no pass over the data):
+//! 1. the unpenalised columns are eliminated exactly — for the intercept that is centring, as
+//!    scikit-learn does, from centred second moments accumulated about the block means (raw
+//!    moments minus squared means would cancel catastrophically at offsets of 1000 mm);
 //! 2. the remaining columns are scaled to unit variance (θ_j = φ_j/s_j), so the problem handed
 //!    to the inner solver is well scaled whatever the units of the inputs (mm and mm² side by
 //!    side would otherwise make the interior point's tolerances and the coordinate-descent
@@ -30,8 +30,9 @@
 mod active_set;
 mod clarabel;
 mod coordinate_descent;
+mod reduced;
 
-use faer::{Mat, Side};
+use faer::Mat;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 use sins_core::{CoreError, Diagnostic, LinearProblem, Result, Solution, Solver};
@@ -40,6 +41,7 @@ use crate::linalg;
 use crate::normalize::ScaledProblem;
 
 pub(crate) use coordinate_descent::CdControl;
+pub(crate) use reduced::Reduced;
 
 /// The algorithm that solves the (reduced, scaled) problem of each target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -274,133 +276,7 @@ impl Solver for Lasso {
     }
 }
 
-/// The reduced, scaled problem shared by every target, α and algorithm:
-/// minimise `½θᵀQθ − c_tᵀθ + Σ_j λ_j|θ_j| + ½Σ_j μ_j θ_j²` with `φ_P = s∘θ`.
-#[derive(Debug, Clone)]
-pub(crate) struct Reduced {
-    n_terms: usize,
-    /// d_j of the shared normalisation (1 without it): user-unit φ_j = d_j·(working φ_j).
-    user_units: Vec<f64>,
-    /// Original indices of the free (penalised, non-degenerate) columns.
-    free: Vec<usize>,
-    /// Original indices of the unpenalised columns.
-    unpen: Vec<usize>,
-    /// s_j: φ_j = s_j·θ_j (the inverse standard deviation of the centred column).
-    scale: Vec<f64>,
-    /// Q = S·(A_PP − A_PU A_UU⁻¹ A_UP)·S, unit diagonal.
-    q: Mat<f64>,
-    /// c = S·(b_P − A_PU A_UU⁻¹ b_U), one column per target.
-    c: Mat<f64>,
-    /// φ_U = base − H·θ: base = A_UU⁻¹ b_U (per target), H = A_UU⁻¹ A_UP S.
-    base: Mat<f64>,
-    h: Mat<f64>,
-    /// Standard deviation of each target after the intercept (the scale of θ and of the KKT
-    /// residuals).
-    y_scale: Vec<f64>,
-}
-
-/// Below this share of its raw second moment, a column's variance after eliminating the
-/// intercept is rounding noise: the column is (numerically) constant and gets coefficient 0.
-const DEGENERATE: f64 = 1e-12;
-
 impl Reduced {
-    /// Builds the reduced problem from the normal equations (A = ΨᵀΨ/m, b = ΨᵀY/m), in the
-    /// shared normalisation's working space when `normalize` is set.
-    pub(crate) fn new(problem: &LinearProblem<'_>, normalize: bool) -> Result<Self> {
-        let ne = problem.normal();
-        let working = ScaledProblem::new(problem, normalize);
-        let (gram, xty) = (working.gram(), working.xty());
-        let (n, k) = (ne.n_terms(), ne.n_targets());
-        let m = ne.n_rows() as f64;
-        let a = |i: usize, j: usize| gram[(i, j)] / m;
-        let b = |i: usize, t: usize| xty[(i, t)] / m;
-        let constant = problem.constant_terms();
-        let unpen: Vec<usize> = (0..n).filter(|&j| constant[j]).collect();
-        let cand: Vec<usize> = (0..n).filter(|&j| !constant[j]).collect();
-        let nu = unpen.len();
-        // A_UU⁻¹ [A_UP | b_U]: one small Cholesky solve.
-        let mut rhs = Mat::<f64>::zeros(nu, cand.len() + k);
-        for (r, &u) in unpen.iter().enumerate() {
-            for (col, &j) in cand.iter().enumerate() {
-                rhs[(r, col)] = a(u, j);
-            }
-            for t in 0..k {
-                rhs[(r, cand.len() + t)] = b(u, t);
-            }
-        }
-        let sol = if nu == 0 {
-            rhs
-        } else {
-            let auu = Mat::<f64>::from_fn(nu, nu, |r, c| a(unpen[r], unpen[c]));
-            let llt = auu.llt(Side::Lower).map_err(|_| {
-                CoreError::invalid(
-                    "library",
-                    format!("{nu} constant terms"),
-                    "LASSO needs at most one constant term (duplicates make its intercept \
-                     undetermined); remove the repeated constant from the library",
-                )
-            })?;
-            faer::linalg::solvers::Solve::solve(&llt, rhs.as_ref())
-        };
-        // Centred second moments decide which candidates are free.
-        let centred = |ci: usize, cj: usize| {
-            let mut v = a(cand[ci], cand[cj]);
-            for r in 0..nu {
-                v -= a(cand[ci], unpen[r]) * sol[(r, cj)];
-            }
-            v
-        };
-        let mut free_pos = Vec::new();
-        let mut scale = Vec::new();
-        for (ci, &j) in cand.iter().enumerate() {
-            let var = centred(ci, ci);
-            if var > DEGENERATE * a(j, j) && var > 0.0 {
-                free_pos.push(ci);
-                scale.push(1.0 / var.sqrt());
-            }
-        }
-        let p = free_pos.len();
-        let q = Mat::<f64>::from_fn(p, p, |i, j| {
-            if i == j {
-                1.0
-            } else {
-                centred(free_pos[i], free_pos[j]) * scale[i] * scale[j]
-            }
-        });
-        let c = Mat::<f64>::from_fn(p, k, |i, t| {
-            let j = cand[free_pos[i]];
-            let mut v = b(j, t);
-            for r in 0..nu {
-                v -= a(j, unpen[r]) * sol[(r, cand.len() + t)];
-            }
-            v * scale[i]
-        });
-        let base = Mat::<f64>::from_fn(nu, k, |r, t| sol[(r, cand.len() + t)]);
-        let h = Mat::<f64>::from_fn(nu, p, |r, i| sol[(r, free_pos[i])] * scale[i]);
-        let y_scale = (0..k)
-            .map(|t| {
-                let mut ss = ne.yty()[t] / m;
-                for r in 0..nu {
-                    ss -= b(unpen[r], t) * base[(r, t)];
-                }
-                let sd = ss.max(0.0).sqrt();
-                if sd > 0.0 { sd } else { 1.0 }
-            })
-            .collect();
-        Ok(Self {
-            n_terms: n,
-            user_units: (0..n).map(|j| working.scale(j)).collect(),
-            free: free_pos.iter().map(|&ci| cand[ci]).collect(),
-            unpen,
-            scale,
-            q,
-            c,
-            base,
-            h,
-            y_scale,
-        })
-    }
-
     /// Number of free (penalised) coordinates: the length of a warm start.
     pub(crate) fn n_free(&self) -> usize {
         self.free.len()
