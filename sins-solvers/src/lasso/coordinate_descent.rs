@@ -59,11 +59,21 @@ impl Subproblem<'_> {
         worst
     }
 
-    /// Coordinate descent from the warm start `theta` (updated in place).
+    /// Replaces a point that meets the KKT tolerance by the exact solution of its sign pattern
+    /// when the polish verifies it (it keeps `theta` otherwise): the tolerance bounds the
+    /// gradient, not the coefficients, which could still be ~tol/λ_min(Q) off.
+    fn finish(&self, theta: &mut [f64]) {
+        // Failure leaves θ as it was, which already meets the tolerance.
+        let _ = self.polish(theta);
+    }
+
+    /// Coordinate descent from the warm start `theta` (updated in place); a point that meets the
+    /// tolerance ends on its pattern's exact solution (the active-set polish).
     pub(crate) fn coordinate_descent(&self, theta: &mut [f64]) -> Outcome {
         let p = theta.len();
         let mut g = self.gradient(theta);
         if self.kkt_violation(theta, &g) <= self.control.tol {
+            self.finish(theta);
             return Outcome {
                 iterations: 0,
                 converged: true,
@@ -93,6 +103,7 @@ impl Subproblem<'_> {
                 }
             }
             if self.kkt_violation(theta, &g) <= self.control.tol {
+                self.finish(theta);
                 return Outcome {
                     iterations: sweep,
                     converged: true,
