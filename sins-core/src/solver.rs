@@ -67,12 +67,16 @@ pub enum Diagnostic {
     IllConditioned {
         /// Target index.
         target: usize,
-        /// Estimated reciprocal condition number of the (scaled) Gram matrix on the support.
+        /// Estimated reciprocal condition number of the equilibrated (unit-diagonal) Gram matrix
+        /// on the support, in the 1-norm (LAPACK's `dpocon` estimate, from the fallback's QR
+        /// factor; 0 when the support is rank deficient; λ_min/λ_max for the eigen fallback).
         reciprocal_condition: f64,
         /// The method used instead.
         fallback: String,
     },
-    /// The iteration limit was reached before the support stopped changing.
+    /// The iteration limit was reached before the solver finished: STLSQ's support was still
+    /// changing, or the LASSO's coordinate descent (also Clarabel's fallback and safety net)
+    /// had not met its KKT tolerance.
     NotConverged {
         /// Target index.
         target: usize,

@@ -40,7 +40,7 @@ impl Subproblem<'_> {
         let cones = [NonnegativeConeT(2 * p)];
         let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) {
             Ok(s) => s,
-            Err(e) => return self.fallback(theta, format!("Clarabel setup failed ({e})")),
+            Err(e) => return self.fallback(theta, 0, format!("Clarabel setup failed ({e})")),
         };
         solver.solve();
         let sol = &solver.solution;
@@ -48,7 +48,7 @@ impl Subproblem<'_> {
         let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
             && sol.x[..p].iter().all(|v| v.is_finite());
         if !usable {
-            return self.fallback(theta, format!("{status:?}"));
+            return self.fallback(theta, sol.iterations as usize, format!("{status:?}"));
         }
         let snap = zero_tol * self.y_scale;
         for (th, &x) in theta.iter_mut().zip(&sol.x[..p]) {
@@ -72,10 +72,12 @@ impl Subproblem<'_> {
         }
     }
 
-    /// Coordinate descent in place of a failed interior-point solve, reported as a status.
-    fn fallback(&self, theta: &mut [f64], why: String) -> Outcome {
+    /// Coordinate descent in place of a failed interior-point solve (after `spent` interior-point
+    /// iterations, counted in), reported as a status; whether it converged is the outcome's.
+    fn fallback(&self, theta: &mut [f64], spent: usize, why: String) -> Outcome {
         let mut out = self.coordinate_descent(theta);
-        out.status = Some(format!("{why}; solved by coordinate descent instead"));
+        out.iterations += spent;
+        out.status = Some(format!("{why}; continued by coordinate descent"));
         out
     }
 

@@ -321,7 +321,9 @@ impl Reduced {
                     .diagnostics
                     .push(Diagnostic::SolverStatus { target: t, status });
             }
-            if !outcome.converged && params.method == LassoMethod::CoordinateDescent {
+            // Either method can end unconverged (Clarabel through its coordinate-descent fallback
+            // or safety net): the status above says what happened, this that it did not finish.
+            if !outcome.converged {
                 solution.diagnostics.push(Diagnostic::NotConverged {
                     target: t,
                     iterations: outcome.iterations,
@@ -408,4 +410,81 @@ pub(crate) struct Outcome {
     converged: bool,
     /// A status worth reporting (Clarabel's, or a fallback).
     status: Option<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+    use sins_core::NormalEquations;
+
+    /// 1, x, x², sin-like column; 200 rows, one target.
+    fn problem() -> LinearProblem<'static> {
+        let psi = Array2::from_shape_fn((200, 4), |(i, j)| {
+            let x = (i as f64 / 17.0).sin() * 3.0;
+            [1.0, x, x * x, (i as f64 / 5.0).cos()][j]
+        });
+        let y = Array2::from_shape_fn((200, 1), |(i, _)| {
+            1.0 + 2.0 * psi[(i, 1)] - 0.5 * psi[(i, 2)] + 0.01 * ((i * 13) % 7) as f64
+        });
+        let ne = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+        LinearProblem::from_normal(ne, vec![true, false, false, false]).unwrap()
+    }
+
+    fn clarabel_limited(max_iter: u32, cd_sweeps: usize) -> Solution {
+        let options = ClarabelOptions {
+            max_iter,
+            ..ClarabelOptions::default()
+        };
+        LassoParams::new(0.05)
+            .clarabel(options)
+            .max_iter(cd_sweeps)
+            .check()
+            .unwrap()
+            .solve(&problem())
+            .unwrap()
+    }
+
+    #[test]
+    fn clarabel_out_of_iterations_reports_its_status() {
+        // One interior-point iteration: Clarabel stops at MaxIterations, coordinate descent
+        // finishes the job, the status says so and the result is converged.
+        let sol = clarabel_limited(1, 100_000);
+        assert_eq!(sol.converged, [true]);
+        assert_eq!(
+            sol.diagnostics,
+            [Diagnostic::SolverStatus {
+                target: 0,
+                status: "MaxIterations; continued by coordinate descent".into()
+            }]
+        );
+        // The same optimum as an unhindered solve.
+        let full = clarabel_limited(200, 100_000);
+        assert!(full.diagnostics.is_empty() && full.converged == [true]);
+        for (a, b) in sol.coefficients.iter().zip(&full.coefficients) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn clarabel_unconverged_is_a_diagnostic() {
+        // One interior-point iteration and one sweep: not converged, and both the status and
+        // the iteration limit are reported (1 interior-point iteration + 1 sweep).
+        let sol = clarabel_limited(1, 1);
+        assert_eq!(sol.converged, [false]);
+        assert_eq!(sol.iterations, [2]);
+        assert_eq!(
+            sol.diagnostics,
+            [
+                Diagnostic::SolverStatus {
+                    target: 0,
+                    status: "MaxIterations; continued by coordinate descent".into()
+                },
+                Diagnostic::NotConverged {
+                    target: 0,
+                    iterations: 2
+                }
+            ]
+        );
+    }
 }
