@@ -6,8 +6,9 @@
 //! products accumulated.
 //!
 //! The same pass accumulates the **centred** moments `Σ(ψ_i − ψ̄_i)(ψ_j − ψ̄_j)` and the column
-//! means, each block centred about its own mean and merged with the update of Chan, Golub and
-//! LeVeque (1979). Subtracting `m·ψ̄_iψ̄_j` from raw sums would cancel catastrophically at the
+//! means, from sums of the data shifted by the first block's means (a provisional mean, close
+//! enough to the true one to leave at most ~m/512 rounding units of cancellation, see
+//! `blocked_pass`). Subtracting `m·ψ̄_iψ̄_j` from raw sums would cancel catastrophically at the
 //! product's offsets (positions ~10³ mm, their squares ~10⁶, spreads far smaller than the
 //! means): a column with mean μ and spread σ keeps a relative accuracy of about ε·μ²/σ² that
 //! way, but ε·|μ|/σ centred (the rounding of the mean itself). The raw sums are
@@ -61,8 +62,9 @@ impl NormalEquations {
     ) -> Result<Self> {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
-        Ok(blocked_pass(features.n_terms(), y, |rows, block| {
-            fill_features(features, x.slice(s![rows, ..]), block)
+        let terms = features.terms();
+        Ok(blocked_pass(terms.len(), y, |rows, j, col| {
+            terms[j].eval_into(x.slice(s![rows, ..]), col)
         }))
     }
 
@@ -72,10 +74,8 @@ impl NormalEquations {
     /// As [`NormalEquations::accumulate`].
     pub fn from_design(psi: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Self> {
         check_rows(psi.nrows(), y.nrows())?;
-        Ok(blocked_pass(psi.ncols(), y, |rows, block| {
-            for j in 0..psi.ncols() {
-                copy_into(block.col_as_slice_mut(j), psi.slice(s![rows.clone(), j]));
-            }
+        Ok(blocked_pass(psi.ncols(), y, |rows, j, col| {
+            copy_into(col, psi.slice(s![rows, j]))
         }))
     }
 
@@ -173,45 +173,46 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
     Ok(())
 }
 
-/// Writes Ψ(x) for a block of rows `x` into the first columns of `block`.
-fn fill_features(features: &Features, x: ArrayView2<'_, f64>, block: &mut Mat<f64>) {
-    for (j, term) in features.terms().iter().enumerate() {
-        term.eval_into(x, block.col_as_slice_mut(j));
-    }
-}
-
 /// The one pass over the rows behind every [`NormalEquations`].
 ///
-/// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill` writes the Ψ columns, the targets are
-/// copied beside them), centred about its own column means, and one lower-triangular product
-/// accumulates its centred `[Ψ Y]ᵀ[Ψ Y]` — ΨᵀΨ, YᵀΨ and, on the diagonal, yᵀy in a single gemm
-/// call, which keeps the microkernel busy on the 6 target columns too. The blocks are merged
-/// by Chan–Golub–LeVeque: with running count `c`, mean `μ` and a block of `b` rows and mean
-/// `μ_b`, `M += M_b + (c·b/(c + b))·δδᵀ` and `μ += δ·b/(c + b)` for `δ = μ_b − μ`.
+/// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill(rows, j, column)` writes Ψ's column j,
+/// the targets are copied beside them), shifted by `s`, the first block's column means, and one
+/// lower-triangular product accumulates the shifted `[Ψ Y]ᵀ[Ψ Y]` — ΨᵀΨ, YᵀΨ and, on the
+/// diagonal, yᵀy in a single gemm call, which keeps the microkernel busy on the 6 target columns
+/// too. Each column is shifted, and its shifted sum taken, in one pass while it is still in L1
+/// cache (centring every block about its own mean took a second pass, 15 % of the whole).
+///
+/// With `S = Σ(ψ − s)` and `δ = S/m = ψ̄ − s`, the centred moments are
+/// `M = Σ(ψ − s)(ψ − s)ᵀ − m·δδᵀ`. The correction cancels only as far as δ is large against
+/// the spread σ, and it cannot be: the first block (b rows) has mean s, so
+/// `σ² ≥ (b/m)·δ²`, i.e. `(δ/σ)² ≤ m/b` — at most ~90 rounding units for the paper's 44 485
+/// rows in blocks of 512, however the data drift.
 fn blocked_pass(
     n: usize,
     y: ArrayView2<'_, f64>,
-    mut fill: impl FnMut(Range<usize>, &mut Mat<f64>),
+    mut fill: impl FnMut(Range<usize>, usize, &mut [f64]),
 ) -> NormalEquations {
     let (m, k) = y.dim();
     let width = n + k;
     let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), width);
     let mut sums = Mat::<f64>::zeros(width, width);
-    let mut mean = vec![0.0; width];
-    let mut delta = vec![0.0; width];
+    let mut shift = vec![0.0; width];
+    let mut shifted_sum = vec![0.0; width];
     let mut start = 0;
     while start < m {
         let end = (start + BLOCK_ROWS).min(m);
         let rows = end - start;
-        fill(start..end, &mut block);
-        for t in 0..k {
-            copy_into(block.col_as_slice_mut(n + t), y.slice(s![start..end, t]));
-        }
-        for (j, d) in delta.iter_mut().enumerate() {
+        for j in 0..width {
             let col = &mut block.col_as_slice_mut(j)[..rows];
-            let block_mean = col.iter().sum::<f64>() / rows as f64;
-            col.iter_mut().for_each(|v| *v -= block_mean);
-            *d = block_mean - mean[j];
+            if j < n {
+                fill(start..end, j, col);
+            } else {
+                copy_into(col, y.slice(s![start..end, j - n]));
+            }
+            if start == 0 {
+                shift[j] = shift_and_sum(col, 0.0) / rows as f64;
+            }
+            shifted_sum[j] += shift_and_sum(col, shift[j]);
         }
         let b = block.as_ref().subrows(0, rows);
         triangular::matmul(
@@ -225,22 +226,11 @@ fn blocked_pass(
             1.0,
             Par::Seq,
         );
-        let (before, total) = (start as f64, end as f64);
-        let weight = before * rows as f64 / total;
-        if start > 0 {
-            for j in 0..width {
-                let dj = weight * delta[j];
-                for i in j..width {
-                    sums[(i, j)] += delta[i] * dj;
-                }
-            }
-        }
-        for (mu, d) in mean.iter_mut().zip(&delta) {
-            *mu += d * rows as f64 / total;
-        }
         start = end;
     }
-    let centred = |i: usize, j: usize| sums[(i.max(j), i.min(j))];
+    let delta: Vec<f64> = shifted_sum.iter().map(|s| s / m as f64).collect();
+    let mean: Vec<f64> = shift.iter().zip(&delta).map(|(s, d)| s + d).collect();
+    let centred = |i: usize, j: usize| sums[(i.max(j), i.min(j))] - m as f64 * delta[i] * delta[j];
     let raw = |i: usize, j: usize| centred(i, j) + m as f64 * mean[i] * mean[j];
     NormalEquations {
         gram: Mat::from_fn(n, n, raw),
@@ -253,6 +243,26 @@ fn blocked_pass(
         target_means: mean[n..].to_vec(),
         n_rows: m,
     }
+}
+
+/// Subtracts `shift` from every entry of `v` and returns the sum of the results, in eight
+/// interleaved partial sums so the loop vectorises (one running sum would be a chain of
+/// dependent additions, several times slower than the subtraction).
+fn shift_and_sum(v: &mut [f64], shift: f64) -> f64 {
+    let mut lanes = [0.0; 8];
+    let mut chunks = v.chunks_exact_mut(8);
+    for chunk in &mut chunks {
+        for (l, x) in lanes.iter_mut().zip(chunk.iter_mut()) {
+            *x -= shift;
+            *l += *x;
+        }
+    }
+    let mut tail = 0.0;
+    for x in chunks.into_remainder() {
+        *x -= shift;
+        tail += *x;
+    }
+    lanes.iter().sum::<f64>() + tail
 }
 
 /// Copies a (possibly strided) column into the head of a contiguous slice.
@@ -646,6 +656,32 @@ mod tests {
         // Centred to about ε·|μ|/σ = 2e-11 above; subtracting raw moments (ε·μ²/σ²) loses
         // five more digits.
         assert!(naive_worst > 1e-7, "naive subtraction error {naive_worst}");
+    }
+
+    #[test]
+    fn centered_moments_survive_a_first_block_unlike_the_rest() {
+        // The first 512 rows (the shift's block) sit 100 below the others, so the shift is far
+        // from the mean: (δ/σ)² ≈ 4.9, near its bound m/b ≈ 5.9. The cancellation in
+        // M = Σ(ψ − s)² − m·δ² costs at most that many rounding units: the centred moments
+        // still match the two-pass reference.
+        let m = 3000;
+        let x = Array2::from_shape_fn((m, 1), |(i, _)| {
+            let wiggle = 0.01 * (i as f64 / 7.0).sin();
+            if i < BLOCK_ROWS {
+                1000.0 + wiggle
+            } else {
+                1100.0 + wiggle
+            }
+        });
+        let y = x.mapv(|v| 2.0 * v);
+        let f = Features::new(vec![Term::Constant, Term::linear(0)], 1).unwrap();
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        let mean = x.mean().unwrap();
+        let var: f64 = x.iter().map(|v| (v - mean).powi(2)).sum();
+        assert!((ne.means()[1] - mean).abs() <= 1e-13 * mean);
+        assert!((ne.centered_gram()[(1, 1)] - var).abs() <= 1e-12 * var);
+        assert!((ne.centered_xty()[(1, 0)] - 2.0 * var).abs() <= 1e-12 * var);
+        assert!((ne.centered_yty()[0] - 4.0 * var).abs() <= 1e-12 * var);
     }
 
     #[test]
