@@ -3,7 +3,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{self, LltRegularization};
-use faer::{MatMut, MatRef, Par};
+use faer::{Mat, MatMut, Par};
 
 use super::condition::one_norm_estimate;
 
@@ -63,22 +63,22 @@ pub(super) fn factor_in_place(mut a: MatMut<'_, f64>) -> bool {
     (0..n).all(|j| a[(j, j)] > 0.0 && a[(j, j)].is_finite())
 }
 
-/// Solves `L·Lᵀ·z = z` in place with the factor in the lower triangle of `l`.
-pub(super) fn solve_in_place(l: MatRef<'_, f64>, z: &mut [f64]) {
+/// Solves `L·Lᵀ·z = z` in place with the factor in the lower triangle of `l`, column by column
+/// on contiguous slices (an axpy forward, a dot product backward), so both sweeps vectorise.
+pub(super) fn solve_in_place(l: &Mat<f64>, z: &mut [f64]) {
     let n = z.len();
-    for i in 0..n {
-        let mut s = z[i];
-        for j in 0..i {
-            s -= l[(i, j)] * z[j];
+    for j in 0..n {
+        let col = &l.col_as_slice(j)[j..n];
+        z[j] /= col[0];
+        let zj = z[j];
+        for (zi, lij) in z[j + 1..].iter_mut().zip(&col[1..]) {
+            *zi -= lij * zj;
         }
-        z[i] = s / l[(i, i)];
     }
     for i in (0..n).rev() {
-        let mut s = z[i];
-        for j in (i + 1)..n {
-            s -= l[(j, i)] * z[j];
-        }
-        z[i] = s / l[(i, i)];
+        let col = &l.col_as_slice(i)[i..n];
+        let dot: f64 = col[1..].iter().zip(&z[i + 1..]).map(|(a, b)| a * b).sum();
+        z[i] = (z[i] - dot) / col[0];
     }
 }
 
@@ -86,7 +86,7 @@ pub(super) fn solve_in_place(l: MatRef<'_, f64>, z: &mut [f64]) {
 /// (computed before `A` was overwritten by its factor): LAPACK's `dpocon`, with `‖A⁻¹‖₁`
 /// estimated by Hager–Higham from solves with `L` (A⁻¹ is symmetric, so both products are the
 /// same solve). 0 when the solves overflow.
-pub(super) fn reciprocal_condition(l: MatRef<'_, f64>, a_norm: f64) -> f64 {
+pub(super) fn reciprocal_condition(l: &Mat<f64>, a_norm: f64) -> f64 {
     let solve = |x: &mut [f64]| solve_in_place(l, x);
     let inverse_norm = one_norm_estimate(l.nrows(), solve, solve);
     let rcond = 1.0 / (a_norm * inverse_norm);
@@ -96,7 +96,6 @@ pub(super) fn reciprocal_condition(l: MatRef<'_, f64>, a_norm: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use faer::Mat;
 
     #[test]
     fn factors_solves_and_estimates_a_known_matrix() {
@@ -106,10 +105,10 @@ mod tests {
         assert!(factor_in_place(a.as_mut()));
         assert!((a[(0, 0)] - 2.0).abs() < 1e-15 && (a[(1, 1)] - 2f64.sqrt()).abs() < 1e-15);
         let mut z = vec![8.0, 4.0];
-        solve_in_place(a.as_ref(), &mut z);
+        solve_in_place(&a, &mut z);
         // A·[2, 0] = [8, 4].
         assert!((z[0] - 2.0).abs() < 1e-15 && z[1].abs() < 1e-15, "{z:?}");
-        assert!((reciprocal_condition(a.as_ref(), 6.0) - 1.0 / 4.5).abs() < 1e-15);
+        assert!((reciprocal_condition(&a, 6.0) - 1.0 / 4.5).abs() < 1e-15);
     }
 
     #[test]

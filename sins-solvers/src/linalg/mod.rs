@@ -16,11 +16,15 @@
 //! 2. **Cholesky** `A = L·Lᵀ` (in place for supports up to 64 terms, faer's blocked
 //!    factorisation with `Par::Seq` above) and two triangular solves.
 //! 3. **A condition estimate**, as LAPACK's `dpocon`: `rcond = 1/(‖A‖₁·‖A⁻¹‖₁)` with `‖A⁻¹‖₁`
-//!    estimated by Hager–Higham from a few solves with `L` (O(k²), about as much again as the
-//!    two solves of step 2 — a 28-term support costs well under a microsecond more).
+//!    estimated by Hager–Higham from a few solves with `L` (O(k²): four or five times the two
+//!    solves of step 2, about as much as the factorisation of a 28-term support).
 //!    The cheaper `(min L_ii / max L_ii)²` is no estimate: each `L_ii²` is a Schur-complement
 //!    pivot, which lies between A's extreme eigenvalues, so the ratio is only an upper bound
 //!    on rcond, and on pose data it overstates it 50–500-fold.
+//!    A support inside one that already passed (same α) is not estimated again: its `A` is a
+//!    principal submatrix of that one's, whose eigenvalues interlace (Cauchy), so its rcond₂
+//!    is at least as large. STLSQ's supports only shrink and every target shares the Gram
+//!    matrix, so a fit whose full support passes estimates once.
 //! 4. If Cholesky meets a non-positive pivot, or `rcond <` [`RCOND_TOLERANCE`], the Gram matrix
 //!    cannot be trusted and the kernel falls back:
 //!    - when the problem carries its data, to **QR**: least squares on the triangular factor R
@@ -109,11 +113,15 @@ pub(crate) fn check_ridge_alpha(name: &'static str, alpha: f64) -> Result<()> {
 
 /// The least-squares kernel on one problem, as described in the [module documentation](self).
 ///
-/// It keeps the QR factorisation of the last support that needed the fallback, so the targets
-/// that share a support (every target's first STLSQ solve, every OLS solve) factor it once.
+/// It remembers what the targets of one problem share: the supports whose condition estimate
+/// passed (the Gram matrix does not depend on the target, and a subset of a passed support
+/// passes too, see step 3), and the QR factorisation of the last support that needed the
+/// fallback (every target's first STLSQ solve, every OLS solve factor it once).
 #[derive(Debug)]
 pub(crate) struct LeastSquares<'s, 'p, 'a> {
     system: &'s ScaledProblem<'p, 'a>,
+    /// Supports (as term masks) with their ridge α that passed the condition estimate.
+    well_conditioned: Vec<(f64, Vec<bool>)>,
     factored: Option<FactoredSupport>,
 }
 
@@ -122,8 +130,36 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
     pub(crate) fn new(system: &'s ScaledProblem<'p, 'a>) -> Self {
         Self {
             system,
+            well_conditioned: Vec::new(),
             factored: None,
         }
+    }
+
+    /// Whether `support` lies inside a support that passed the estimate with the same α.
+    fn inside_well_conditioned(&self, support: &[usize], alpha: f64) -> bool {
+        self.well_conditioned
+            .iter()
+            .any(|(a, mask)| *a == alpha && support.iter().all(|&j| mask[j]))
+    }
+
+    /// Whether Cholesky's factor `l` of `support`'s system passes the condition estimate (given
+    /// `‖A‖₁`); a support that passes is remembered.
+    fn passes_estimate(
+        &mut self,
+        support: &[usize],
+        alpha: f64,
+        l: &Mat<f64>,
+        a_norm: f64,
+    ) -> bool {
+        if cholesky::reciprocal_condition(l, a_norm) < RCOND_TOLERANCE {
+            return false;
+        }
+        let mut mask = vec![false; self.system.n_terms()];
+        for &j in support {
+            mask[j] = true;
+        }
+        self.well_conditioned.push((alpha, mask));
+        true
     }
 
     /// Least squares for target `target` restricted to the terms `support` (indices into the
@@ -189,12 +225,19 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
                  the library columns?); scale the inputs or use a lower degree"
             )));
         }
-        let a_norm = condition::one_norm(a.as_ref());
-        if cholesky::factor_in_place(a.as_mut())
-            && cholesky::reciprocal_condition(a.as_ref(), a_norm) >= RCOND_TOLERANCE
-        {
+        // Inside a support that passed, rcond₂ is at least that one's (interlacing): no estimate,
+        // and no ‖A‖₁ for it (taken before the factorisation overwrites A).
+        let inside = self.inside_well_conditioned(support, alpha);
+        let a_norm = (!inside).then(|| condition::one_norm(a.as_ref()));
+        let factored = cholesky::factor_in_place(a.as_mut());
+        let trusted = match a_norm {
+            _ if !factored => false,
+            None => true,
+            Some(norm) => self.passes_estimate(support, alpha, &a, norm),
+        };
+        if trusted {
             let mut z = rhs.clone();
-            cholesky::solve_in_place(a.as_ref(), &mut z);
+            cholesky::solve_in_place(&a, &mut z);
             let coef: Vec<f64> = z.iter().zip(&e).map(|(zi, ei)| zi * ei).collect();
             if coef.iter().all(|v| v.is_finite()) {
                 return Ok(SupportFit {
@@ -205,6 +248,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         }
 
         // Fallback. `a` was overwritten by the factorisation: each path rebuilds what it needs.
+        let a_norm = a_norm.unwrap_or_else(|| condition::one_norm(scaled_gram().as_ref()));
         let (z, rcond, fallback) = match system.r_factor() {
             Some(r) => {
                 let factored = match self.factored.take() {
@@ -539,7 +583,7 @@ mod tests {
         let norm = condition::one_norm(a.as_ref());
         let mut l = a.clone();
         assert!(cholesky::factor_in_place(l.as_mut()));
-        let estimate = cholesky::reciprocal_condition(l.as_ref(), norm);
+        let estimate = cholesky::reciprocal_condition(&l, norm);
         let diagonal = (0..3)
             .map(|i| l[(i, i)])
             .fold(f64::INFINITY, f64::min)

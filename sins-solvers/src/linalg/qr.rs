@@ -158,8 +158,8 @@ impl FactoredSupport {
         if self.rank < k {
             return 0.0;
         }
-        let l = self.qr.as_ref().subrows(0, k).transpose();
-        cholesky::reciprocal_condition(l, a_norm)
+        let l = Mat::from_fn(k, k, |i, j| if i >= j { self.qr[(j, i)] } else { 0.0 });
+        cholesky::reciprocal_condition(&l, a_norm)
     }
 }
 
