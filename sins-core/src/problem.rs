@@ -24,7 +24,10 @@ use std::ops::Range;
 use std::sync::OnceLock;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::linalg::matmul::{
+    self,
+    triangular::{self, BlockStructure},
+};
 use faer::linalg::qr::no_pivoting::factor as qr;
 use faer::{Accum, Mat, MatRef, Par};
 use ndarray::{ArrayView2, s};
@@ -63,7 +66,9 @@ impl NormalEquations {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
         let terms = features.terms();
-        Ok(blocked_pass(terms.len(), y, |rows, j, col| {
+        // A constant term evaluates to exactly 1: the pass's column of ones.
+        let ones = terms.iter().position(|t| t.is_constant());
+        Ok(blocked_pass(terms.len(), y, ones, |rows, j, col| {
             terms[j].eval_into(x.slice(s![rows, ..]), col)
         }))
     }
@@ -74,7 +79,7 @@ impl NormalEquations {
     /// As [`NormalEquations::accumulate`].
     pub fn from_design(psi: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Self> {
         check_rows(psi.nrows(), y.nrows())?;
-        Ok(blocked_pass(psi.ncols(), y, |rows, j, col| {
+        Ok(blocked_pass(psi.ncols(), y, None, |rows, j, col| {
             copy_into(col, psi.slice(s![rows, j]))
         }))
     }
@@ -179,30 +184,39 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
 /// the targets are copied beside them), shifted by `s`, the first block's column means, and one
 /// lower-triangular product accumulates the shifted `[Ψ Y]ᵀ[Ψ Y]` — ΨᵀΨ, YᵀΨ and, on the
 /// diagonal, yᵀy in a single gemm call, which keeps the microkernel busy on the 6 target columns
-/// too. Each column is shifted, and its shifted sum taken, in one pass while it is still in L1
-/// cache (centring every block about its own mean took a second pass, 15 % of the whole).
+/// too. A column of ones rides along unshifted — Ψ's own constant term when `ones` names it,
+/// else one more column — so the same product also yields the shifted sums `S = Σ(ψ − s)`; the
+/// shift itself is a rank-one update `B −= 1·sᵀ` by faer's matmul, whose kernels dispatch to
+/// the machine's widest SIMD (loops of our own compile for baseline x86-64, and summing and
+/// shifting every column that way cost twice as much).
 ///
-/// With `S = Σ(ψ − s)` and `δ = S/m = ψ̄ − s`, the centred moments are
-/// `M = Σ(ψ − s)(ψ − s)ᵀ − m·δδᵀ`. The correction cancels only as far as δ is large against
-/// the spread σ, and it cannot be: the first block (b rows) has mean s, so
-/// `σ² ≥ (b/m)·δ²`, i.e. `(δ/σ)² ≤ m/b` — at most ~90 rounding units for the paper's 44 485
-/// rows in blocks of 512, however the data drift.
+/// With `δ = S/m = ψ̄ − s`, the centred moments are `M = Σ(ψ − s)(ψ − s)ᵀ − m·δδᵀ`. The
+/// correction cancels only as far as δ is large against the spread σ, and it cannot be: the
+/// first block (b rows) has mean s, so `σ² ≥ (b/m)·δ²`, i.e. `(δ/σ)² ≤ m/b` — at most ~90
+/// rounding units for the paper's 44 485 rows in blocks of 512, however the data drift.
 fn blocked_pass(
     n: usize,
     y: ArrayView2<'_, f64>,
+    ones: Option<usize>,
     mut fill: impl FnMut(Range<usize>, usize, &mut [f64]),
 ) -> NormalEquations {
     let (m, k) = y.dim();
     let width = n + k;
-    let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), width);
-    let mut sums = Mat::<f64>::zeros(width, width);
-    let mut shift = vec![0.0; width];
-    let mut shifted_sum = vec![0.0; width];
+    let (o, total) = match ones {
+        Some(j) => (j, width),
+        None => (width, width + 1),
+    };
+    let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), total);
+    block.col_as_slice_mut(o).fill(1.0);
+    let mut sums = Mat::<f64>::zeros(total, total);
+    // −sᵀ, with 0 for the ones column.
+    let mut neg_shift = Mat::<f64>::zeros(1, total);
+    let ones_col = Mat::<f64>::ones(block.nrows(), 1);
     let mut start = 0;
     while start < m {
         let end = (start + BLOCK_ROWS).min(m);
         let rows = end - start;
-        for j in 0..width {
+        for j in (0..width).filter(|&j| j != o) {
             let col = &mut block.col_as_slice_mut(j)[..rows];
             if j < n {
                 fill(start..end, j, col);
@@ -210,11 +224,19 @@ fn blocked_pass(
                 copy_into(col, y.slice(s![start..end, j - n]));
             }
             if start == 0 {
-                shift[j] = shift_and_sum(col, 0.0) / rows as f64;
+                neg_shift[(0, j)] = -col.iter().sum::<f64>() / rows as f64;
             }
-            shifted_sum[j] += shift_and_sum(col, shift[j]);
         }
-        let b = block.as_ref().subrows(0, rows);
+        let mut b = block.as_mut().subrows_mut(0, rows);
+        matmul::matmul(
+            b.as_mut(),
+            Accum::Add,
+            ones_col.as_ref().subrows(0, rows),
+            neg_shift.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let b = b.as_ref();
         triangular::matmul(
             sums.as_mut(),
             BlockStructure::TriangularLower,
@@ -228,9 +250,17 @@ fn blocked_pass(
         );
         start = end;
     }
-    let delta: Vec<f64> = shifted_sum.iter().map(|s| s / m as f64).collect();
-    let mean: Vec<f64> = shift.iter().zip(&delta).map(|(s, d)| s + d).collect();
-    let centred = |i: usize, j: usize| sums[(i.max(j), i.min(j))] - m as f64 * delta[i] * delta[j];
+    let shifted = |i: usize, j: usize| sums[(i.max(j), i.min(j))];
+    let delta: Vec<f64> = (0..width).map(|j| shifted(o, j) / m as f64).collect();
+    let mean: Vec<f64> = (0..width).map(|j| delta[j] - neg_shift[(0, j)]).collect();
+    let centred = |i: usize, j: usize| {
+        if i == o || j == o {
+            // The constant: no spread, exactly.
+            0.0
+        } else {
+            shifted(i, j) - m as f64 * delta[i] * delta[j]
+        }
+    };
     let raw = |i: usize, j: usize| centred(i, j) + m as f64 * mean[i] * mean[j];
     NormalEquations {
         gram: Mat::from_fn(n, n, raw),
@@ -243,26 +273,6 @@ fn blocked_pass(
         target_means: mean[n..].to_vec(),
         n_rows: m,
     }
-}
-
-/// Subtracts `shift` from every entry of `v` and returns the sum of the results, in eight
-/// interleaved partial sums so the loop vectorises (one running sum would be a chain of
-/// dependent additions, several times slower than the subtraction).
-fn shift_and_sum(v: &mut [f64], shift: f64) -> f64 {
-    let mut lanes = [0.0; 8];
-    let mut chunks = v.chunks_exact_mut(8);
-    for chunk in &mut chunks {
-        for (l, x) in lanes.iter_mut().zip(chunk.iter_mut()) {
-            *x -= shift;
-            *l += *x;
-        }
-    }
-    let mut tail = 0.0;
-    for x in chunks.into_remainder() {
-        *x -= shift;
-        tail += *x;
-    }
-    lanes.iter().sum::<f64>() + tail
 }
 
 /// Copies a (possibly strided) column into the head of a contiguous slice.
