@@ -5,7 +5,11 @@
 //! - `stlsq_fit/{30,50,70}`: library evaluation + normal equations + solve, i.e.
 //!   `Features::from_library`, `LinearProblem::new` and `Stlsq::solve` on the training rows;
 //! - `stlsq_parts_70/normal_equations`: the blocked Gram pass alone at the 70 % split;
-//! - `stlsq_parts_70/solve`: the solve alone on those normal equations.
+//! - `stlsq_parts_70/solve`: the solve alone on those normal equations;
+//! - `stlsq_fallback/{3,4}`: the whole fit with the degree-3 and degree-4 libraries (84 and 210
+//!   terms) at the 70 % split with roll shifted by 170°, where the Gram matrix is too
+//!   ill-conditioned for Cholesky and the QR fallback (the TSQR factor of `[Ψ | Y]`, then small
+//!   pivoted QRs per support) solves every full-support step.
 //!
 //! Target (issue 2): the 70 % split (44 485 rows × 28 terms × 6 targets) under 3 ms on one core.
 //!
@@ -83,6 +87,38 @@ fn bench(c: &mut Criterion) {
     group.bench_function("solve", |b| {
         b.iter(|| black_box(solver.solve(black_box(&problem)).expect("solvable")))
     });
+    group.finish();
+
+    // Roll near 170° (camera and tracker alike): the offset makes 1, roll, roll², … nearly
+    // collinear.
+    let (mut xs, mut ys) = (xt.to_owned(), yt.to_owned());
+    xs.column_mut(3).mapv_inplace(|v| v + 170.0);
+    ys.column_mut(3).mapv_inplace(|v| v + 170.0);
+    let mut group = c.benchmark_group("stlsq_fallback");
+    group.sample_size(10);
+    for degree in [3u32, 4] {
+        let library = Polynomial {
+            degree,
+            include_bias: true,
+            interaction_only: false,
+        };
+        let features = Features::from_library(&library, INPUTS).expect("valid degree");
+        let problem = LinearProblem::new(&features, xs.view(), ys.view()).expect("valid problem");
+        let sol = solver.solve(&problem).expect("solvable");
+        eprintln!(
+            "degree {degree}, roll + 170°: {} terms; nonzeros {:?}, diagnostics {:?}",
+            features.n_terms(),
+            sol.nonzeros(),
+            sol.diagnostics
+        );
+        group.bench_with_input(BenchmarkId::from_parameter(degree), &degree, |b, _| {
+            b.iter(|| {
+                let problem =
+                    LinearProblem::new(&features, black_box(xs.view()), ys.view()).expect("valid");
+                black_box(solver.solve(&problem).expect("solvable"))
+            })
+        });
+    }
     group.finish();
 }
 
