@@ -3,13 +3,32 @@
 //! Solvers see the normal equations — the Gram matrix ΨᵀΨ, ΨᵀY and the targets' sums of
 //! squares — so after one pass over the data their cost does not depend on the number of rows.
 //! Ψ is never materialised for that pass: rows are evaluated in cache-sized blocks and their
-//! products accumulated. Where the data are at hand, the problem also keeps a [`Design`], from
-//! which a solver can materialise chosen columns of Ψ when the Gram matrix is too
-//! ill-conditioned to be trusted (its condition number is the square of Ψ's).
+//! products accumulated.
+//!
+//! The same pass accumulates the **centred** moments `Σ(ψ_i − ψ̄_i)(ψ_j − ψ̄_j)` and the column
+//! means, from sums of the data shifted by the first block's means (a provisional mean, close
+//! enough to the true one to leave at most ~m/512 rounding units of cancellation, see
+//! `blocked_pass`). Subtracting `m·ψ̄_iψ̄_j` from raw sums would cancel catastrophically at the
+//! product's offsets (positions ~10³ mm, their squares ~10⁶, spreads far smaller than the
+//! means): a column with mean μ and spread σ keeps a relative accuracy of about ε·μ²/σ² that
+//! way, but ε·|μ|/σ centred (the rounding of the mean itself). The raw sums are
+//! recovered as `M + m·ψ̄ψ̄ᵀ`, whose rounding error, by Cauchy–Schwarz, is no larger than that of
+//! accumulating them directly (`‖ψ − ψ̄‖² + m·ψ̄² = ‖ψ‖²`).
+//!
+//! Where the data are at hand, the problem also keeps a [`Design`], from which a solver can
+//! materialise chosen columns of Ψ, or the triangular factor R of `[Ψ | Y]`
+//! ([`LinearProblem::r_factor`]), when the Gram matrix is too ill-conditioned to be trusted (its
+//! condition number is the square of Ψ's).
 
-use faer::linalg::matmul::triangular::{self, BlockStructure};
 use std::ops::Range;
+use std::sync::OnceLock;
 
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::matmul::{
+    self,
+    triangular::{self, BlockStructure},
+};
+use faer::linalg::qr::no_pivoting::factor as qr;
 use faer::{Accum, Mat, MatRef, Par};
 use ndarray::{ArrayView2, s};
 
@@ -19,12 +38,17 @@ use crate::library::Features;
 /// Rows per block of the Gram accumulation: the block of Ψ (rows × terms) stays in L2 cache.
 const BLOCK_ROWS: usize = 512;
 
-/// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows.
+/// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows, raw and centred, and the column means.
 #[derive(Debug, Clone)]
 pub struct NormalEquations {
     gram: Mat<f64>,
     xty: Mat<f64>,
     yty: Vec<f64>,
+    centered_gram: Mat<f64>,
+    centered_xty: Mat<f64>,
+    centered_yty: Vec<f64>,
+    means: Vec<f64>,
+    target_means: Vec<f64>,
     n_rows: usize,
 }
 
@@ -41,11 +65,11 @@ impl NormalEquations {
     ) -> Result<Self> {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
-        Ok(blocked_pass(features.n_terms(), y, |rows, block| {
-            let xb = x.slice(s![rows, ..]);
-            for (j, term) in features.terms().iter().enumerate() {
-                term.eval_into(xb, block.col_as_slice_mut(j));
-            }
+        let terms = features.terms();
+        // A constant term evaluates to exactly 1: the pass's column of ones.
+        let ones = terms.iter().position(|t| t.is_constant());
+        Ok(blocked_pass(terms.len(), y, ones, |rows, j, col| {
+            terms[j].eval_into(x.slice(s![rows, ..]), col)
         }))
     }
 
@@ -55,10 +79,8 @@ impl NormalEquations {
     /// As [`NormalEquations::accumulate`].
     pub fn from_design(psi: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Self> {
         check_rows(psi.nrows(), y.nrows())?;
-        Ok(blocked_pass(psi.ncols(), y, |rows, block| {
-            for j in 0..psi.ncols() {
-                copy_into(block.col_as_slice_mut(j), psi.slice(s![rows.clone(), j]));
-            }
+        Ok(blocked_pass(psi.ncols(), y, None, |rows, j, col| {
+            copy_into(col, psi.slice(s![rows, j]))
         }))
     }
 
@@ -83,7 +105,36 @@ impl NormalEquations {
             |m: MatRef<'_, f64>| (0..m.ncols()).all(|j| m.col(j).iter().all(|v| v.is_finite()));
         finite(self.gram.as_ref())
             && finite(self.xty.as_ref())
-            && self.yty.iter().all(|v| v.is_finite())
+            && finite(self.centered_gram.as_ref())
+            && finite(self.centered_xty.as_ref())
+            && self.yty.iter().chain(&self.centered_yty).all(|v| v.is_finite())
+    }
+
+    /// The centred Gram matrix `Σ_r (ψ_ri − ψ̄_i)(ψ_rj − ψ̄_j)`, n × n, symmetric: m times the
+    /// (biased) covariance of the columns, accurate to rounding whatever the columns' offsets.
+    /// A constant column's row and column are exactly 0.
+    pub fn centered_gram(&self) -> MatRef<'_, f64> {
+        self.centered_gram.as_ref()
+    }
+
+    /// The centred cross products `Σ_r (ψ_rj − ψ̄_j)(y_rt − ȳ_t)`, n × k.
+    pub fn centered_xty(&self) -> MatRef<'_, f64> {
+        self.centered_xty.as_ref()
+    }
+
+    /// `Σ_r (y_rt − ȳ_t)²` for each target.
+    pub fn centered_yty(&self) -> &[f64] {
+        &self.centered_yty
+    }
+
+    /// The column means ψ̄_j of Ψ, one per term.
+    pub fn means(&self) -> &[f64] {
+        &self.means
+    }
+
+    /// The target means ȳ_t, one per target.
+    pub fn target_means(&self) -> &[f64] {
+        &self.target_means
     }
 
     /// Number of rows m the sums run over.
@@ -140,27 +191,63 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
 
 /// The one pass over the rows behind every [`NormalEquations`].
 ///
-/// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill` writes the Ψ columns, the targets are
-/// copied beside them) and one lower-triangular product accumulates `[Ψ Y]ᵀ[Ψ Y]`, whose blocks
-/// are ΨᵀΨ, YᵀΨ and, on the diagonal, yᵀy: a single gemm call per block instead of three, which
-/// keeps the microkernel busy on the 6 target columns too.
+/// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill(rows, j, column)` writes Ψ's column j,
+/// the targets are copied beside them), shifted by `s`, the first block's column means, and one
+/// lower-triangular product accumulates the shifted `[Ψ Y]ᵀ[Ψ Y]` — ΨᵀΨ, YᵀΨ and, on the
+/// diagonal, yᵀy in a single gemm call, which keeps the microkernel busy on the 6 target columns
+/// too. A column of ones rides along unshifted — Ψ's own constant term when `ones` names it,
+/// else one more column — so the same product also yields the shifted sums `S = Σ(ψ − s)`; the
+/// shift itself is a rank-one update `B −= 1·sᵀ` by faer's matmul, whose kernels dispatch to
+/// the machine's widest SIMD (loops of our own compile for baseline x86-64, and summing and
+/// shifting every column that way cost twice as much).
+///
+/// With `δ = S/m = ψ̄ − s`, the centred moments are `M = Σ(ψ − s)(ψ − s)ᵀ − m·δδᵀ`. The
+/// correction cancels only as far as δ is large against the spread σ, and it cannot be: the
+/// first block (b rows) has mean s, so `σ² ≥ (b/m)·δ²`, i.e. `(δ/σ)² ≤ m/b` — at most ~90
+/// rounding units for the paper's 44 485 rows in blocks of 512, however the data drift.
 fn blocked_pass(
     n: usize,
     y: ArrayView2<'_, f64>,
-    mut fill: impl FnMut(Range<usize>, &mut Mat<f64>),
+    ones: Option<usize>,
+    mut fill: impl FnMut(Range<usize>, usize, &mut [f64]),
 ) -> NormalEquations {
     let (m, k) = y.dim();
     let width = n + k;
-    let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), width);
-    let mut sums = Mat::<f64>::zeros(width, width);
+    let (o, total) = match ones {
+        Some(j) => (j, width),
+        None => (width, width + 1),
+    };
+    let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), total);
+    block.col_as_slice_mut(o).fill(1.0);
+    let mut sums = Mat::<f64>::zeros(total, total);
+    // −sᵀ, with 0 for the ones column.
+    let mut neg_shift = Mat::<f64>::zeros(1, total);
+    let ones_col = Mat::<f64>::ones(block.nrows(), 1);
     let mut start = 0;
     while start < m {
         let end = (start + BLOCK_ROWS).min(m);
-        fill(start..end, &mut block);
-        for t in 0..k {
-            copy_into(block.col_as_slice_mut(n + t), y.slice(s![start..end, t]));
+        let rows = end - start;
+        for j in (0..width).filter(|&j| j != o) {
+            let col = &mut block.col_as_slice_mut(j)[..rows];
+            if j < n {
+                fill(start..end, j, col);
+            } else {
+                copy_into(col, y.slice(s![start..end, j - n]));
+            }
+            if start == 0 {
+                neg_shift[(0, j)] = -col.iter().sum::<f64>() / rows as f64;
+            }
         }
-        let b = block.as_ref().subrows(0, end - start);
+        let mut b = block.as_mut().subrows_mut(0, rows);
+        matmul::matmul(
+            b.as_mut(),
+            Accum::Add,
+            ones_col.as_ref().subrows(0, rows),
+            neg_shift.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let b = b.as_ref();
         triangular::matmul(
             sums.as_mut(),
             BlockStructure::TriangularLower,
@@ -174,10 +261,27 @@ fn blocked_pass(
         );
         start = end;
     }
+    let shifted = |i: usize, j: usize| sums[(i.max(j), i.min(j))];
+    let delta: Vec<f64> = (0..width).map(|j| shifted(o, j) / m as f64).collect();
+    let mean: Vec<f64> = (0..width).map(|j| delta[j] - neg_shift[(0, j)]).collect();
+    let centred = |i: usize, j: usize| {
+        if i == o || j == o {
+            // The constant: no spread, exactly.
+            0.0
+        } else {
+            shifted(i, j) - m as f64 * delta[i] * delta[j]
+        }
+    };
+    let raw = |i: usize, j: usize| centred(i, j) + m as f64 * mean[i] * mean[j];
     NormalEquations {
-        gram: Mat::from_fn(n, n, |i, j| sums[(i.max(j), i.min(j))]),
-        xty: Mat::from_fn(n, k, |j, t| sums[(n + t, j)]),
-        yty: (0..k).map(|t| sums[(n + t, n + t)]).collect(),
+        gram: Mat::from_fn(n, n, raw),
+        xty: Mat::from_fn(n, k, |j, t| raw(n + t, j)),
+        yty: (0..k).map(|t| raw(n + t, n + t)).collect(),
+        centered_gram: Mat::from_fn(n, n, centred),
+        centered_xty: Mat::from_fn(n, k, |j, t| centred(n + t, j)),
+        centered_yty: (0..k).map(|t| centred(n + t, n + t)).collect(),
+        means: mean[..n].to_vec(),
+        target_means: mean[n..].to_vec(),
         n_rows: m,
     }
 }
@@ -215,6 +319,72 @@ impl<'a> Design<'a> {
     pub fn targets(&self) -> ArrayView2<'a, f64> {
         self.y
     }
+
+    /// The upper-triangular factor R of a QR factorisation `[Ψ | Y] = Q·R`, (n + k) × (n + k),
+    /// by one blocked pass over the rows without materialising Ψ (see
+    /// [`LinearProblem::r_factor`], which computes it once and keeps it).
+    ///
+    /// TSQR: chunks of rows are stacked under the R of the rows before them and factored by
+    /// faer's blocked Householder QR, `Par::Seq`; each step is backward stable, so R is the
+    /// factor of `[Ψ | Y]` plus a perturbation of rounding size in each column, and a least
+    /// squares problem on any subset of its columns keeps the accuracy of QR on Ψ itself.
+    /// A chunk holds eight times as many rows as R has columns (at least 4096), so the stacked R
+    /// adds about 10 % to the 2m(n + k)² flops of a single QR while the working set stays
+    /// 72·(n + k)² bytes instead of 8·m·(n + k).
+    pub fn r_factor(&self) -> Mat<f64> {
+        let (n, k) = (self.features.n_terms(), self.y.ncols());
+        let width = n + k;
+        let chunk = (8 * width).max(4096);
+        let m = self.x.nrows();
+        let mut stack = Mat::<f64>::zeros(width + chunk.min(m), width);
+        let block_size = qr::recommended_block_size::<f64>(stack.nrows(), width);
+        let mut householder = Mat::<f64>::zeros(block_size, width);
+        let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
+            stack.nrows(),
+            width,
+            block_size,
+            Par::Seq,
+            Default::default(),
+        ));
+        let mut start = 0;
+        while start < m {
+            let end = (start + chunk).min(m);
+            let rows = end - start;
+            {
+                // Rows `width..` of the stack take the chunk's [Ψ | Y]; rows `..width` hold R.
+                let x = self.x.slice(s![start..end, ..]);
+                for (j, term) in self.features.terms().iter().enumerate() {
+                    term.eval_into(x, &mut stack.col_as_slice_mut(j)[width..width + rows]);
+                }
+                for t in 0..k {
+                    let dst = &mut stack.col_as_slice_mut(n + t)[width..width + rows];
+                    copy_into(dst, self.y.slice(s![start..end, t]));
+                }
+            }
+            let mut active = stack.as_mut().subrows_mut(0, width + rows);
+            qr::qr_in_place(
+                active.as_mut(),
+                householder.as_mut(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            );
+            // Keep R (the upper triangle); clear the Householder vectors below it.
+            for j in 0..width {
+                active
+                    .as_mut()
+                    .col_mut(j)
+                    .subrows_mut(j + 1, width - j - 1)
+                    .fill(0.0);
+            }
+            start = end;
+        }
+        Mat::from_fn(
+            width,
+            width,
+            |i, j| if i <= j { stack[(i, j)] } else { 0.0 },
+        )
+    }
 }
 
 /// A sparse-regression problem: the normal equations, which terms are the constant, and — when
@@ -224,6 +394,8 @@ pub struct LinearProblem<'a> {
     normal: NormalEquations,
     constant: Vec<bool>,
     design: Option<Design<'a>>,
+    /// R of `[Ψ | Y]`, computed by the first fallback that needs it.
+    r_factor: OnceLock<Mat<f64>>,
 }
 
 impl<'a> LinearProblem<'a> {
@@ -252,6 +424,7 @@ impl<'a> LinearProblem<'a> {
             normal,
             constant: features.terms().iter().map(|t| t.is_constant()).collect(),
             design: Some(Design { features, x, y }),
+            r_factor: OnceLock::new(),
         })
     }
 
@@ -272,6 +445,7 @@ impl<'a> LinearProblem<'a> {
             normal,
             constant,
             design: None,
+            r_factor: OnceLock::new(),
         })
     }
 
@@ -288,6 +462,19 @@ impl<'a> LinearProblem<'a> {
     /// The data, when the problem was built from them.
     pub fn design(&self) -> Option<&Design<'a>> {
         self.design.as_ref()
+    }
+
+    /// The triangular factor R of `[Ψ | Y] = Q·R` ((n + k) × (n + k), upper triangular; see
+    /// [`Design::r_factor`]), when the problem was built from data; `None` otherwise.
+    ///
+    /// Least squares for target t on any set S of terms is `min ‖R[:n, S]·φ − R[:n, n + t]‖`,
+    /// an n-row problem equivalent to the m-row one on Ψ[:, S] but without Gram's squared
+    /// condition number. The factor costs one pass over the rows (about 2m(n + k)² flops), so
+    /// it is computed on the first call, once per problem, and shared by every later call —
+    /// every target, support and solver on this problem, from any thread.
+    pub fn r_factor(&self) -> Option<MatRef<'_, f64>> {
+        let design = self.design.as_ref()?;
+        Some(self.r_factor.get_or_init(|| design.r_factor()).as_ref())
     }
 
     /// Number of terms.
@@ -418,6 +605,184 @@ mod tests {
         let xr = x.as_standard_layout().to_owned();
         let again = NormalEquations::accumulate(&f, xr.view(), y.view()).unwrap();
         assert_eq!(again.gram(), fast.gram());
+    }
+
+    /// x near 1000 with a spread of 0.01 (and a second input near −200): a degree ≤ 3 library
+    /// whose raw second moments are ~10¹⁰ times the spread's.
+    fn offset_cubic() -> (Features, Array2<f64>, Array2<f64>) {
+        let m = 3000;
+        let x = Array2::from_shape_fn((m, 2), |(i, j)| {
+            let t = i as f64;
+            [
+                1000.0 + 0.01 * (t / 37.0).sin(),
+                -200.0 + 3.0 * (t / 11.0).cos(),
+            ][j]
+        });
+        let y = Array2::from_shape_fn((m, 2), |(i, t)| 5.0 * x[(i, t)] + (i % 7) as f64 * 1e-3);
+        let mut terms = vec![Term::Constant];
+        for (a, b) in [(1, 0), (0, 1), (2, 0), (1, 1), (3, 0), (1, 2)] {
+            let factors: Vec<(usize, u32)> = [(0, a), (1, b)]
+                .into_iter()
+                .filter(|&(_, p)| p > 0)
+                .collect();
+            terms.push(Term::Monomial { factors });
+        }
+        (Features::new(terms, 2).unwrap(), x, y)
+    }
+
+    #[test]
+    fn centered_moments_equal_a_two_pass_reference() {
+        // Reference: the materialised Ψ, its column means, then Σ(ψ − ψ̄)(ψ − ψ̄) directly.
+        let (f, x, y) = offset_cubic();
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        let psi = f.eval(x.view()).unwrap();
+        let m = psi.nrows() as f64;
+        let centre = |a: &Array2<f64>| {
+            let mean = a.mean_axis(ndarray::Axis(0)).unwrap();
+            (a - &mean, mean)
+        };
+        let (pc, pmean) = centre(&psi);
+        let (yc, ymean) = centre(&y);
+        let (cg, cb) = (pc.t().dot(&pc), pc.t().dot(&yc));
+        let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
+        let n = f.n_terms();
+        let mut naive_worst = 0.0_f64;
+        for i in 0..n {
+            assert!(rel(ne.means()[i], pmean[i], pmean[i].abs().max(1.0)) < 1e-14);
+            for j in 0..n {
+                // Relative to √(M_ii M_jj), the scale of the covariance itself.
+                let scale = (cg[(i, i)] * cg[(j, j)]).sqrt().max(1e-300);
+                assert!(
+                    rel(ne.centered_gram()[(i, j)], cg[(i, j)], scale) < 1e-10,
+                    "centred gram {i},{j}: {} vs {}",
+                    ne.centered_gram()[(i, j)],
+                    cg[(i, j)]
+                );
+                let naive = ne.gram()[(i, j)] - m * pmean[i] * pmean[j];
+                if i > 0 && j > 0 {
+                    naive_worst = naive_worst.max(rel(naive, cg[(i, j)], scale));
+                }
+            }
+            for t in 0..2 {
+                let scale = (cg[(i, i)] * (yc.column(t).dot(&yc.column(t))))
+                    .sqrt()
+                    .max(1e-300);
+                assert!(rel(ne.centered_xty()[(i, t)], cb[(i, t)], scale) < 1e-10);
+            }
+        }
+        // The constant's centred row is exactly zero, and the raw sums are recovered from the
+        // centred ones.
+        assert!((0..n).all(|j| ne.centered_gram()[(0, j)] == 0.0));
+        assert_eq!(ne.gram()[(0, 0)], m);
+        let raw = psi.t().dot(&psi);
+        for i in 0..n {
+            for j in 0..n {
+                assert!(rel(ne.gram()[(i, j)], raw[(i, j)], raw[(i, j)].abs()) < 1e-13);
+            }
+        }
+        for t in 0..2 {
+            assert!(rel(ne.target_means()[t], ymean[t], ymean[t].abs()) < 1e-14);
+            let v = yc.column(t).dot(&yc.column(t));
+            assert!(rel(ne.centered_yty()[t], v, v) < 1e-10);
+        }
+        // Centred to about ε·|μ|/σ = 2e-11 above; subtracting raw moments (ε·μ²/σ²) loses
+        // five more digits.
+        assert!(naive_worst > 1e-7, "naive subtraction error {naive_worst}");
+    }
+
+    #[test]
+    fn centered_moments_survive_a_first_block_unlike_the_rest() {
+        // The first 512 rows (the shift's block) sit 100 below the others, so the shift is far
+        // from the mean: (δ/σ)² ≈ 4.9, near its bound m/b ≈ 5.9. The cancellation in
+        // M = Σ(ψ − s)² − m·δ² costs at most that many rounding units: the centred moments
+        // still match the two-pass reference.
+        let m = 3000;
+        let x = Array2::from_shape_fn((m, 1), |(i, _)| {
+            let wiggle = 0.01 * (i as f64 / 7.0).sin();
+            if i < BLOCK_ROWS {
+                1000.0 + wiggle
+            } else {
+                1100.0 + wiggle
+            }
+        });
+        let y = x.mapv(|v| 2.0 * v);
+        let f = Features::new(vec![Term::Constant, Term::linear(0)], 1).unwrap();
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        let mean = x.mean().unwrap();
+        let var: f64 = x.iter().map(|v| (v - mean).powi(2)).sum();
+        assert!((ne.means()[1] - mean).abs() <= 1e-13 * mean);
+        assert!((ne.centered_gram()[(1, 1)] - var).abs() <= 1e-12 * var);
+        assert!((ne.centered_xty()[(1, 0)] - 2.0 * var).abs() <= 1e-12 * var);
+        assert!((ne.centered_yty()[0] - 4.0 * var).abs() <= 1e-12 * var);
+    }
+
+    #[test]
+    fn r_factor_equals_qr_of_the_materialised_design() {
+        // 9000 rows: the TSQR takes three chunks. Compare with faer's QR of [Ψ | Y], rows
+        // normalised to a positive diagonal (R is unique up to the signs of its rows).
+        let (f, _, _) = offset_cubic();
+        let x = Array2::from_shape_fn((9000, 2), |(i, j)| {
+            let t = i as f64;
+            [
+                1000.0 + 300.0 * (t / 37.0).sin(),
+                -200.0 + 50.0 * (t / 11.0).cos(),
+            ][j]
+        });
+        let y = Array2::from_shape_fn((9000, 2), |(i, t)| 5.0 * x[(i, t)] + (i % 7) as f64);
+        let p = LinearProblem::new(&f, x.view(), y.view()).unwrap();
+        let r = p.r_factor().unwrap().to_owned();
+        let psi = f.eval(x.view()).unwrap();
+        let (n, k) = (f.n_terms(), 2);
+        let full = Mat::from_fn(x.nrows(), n + k, |i, j| {
+            if j < n { psi[(i, j)] } else { y[(i, j - n)] }
+        });
+        let reference = full.qr().R().to_owned();
+        let positive =
+            |r: &Mat<f64>| Mat::from_fn(n + k, n + k, |i, j| r[(i, j)] * r[(i, i)].signum());
+        let (a, b) = (positive(&r), positive(&reference));
+        for j in 0..n + k {
+            // Column j of R has the norm of column j of [Ψ | Y]: errors relative to it.
+            let norm: f64 = (0..=j).map(|i| b[(i, j)] * b[(i, j)]).sum::<f64>().sqrt();
+            for i in 0..n + k {
+                assert!(
+                    (a[(i, j)] - b[(i, j)]).abs() <= 1e-9 * norm,
+                    "R {i},{j}: {} vs {}",
+                    a[(i, j)],
+                    b[(i, j)]
+                );
+                if i > j {
+                    assert_eq!(a[(i, j)], 0.0);
+                }
+            }
+        }
+        // Computed once: the second call returns the same matrix.
+        assert_eq!(p.r_factor().unwrap(), r.as_ref());
+        let ne = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+        assert!(
+            LinearProblem::from_normal(ne, vec![false; n])
+                .unwrap()
+                .r_factor()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn r_factor_with_fewer_rows_than_columns() {
+        // 2 rows, 4 terms and 1 target: RᵀR still equals [Ψ | Y]ᵀ[Ψ | Y].
+        let f = features();
+        let x = ndarray::array![[1.0, 2.0], [3.0, -1.0]];
+        let y = ndarray::array![[0.5], [2.0]];
+        let p = LinearProblem::new(&f, x.view(), y.view()).unwrap();
+        let r = p.r_factor().unwrap();
+        let psi = f.eval(x.view()).unwrap();
+        let full = ndarray::concatenate(ndarray::Axis(1), &[psi.view(), y.view()]).unwrap();
+        let gram = full.t().dot(&full);
+        let rtr = r.transpose() * r;
+        for i in 0..5 {
+            for j in 0..5 {
+                assert!((rtr[(i, j)] - gram[(i, j)]).abs() <= 1e-12 * (1.0 + gram[(i, j)].abs()));
+            }
+        }
     }
 
     #[test]
