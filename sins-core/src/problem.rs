@@ -107,7 +107,11 @@ impl NormalEquations {
             && finite(self.xty.as_ref())
             && finite(self.centered_gram.as_ref())
             && finite(self.centered_xty.as_ref())
-            && self.yty.iter().chain(&self.centered_yty).all(|v| v.is_finite())
+            && self
+                .yty
+                .iter()
+                .chain(&self.centered_yty)
+                .all(|v| v.is_finite())
     }
 
     /// The centred Gram matrix `Σ_r (ψ_ri − ψ̄_i)(ψ_rj − ψ̄_j)`, n × n, symmetric: m times the
