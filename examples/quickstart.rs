@@ -7,7 +7,7 @@ use ndarray::{Array2, s};
 use sins::prelude::*;
 
 fn main() -> Result<(), CoreError> {
-    // Any m × 6 camera estimates and tracker ground truth will do; here, the seeded stand-in.
+    // Any m × 6 camera estimates and tracker ground truth will do; here, the simulated experiment.
     let all = sins::experiment::paper_dataset(20_000, 42)?;
     let x: Array2<f64> = all.inputs().to_owned();
     let y: Array2<f64> = all.targets().to_owned();
