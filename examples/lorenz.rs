@@ -49,7 +49,7 @@ fn trajectory() -> Array2<f64> {
 fn states_and_derivatives(path: &Array2<f64>) -> (Array2<f64>, Array2<f64>) {
     let m = path.nrows() - 4;
     let at = |k: usize| path.slice(s![k..k + m, ..]);
-    let derivative = (&at(0) - &(8.0 * &at(1)) + &(8.0 * &at(3)) - &at(4)) / (12.0 * DT);
+    let derivative = (&at(0) - &(8.0 * &at(1)) + &(8.0 * &at(3)) - at(4)) / (12.0 * DT);
     (at(2).to_owned(), derivative)
 }
 
