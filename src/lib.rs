@@ -9,7 +9,9 @@
 //! - [`solvers`] (`sins-solvers`): STLSQ, OLS/ridge, LASSO, paths, model selection, and
 //!   Levenberg–Marquardt;
 //! - [`vision`] (`pose-vision`): pose conventions, camera model, camera target, PnP;
-//! - [`experiment`]: the paper's experiment simulated from the pixels up, as a data set;
+//! - [`experiment`]: the paper's experiment simulated from the markers' image corners up, as a
+//!   data set;
+//! - [`compare`]: model variants against the paper's 28 × 6 baseline on one split;
 //! - [`paper`] and [`report`]: the paper's published tables, and the reproduction report.
 //!
 //! ```
@@ -27,6 +29,7 @@ pub use sins_core as core;
 pub use sins_library as library;
 pub use sins_solvers as solvers;
 
+pub mod compare;
 pub mod experiment;
 pub mod paper;
 pub mod report;

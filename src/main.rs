@@ -33,6 +33,8 @@ enum Command {
     Path(cli::path::PathArgs),
     /// Choose the sparsity level by rolling-origin cross-validation and save the model.
     Select(cli::select::SelectArgs),
+    /// Compare model variants with the paper's 28×6 baseline on one time-ordered split.
+    Compare(cli::compare::CompareArgs),
     /// The paper's camera target: export it, and check its visibility guarantee.
     Target(cli::target::TargetArgs),
     /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cli::simulate::run(a),
         Command::Path(a) => cli::path::run(a),
         Command::Select(a) => cli::select::run(a),
+        Command::Compare(a) => cli::compare::run(a),
         Command::Target(a) => cli::target::run(a),
         Command::Pnp(a) => cli::pnp::run(a),
     };

@@ -2,6 +2,8 @@
 //! ⌊p·m⌋ rows, validate on the rest, and compare with the baseline — the inputs taken as the
 //! estimate of the targets (the camera's own pose against the tracker's).
 
+use std::ops::Range;
+
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::Dataset;
@@ -57,14 +59,7 @@ pub fn evaluate_splits(
     library: &dyn Library,
     solver: &dyn Solver,
 ) -> Result<CvReport> {
-    if data.n_inputs() != data.n_targets() {
-        return Err(CoreError::Shape(format!(
-            "the baseline takes the inputs as the estimate of the targets, so their counts must \
-             match: {} inputs, {} targets",
-            data.n_inputs(),
-            data.n_targets()
-        )));
-    }
+    check_baseline(data)?;
     if fractions.is_empty() {
         return Err(CoreError::invalid(
             "--train-fractions",
@@ -80,27 +75,60 @@ pub fn evaluate_splits(
         .collect::<Result<Vec<_>>>()?;
     let mut splits = Vec::with_capacity(fractions.len());
     for (&p, (train, validation)) in fractions.iter().zip(ranges) {
-        let train_data = data.rows(train.clone())?;
-        let model = SparseModel::fit(&train_data, library, solver)?;
-        let val = data.rows(validation.clone())?;
-        let first = validation.start;
-        let predicted = model.predict_located(val.inputs(), &|row| {
-            format!("data row {} (a validation row)", first + row + 1)
-        })?;
-        splits.push(SplitEvaluation {
-            train_fraction: p,
-            n_train: train.len(),
-            n_validation: validation.len(),
-            baseline: ErrorStats::compute(val.targets(), val.inputs())?,
-            corrected: ErrorStats::compute(val.targets(), predicted.view())?,
-            nonzeros: model.fit_report().nonzeros.clone(),
-            fit_seconds: model.fit_report().seconds,
-            diagnostics: model.fit_report().diagnostics.clone(),
-        });
+        let model = SparseModel::fit(&data.rows(train.clone())?, library, solver)?;
+        splits.push(validate_model(data, p, train, validation, &model)?);
     }
     Ok(CvReport {
         inputs: data.input_names().to_vec(),
         targets: data.target_names().to_vec(),
         splits,
+    })
+}
+
+/// Checks that the inputs can serve as the baseline estimate of the targets.
+///
+/// # Errors
+/// [`CoreError::Shape`] when their counts differ.
+pub fn check_baseline(data: &Dataset) -> Result<()> {
+    if data.n_inputs() == data.n_targets() {
+        return Ok(());
+    }
+    Err(CoreError::Shape(format!(
+        "the baseline takes the inputs as the estimate of the targets, so their counts must \
+         match: {} inputs, {} targets",
+        data.n_inputs(),
+        data.n_targets()
+    )))
+}
+
+/// Validates `model`, fitted on the rows `train` of `data` (fraction `train_fraction`), on the
+/// rows `validation`, against the baseline: the one evaluation behind `sins cv` and every
+/// variant of `sins compare`, so their numbers agree.
+///
+/// # Errors
+/// [`CoreError::Shape`] when the inputs cannot serve as the baseline; a validation range
+/// outside the data; [`CoreError::NonFinitePrediction`] naming the data row.
+pub fn validate_model(
+    data: &Dataset,
+    train_fraction: f64,
+    train: Range<usize>,
+    validation: Range<usize>,
+    model: &SparseModel,
+) -> Result<SplitEvaluation> {
+    check_baseline(data)?;
+    let val = data.rows(validation.clone())?;
+    let first = validation.start;
+    let predicted = model.predict_located(val.inputs(), &|row| {
+        format!("data row {} (a validation row)", first + row + 1)
+    })?;
+    Ok(SplitEvaluation {
+        train_fraction,
+        n_train: train.len(),
+        n_validation: validation.len(),
+        baseline: ErrorStats::compute(val.targets(), val.inputs())?,
+        corrected: ErrorStats::compute(val.targets(), predicted.view())?,
+        nonzeros: model.fit_report().nonzeros.clone(),
+        fit_seconds: model.fit_report().seconds,
+        diagnostics: model.fit_report().diagnostics.clone(),
     })
 }

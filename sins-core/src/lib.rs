@@ -36,7 +36,7 @@ mod term;
 
 pub use dataset::{Dataset, to_column_major};
 pub use error::{CoreError, Result};
-pub use evaluation::{CvReport, SplitEvaluation, evaluate_splits};
+pub use evaluation::{CvReport, SplitEvaluation, check_baseline, evaluate_splits, validate_model};
 pub use library::{Features, Library};
 pub use metrics::ErrorStats;
 pub use model::{FORMAT, FORMAT_VERSION, FitReport, SparseModel};

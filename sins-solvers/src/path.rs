@@ -1,10 +1,10 @@
 //! Regularisation paths: one solver family swept over a grid of its sparsity parameter.
 //!
 //! A path solves the training problem (one pass over the training rows for its normal
-//! equations) at every grid value — STLSQ's threshold λ or the LASSO's α — and scores each point
-//! on a time-ordered holdout: train on the first ⌊p·m⌋ rows, validate on the rest (p = 0.7 by
-//! default), never shuffled. The LASSO path warm-starts each point from the previous one, so a
-//! descending grid (the default) costs little more than one fit.
+//! equations) at every grid value — STLSQ's threshold λ, the LASSO's or ridge's α — and scores
+//! each point on a time-ordered holdout: train on the first ⌊p·m⌋ rows, validate on the rest
+//! (p = 0.7 by default), never shuffled. The LASSO path warm-starts each point from the
+//! previous one, so a descending grid (the default) costs little more than one fit.
 //!
 //! Default grids, log-spaced and descending (sparse to dense):
 //! - LASSO: from `α_max = max_t max_j |Ψ_jᵀ(y_t − ȳ_t)|/m` (every penalised coefficient zero)
@@ -12,7 +12,9 @@
 //!   `eps = 1e-3`…`1e-4` range even when the targets are in different units;
 //! - STLSQ: from the largest to the smallest nonzero |φ_OLS| of the training problem (in the
 //!   normalised space when the solver normalises), the range over which the first thresholding
-//!   step goes from eliminating every term to eliminating none.
+//!   step goes from eliminating every term to eliminating none;
+//! - ridge (a shrinkage baseline, no sparsity): from the largest diagonal entry of the
+//!   (equilibrated, with `normalize`) Gram matrix down to `1e-10 ×` it.
 
 use std::ops::Range;
 
@@ -27,6 +29,7 @@ use sins_core::{
 use crate::lasso::{LassoMethod, LassoParams, Reduced};
 use crate::linalg;
 use crate::normalize::ScaledProblem;
+use crate::ols::OlsParams;
 use crate::stlsq::StlsqParams;
 
 /// The solver family a path sweeps, with every setting but the swept parameter.
@@ -36,6 +39,9 @@ pub enum PathFamily {
     Stlsq(StlsqParams),
     /// LASSO / elastic net over α (the configured α is replaced at each point).
     Lasso(LassoParams),
+    /// Ridge regression over its α (the configured α is replaced at each point): no sparsity,
+    /// a shrinkage baseline for the sparse families.
+    Ridge(OlsParams),
 }
 
 impl PathFamily {
@@ -43,7 +49,7 @@ impl PathFamily {
     pub fn parameter(&self) -> &'static str {
         match self {
             Self::Stlsq(_) => "lambda",
-            Self::Lasso(_) => "alpha",
+            Self::Lasso(_) | Self::Ridge(_) => "alpha",
         }
     }
 
@@ -55,6 +61,7 @@ impl PathFamily {
         Ok(match self {
             Self::Stlsq(p) => Box::new(p.clone().threshold(value).check()?),
             Self::Lasso(p) => Box::new(p.clone().alpha(value).check()?),
+            Self::Ridge(p) => Box::new(p.clone().alpha(value).check()?),
         })
     }
 }
@@ -151,6 +158,14 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
             let lo = maxima.iter().copied().fold(f64::INFINITY, f64::min) * 1e-4;
             (hi, lo)
         }
+        PathFamily::Ridge(p) => {
+            // α against the (equilibrated) Gram diagonal: from as much shrinkage as the data's
+            // largest column carries down to a 10⁻¹⁰ nudge, below which ridge is OLS to rounding.
+            let working = ScaledProblem::new(problem, p.clone().check()?.normalize());
+            let gram = working.gram();
+            let hi = (0..gram.nrows()).map(|j| gram[(j, j)]).fold(0.0, f64::max);
+            (hi, hi * 1e-10)
+        }
         PathFamily::Stlsq(p) => {
             let stlsq = p.clone().check()?;
             let working = ScaledProblem::new(problem, stlsq.normalize());
@@ -202,7 +217,7 @@ pub fn solve_grid(
                 })
                 .collect()
         }
-        PathFamily::Stlsq(_) => grid
+        PathFamily::Stlsq(_) | PathFamily::Ridge(_) => grid
             .iter()
             .map(|&v| family.solver(v)?.solve(problem))
             .collect(),
@@ -407,6 +422,7 @@ pub(crate) fn family_name(family: &PathFamily) -> &'static str {
     match family {
         PathFamily::Stlsq(_) => "stlsq",
         PathFamily::Lasso(_) => "lasso",
+        PathFamily::Ridge(_) => "ridge",
     }
 }
 
@@ -537,6 +553,30 @@ mod tests {
         assert!(holdout_path(&d, &lib, &family, &Grid::Given(vec![]), 0.7).is_err());
         assert!(holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 0 }, 0.7).is_err());
         assert!(holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 5 }, 1.0).is_err());
+    }
+
+    #[test]
+    fn ridge_path_spans_the_gram_diagonal_and_equals_ridge_fits() {
+        let d = data();
+        let lib = Polynomial::new(1).unwrap();
+        let family = PathFamily::Ridge(OlsParams::new().normalize(true));
+        let r = holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 11 }, 0.7).unwrap();
+        assert_eq!(r.parameter, "alpha");
+        // Unit-norm columns: the diagonal is 1, so the grid runs from 1 to 1e-10.
+        let alphas: Vec<f64> = r.points.iter().map(|p| p.value).collect();
+        assert!((alphas[0] - 1.0).abs() < 1e-12 && (alphas[10] - 1e-10).abs() < 1e-22);
+        // Ridge keeps every term at every level.
+        assert!(r.points.iter().all(|p| p.nonzeros == vec![4, 4]));
+        // Each point is the ridge fit at its α: same validation error.
+        let train = d.rows(0..140).unwrap();
+        let features = Features::from_library(&lib, 3).unwrap();
+        for p in [&r.points[0], &r.points[10]] {
+            let ridge = OlsParams::ridge(p.value).normalize(true).check().unwrap();
+            let fit = LinearProblem::new(&features, train.inputs(), train.targets()).unwrap();
+            let solution = ridge.solve(&fit).unwrap();
+            let mae = validation_mae(&features, &d, 140..200, &[solution]).unwrap();
+            assert_eq!(mae[0], p.validation_mae);
+        }
     }
 
     #[test]

@@ -19,6 +19,7 @@ pub enum CliError {
 }
 
 pub mod common;
+pub mod compare;
 pub mod cv;
 pub mod experiment;
 pub mod fit;

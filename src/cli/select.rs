@@ -25,6 +25,40 @@ pub enum RuleArg {
     OneSe,
 }
 
+impl From<RuleArg> for Rule {
+    fn from(rule: RuleArg) -> Self {
+        match rule {
+            RuleArg::Min => Rule::Min,
+            RuleArg::OneSe => Rule::OneStandardError,
+        }
+    }
+}
+
+/// How a level is cross-validated: the folds and the rule (shared by `select` and `compare`).
+#[derive(Args, Debug)]
+pub struct FoldArgs {
+    /// Number of rolling-origin folds (2 to 1000).
+    #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
+    folds: IntArg,
+    /// Rows left out between each fold's training rows and its validation block.
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    gap: IntArg,
+    /// How the level is chosen.
+    #[arg(long, value_enum, default_value_t = RuleArg::Min)]
+    rule: RuleArg,
+}
+
+impl FoldArgs {
+    /// (folds, gap, rule), checked against their ranges.
+    pub fn checked(&self) -> Result<(usize, usize, Rule), CliError> {
+        Ok((
+            count("--folds", self.folds, 2..=MAX_FOLDS)?,
+            count("--gap", self.gap, 0..=u64::MAX)?,
+            self.rule.into(),
+        ))
+    }
+}
+
 /// Choose λ or α per target by time-ordered cross-validation and save the refitted model.
 #[derive(Args, Debug)]
 #[command(after_help = "Example:
@@ -41,15 +75,8 @@ pub struct SelectArgs {
     data: DataArgs,
     #[command(flatten)]
     sweep: SweepArgs,
-    /// Number of rolling-origin folds (2 to 1000).
-    #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
-    folds: IntArg,
-    /// Rows left out between each fold's training rows and its validation block.
-    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
-    gap: IntArg,
-    /// How the level is chosen.
-    #[arg(long, value_enum, default_value_t = RuleArg::Min)]
-    rule: RuleArg,
+    #[command(flatten)]
+    folds: FoldArgs,
     /// Where to write the model (JSON; `-` for standard output).
     #[arg(long, value_name = "model.json")]
     out: PathBuf,
@@ -64,14 +91,9 @@ pub struct SelectArgs {
 /// Invalid parameters (named, before the data are read), unreadable data, folds too small for
 /// the library, or an output file that cannot be written; nothing is written on failure.
 pub fn run(args: &SelectArgs) -> Result<(), CliError> {
-    let folds = count("--folds", args.folds, 2..=MAX_FOLDS)?;
-    let gap = count("--gap", args.gap, 0..=u64::MAX)?;
+    let (folds, gap, rule) = args.folds.checked()?;
     let library = args.sweep.library()?;
     let (family, grid) = args.sweep.family_and_grid()?;
-    let rule = match args.rule {
-        RuleArg::Min => Rule::Min,
-        RuleArg::OneSe => Rule::OneStandardError,
-    };
     check_paths(
         &[args.data.input()],
         &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],

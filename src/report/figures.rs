@@ -11,14 +11,22 @@ const SIZE: (u32, u32) = (1400, 1000);
 
 /// The font every figure uses, shipped in the binary (DejaVu Sans) so a machine without fonts
 /// draws the same labels.
-const FONT: &str = "sans-serif";
+pub const FONT: &str = "sans-serif";
 
 /// A figure that could not be drawn.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot draw the figure: {0}")]
 pub struct FigureError(String);
 
-fn fail(e: impl std::fmt::Display) -> FigureError {
+impl FigureError {
+    /// A figure error saying `why`.
+    pub fn new(why: impl Into<String>) -> Self {
+        Self(why.into())
+    }
+}
+
+/// A backend's error as a [`FigureError`].
+pub fn fail(e: impl std::fmt::Display) -> FigureError {
     FigureError(e.to_string())
 }
 
@@ -83,26 +91,49 @@ pub fn time_series(
             time_min.len()
         )));
     }
+    render(&TimeSeries {
+        caption,
+        time_min,
+        panels,
+    })
+}
+
+/// A drawing that can be rendered on any plotters backend.
+pub trait Drawing {
+    /// Draws on `root`, the whole figure.
+    ///
+    /// # Errors
+    /// [`FigureError`] when the backend fails.
+    fn draw<B: DrawingBackend>(&self, root: DrawingArea<B, Shift>) -> Result<(), FigureError>;
+}
+
+/// Renders `drawing` as SVG and PNG, [`SIZE`] pixels, with the shipped font.
+///
+/// # Errors
+/// [`FigureError`] when the font cannot be loaded or a backend fails.
+pub fn render(drawing: &impl Drawing) -> Result<Figure, FigureError> {
     register_font()?;
     let mut svg = String::new();
-    draw(
-        SVGBackend::with_string(&mut svg, SIZE).into_drawing_area(),
-        caption,
-        time_min,
-        panels,
-    )?;
+    drawing.draw(SVGBackend::with_string(&mut svg, SIZE).into_drawing_area())?;
     let (w, h) = SIZE;
     let mut rgb = vec![0u8; w as usize * h as usize * 3];
-    draw(
-        BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area(),
-        caption,
-        time_min,
-        panels,
-    )?;
+    drawing.draw(BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area())?;
     Ok(Figure {
         svg,
         png: encode_png(&rgb, SIZE)?,
     })
+}
+
+struct TimeSeries<'a> {
+    caption: &'a str,
+    time_min: &'a [f64],
+    panels: &'a [Panel<'a>],
+}
+
+impl Drawing for TimeSeries<'_> {
+    fn draw<B: DrawingBackend>(&self, root: DrawingArea<B, Shift>) -> Result<(), FigureError> {
+        draw(root, self.caption, self.time_min, self.panels)
+    }
 }
 
 fn draw<B: DrawingBackend>(
@@ -156,7 +187,7 @@ fn draw<B: DrawingBackend>(
 }
 
 /// (min, max) of the finite values, (0, 1) when there are none.
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+pub fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {

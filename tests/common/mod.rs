@@ -117,17 +117,22 @@ impl Fixture {
     }
 }
 
-/// `sins fit` of the data set's columns on `data`, writing `out`.
-pub fn fit_args<'a>(data: &'a str, out: &'a str) -> Vec<&'a str> {
-    vec![
-        "fit",
+/// `sins COMMAND` on the data set's columns of `data`, then `extra`.
+pub fn on_columns<'a>(command: &'a str, data: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        command,
         "--data",
         data,
         "--inputs",
         INPUTS,
         "--targets",
         TARGETS,
-        "--out",
-        out,
-    ]
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+/// `sins fit` of the data set's columns on `data`, writing `out`.
+pub fn fit_args<'a>(data: &'a str, out: &'a str) -> Vec<&'a str> {
+    on_columns("fit", data, &["--out", out])
 }

@@ -1,0 +1,234 @@
+//! Model variants against the paper's 28 × 6 baseline, on one time-ordered split.
+//!
+//! Every variant is fitted on the same first ⌊p·m⌋ rows and validated on the rest, by the
+//! evaluation behind `sins cv` ([`sins_core::validate_model`]), so the baseline's row equals
+//! `sins cv` at the same fraction. A variant whose level is cross-validated chooses it per
+//! target on rolling-origin folds **of the training rows only** — the validation rows stay
+//! unseen until the comparison — and is then refitted on all training rows.
+//!
+//! ```no_run
+//! use sins::compare::{CompareOptions, Variant, compare, default_variants};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let data = sins::experiment::paper_dataset(63_551, 1)?;
+//! let variants = default_variants(data.input_names())
+//!     .into_iter()
+//!     .map(|(name, spec)| Variant::parse(&name, &spec, data.input_names()))
+//!     .collect::<Result<Vec<_>, _>>()?;
+//! let comparison = compare(&data, &variants, &CompareOptions::default())?;
+//! print!("{}", comparison.render());
+//! # Ok(())
+//! # }
+//! ```
+
+mod plot;
+mod render;
+mod variant;
+
+use std::time::Instant;
+
+use serde::Serialize;
+use sins_core::split::train_validation;
+use sins_core::{CoreError, Dataset, Diagnostic, ErrorStats, SparseModel, check_baseline};
+use sins_solvers::path::Grid;
+use sins_solvers::select::{Rule, cross_validate, refit, select};
+
+pub use plot::pareto_figure;
+pub use variant::{DEFAULT_THRESHOLD, SolverChoice, Variant, VariantError, library_spec};
+
+/// The paper's configuration, always the first variant: 28-term quadratic library, STLSQ with
+/// λ = 0.001 on raw units, 10 passes.
+pub const BASELINE: (&str, &str) = ("paper", "poly:2/stlsq:0.001/iter=10");
+
+/// The variants compared by default, the baseline first: the paper's STLSQ with λ chosen by
+/// cross-validation on normalised columns, the same on the cubic library, the LASSO and ridge
+/// with α chosen the same way, and OLS on all 28 terms.
+pub fn default_variants(inputs: &[String]) -> Vec<(String, String)> {
+    let _ = inputs;
+    [
+        BASELINE,
+        ("stlsq-cv", "poly:2/stlsq:cv/normalize"),
+        ("poly3-stlsq-cv", "poly:3/stlsq:cv/normalize"),
+        ("lasso-cv", "poly:2/lasso:cv/normalize"),
+        ("ridge-cv", "poly:2/ridge:cv/normalize"),
+        ("ols", "poly:2/ols"),
+    ]
+    .into_iter()
+    .map(|(n, s)| (n.to_owned(), s.to_owned()))
+    .collect()
+}
+
+/// How the comparison splits the rows and chooses cross-validated levels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompareOptions {
+    /// Fraction of the rows (the first ones) to train on, in (0, 1).
+    pub train_fraction: f64,
+    /// Rolling-origin folds of the training rows for a cross-validated level.
+    pub folds: usize,
+    /// Rows left out between each fold's training and validation rows.
+    pub gap: usize,
+    /// How a cross-validated level is chosen.
+    pub rule: Rule,
+    /// Points of a cross-validated variant's default grid.
+    pub n_points: usize,
+}
+
+impl Default for CompareOptions {
+    /// 70 % training, 5 folds without a gap, the least mean error, 20 grid points.
+    fn default() -> Self {
+        Self {
+            train_fraction: 0.7,
+            folds: 5,
+            gap: 0,
+            rule: Rule::Min,
+            n_points: 20,
+        }
+    }
+}
+
+/// One variant's outcome on the validation rows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VariantResult {
+    /// The variant's name.
+    pub name: String,
+    /// Its spec.
+    pub spec: String,
+    /// Active coefficients per target.
+    pub nonzeros: Vec<usize>,
+    /// Seconds from the training rows to the model: the cross-validation that chose the
+    /// levels, when there is one, and the fit (normal equations and solve).
+    pub fit_seconds: f64,
+    /// Validation errors of the corrected estimate.
+    pub corrected: ErrorStats,
+    /// The variant's validation MAE over the baseline variant's, per target (below 1: better
+    /// than the paper's configuration).
+    pub ratio_to_baseline: Vec<f64>,
+    /// The swept parameter (`lambda`, `alpha`) when the level was cross-validated.
+    pub parameter: Option<String>,
+    /// The level each target chose, when cross-validated.
+    pub levels: Option<Vec<f64>>,
+    /// The library's term names, one per row of `coefficients`.
+    pub terms: Vec<String>,
+    /// The coefficients, one row per term, one column per target.
+    pub coefficients: Vec<Vec<f64>>,
+    /// What the solver reported (ill-conditioning, non-convergence…).
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// The comparison of every variant on one split.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// p.
+    pub train_fraction: f64,
+    /// ⌊p·m⌋.
+    pub n_train: usize,
+    /// m − ⌊p·m⌋.
+    pub n_validation: usize,
+    /// The target columns.
+    pub targets: Vec<String>,
+    /// Validation errors of the uncorrected estimate (the inputs as the estimate of the targets).
+    pub uncorrected: ErrorStats,
+    /// One entry per variant, the baseline first.
+    pub variants: Vec<VariantResult>,
+}
+
+/// Fits every variant on the training rows and validates it on the rest.
+///
+/// # Errors
+/// An invalid `train_fraction` or one leaving fewer than two validation rows; inputs that cannot
+/// serve as the baseline (their count differs from the targets'); no variants; whatever a
+/// variant's fit or cross-validation rejects (too few rows for its library, invalid folds).
+pub fn compare(
+    data: &Dataset,
+    variants: &[Variant],
+    options: &CompareOptions,
+) -> Result<Comparison, CoreError> {
+    check_baseline(data)?;
+    if variants.is_empty() {
+        return Err(CoreError::invalid(
+            "variants",
+            "(none)",
+            "give at least one variant to compare",
+        ));
+    }
+    let (train, validation) =
+        train_validation("train_fraction", options.train_fraction, data.n_rows(), 2)?;
+    let train_data = data.rows(train.clone())?;
+    let unseen = data.rows(validation.clone())?;
+    let uncorrected = ErrorStats::compute(unseen.targets(), unseen.inputs())?;
+    let mut results: Vec<VariantResult> = Vec::with_capacity(variants.len());
+    for variant in variants {
+        let start = Instant::now();
+        let (model, chosen) = fit_variant(&train_data, variant, options)?;
+        let fit_seconds = start.elapsed().as_secs_f64();
+        let evaluation = sins_core::validate_model(
+            data,
+            options.train_fraction,
+            train.clone(),
+            validation.clone(),
+            &model,
+        )?;
+        let baseline_mae = results
+            .first()
+            .map_or(&evaluation.corrected.mae, |b| &b.corrected.mae);
+        let ratio_to_baseline = evaluation
+            .corrected
+            .mae
+            .iter()
+            .zip(baseline_mae)
+            .map(|(v, b)| v / b)
+            .collect();
+        let coefficients = model
+            .coefficients()
+            .rows()
+            .into_iter()
+            .map(|r| r.to_vec())
+            .collect();
+        results.push(VariantResult {
+            name: variant.name.clone(),
+            spec: variant.spec.clone(),
+            nonzeros: evaluation.nonzeros,
+            fit_seconds,
+            corrected: evaluation.corrected,
+            ratio_to_baseline,
+            parameter: chosen.as_ref().map(|(p, _)| p.clone()),
+            levels: chosen.map(|(_, l)| l),
+            terms: model.term_names(),
+            coefficients,
+            diagnostics: evaluation.diagnostics,
+        });
+    }
+    Ok(Comparison {
+        train_fraction: options.train_fraction,
+        n_train: train.len(),
+        n_validation: validation.len(),
+        targets: data.target_names().to_vec(),
+        uncorrected,
+        variants: results,
+    })
+}
+
+/// The swept parameter's name and the level each target chose.
+type Chosen = Option<(String, Vec<f64>)>;
+
+fn fit_variant(
+    train: &Dataset,
+    variant: &Variant,
+    options: &CompareOptions,
+) -> Result<(SparseModel, Chosen), CoreError> {
+    let library = variant.library.as_ref();
+    match &variant.solver {
+        SolverChoice::Fixed(solver) => {
+            Ok((SparseModel::fit(train, library, solver.as_ref())?, None))
+        }
+        SolverChoice::CrossValidated(family) => {
+            let grid = Grid::LogSpaced {
+                n_points: options.n_points,
+            };
+            let cv = cross_validate(train, library, family, &grid, options.folds, options.gap)?;
+            let choices = select(&cv, options.rule);
+            let model = refit(train, library, family, &choices)?;
+            let levels = choices.iter().map(|c| c.value).collect();
+            Ok((model, Some((cv.parameter, levels))))
+        }
+    }
+}
