@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 /// Everything `pose-vision` can fail with.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum VisionError {
     /// Camera intrinsics that cannot describe a real camera.
     #[error(

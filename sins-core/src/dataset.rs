@@ -83,7 +83,7 @@ impl Dataset {
     ///
     /// # Errors
     /// As [`Table::read`] and [`Dataset::from_table`].
-    pub fn from_csv(path: &Path, inputs: &[String], targets: &[String]) -> Result<Self> {
+    pub fn from_csv(path: impl AsRef<Path>, inputs: &[String], targets: &[String]) -> Result<Self> {
         Self::from_table(&Table::read(path)?, inputs, targets)
     }
 

@@ -3,8 +3,12 @@
 use std::path::PathBuf;
 
 /// Everything the core can fail with. Each message names the file, row or column at fault and,
-/// where it helps, how to fix it.
+/// where it helps, how to fix it. Parameters are named by their field names in backticks
+/// (`` `threshold` ``), so that a front end can show its own names for them.
+///
+/// New failures are added as the toolkit grows, hence `#[non_exhaustive]`.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CoreError {
     /// A file could not be read or written.
     #[error("{path}: {source}")]
@@ -90,7 +94,7 @@ pub enum CoreError {
     #[error(
         "{n_rows} training rows are fewer than the {n_terms} library terms: the least-squares \
          problem is underdetermined; train on more rows or use a smaller library (a lower \
-         --degree)"
+         `degree`)"
     )]
     TooFewRows {
         /// Training rows.
@@ -99,9 +103,9 @@ pub enum CoreError {
         n_terms: usize,
     },
     /// A parameter is out of its range.
-    #[error("invalid parameter {name} = {value}: {expected}")]
+    #[error("invalid parameter `{name}` = {value}: {expected}")]
     InvalidParameter {
-        /// The parameter's name (as the CLI spells it).
+        /// The parameter's field name (`threshold`, `n_points`).
         name: &'static str,
         /// The value given.
         value: String,
@@ -115,6 +119,19 @@ pub enum CoreError {
         path: PathBuf,
         /// What is wrong.
         message: String,
+    },
+    /// A term name that no term of the library has.
+    #[error(
+        "`{parameter}`: no term of the library is named \"{name}\"; the nearest names are: \
+         {nearest}"
+    )]
+    UnknownTerm {
+        /// The parameter the name was given for (e.g. `keep`).
+        parameter: &'static str,
+        /// The name given.
+        name: String,
+        /// The nearest term names, comma-separated.
+        nearest: String,
     },
     /// A numerical kernel failed in a way no fallback could mend.
     #[error("numerical failure: {0}")]

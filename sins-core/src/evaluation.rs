@@ -67,7 +67,7 @@ pub fn evaluate_splits(
     }
     if fractions.is_empty() {
         return Err(CoreError::invalid(
-            "--train-fractions",
+            "train_fractions",
             "(none)",
             "give at least one fraction, e.g. 0.3,0.5,0.7",
         ));
@@ -76,7 +76,7 @@ pub fn evaluate_splits(
     // needs two validation rows.
     let ranges = fractions
         .iter()
-        .map(|&p| train_validation("--train-fractions", p, data.n_rows(), 2))
+        .map(|&p| train_validation("train_fractions", p, data.n_rows(), 2))
         .collect::<Result<Vec<_>>>()?;
     let mut splits = Vec::with_capacity(fractions.len());
     for (&p, (train, validation)) in fractions.iter().zip(ranges) {

@@ -42,6 +42,6 @@ pub use metrics::ErrorStats;
 pub use model::{FORMAT, FORMAT_VERSION, FitReport, SparseModel};
 pub use problem::{Design, LinearProblem, NormalEquations};
 pub use report::render_tables;
-pub use solver::{Diagnostic, Solution, Solver};
+pub use solver::{Diagnostic, SCALE_RATIO_LIMIT, Solution, Solver, TargetSolution, check_target};
 pub use table::{Table, to_csv_string};
 pub use term::{MAX_POWER, Term};

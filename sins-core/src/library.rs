@@ -90,6 +90,33 @@ impl Features {
         self.terms.iter().map(|t| t.name(input_names)).collect()
     }
 
+    /// The indices of the terms named `names` (as [`Features::names`] builds them from
+    /// `input_names`), in the order given; `parameter` is the field the names were given for
+    /// (e.g. `"keep"`), for the error.
+    ///
+    /// # Errors
+    /// [`CoreError::UnknownTerm`] for a name that is no term's, with the nearest term names.
+    pub fn indices_of(
+        &self,
+        parameter: &'static str,
+        names: &[String],
+        input_names: &[String],
+    ) -> Result<Vec<usize>> {
+        let all = self.names(input_names);
+        names
+            .iter()
+            .map(|name| {
+                all.iter()
+                    .position(|n| n == name)
+                    .ok_or_else(|| CoreError::UnknownTerm {
+                        parameter,
+                        name: name.clone(),
+                        nearest: nearest_names(name, &all, 5).join(", "),
+                    })
+            })
+            .collect()
+    }
+
     /// Ψ(X) as an m × n_terms column-major matrix.
     ///
     /// # Errors
@@ -159,4 +186,35 @@ impl Features {
             )))
         }
     }
+}
+
+/// Up to `n` of `candidates` nearest to `name` by edit distance (ties in the candidates' order).
+fn nearest_names(name: &str, candidates: &[String], n: usize) -> Vec<String> {
+    let mut ranked: Vec<(usize, usize)> = candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (edit_distance(name, c), i))
+        .collect();
+    ranked.sort_unstable();
+    ranked
+        .into_iter()
+        .take(n)
+        .map(|(_, i)| candidates[i].clone())
+        .collect()
+}
+
+/// Levenshtein distance between `a` and `b`, by characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let substitute = diagonal + usize::from(ca != cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitute.min(row[j] + 1).min(row[j + 1] + 1);
+        }
+    }
+    row[b.len()]
 }

@@ -82,7 +82,7 @@ impl SparseModel {
         }) {
             return Err(CoreError::Numerical(format!(
                 "{} gave non-finite coefficients for target \"{}\"; the data are too \
-                 ill-scaled for it (try --normalize, another solver, or scaled inputs)",
+                 ill-scaled for it (try `normalize`, another solver, or scaled inputs)",
                 solver.name(),
                 data.target_names()[t]
             )));
@@ -389,15 +389,16 @@ impl SparseModel {
     ///
     /// # Errors
     /// As [`write_output`].
-    pub fn save(&self, path: &Path) -> Result<()> {
-        write_output(path, self.to_json()?.as_bytes())
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        write_output(path.as_ref(), self.to_json()?.as_bytes())
     }
 
     /// Reads a model file.
     ///
     /// # Errors
     /// An unreadable file, or as [`SparseModel::from_json`].
-    pub fn load(path: &Path) -> Result<Self> {
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| CoreError::Io {
             path: path.to_path_buf(),
             source,

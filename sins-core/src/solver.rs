@@ -2,10 +2,10 @@
 
 use std::fmt;
 
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{CoreError, Result};
 use crate::problem::LinearProblem;
 
 /// A sparse-regression algorithm: finds Φ (terms × targets) with `Y ≈ Ψ·Φ`.
@@ -26,6 +26,53 @@ pub trait Solver: fmt::Debug + Send + Sync {
     /// Only for failures no fallback can mend; conditions a user should know about but that
     /// still give a result (eliminated targets, ill-conditioning) are [`Diagnostic`]s.
     fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution>;
+
+    /// Solves target `target` of `problem` alone: the same coefficients, support, iterations
+    /// and diagnostics as column `target` of [`Solver::solve`], at the cost of one target.
+    ///
+    /// The default solves every target and keeps one (correct for any solver, but k times the
+    /// work); the solvers of `sins-solvers` override it with a solve of that target only, so a
+    /// per-target choice of configuration costs one solve per target.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `target` is not a target of `problem`; otherwise as
+    /// [`Solver::solve`].
+    fn solve_target(&self, problem: &LinearProblem<'_>, target: usize) -> Result<TargetSolution> {
+        check_target(problem, target)?;
+        Ok(self.solve(problem)?.target(target))
+    }
+}
+
+/// [`CoreError::Shape`] unless `target` is one of `problem`'s targets: the check every
+/// [`Solver::solve_target`] starts with.
+///
+/// # Errors
+/// [`CoreError::Shape`] naming the target and the number of targets.
+pub fn check_target(problem: &LinearProblem<'_>, target: usize) -> Result<()> {
+    if target < problem.n_targets() {
+        Ok(())
+    } else {
+        Err(CoreError::Shape(format!(
+            "target {target} requested from a problem with {} targets",
+            problem.n_targets()
+        )))
+    }
+}
+
+/// What a solver found for one target ([`Solver::solve_target`]): one column of a
+/// [`Solution`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetSolution {
+    /// φ of the target, one coefficient per term, in the user's units.
+    pub coefficients: Vec<f64>,
+    /// Which coefficients are active.
+    pub support: Vec<bool>,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Whether the iteration converged before its limit.
+    pub converged: bool,
+    /// Conditions worth reporting, each naming this target's index in the problem.
+    pub diagnostics: Vec<Diagnostic>,
 }
 
 /// What a solver found.
@@ -44,6 +91,61 @@ pub struct Solution {
 }
 
 impl Solution {
+    /// Assembles the solution of every target from the per-target ones, in the targets' order.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when the targets do not all have `n_terms` coefficients and support
+    /// entries.
+    pub fn from_targets(n_terms: usize, targets: Vec<TargetSolution>) -> Result<Self> {
+        let k = targets.len();
+        let mut out = Self {
+            coefficients: Array2::zeros((n_terms, k)),
+            support: Array2::from_elem((n_terms, k), false),
+            iterations: Vec::with_capacity(k),
+            converged: Vec::with_capacity(k),
+            diagnostics: Vec::new(),
+        };
+        for (t, ts) in targets.into_iter().enumerate() {
+            if ts.coefficients.len() != n_terms || ts.support.len() != n_terms {
+                return Err(CoreError::Shape(format!(
+                    "target {t} has {} coefficients and {} support entries for {n_terms} terms",
+                    ts.coefficients.len(),
+                    ts.support.len()
+                )));
+            }
+            out.coefficients
+                .column_mut(t)
+                .assign(&ArrayView1::from(&ts.coefficients));
+            out.support
+                .column_mut(t)
+                .assign(&ArrayView1::from(&ts.support));
+            out.iterations.push(ts.iterations);
+            out.converged.push(ts.converged);
+            out.diagnostics.extend(ts.diagnostics);
+        }
+        Ok(out)
+    }
+
+    /// Column `target` as a [`TargetSolution`], with the diagnostics about that target.
+    ///
+    /// # Panics
+    /// If `target` is not a column of the solution (a programming error; [`check_target`]
+    /// checks a user's index against the problem).
+    pub fn target(&self, target: usize) -> TargetSolution {
+        TargetSolution {
+            coefficients: self.coefficients.column(target).to_vec(),
+            support: self.support.column(target).to_vec(),
+            iterations: self.iterations[target],
+            converged: self.converged[target],
+            diagnostics: self
+                .diagnostics
+                .iter()
+                .filter(|d| d.target() == target)
+                .cloned()
+                .collect(),
+        }
+    }
+
     /// Number of active coefficients per target.
     pub fn nonzeros(&self) -> Vec<usize> {
         self.support
@@ -55,8 +157,12 @@ impl Solution {
 }
 
 /// A condition a solver reports beside its result.
+///
+/// New conditions are added as the solvers grow, hence `#[non_exhaustive]`: a `match` needs a
+/// wildcard arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Diagnostic {
     /// Thresholding removed every term of a target: its model predicts 0.
     AllTermsEliminated {
@@ -90,7 +196,24 @@ pub enum Diagnostic {
         /// The status, as the inner solver names it.
         status: String,
     },
+    /// A penalised fit (LASSO, elastic net, ridge) on columns of very different scales without
+    /// normalisation: the penalty then depends on the units of the inputs, and terms with small
+    /// columns (large coefficients) are shrunk far more than the others. glmnet standardises
+    /// the columns by default; scikit-learn asks its users to.
+    ScaleDependentPenalty {
+        /// Target index.
+        target: usize,
+        /// Largest over smallest 2-norm of the penalised, nonzero, non-constant columns
+        /// (more than [`SCALE_RATIO_LIMIT`]).
+        norm_ratio: f64,
+        /// The solver's name (`"lasso"`, `"elastic_net"`, `"ridge"`).
+        solver: String,
+    },
 }
+
+/// Above this ratio of the largest to the smallest penalised column norm, a penalised fit
+/// without normalisation reports [`Diagnostic::ScaleDependentPenalty`].
+pub const SCALE_RATIO_LIMIT: f64 = 1e3;
 
 impl Diagnostic {
     /// The target the diagnostic is about.
@@ -99,11 +222,15 @@ impl Diagnostic {
             Self::AllTermsEliminated { target }
             | Self::IllConditioned { target, .. }
             | Self::NotConverged { target, .. }
-            | Self::SolverStatus { target, .. } => *target,
+            | Self::SolverStatus { target, .. }
+            | Self::ScaleDependentPenalty { target, .. } => *target,
         }
     }
 
     /// A sentence for the user, naming the target.
+    ///
+    /// Parameters are named as the solvers' fields, in backticks (`` `threshold` ``,
+    /// `` `normalize` ``), so that a front end can rename them (the `sins` CLI shows its flags).
     pub fn describe(&self, target_names: &[String]) -> String {
         let t = self.target();
         let name = target_names
@@ -113,7 +240,7 @@ impl Diagnostic {
         match self {
             Self::AllTermsEliminated { .. } => format!(
                 "{name}: every coefficient fell below the threshold and was eliminated; the model \
-                 predicts 0 for it (lower --threshold, or use --normalize if its inputs are on \
+                 predicts 0 for it (lower `threshold`, or set `normalize` if its inputs are on \
                  very different scales)"
             ),
             Self::IllConditioned {
@@ -126,9 +253,17 @@ impl Diagnostic {
             ),
             Self::NotConverged { iterations, .. } => format!(
                 "{name}: the support was still changing after {iterations} iterations \
-                 (raise --max-iter)"
+                 (raise `max_iter`)"
             ),
             Self::SolverStatus { status, .. } => format!("{name}: solver status {status}"),
+            Self::ScaleDependentPenalty {
+                norm_ratio, solver, ..
+            } => format!(
+                "{name}: the {solver} penalty is scale-dependent: the library columns' norms \
+                 differ by a factor {norm_ratio:.1e}, so terms are penalised by their units \
+                 rather than their importance (set `normalize` to scale the columns first, as \
+                 glmnet does by default)"
+            ),
         }
     }
 }

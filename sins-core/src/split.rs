@@ -16,7 +16,7 @@ pub fn check_train_fraction(p: f64) -> Result<f64> {
         Ok(p)
     } else {
         Err(CoreError::invalid(
-            "--train-fraction",
+            "train_fraction",
             p,
             "must be a number in (0, 1], e.g. 0.7 to train on the first 70 % of the rows",
         ))
@@ -102,7 +102,7 @@ pub fn rolling_origin(
 ) -> Result<Vec<(Range<usize>, Range<usize>)>> {
     if n_folds < 2 {
         return Err(CoreError::invalid(
-            "--folds",
+            "folds",
             n_folds,
             "must be at least 2 (the one-standard-error rule needs a spread over folds)",
         ));
@@ -110,7 +110,7 @@ pub fn rolling_origin(
     let v = m / (n_folds + 1);
     if v == 0 {
         return Err(CoreError::invalid(
-            "--folds",
+            "folds",
             n_folds,
             format!("{m} rows cannot make {n_folds} validation blocks after a training block"),
         ));
@@ -118,7 +118,7 @@ pub fn rolling_origin(
     let first = m - n_folds * v;
     if gap >= first {
         return Err(CoreError::invalid(
-            "--gap",
+            "gap",
             gap,
             format!(
                 "leaves the first fold no training rows (it has {first} rows before its validation block)"
@@ -143,7 +143,7 @@ mod tests {
         assert_eq!(n_train(0.5, 63551).unwrap(), 31775);
         assert_eq!(n_train(0.7, 63551).unwrap(), 44485);
         assert_eq!(
-            train_validation("--train-fraction", 0.7, 10, 1).unwrap(),
+            train_validation("train_fraction", 0.7, 10, 1).unwrap(),
             (0..7, 7..10)
         );
         assert_eq!(n_train(1.0, 10).unwrap(), 10);
@@ -166,15 +166,15 @@ mod tests {
             assert!(check_train_fraction(p).is_err());
         }
         for (p, min) in [(1.0, 1), (0.05, 1), (0.0, 1), (0.9, 2)] {
-            let e = train_validation("--train-fractions", p, 10, min).unwrap_err();
-            assert!(e.to_string().contains("--train-fractions"), "{e}");
+            let e = train_validation("train_fractions", p, 10, min).unwrap_err();
+            assert!(e.to_string().contains("`train_fractions`"), "{e}");
         }
-        let e = train_validation("--train-fraction", 1.0, 10, 1)
+        let e = train_validation("train_fraction", 1.0, 10, 1)
             .unwrap_err()
             .to_string();
         assert!(e.contains("(0, 1)"), "{e}");
         assert_eq!(
-            train_validation("--train-fraction", 0.8, 10, 2).unwrap(),
+            train_validation("train_fraction", 0.8, 10, 2).unwrap(),
             (0..8, 8..10)
         );
     }

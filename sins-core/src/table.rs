@@ -25,7 +25,8 @@ impl Table {
     /// # Errors
     /// A missing or unreadable file, a file without a header, an empty or duplicate column
     /// name, rows whose number of fields differs from the header's, or no data rows.
-    pub fn read(path: &Path) -> Result<Self> {
+    pub fn read(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
         let file = std::fs::File::open(path).map_err(|source| CoreError::Io {
             path: path.to_path_buf(),
             source,

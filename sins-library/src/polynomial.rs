@@ -65,7 +65,7 @@ impl Polynomial {
             Ok(())
         } else {
             Err(CoreError::invalid(
-                "--degree",
+                "degree",
                 self.degree,
                 format!("the polynomial degree must be between 1 and {MAX_DEGREE}"),
             ))
@@ -118,7 +118,7 @@ impl Polynomial {
         if combo.len() == d {
             if out.len() >= MAX_TERMS {
                 return Err(CoreError::invalid(
-                    "--degree",
+                    "degree",
                     self.degree,
                     format!("{n} inputs at this degree give more than {MAX_TERMS} terms"),
                 ));
@@ -266,7 +266,7 @@ mod tests {
             }
             .terms(6)
             .unwrap_err();
-            assert!(e.to_string().contains("--degree"), "{e}");
+            assert!(e.to_string().contains("degree"), "{e}");
             assert!(Polynomial::new(d).is_err());
         }
         assert!(Polynomial::default().terms(0).is_err());

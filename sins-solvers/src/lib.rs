@@ -11,14 +11,16 @@
 
 #![warn(missing_docs)]
 
-// Shared numerical kernels: support-restricted least squares with fallbacks, scaling.
-mod linalg;
-mod normalize;
+// Shared numerical kernels, public so that solvers of other crates can use them:
+// support-restricted least squares with fallbacks, column scaling.
+pub mod linalg;
+pub mod normalize;
 
 pub mod lm;
 pub mod ols;
 pub mod stlsq;
 
+pub use normalize::Normalization;
 pub use ols::{Ols, OlsParams};
 pub use stlsq::{Stlsq, StlsqParams, Thresholds};
 

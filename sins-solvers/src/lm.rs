@@ -100,6 +100,7 @@ where
 
 /// Why the iterations stopped.
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum LmTermination {
     /// The step became small relative to the parameters: `‖δ‖ ≤ xtol·(‖p‖ + xtol)`.
     SmallStep,
@@ -155,6 +156,7 @@ impl std::fmt::Display for LmTermination {
 
 /// Errors of the Levenberg–Marquardt solver.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum LmError {
     /// A hyperparameter is outside its valid range.
     #[error("Levenberg-Marquardt parameter {name} = {value} is invalid: it must be {requirement}")]

@@ -1,25 +1,27 @@
 //! Ordinary least squares and ridge regression on all terms.
 //!
 //! One type, [`Ols`], covers both: ridge is OLS with a Tikhonov parameter α > 0,
-//! `(ΨᵀΨ + αI)φ = Ψᵀy` (α on every term, the constant included; with `normalize` on, α acts on
-//! the unit-norm columns, as PySINDy). The solver reports its name as `"ols"` for α = 0 and
+//! `(ΨᵀΨ + αI)φ = Ψᵀy` (α on every term, the constant included; with a normalisation, α acts on
+//! the scaled columns, as PySINDy). Ridge without normalisation on columns whose norms differ
+//! by more than [`sins_core::SCALE_RATIO_LIMIT`] reports
+//! [`Diagnostic::ScaleDependentPenalty`](sins_core::Diagnostic::ScaleDependentPenalty). The solver reports its name as `"ols"` for α = 0 and
 //! `"ridge"` otherwise. Both go through the shared kernel
 //! `LeastSquares` on the full support, so OLS is bit-identical to
 //! STLSQ with λ = 0.
 
-use ndarray::Array2;
 use serde_json::json;
-use sins_core::{LinearProblem, Result, Solution, Solver};
+use sins_core::{LinearProblem, Result, Solution, Solver, TargetSolution, check_target};
 
 use crate::linalg::{LeastSquares, check_ridge_alpha};
-use crate::normalize::ScaledProblem;
+use crate::normalize::{Normalization, ScaledProblem, scale_warning};
 
 /// Unchecked OLS/ridge parameters: [`OlsParams::new`] (plain OLS) or [`OlsParams::ridge`],
 /// adjusted with the builder methods, then [`OlsParams::check`].
 #[derive(Debug, Clone, PartialEq, Default)]
+#[must_use]
 pub struct OlsParams {
     alpha: f64,
-    normalize: bool,
+    normalization: Normalization,
 }
 
 impl OlsParams {
@@ -41,18 +43,23 @@ impl OlsParams {
 
     /// Normalise the library columns to unit norm before solving (default off). Without ridge
     /// this changes only rounding; with ridge it makes the penalty scale-free.
-    pub fn normalize(mut self, normalize: bool) -> Self {
-        self.normalize = normalize;
+    pub fn normalize(self, normalize: bool) -> Self {
+        self.normalization(normalize.into())
+    }
+
+    /// How the library columns are scaled before solving (default none).
+    pub fn normalization(mut self, normalization: Normalization) -> Self {
+        self.normalization = normalization;
         self
     }
 
     /// Validates the parameters.
     ///
     /// # Errors
-    /// [`sins_core::CoreError::InvalidParameter`] naming `--alpha` when α is negative or not
+    /// [`sins_core::CoreError::InvalidParameter`] naming `alpha` when α is negative or not
     /// finite.
     pub fn check(self) -> Result<Ols> {
-        check_ridge_alpha("--alpha", self.alpha)?;
+        check_ridge_alpha("alpha", self.alpha)?;
         Ok(Ols { params: self })
     }
 }
@@ -82,9 +89,45 @@ impl Ols {
         self.params.alpha
     }
 
-    /// Whether columns are normalised before solving.
+    /// Whether columns are normalised (either way) before solving.
     pub fn normalize(&self) -> bool {
-        self.params.normalize
+        self.params.normalization.is_some()
+    }
+
+    /// How columns are scaled before solving.
+    pub fn normalization(&self) -> Normalization {
+        self.params.normalization
+    }
+
+    /// One target, with a kernel shared by the targets of one problem.
+    fn fit_target(
+        &self,
+        kernel: &mut LeastSquares<'_, '_, '_>,
+        target: usize,
+    ) -> Result<TargetSolution> {
+        let system = kernel.system();
+        let n = system.n_terms();
+        let all: Vec<usize> = (0..n).collect();
+        let fit = kernel.solve(target, &all, self.params.alpha)?;
+        let mut coefficients = fit.coef;
+        system.column_to_user_units(&all, &mut coefficients);
+        let mut diagnostics: Vec<_> = fit.diagnostic.into_iter().collect();
+        if self.params.alpha > 0.0 {
+            diagnostics.extend(scale_warning(
+                system.problem(),
+                self.params.normalization,
+                &vec![true; n],
+                self.name(),
+                target,
+            ));
+        }
+        Ok(TargetSolution {
+            coefficients,
+            support: vec![true; n],
+            iterations: 1,
+            converged: true,
+            diagnostics,
+        })
     }
 }
 
@@ -101,32 +144,23 @@ impl Solver for Ols {
         json!({
             "solver": self.name(),
             "ridge_alpha": self.params.alpha,
-            "normalize": self.params.normalize,
+            "normalize": self.params.normalization,
         })
     }
 
     fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
-        let system = ScaledProblem::new(problem, self.params.normalize);
-        let (n, k) = (system.n_terms(), system.n_targets());
-        let all: Vec<usize> = (0..n).collect();
-        let mut coefficients = Array2::<f64>::zeros((n, k));
-        let mut diagnostics = Vec::new();
+        let system = ScaledProblem::new(problem, self.params.normalization);
         let mut kernel = LeastSquares::new(&system);
-        for t in 0..k {
-            let fit = kernel.solve(t, &all, self.params.alpha)?;
-            for (j, c) in fit.coef.into_iter().enumerate() {
-                coefficients[(j, t)] = c;
-            }
-            diagnostics.extend(fit.diagnostic);
-        }
-        system.to_user_units(&mut coefficients);
-        Ok(Solution {
-            coefficients,
-            support: Array2::from_elem((n, k), true),
-            iterations: vec![1; k],
-            converged: vec![true; k],
-            diagnostics,
-        })
+        let targets = (0..system.n_targets())
+            .map(|t| self.fit_target(&mut kernel, t))
+            .collect::<Result<Vec<_>>>()?;
+        Solution::from_targets(system.n_terms(), targets)
+    }
+
+    fn solve_target(&self, problem: &LinearProblem<'_>, target: usize) -> Result<TargetSolution> {
+        check_target(problem, target)?;
+        let system = ScaledProblem::new(problem, self.params.normalization);
+        self.fit_target(&mut LeastSquares::new(&system), target)
     }
 }
 
@@ -197,10 +231,7 @@ mod tests {
         for a in [-1.0, f64::NAN] {
             assert!(matches!(
                 Ols::ridge(a),
-                Err(CoreError::InvalidParameter {
-                    name: "--alpha",
-                    ..
-                })
+                Err(CoreError::InvalidParameter { name: "alpha", .. })
             ));
         }
     }

@@ -31,6 +31,7 @@ use crate::stlsq::StlsqParams;
 
 /// The solver family a path sweeps, with every setting but the swept parameter.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub enum PathFamily {
     /// STLSQ over its threshold λ (the configured threshold is replaced at each point).
     Stlsq(StlsqParams),
@@ -86,16 +87,16 @@ impl Grid {
             Self::Given(v) => {
                 if v.is_empty() {
                     return Err(CoreError::invalid(
-                        "--grid",
+                        "grid",
                         "(empty)",
-                        "give at least one value, e.g. --grid 0.1,0.01,0.001",
+                        "give at least one value, e.g. `grid` = [0.1, 0.01, 0.001]",
                     ));
                 }
                 v.clone()
             }
             Self::LogSpaced { n_points } if !(1..=MAX_GRID_POINTS).contains(n_points) => {
                 return Err(CoreError::invalid(
-                    "--n-points",
+                    "n_points",
                     n_points,
                     format!("must be between 1 and {MAX_GRID_POINTS}"),
                 ));
@@ -135,14 +136,14 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
         PathFamily::Lasso(p) => {
             if p.l1_ratio == 0.0 {
                 return Err(CoreError::invalid(
-                    "--l1-ratio",
+                    "l1_ratio",
                     0,
                     "has no default α grid: the grid starts at the α where every penalised \
                      coefficient is zero, which a pure ridge penalty never reaches; give the \
-                     values with --grid (e.g. --grid 100,10,1,0.1), or an --l1-ratio above 0",
+                     values as the `grid` (e.g. 100, 10, 1, 0.1), or an `l1_ratio` above 0",
                 ));
             }
-            let reduced = Reduced::new(problem, p.normalize)?;
+            let reduced = Reduced::of(problem, p)?;
             let maxima: Vec<f64> = (0..problem.n_targets())
                 .map(|t| reduced.alpha_max(t, p.l1_ratio))
                 .filter(|&a| a > 0.0 && a.is_finite())
@@ -153,7 +154,7 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
         }
         PathFamily::Stlsq(p) => {
             let stlsq = p.clone().check()?;
-            let working = ScaledProblem::new(problem, stlsq.normalize());
+            let working = ScaledProblem::new(problem, stlsq.normalization());
             let all: Vec<usize> = (0..problem.n_terms()).collect();
             let (mut hi, mut lo) = (0.0_f64, f64::INFINITY);
             let mut kernel = linalg::LeastSquares::new(&working);
@@ -169,11 +170,11 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
     };
     if !(hi > 0.0 && hi.is_finite()) {
         return Err(CoreError::invalid(
-            "--n-points",
+            "n_points",
             "(default grid)",
             format!(
                 "there is no default {} grid on these data: every target is constant on the \
-                 training rows (or no term relates to it); give the values with --grid",
+                 training rows (or no term relates to it); give the values as the `grid`",
                 family.parameter()
             ),
         ));
@@ -193,7 +194,7 @@ pub fn solve_grid(
 ) -> Result<Vec<Solution>> {
     match family {
         PathFamily::Lasso(p) => {
-            let reduced = Reduced::new(problem, p.normalize)?;
+            let reduced = Reduced::of(problem, p)?;
             let mut warm = vec![vec![0.0; reduced.n_free()]; problem.n_targets()];
             grid.iter()
                 .map(|&alpha| {
@@ -424,7 +425,7 @@ pub fn holdout_path(
     train_fraction: f64,
 ) -> Result<PathReport> {
     let (train, validation) =
-        split::train_validation("--train-fraction", train_fraction, data.n_rows(), 1)?;
+        split::train_validation("train_fraction", train_fraction, data.n_rows(), 1)?;
     let features = Features::from_library(library, data.n_inputs())?;
     let (train_x, train_y) = rows(data, train.clone());
     if train.len() < features.n_terms() {
@@ -533,7 +534,7 @@ mod tests {
         assert_eq!(r.points[1].nonzeros, vec![3, 1]);
         assert!(r.to_json()["points"][2]["lambda"].is_f64());
         let bad = holdout_path(&d, &lib, &family, &Grid::Given(vec![0.1, -1.0]), 0.7).unwrap_err();
-        assert!(bad.to_string().contains("--threshold"), "{bad}");
+        assert!(bad.to_string().contains("`threshold`"), "{bad}");
         assert!(holdout_path(&d, &lib, &family, &Grid::Given(vec![]), 0.7).is_err());
         assert!(holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 0 }, 0.7).is_err());
         assert!(holdout_path(&d, &lib, &family, &Grid::LogSpaced { n_points: 5 }, 1.0).is_err());

@@ -18,7 +18,7 @@ use std::ops::Range;
 use serde::{Deserialize, Serialize};
 use sins_core::{
     Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver, SparseModel,
-    split,
+    TargetSolution, split,
 };
 
 use crate::path::{Grid, PathFamily, family_name, rows, solve_grid, validation_mae};
@@ -26,6 +26,7 @@ use crate::path::{Grid, PathFamily, family_name, rows, solve_grid, validation_ma
 /// How a level is chosen from the cross-validated path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Rule {
     /// Least mean validation error.
     Min,
@@ -255,6 +256,7 @@ impl Solver for PerTarget {
         })
     }
 
+    /// Each target by its own solver's [`Solver::solve_target`]: one solve per target.
     fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
         let k = problem.n_targets();
         if self.solvers.len() != k {
@@ -263,37 +265,22 @@ impl Solver for PerTarget {
                 self.solvers.len()
             )));
         }
-        let (n, k) = (problem.n_terms(), k);
-        let mut out = Solution {
-            coefficients: ndarray::Array2::zeros((n, k)),
-            support: ndarray::Array2::from_elem((n, k), false),
-            iterations: vec![0; k],
-            converged: vec![false; k],
-            diagnostics: Vec::new(),
-        };
-        // Targets that share a configuration share one solve.
-        let configs: Vec<serde_json::Value> = self.solvers.iter().map(|s| s.config()).collect();
-        for t in 0..k {
-            if configs[..t].contains(&configs[t]) {
-                continue;
-            }
-            let s = self.solvers[t].solve(problem)?;
-            let group = |u: usize| configs[u] == configs[t];
-            for u in (t..k).filter(|&u| group(u)) {
-                out.coefficients
-                    .column_mut(u)
-                    .assign(&s.coefficients.column(u));
-                out.support.column_mut(u).assign(&s.support.column(u));
-                out.iterations[u] = s.iterations[u];
-                out.converged[u] = s.converged[u];
-            }
-            out.diagnostics.extend(
-                s.diagnostics
-                    .into_iter()
-                    .filter(|d| d.target() < k && group(d.target())),
-            );
+        let targets = (0..k)
+            .map(|t| self.solvers[t].solve_target(problem, t))
+            .collect::<Result<Vec<_>>>()?;
+        Solution::from_targets(problem.n_terms(), targets)
+    }
+
+    fn solve_target(&self, problem: &LinearProblem<'_>, target: usize) -> Result<TargetSolution> {
+        sins_core::check_target(problem, target)?;
+        match self.solvers.get(target) {
+            Some(s) if self.solvers.len() == problem.n_targets() => s.solve_target(problem, target),
+            _ => Err(sins_core::CoreError::Shape(format!(
+                "{} per-target solvers for {} targets",
+                self.solvers.len(),
+                problem.n_targets()
+            ))),
         }
-        Ok(out)
     }
 }
 

@@ -27,20 +27,28 @@
 //! does not change its result) and PySINDy's `STLSQ` with its `unbias` refit.
 
 //! # Options
-//! - **ridge α** (default 0): every solve is `(G + αI)φ = b`, the final one included
-//!   (PySINDy with `unbias=True` would refit the last support without α; here the result stays
-//!   the ridge fixed point). α applies to every term, the constant included.
-//! - **normalize** (default off, as the paper, which thresholds in raw units): columns are scaled
-//!   to unit norm (the shared normalisation step) and λ and α act on the scaled coefficients; the result
-//!   is mapped back to the user's units.
+//! - **ridge α** (default 0): every solve is `(G + αI)φ = b`, the final one included — the
+//!   minimiser of `‖y − Ψφ‖² + α‖φ‖²`, PySINDy's scale (its `ridge_regression` is not divided
+//!   by m). α applies to every term, the constant included.
+//! - **unbias** (default off): after the last pass, refit the final support by least squares
+//!   *without* α, as PySINDy's `unbias=True` (its default): with α > 0 the coefficients are then
+//!   PySINDy's `STLSQ(alpha=α)`, without it they stay the ridge fixed point. With α = 0 the
+//!   refit changes nothing and is skipped.
+//! - **normalization** (default none, as the paper, which thresholds in raw units): columns are
+//!   scaled to unit 2-norm (PySINDy's `normalize_columns`) or to unit RMS (independent of the
+//!   number of rows) by the shared normalisation step ([`crate::normalize`]), and λ and α act
+//!   on the scaled coefficients; the result is mapped back to the user's units.
 //! - **per-target thresholds**: one λ per target instead of one for all.
+//! - **kept terms**: term indices that are never thresholded (the identity terms of a
+//!   correction model); they stay in every support, whatever their size.
 
-use ndarray::Array2;
 use serde_json::json;
-use sins_core::{CoreError, Diagnostic, LinearProblem, Result, Solution, Solver};
+use sins_core::{
+    CoreError, Diagnostic, LinearProblem, Result, Solution, Solver, TargetSolution, check_target,
+};
 
 use crate::linalg::{LeastSquares, check_ridge_alpha};
-use crate::normalize::ScaledProblem;
+use crate::normalize::{Normalization, ScaledProblem};
 
 /// The paper's threshold λ.
 pub const DEFAULT_THRESHOLD: f64 = 0.001;
@@ -50,6 +58,7 @@ pub const DEFAULT_MAX_ITER: usize = 10;
 
 /// The threshold(s) λ.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Thresholds {
     /// One λ for every target.
     Uniform(f64),
@@ -60,12 +69,28 @@ pub enum Thresholds {
 /// Unchecked STLSQ hyperparameters (linfa style): build with [`StlsqParams::new`] or
 /// [`Default`] (the paper's configuration: λ = 0.001, 10 passes, no ridge, no normalisation),
 /// adjust with the builder methods, then [`StlsqParams::check`] into a [`Stlsq`] solver.
+///
+/// ```
+/// use sins_solvers::{Normalization, StlsqParams};
+/// let stlsq = StlsqParams::new(0.05)
+///     .ridge_alpha(0.05)
+///     .unbias(true) // PySINDy's STLSQ(threshold=0.05, alpha=0.05)
+///     .normalization(Normalization::Rms)
+///     .keep(vec![1])
+///     .check()
+///     .unwrap();
+/// assert!(stlsq.unbias());
+/// assert!(StlsqParams::new(-1.0).check().is_err());
+/// ```
 #[derive(Debug, Clone, PartialEq)]
+#[must_use]
 pub struct StlsqParams {
     thresholds: Thresholds,
     max_iter: usize,
     ridge_alpha: f64,
-    normalize: bool,
+    normalization: Normalization,
+    keep: Vec<usize>,
+    unbias: bool,
 }
 
 impl Default for StlsqParams {
@@ -81,7 +106,9 @@ impl StlsqParams {
             thresholds: Thresholds::Uniform(threshold),
             max_iter: DEFAULT_MAX_ITER,
             ridge_alpha: 0.0,
-            normalize: false,
+            normalization: Normalization::None,
+            keep: Vec::new(),
+            unbias: false,
         }
     }
 
@@ -104,31 +131,50 @@ impl StlsqParams {
         self
     }
 
-    /// Ridge parameter α ≥ 0 of every least-squares solve (default 0).
+    /// Ridge parameter α ≥ 0 of every least-squares solve (default 0): the weight of α‖φ‖²
+    /// beside ‖y − Ψφ‖², PySINDy's `alpha`.
     pub fn ridge_alpha(mut self, alpha: f64) -> Self {
         self.ridge_alpha = alpha;
         self
     }
 
-    /// Normalise the library columns to unit norm before solving and thresholding (default
-    /// off).
-    pub fn normalize(mut self, normalize: bool) -> Self {
-        self.normalize = normalize;
+    /// Normalise the library columns to unit 2-norm before solving and thresholding (`true`),
+    /// or not (`false`, the default); [`StlsqParams::normalization`] chooses the RMS scaling.
+    pub fn normalize(self, normalize: bool) -> Self {
+        self.normalization(normalize.into())
+    }
+
+    /// How the library columns are scaled before solving and thresholding (default none).
+    pub fn normalization(mut self, normalization: Normalization) -> Self {
+        self.normalization = normalization;
+        self
+    }
+
+    /// Terms (indices into the library's terms) that are never thresholded: every target keeps
+    /// them. Checked against the problem when solving.
+    pub fn keep(mut self, terms: Vec<usize>) -> Self {
+        self.keep = terms;
+        self
+    }
+
+    /// Refit the final support without the ridge term (PySINDy's `unbias`; default off).
+    pub fn unbias(mut self, unbias: bool) -> Self {
+        self.unbias = unbias;
         self
     }
 
     /// Validates the parameters.
     ///
     /// # Errors
-    /// [`CoreError::InvalidParameter`] naming `--threshold` (a λ negative or not finite, or an
-    /// empty per-target list), `--max-iter` (0) or `--alpha` (negative or not finite).
+    /// [`CoreError::InvalidParameter`] naming `threshold` (a λ negative or not finite, or an
+    /// empty per-target list), `max_iter` (0) or `ridge_alpha` (negative or not finite).
     pub fn check(self) -> Result<Stlsq> {
         let check_one = |l: f64| {
             if l.is_finite() && l >= 0.0 {
                 Ok(())
             } else {
                 Err(CoreError::invalid(
-                    "--threshold",
+                    "threshold",
                     l,
                     "the threshold λ must be a finite number ≥ 0",
                 ))
@@ -138,7 +184,7 @@ impl StlsqParams {
             Thresholds::Uniform(l) => check_one(*l)?,
             Thresholds::PerTarget(ls) if ls.is_empty() => {
                 return Err(CoreError::invalid(
-                    "--threshold",
+                    "threshold",
                     "[]",
                     "give one threshold per target",
                 ));
@@ -147,12 +193,12 @@ impl StlsqParams {
         }
         if self.max_iter == 0 {
             return Err(CoreError::invalid(
-                "--max-iter",
+                "max_iter",
                 0,
                 "at least 1 thresholding pass is needed",
             ));
         }
-        check_ridge_alpha("--alpha", self.ridge_alpha)?;
+        check_ridge_alpha("ridge_alpha", self.ridge_alpha)?;
         Ok(Stlsq { params: self })
     }
 }
@@ -193,46 +239,57 @@ impl Stlsq {
         self.params.ridge_alpha
     }
 
-    /// Whether columns are normalised before thresholding.
+    /// Whether columns are normalised (either way) before thresholding.
     pub fn normalize(&self) -> bool {
-        self.params.normalize
+        self.params.normalization.is_some()
     }
 
-    /// λ for each of `n_targets` targets.
-    fn thresholds_for(&self, n_targets: usize) -> Result<Vec<f64>> {
+    /// How columns are scaled before thresholding.
+    pub fn normalization(&self) -> Normalization {
+        self.params.normalization
+    }
+
+    /// The terms that are never thresholded.
+    pub fn kept(&self) -> &[usize] {
+        &self.params.keep
+    }
+
+    /// Whether the final support is refitted without the ridge term.
+    pub fn unbias(&self) -> bool {
+        self.params.unbias
+    }
+
+    /// λ of target `target` of `n_targets`.
+    fn threshold_of(&self, target: usize, n_targets: usize) -> Result<f64> {
         match &self.params.thresholds {
-            Thresholds::Uniform(l) => Ok(vec![*l; n_targets]),
-            Thresholds::PerTarget(ls) if ls.len() == n_targets => Ok(ls.clone()),
+            Thresholds::Uniform(l) => Ok(*l),
+            Thresholds::PerTarget(ls) if ls.len() == n_targets => Ok(ls[target]),
             Thresholds::PerTarget(ls) => Err(CoreError::invalid(
-                "--threshold",
+                "threshold",
                 format!("{} values", ls.len()),
                 format!("give one threshold per target: the problem has {n_targets} targets"),
             )),
         }
     }
-}
 
-/// One target's outcome, in the working space.
-struct TargetFit {
-    coef: Vec<f64>,
-    support: Vec<usize>,
-    /// Thresholding passes run (the reported iterations).
-    passes: usize,
-    converged: bool,
-    diagnostics: Vec<Diagnostic>,
-}
+    /// The kept terms as a mask over `n_terms` terms.
+    fn kept_mask(&self, n_terms: usize) -> Result<Vec<bool>> {
+        kept_mask(&self.params.keep, n_terms)
+    }
 
-impl Stlsq {
-    fn solve_target(
+    /// One target, with a kernel shared by the targets of one problem.
+    fn fit_target(
         &self,
         kernel: &mut LeastSquares<'_, '_, '_>,
-        n_terms: usize,
+        kept: &[bool],
         target: usize,
         lambda: f64,
-    ) -> Result<TargetFit> {
+    ) -> Result<TargetSolution> {
+        let system = kernel.system();
+        let n_terms = system.n_terms();
         let alpha = self.params.ridge_alpha;
         let mut worst_conditioning: Option<Diagnostic> = None;
-        let mut fit = |support: &[usize]| -> Result<Vec<f64>> {
+        let mut fit = |support: &[usize], alpha: f64| -> Result<Vec<f64>> {
             let f = kernel.solve(target, support, alpha)?;
             // One fallback report per target: the worst-conditioned support seen.
             if let Some(d) = f.diagnostic
@@ -242,14 +299,22 @@ impl Stlsq {
             }
             Ok(f.coef)
         };
+        let survivors = |support: &[usize], coef: &[f64]| -> Vec<usize> {
+            support
+                .iter()
+                .zip(coef)
+                .filter(|&(&j, c)| kept[j] || c.abs() >= lambda)
+                .map(|(&j, _)| j)
+                .collect()
+        };
 
         let mut support: Vec<usize> = (0..n_terms).collect();
-        let mut coef = fit(&support)?;
+        let mut coef = fit(&support, alpha)?;
         let mut passes = 0;
         let mut converged = false;
         while passes < self.params.max_iter {
             passes += 1;
-            let kept = keep_large(&support, &coef, lambda);
+            let kept = survivors(&support, &coef);
             if kept.len() == support.len() {
                 converged = true;
                 break;
@@ -259,12 +324,14 @@ impl Stlsq {
                 coef.clear();
                 break;
             }
-            coef = fit(&support)?;
+            coef = fit(&support, alpha)?;
         }
         let eliminated = support.is_empty();
         // After the last pass's refit: converged if thresholding would keep it all.
-        converged =
-            converged || eliminated || keep_large(&support, &coef, lambda).len() == support.len();
+        converged = converged || eliminated || survivors(&support, &coef).len() == support.len();
+        if self.params.unbias && alpha > 0.0 && !eliminated {
+            coef = fit(&support, 0.0)?;
+        }
 
         let mut diagnostics: Vec<Diagnostic> = worst_conditioning.into_iter().collect();
         if eliminated {
@@ -275,24 +342,41 @@ impl Stlsq {
                 iterations: passes,
             });
         }
-        Ok(TargetFit {
-            coef,
-            support,
-            passes,
+        system.column_to_user_units(&support, &mut coef);
+        let mut out = TargetSolution {
+            coefficients: vec![0.0; n_terms],
+            support: vec![false; n_terms],
+            iterations: passes,
             converged,
             diagnostics,
-        })
+        };
+        for (&j, &c) in support.iter().zip(&coef) {
+            out.coefficients[j] = c;
+            out.support[j] = true;
+        }
+        Ok(out)
     }
 }
 
-/// The support entries whose coefficient survives the threshold: `|φ_j| ≥ λ`.
-fn keep_large(support: &[usize], coef: &[f64], lambda: f64) -> Vec<usize> {
-    support
-        .iter()
-        .zip(coef)
-        .filter(|(_, c)| c.abs() >= lambda)
-        .map(|(&j, _)| j)
-        .collect()
+/// `terms` as a mask over `n_terms` terms.
+///
+/// # Errors
+/// [`CoreError::InvalidParameter`] naming `keep` when an index is not a term.
+pub(crate) fn kept_mask(terms: &[usize], n_terms: usize) -> Result<Vec<bool>> {
+    let mut mask = vec![false; n_terms];
+    for &j in terms {
+        match mask.get_mut(j) {
+            Some(m) => *m = true,
+            None => {
+                return Err(CoreError::invalid(
+                    "keep",
+                    j,
+                    format!("kept terms are term indices below the library's {n_terms} terms"),
+                ));
+            }
+        }
+    }
+    Ok(mask)
 }
 
 fn rcond(d: &Diagnostic) -> f64 {
@@ -310,49 +394,47 @@ impl Solver for Stlsq {
         "stlsq"
     }
 
+    /// `{"solver", "max_iter", "ridge_alpha", "normalize", "threshold" | "thresholds"}`, and
+    /// `"keep"` and `"unbias"` when they are not at their defaults (so a default
+    /// configuration's JSON is what it always was).
     fn config(&self) -> serde_json::Value {
         let mut config = json!({
             "solver": self.name(),
             "max_iter": self.params.max_iter,
             "ridge_alpha": self.params.ridge_alpha,
-            "normalize": self.params.normalize,
+            "normalize": self.params.normalization,
         });
         match &self.params.thresholds {
             Thresholds::Uniform(l) => config["threshold"] = json!(l),
             Thresholds::PerTarget(ls) => config["thresholds"] = json!(ls),
         }
+        if !self.params.keep.is_empty() {
+            config["keep"] = json!(self.params.keep);
+        }
+        if self.params.unbias {
+            config["unbias"] = json!(true);
+        }
         config
     }
 
     fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
-        let system = ScaledProblem::new(problem, self.params.normalize);
+        let system = ScaledProblem::new(problem, self.params.normalization);
         let (n, k) = (system.n_terms(), system.n_targets());
-        let thresholds = self.thresholds_for(k)?;
-        let mut coefficients = Array2::<f64>::zeros((n, k));
-        let mut support = Array2::from_elem((n, k), false);
-        let mut iterations = Vec::with_capacity(k);
-        let mut converged = Vec::with_capacity(k);
-        let mut diagnostics = Vec::new();
+        let kept = self.kept_mask(n)?;
         // One kernel for every target: they share the first, full-support solve's fallback.
         let mut kernel = LeastSquares::new(&system);
-        for (t, &lambda) in thresholds.iter().enumerate() {
-            let fit = self.solve_target(&mut kernel, n, t, lambda)?;
-            for (&j, &c) in fit.support.iter().zip(&fit.coef) {
-                coefficients[(j, t)] = c;
-                support[(j, t)] = true;
-            }
-            iterations.push(fit.passes);
-            converged.push(fit.converged);
-            diagnostics.extend(fit.diagnostics);
-        }
-        system.to_user_units(&mut coefficients);
-        Ok(Solution {
-            coefficients,
-            support,
-            iterations,
-            converged,
-            diagnostics,
-        })
+        let targets = (0..k)
+            .map(|t| self.fit_target(&mut kernel, &kept, t, self.threshold_of(t, k)?))
+            .collect::<Result<Vec<_>>>()?;
+        Solution::from_targets(n, targets)
+    }
+
+    fn solve_target(&self, problem: &LinearProblem<'_>, target: usize) -> Result<TargetSolution> {
+        check_target(problem, target)?;
+        let lambda = self.threshold_of(target, problem.n_targets())?;
+        let system = ScaledProblem::new(problem, self.params.normalization);
+        let kept = self.kept_mask(system.n_terms())?;
+        self.fit_target(&mut LeastSquares::new(&system), &kept, target, lambda)
     }
 }
 
@@ -426,7 +508,7 @@ mod tests {
             .unwrap();
         let err = bad.solve(&p).unwrap_err().to_string();
         assert!(
-            err.contains("--threshold") && err.contains("2 targets"),
+            err.contains("`threshold`") && err.contains("2 targets"),
             "{err}"
         );
         assert_eq!(s.config()["thresholds"], json!([0.01, 1.0]));
@@ -475,20 +557,20 @@ mod tests {
     #[test]
     fn bad_parameters_name_the_option() {
         for (params, name) in [
-            (StlsqParams::new(-1.0), "--threshold"),
-            (StlsqParams::new(f64::NAN), "--threshold"),
-            (StlsqParams::new(f64::INFINITY), "--threshold"),
+            (StlsqParams::new(-1.0), "threshold"),
+            (StlsqParams::new(f64::NAN), "threshold"),
+            (StlsqParams::new(f64::INFINITY), "threshold"),
             (
                 StlsqParams::new(0.1).per_target_thresholds(vec![0.1, -0.1]),
-                "--threshold",
+                "threshold",
             ),
             (
                 StlsqParams::new(0.1).per_target_thresholds(vec![]),
-                "--threshold",
+                "threshold",
             ),
-            (StlsqParams::new(0.1).max_iter(0), "--max-iter"),
-            (StlsqParams::new(0.1).ridge_alpha(-1e-3), "--alpha"),
-            (StlsqParams::new(0.1).ridge_alpha(f64::NAN), "--alpha"),
+            (StlsqParams::new(0.1).max_iter(0), "max_iter"),
+            (StlsqParams::new(0.1).ridge_alpha(-1e-3), "ridge_alpha"),
+            (StlsqParams::new(0.1).ridge_alpha(f64::NAN), "ridge_alpha"),
         ] {
             let err = params.check().unwrap_err();
             assert!(

@@ -356,19 +356,22 @@ fn underdetermined_problem_interpolates() {
 #[test]
 fn bad_parameters_are_errors_naming_the_parameter() {
     let cases: [(Result<Stlsq, CoreError>, &str); 6] = [
-        (Stlsq::new(-0.1), "--threshold"),
-        (Stlsq::new(f64::NAN), "--threshold"),
-        (StlsqParams::new(0.1).max_iter(0).check(), "--max-iter"),
-        (StlsqParams::new(0.1).ridge_alpha(-1.0).check(), "--alpha"),
+        (Stlsq::new(-0.1), "threshold"),
+        (Stlsq::new(f64::NAN), "threshold"),
+        (StlsqParams::new(0.1).max_iter(0).check(), "max_iter"),
+        (
+            StlsqParams::new(0.1).ridge_alpha(-1.0).check(),
+            "ridge_alpha",
+        ),
         (
             StlsqParams::new(0.1)
                 .per_target_thresholds(vec![f64::NAN])
                 .check(),
-            "--threshold",
+            "threshold",
         ),
         (
             StlsqParams::new(0.1).ridge_alpha(f64::INFINITY).check(),
-            "--alpha",
+            "ridge_alpha",
         ),
     ];
     for (result, name) in cases {
@@ -376,5 +379,5 @@ fn bad_parameters_are_errors_naming_the_parameter() {
         assert!(err.to_string().contains(name), "{err}");
     }
     let err = OlsParams::ridge(-2.0).check().unwrap_err();
-    assert!(err.to_string().contains("--alpha"), "{err}");
+    assert!(err.to_string().contains("`alpha`"), "{err}");
 }

@@ -64,6 +64,7 @@ pub const MIN_OBJECT_SIZE: f64 = 1e-100;
 
 /// Why PnP could not produce a pose. Each message names the fix.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PnpError {
     /// Fewer correspondences than the method needs.
     #[error(

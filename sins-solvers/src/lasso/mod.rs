@@ -7,7 +7,14 @@
 //! ```
 //!
 //! scikit-learn's `Lasso`/`ElasticNet` convention: the constant term (the intercept) is not
-//! penalised; `l1_ratio = 1` is the LASSO, `l1_ratio = 0` ridge with weight α.
+//! penalised; `l1_ratio = 1` is the LASSO, `l1_ratio = 0` ridge with weight α. Kept terms
+//! ([`LassoParams::keep`]) are not penalised either: they are eliminated exactly, as the
+//! intercept.
+//!
+//! Without normalisation the penalty depends on the units of the columns: a fit whose
+//! penalised columns' norms differ by more than [`sins_core::SCALE_RATIO_LIMIT`] reports
+//! [`Diagnostic::ScaleDependentPenalty`] (glmnet standardises by default; scikit-learn asks
+//! its users to).
 //!
 //! Both algorithms solve the same reduced problem (`reduced.rs`), built once per
 //! [`LinearProblem`] from the normal equations alone (no pass over the data):
@@ -33,12 +40,14 @@ mod coordinate_descent;
 mod reduced;
 
 use faer::Mat;
-use ndarray::Array2;
 use serde::{Deserialize, Serialize};
-use sins_core::{CoreError, Diagnostic, LinearProblem, Result, Solution, Solver};
+use sins_core::{
+    CoreError, Diagnostic, LinearProblem, Result, Solution, Solver, TargetSolution, check_target,
+};
 
 use crate::linalg;
-use crate::normalize::ScaledProblem;
+use crate::normalize::{Normalization, ScaledProblem, scale_warning};
+use crate::stlsq::kept_mask;
 
 pub(crate) use coordinate_descent::CdControl;
 pub(crate) use reduced::Reduced;
@@ -46,6 +55,7 @@ pub(crate) use reduced::Reduced;
 /// The algorithm that solves the (reduced, scaled) problem of each target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum LassoMethod {
     /// Clarabel's interior-point method on the quadratic program
     /// `z = [θ; t]`, `−t ≤ θ ≤ t`, cost `½θᵀQθ − cᵀθ + Σ w_j t_j`.
@@ -90,6 +100,7 @@ impl Default for ClarabelOptions {
 /// assert!(LassoParams::new(-1.0).check().is_err());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[must_use]
 pub struct LassoParams {
     /// Penalty weight α ≥ 0.
     pub alpha: f64,
@@ -99,10 +110,14 @@ pub struct LassoParams {
     pub method: LassoMethod,
     /// Refit the selected support by unpenalised least squares (removes the LASSO's shrinkage).
     pub unbias: bool,
-    /// Penalise the coefficients of unit-norm columns (PySINDy's `normalize_columns`, through the
-    /// shared normalisation step): the penalty on term j becomes α·‖ψ_j‖₂·|φ_j|. Coefficients
-    /// are reported in the data's units either way.
-    pub normalize: bool,
+    /// Penalise the coefficients of scaled columns (through the shared normalisation step):
+    /// with [`Normalization::L2`] (PySINDy's `normalize_columns`; `true` in JSON) the penalty on
+    /// term j becomes α·‖ψ_j‖₂·|φ_j|, with [`Normalization::Rms`] α·rms(ψ_j)·|φ_j|.
+    /// Coefficients are reported in the data's units either way.
+    pub normalize: Normalization,
+    /// Terms (indices into the library's terms) that are not penalised, as the intercept is.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub keep: Vec<usize>,
     /// Coordinate-descent stopping tolerance: the largest violation of the KKT conditions,
     /// relative to the target's standard deviation.
     pub tol: f64,
@@ -130,7 +145,8 @@ impl LassoParams {
             l1_ratio: 1.0,
             method: LassoMethod::Clarabel,
             unbias: false,
-            normalize: false,
+            normalize: Normalization::None,
+            keep: Vec::new(),
             tol: 1e-9,
             max_iter: 100_000,
             clarabel: ClarabelOptions::default(),
@@ -162,10 +178,42 @@ impl LassoParams {
         self
     }
 
-    /// Enables or disables column normalisation.
-    pub fn normalize(mut self, normalize: bool) -> Self {
-        self.normalize = normalize;
+    /// Enables (2-norm) or disables column normalisation.
+    pub fn normalize(self, normalize: bool) -> Self {
+        self.normalization(normalize.into())
+    }
+
+    /// Sets how the columns are scaled before they are penalised.
+    pub fn normalization(mut self, normalization: Normalization) -> Self {
+        self.normalize = normalization;
         self
+    }
+
+    /// Sets the terms that are never penalised (term indices; checked when solving).
+    pub fn keep(mut self, terms: Vec<usize>) -> Self {
+        self.keep = terms;
+        self
+    }
+
+    /// `"elastic_net"` below an L1 share of 1, else `"lasso"`.
+    pub(crate) fn solver_name(&self) -> &'static str {
+        if self.l1_ratio < 1.0 {
+            "elastic_net"
+        } else {
+            "lasso"
+        }
+    }
+
+    /// The unpenalised terms of `problem`: its constant terms and the kept ones.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] naming `keep` for an index that is not a term.
+    pub(crate) fn unpenalised(&self, problem: &LinearProblem<'_>) -> Result<Vec<bool>> {
+        let mut mask = kept_mask(&self.keep, problem.n_terms())?;
+        for (m, &c) in mask.iter_mut().zip(problem.constant_terms()) {
+            *m |= c;
+        }
+        Ok(mask)
     }
 
     /// Sets the coordinate-descent tolerance.
@@ -194,46 +242,42 @@ impl LassoParams {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !(self.alpha.is_finite() && self.alpha >= 0.0) {
             return Err(CoreError::invalid(
-                "--alpha",
+                "alpha",
                 self.alpha,
                 "must be a finite number ≥ 0 (the LASSO penalty weight)",
             ));
         }
         if !(self.l1_ratio.is_finite() && (0.0..=1.0).contains(&self.l1_ratio)) {
             return Err(CoreError::invalid(
-                "--l1-ratio",
+                "l1_ratio",
                 self.l1_ratio,
                 "must lie in [0, 1]: 1 is the LASSO, 0 ridge",
             ));
         }
         if !positive(self.tol) {
             return Err(CoreError::invalid(
-                "--tol",
+                "tol",
                 self.tol,
                 "must be a finite number > 0",
             ));
         }
         if self.max_iter == 0 {
-            return Err(CoreError::invalid("--max-iter", 0, "must be at least 1"));
+            return Err(CoreError::invalid("max_iter", 0, "must be at least 1"));
         }
         let c = &self.clarabel;
         if !positive(c.eps_abs) || !positive(c.eps_rel) {
             return Err(CoreError::invalid(
-                "--eps",
+                "clarabel",
                 format!("abs {} rel {}", c.eps_abs, c.eps_rel),
                 "Clarabel's tolerances must be finite numbers > 0",
             ));
         }
         if c.max_iter == 0 {
-            return Err(CoreError::invalid(
-                "--clarabel-max-iter",
-                0,
-                "must be at least 1",
-            ));
+            return Err(CoreError::invalid("clarabel", 0, "must be at least 1"));
         }
         if !(self.zero_tol.is_finite() && self.zero_tol >= 0.0) {
             return Err(CoreError::invalid(
-                "--zero-tol",
+                "zero_tol",
                 self.zero_tol,
                 "must be a finite number ≥ 0",
             ));
@@ -257,11 +301,7 @@ impl Lasso {
 
 impl Solver for Lasso {
     fn name(&self) -> &'static str {
-        if self.params.l1_ratio < 1.0 {
-            "elastic_net"
-        } else {
-            "lasso"
-        }
+        self.params.solver_name()
     }
 
     fn config(&self) -> serde_json::Value {
@@ -269,14 +309,32 @@ impl Solver for Lasso {
     }
 
     fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
-        let reduced = Reduced::new(problem, self.params.normalize)?;
+        let reduced = Reduced::of(problem, &self.params)?;
         let k = problem.n_targets();
         let mut warm = vec![vec![0.0; reduced.n_free()]; k];
         reduced.solve_all(problem, &self.params, &mut warm)
     }
+
+    fn solve_target(&self, problem: &LinearProblem<'_>, target: usize) -> Result<TargetSolution> {
+        check_target(problem, target)?;
+        let reduced = Reduced::of(problem, &self.params)?;
+        let mut warm = vec![0.0; reduced.n_free()];
+        let working = ScaledProblem::new(problem, self.params.normalize);
+        let mut kernel = linalg::LeastSquares::new(&working);
+        reduced.solve_one(&mut kernel, &self.params, target, &mut warm)
+    }
 }
 
 impl Reduced {
+    /// The reduced problem of `params` on `problem`: its normalisation, with the constant and
+    /// the kept terms unpenalised.
+    ///
+    /// # Errors
+    /// As [`Reduced::new`], or a kept term that is not a term.
+    pub(crate) fn of(problem: &LinearProblem<'_>, params: &LassoParams) -> Result<Self> {
+        Reduced::new(problem, params.normalize, &params.unpenalised(problem)?)
+    }
+
     /// Number of free (penalised) coordinates: the length of a warm start.
     pub(crate) fn n_free(&self) -> usize {
         self.free.len()
@@ -299,42 +357,64 @@ impl Reduced {
         params: &LassoParams,
         warm: &mut [Vec<f64>],
     ) -> Result<Solution> {
-        let k = self.c.ncols();
-        let n = self.n_terms;
-        let mut solution = Solution {
-            coefficients: Array2::zeros((n, k)),
-            support: Array2::from_elem((n, k), false),
-            iterations: vec![0; k],
-            converged: vec![false; k],
-            diagnostics: Vec::new(),
+        // The unbias refits share one kernel (and its QR fallback) over the targets.
+        let working = ScaledProblem::new(problem, params.normalize);
+        let mut kernel = linalg::LeastSquares::new(&working);
+        let targets = warm
+            .iter_mut()
+            .enumerate()
+            .map(|(t, theta)| self.solve_one(&mut kernel, params, t, theta))
+            .collect::<Result<Vec<_>>>()?;
+        Solution::from_targets(self.n_terms, targets)
+    }
+
+    /// Solves target `t` at `params`, starting from and updating its warm start `theta`;
+    /// `kernel` (on the problem in the LASSO's working space) does the unbias refit.
+    pub(crate) fn solve_one(
+        &self,
+        kernel: &mut linalg::LeastSquares<'_, '_, '_>,
+        params: &LassoParams,
+        t: usize,
+        theta: &mut [f64],
+    ) -> Result<TargetSolution> {
+        let sub = self.target(t, params);
+        let outcome = match params.method {
+            LassoMethod::CoordinateDescent => sub.coordinate_descent(theta),
+            LassoMethod::Clarabel => sub.clarabel(theta, &params.clarabel, params.zero_tol),
         };
-        for (t, theta) in warm.iter_mut().enumerate() {
-            let sub = self.target(t, params);
-            let outcome = match params.method {
-                LassoMethod::CoordinateDescent => sub.coordinate_descent(theta),
-                LassoMethod::Clarabel => sub.clarabel(theta, &params.clarabel, params.zero_tol),
-            };
-            solution.iterations[t] = outcome.iterations;
-            solution.converged[t] = outcome.converged;
-            if let Some(status) = outcome.status {
-                solution
-                    .diagnostics
-                    .push(Diagnostic::SolverStatus { target: t, status });
-            }
-            // Either method can end unconverged (Clarabel through its coordinate-descent fallback
-            // or safety net): the status above says what happened, this that it did not finish.
-            if !outcome.converged {
-                solution.diagnostics.push(Diagnostic::NotConverged {
-                    target: t,
-                    iterations: outcome.iterations,
-                });
-            }
-            self.write_target(t, theta, &mut solution);
+        let mut diagnostics = Vec::new();
+        if let Some(status) = outcome.status {
+            diagnostics.push(Diagnostic::SolverStatus { target: t, status });
         }
+        // Either method can end unconverged (Clarabel through its coordinate-descent fallback
+        // or safety net): the status above says what happened, this that it did not finish.
+        if !outcome.converged {
+            diagnostics.push(Diagnostic::NotConverged {
+                target: t,
+                iterations: outcome.iterations,
+            });
+        }
+        let problem = kernel.system().problem();
+        let penalised: Vec<bool> = params
+            .unpenalised(problem)?
+            .into_iter()
+            .map(|u| !u)
+            .collect();
+        diagnostics.extend(scale_warning(
+            problem,
+            params.normalize,
+            &penalised,
+            params.solver_name(),
+            t,
+        ));
+        let mut out = self.write_target(t, theta);
+        out.iterations = outcome.iterations;
+        out.converged = outcome.converged;
+        out.diagnostics = diagnostics;
         if params.unbias {
-            unbias(problem, params.normalize, &mut solution)?;
+            unbias(kernel, t, &mut out)?;
         }
-        Ok(solution)
+        Ok(out)
     }
 
     /// The subproblem of one target at one α.
@@ -355,42 +435,50 @@ impl Reduced {
         }
     }
 
-    /// Maps θ of target `t` back to φ in the user's units.
-    fn write_target(&self, t: usize, theta: &[f64], out: &mut Solution) {
+    /// Maps θ of target `t` back to φ in the user's units (iterations and diagnostics left
+    /// empty).
+    fn write_target(&self, t: usize, theta: &[f64]) -> TargetSolution {
+        let mut out = TargetSolution {
+            coefficients: vec![0.0; self.n_terms],
+            support: vec![false; self.n_terms],
+            iterations: 0,
+            converged: false,
+            diagnostics: Vec::new(),
+        };
         for (i, &j) in self.free.iter().enumerate() {
-            out.coefficients[(j, t)] = self.user_units[j] * self.scale[i] * theta[i];
-            out.support[(j, t)] = theta[i] != 0.0;
+            out.coefficients[j] = self.user_units[j] * self.scale[i] * theta[i];
+            out.support[j] = theta[i] != 0.0;
         }
         for (r, &u) in self.unpen.iter().enumerate() {
             let mut v = self.base[(r, t)];
             for (i, th) in theta.iter().enumerate() {
                 v -= self.h[(r, i)] * th;
             }
-            out.coefficients[(u, t)] = self.user_units[u] * v;
-            // The intercept is fitted, not selected: it is always part of the model.
-            out.support[(u, t)] = true;
+            out.coefficients[u] = self.user_units[u] * v;
+            // The intercept and the kept terms are fitted, not selected: always in the model.
+            out.support[u] = true;
         }
+        out
     }
 }
 
-/// Replaces each target's coefficients by the least-squares fit on its support (the shared
+/// Replaces target `t`'s coefficients by the least-squares fit on its support (the shared
 /// kernel, in the same working space as the LASSO), keeping the support.
-fn unbias(problem: &LinearProblem<'_>, normalize: bool, solution: &mut Solution) -> Result<()> {
-    let working = ScaledProblem::new(problem, normalize);
-    let mut coef = Array2::<f64>::zeros(solution.coefficients.dim());
-    let mut kernel = linalg::LeastSquares::new(&working);
-    for t in 0..problem.n_targets() {
-        let support: Vec<usize> = (0..problem.n_terms())
-            .filter(|&j| solution.support[(j, t)])
-            .collect();
-        let fit = kernel.solve(t, &support, 0.0)?;
-        for (&j, &c) in support.iter().zip(&fit.coef) {
-            coef[(j, t)] = c;
-        }
-        solution.diagnostics.extend(fit.diagnostic);
+fn unbias(
+    kernel: &mut linalg::LeastSquares<'_, '_, '_>,
+    t: usize,
+    out: &mut TargetSolution,
+) -> Result<()> {
+    let support: Vec<usize> = (0..out.support.len()).filter(|&j| out.support[j]).collect();
+    let mut fit = kernel.solve(t, &support, 0.0)?;
+    kernel
+        .system()
+        .column_to_user_units(&support, &mut fit.coef);
+    out.coefficients.iter_mut().for_each(|c| *c = 0.0);
+    for (&j, &c) in support.iter().zip(&fit.coef) {
+        out.coefficients[j] = c;
     }
-    working.to_user_units(&mut coef);
-    solution.coefficients = coef;
+    out.diagnostics.extend(fit.diagnostic);
     Ok(())
 }
 

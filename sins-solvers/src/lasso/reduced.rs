@@ -17,7 +17,7 @@
 use faer::{Mat, Side};
 use sins_core::{CoreError, LinearProblem, Result};
 
-use crate::normalize::ScaledProblem;
+use crate::normalize::{Normalization, ScaledProblem};
 
 /// The reduced, scaled problem shared by every target, α and algorithm:
 /// minimise `½θᵀQθ − c_tᵀθ + Σ_j λ_j|θ_j| + ½Σ_j μ_j θ_j²` with `φ_P = s∘θ`.
@@ -52,19 +52,24 @@ const DEGENERATE: f64 = 1e-24;
 
 impl Reduced {
     /// Builds the reduced problem from the normal equations (moments divided by m), in the
-    /// shared normalisation's working space when `normalize` is set.
+    /// shared normalisation's working space, with the columns `unpenalised` marks (the
+    /// constant terms, the kept ones) eliminated.
     ///
     /// # Errors
     /// [`CoreError::InvalidParameter`] when the unpenalised columns are linearly dependent
-    /// (two constant terms).
-    pub(crate) fn new(problem: &LinearProblem<'_>, normalize: bool) -> Result<Self> {
+    /// (two constant terms, or a kept term that repeats another).
+    pub(crate) fn new(
+        problem: &LinearProblem<'_>,
+        normalization: Normalization,
+        unpenalised: &[bool],
+    ) -> Result<Self> {
         let ne = problem.normal();
-        let working = ScaledProblem::new(problem, normalize);
+        let working = ScaledProblem::new(problem, normalization);
         let (n, k) = (ne.n_terms(), ne.n_targets());
         let m = ne.n_rows() as f64;
         let d: Vec<f64> = (0..n).map(|j| working.scale(j)).collect();
         let raw_second = |j: usize| ne.gram()[(j, j)];
-        let constant = problem.constant_terms();
+        let constant = unpenalised;
         let flagged: Vec<usize> = (0..n).filter(|&j| constant[j]).collect();
         // The intercept: the first unpenalised column whose values are all the same (nonzero).
         let intercept = flagged.iter().copied().find(|&j| {
@@ -99,9 +104,13 @@ impl Reduced {
             let llt = auu.llt(Side::Lower).map_err(|_| {
                 CoreError::invalid(
                     "library",
-                    format!("{} constant terms", nu + usize::from(intercept.is_some())),
-                    "LASSO needs at most one constant term (duplicates make its intercept \
-                     undetermined); remove the repeated constant from the library",
+                    format!(
+                        "{} unpenalised terms",
+                        nu + usize::from(intercept.is_some())
+                    ),
+                    "the LASSO's unpenalised terms (the constant and the `keep` terms) must be \
+                     linearly independent: a repeated constant or kept term leaves them \
+                     undetermined; remove the repeat",
                 )
             })?;
             faer::linalg::solvers::Solve::solve(&llt, rhs.as_ref())
@@ -250,7 +259,7 @@ mod tests {
         let cross = pc.t().dot(&yc) / m;
         let sd: Vec<f64> = (0..3).map(|j| cov[(j, j)].sqrt()).collect();
         for normalize in [false, true] {
-            let r = Reduced::new(&p, normalize).unwrap();
+            let r = Reduced::new(&p, normalize.into(), p.constant_terms()).unwrap();
             assert_eq!(r.free, [1, 2, 3]);
             assert_eq!(r.unpen, [0]);
             for i in 0..3 {

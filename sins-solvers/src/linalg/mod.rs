@@ -60,6 +60,29 @@
 //!
 //! The kernel works in the space of a [`ScaledProblem`], so callers that normalise columns get
 //! the same kernel on `D·G·D`; mapping back to the user's units is the caller's last step.
+//!
+//! # Example
+//! A solver of another crate can use the kernel as this crate's solvers do: one kernel per
+//! problem (it shares its condition estimates and QR factor across targets and supports).
+//! ```
+//! use ndarray::array;
+//! use sins_core::{LinearProblem, NormalEquations};
+//! use sins_solvers::linalg::LeastSquares;
+//! use sins_solvers::normalize::{Normalization, ScaledProblem};
+//!
+//! // y = 1 + 2·x exactly, with a second, unused column.
+//! let psi = array![[1.0, 0.0, 1.0], [1.0, 1.0, -1.0], [1.0, 2.0, 1.0], [1.0, 3.0, -1.0]];
+//! let y = array![[1.0], [3.0], [5.0], [7.0]];
+//! let ne = NormalEquations::from_design(psi.view(), y.view())?;
+//! let problem = LinearProblem::from_normal(ne, vec![true, false, false])?;
+//! let working = ScaledProblem::new(&problem, Normalization::None);
+//! let mut kernel = LeastSquares::new(&working);
+//! // Target 0 on the support {0, 1}, without ridge.
+//! let fit = kernel.solve(0, &[0, 1], 0.0)?;
+//! assert!((fit.coef[0] - 1.0).abs() < 1e-12 && (fit.coef[1] - 2.0).abs() < 1e-12);
+//! assert!(fit.diagnostic.is_none()); // Cholesky was trusted: no fallback
+//! # Ok::<(), sins_core::CoreError>(())
+//! ```
 
 mod cholesky;
 mod condition;
@@ -75,31 +98,31 @@ use qr::FactoredSupport;
 /// Below this estimated reciprocal condition number of the equilibrated Gram matrix on the
 /// support, Cholesky's answer is not trusted and a fallback solves the problem (see
 /// [the module documentation](self#the-switch) for the choice).
-pub(crate) const RCOND_TOLERANCE: f64 = 1e-8;
+pub const RCOND_TOLERANCE: f64 = 1e-8;
 
 /// Name of the QR fallback in [`Diagnostic::IllConditioned`].
-pub(crate) const QR_FALLBACK: &str = "column-pivoted QR on Ψ";
+pub const QR_FALLBACK: &str = "column-pivoted QR on Ψ";
 
 /// Name of the eigen fallback in [`Diagnostic::IllConditioned`].
-pub(crate) const EIGEN_FALLBACK: &str = "eigen pseudo-inverse";
+pub const EIGEN_FALLBACK: &str = "eigen pseudo-inverse";
 
 /// The kernel's answer for one target on one support.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct SupportFit {
+pub struct SupportFit {
     /// `φ_S`, one coefficient per support entry, in the order of the support, in the working
     /// space of the [`ScaledProblem`] (map back with
     /// [`ScaledProblem::to_user_units`](crate::normalize::ScaledProblem::to_user_units)).
-    pub(crate) coef: Vec<f64>,
+    pub coef: Vec<f64>,
     /// `Some(Diagnostic::IllConditioned { .. })` when a fallback replaced Cholesky.
-    pub(crate) diagnostic: Option<Diagnostic>,
+    pub diagnostic: Option<Diagnostic>,
 }
 
-/// Checks a ridge parameter: α must be finite and ≥ 0. `name` is the option as the CLI spells
-/// it, so the error tells the user what to change.
+/// Checks a ridge parameter: α must be finite and ≥ 0. `name` is the parameter's field name
+/// (`"ridge_alpha"`), so the error tells the user what to change.
 ///
 /// # Errors
 /// [`CoreError::InvalidParameter`] naming `name`.
-pub(crate) fn check_ridge_alpha(name: &'static str, alpha: f64) -> Result<()> {
+pub fn check_ridge_alpha(name: &'static str, alpha: f64) -> Result<()> {
     if alpha.is_finite() && alpha >= 0.0 {
         Ok(())
     } else {
@@ -118,7 +141,7 @@ pub(crate) fn check_ridge_alpha(name: &'static str, alpha: f64) -> Result<()> {
 /// passes too, see step 3), and the QR factorisation of the last support that needed the
 /// fallback (every target's first STLSQ solve, every OLS solve factor it once).
 #[derive(Debug)]
-pub(crate) struct LeastSquares<'s, 'p, 'a> {
+pub struct LeastSquares<'s, 'p, 'a> {
     system: &'s ScaledProblem<'p, 'a>,
     /// Supports (as term masks) with their ridge α that passed the condition estimate.
     well_conditioned: Vec<(f64, Vec<bool>)>,
@@ -127,12 +150,17 @@ pub(crate) struct LeastSquares<'s, 'p, 'a> {
 
 impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
     /// The kernel on `system`.
-    pub(crate) fn new(system: &'s ScaledProblem<'p, 'a>) -> Self {
+    pub fn new(system: &'s ScaledProblem<'p, 'a>) -> Self {
         Self {
             system,
             well_conditioned: Vec::new(),
             factored: None,
         }
+    }
+
+    /// The problem the kernel solves, in its working space.
+    pub fn system(&self) -> &'s ScaledProblem<'p, 'a> {
+        self.system
     }
 
     /// Whether `support` lies inside a support that passed the estimate with the same α.
@@ -177,12 +205,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
     /// # Panics
     /// If `target` or a support index is out of range, or `alpha` is negative — programming
     /// errors of the caller, never user data (parameters are checked by [`check_ridge_alpha`]).
-    pub(crate) fn solve(
-        &mut self,
-        target: usize,
-        support: &[usize],
-        alpha: f64,
-    ) -> Result<SupportFit> {
+    pub fn solve(&mut self, target: usize, support: &[usize], alpha: f64) -> Result<SupportFit> {
         debug_assert!(alpha >= 0.0, "alpha is checked by the caller");
         let k = support.len();
         if k == 0 {
@@ -622,10 +645,10 @@ mod tests {
 
     #[test]
     fn alpha_is_checked() {
-        assert!(check_ridge_alpha("--alpha", 0.0).is_ok());
+        assert!(check_ridge_alpha("alpha", 0.0).is_ok());
         for bad in [-1.0, f64::NAN, f64::INFINITY] {
-            let err = check_ridge_alpha("--alpha", bad).unwrap_err().to_string();
-            assert!(err.contains("--alpha"), "{err}");
+            let err = check_ridge_alpha("alpha", bad).unwrap_err().to_string();
+            assert!(err.contains("`alpha`"), "{err}");
         }
     }
 }
