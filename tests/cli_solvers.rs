@@ -207,3 +207,114 @@ fn bad_solver_parameters_are_named_and_write_nothing() {
         "--l1-ratio",
     );
 }
+
+/// `sins fit` on `data` with `extra` options, writing `out`.
+fn fit_with<'a>(data: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = common::fit_args(data, out);
+    args.extend_from_slice(extra);
+    args
+}
+
+#[test]
+fn per_target_thresholds_keep_and_normalisation_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = poses(dir.path());
+    let out = dir.path().join("model.json");
+    // Six thresholds, the last one large: y_yaw loses terms the others keep.
+    let lambdas = "0.001,0.001,0.001,0.001,0.001,0.5";
+    ok(&sins(&fit_with(
+        s(&data),
+        s(&out),
+        &["--threshold", lambdas],
+    )));
+    let per = SparseModel::load(&out).unwrap();
+    assert_eq!(
+        per.solver()["thresholds"],
+        serde_json::json!([0.001, 0.001, 0.001, 0.001, 0.001, 0.5]),
+        "{}",
+        per.solver()
+    );
+    let one = dir.path().join("one.json");
+    ok(&sins(&fit_with(s(&data), s(&one), &["--threshold", "0.5"])));
+    let uniform = SparseModel::load(&one).unwrap();
+    assert_eq!(
+        per.coefficients().column(5),
+        uniform.coefficients().column(5)
+    );
+    // A wrong count names the option and the number of targets; nothing is written.
+    let bad = dir.path().join("bad.json");
+    fails(
+        &fit_with(s(&data), s(&bad), &["--threshold", "0.001,0.002"]),
+        &bad,
+        &["--threshold", "2 values", "6 targets"],
+    );
+    // --keep keeps x_tx in every target even at a threshold that would drop it elsewhere.
+    let kept = dir.path().join("kept.json");
+    ok(&sins(&fit_with(
+        s(&data),
+        s(&kept),
+        &["--threshold", "100", "--keep", "x_tx,x_ty"],
+    )));
+    let m = SparseModel::load(&kept).unwrap();
+    let names = m.term_names();
+    let tx = names.iter().position(|t| t == "x_tx").unwrap();
+    let ty = names.iter().position(|t| t == "x_ty").unwrap();
+    for t in 0..6 {
+        assert!(m.support()[(tx, t)] && m.support()[(ty, t)]);
+    }
+    assert!(m.support().column(5).iter().filter(|&&s| s).count() >= 2);
+    fails(
+        &fit_with(s(&data), s(&bad), &["--keep", "x_txx"]),
+        &bad,
+        &["--keep", "\"x_txx\"", "x_tx"],
+    );
+    // --normalize alone is the 2-norm; rms is accepted; anything else is refused.
+    for (flag, json) in [
+        (vec!["--normalize"], serde_json::json!(true)),
+        (vec!["--normalize", "rms"], serde_json::json!("rms")),
+        (vec!["--normalize=l2"], serde_json::json!(true)),
+    ] {
+        let o = dir.path().join("norm.json");
+        ok(&sins(&fit_with(s(&data), s(&o), &flag)));
+        let m = SparseModel::load(&o).unwrap();
+        assert_eq!(m.solver()["normalize"], json, "{flag:?}");
+    }
+    fails(
+        &fit_with(s(&data), s(&bad), &["--normalize", "max"]),
+        &bad,
+        &["--normalize"],
+    );
+}
+
+#[test]
+fn unbias_and_the_scale_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = poses(dir.path());
+    let out = dir.path().join("model.json");
+    let o = sins(&fit_with(
+        s(&data),
+        s(&out),
+        &["--alpha", "0.05", "--unbias", "--threshold", "0.01"],
+    ));
+    ok(&o);
+    assert_eq!(SparseModel::load(&out).unwrap().solver()["unbias"], true);
+    // Ridge on raw millimetres and their squares: warned, in the CLI's words.
+    let o = sins(&fit_with(
+        s(&data),
+        s(&out),
+        &["--solver", "ridge", "--alpha", "1"],
+    ));
+    ok(&o);
+    let err = common::stderr(&o);
+    assert!(
+        err.contains("scale-dependent") && err.contains("--normalize") && !err.contains('`'),
+        "{err}"
+    );
+    let o = sins(&fit_with(
+        s(&data),
+        s(&out),
+        &["--solver", "ridge", "--alpha", "1", "--normalize"],
+    ));
+    ok(&o);
+    assert!(!common::stderr(&o).contains("scale-dependent"));
+}

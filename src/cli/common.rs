@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use sins_core::io::NamedPath;
-use sins_core::{CoreError, Dataset, Diagnostic, Solver, Table};
+use sins_core::{CoreError, Dataset, Diagnostic, Features, Solver, Table};
 use sins_library::Polynomial;
-use sins_solvers::{LassoParams, OlsParams, StlsqParams};
+use sins_solvers::{LassoParams, Normalization, OlsParams, StlsqParams};
 
 use super::CliError;
 
@@ -102,9 +102,16 @@ pub struct ModelArgs {
     /// Degree of the polynomial library (1–6); 2 gives the paper's 28 terms for 6 inputs.
     #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
     pub degree: IntArg,
-    /// STLSQ threshold λ: coefficients with |φ| < λ are eliminated.
-    #[arg(long, default_value_t = 0.001, allow_hyphen_values = true)]
-    pub threshold: f64,
+    /// STLSQ threshold λ: coefficients with |φ| < λ are eliminated. One value for every
+    /// target, or one per target in the order of --targets (e.g. 0.001,0.001,0.002,…).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.001",
+        allow_hyphen_values = true,
+        value_name = "λ[,λ…]"
+    )]
+    pub threshold: Vec<f64>,
     /// STLSQ iteration limit: thresholding passes (1 to 10 000 000).
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub max_iter: IntArg,
@@ -115,11 +122,70 @@ pub struct ModelArgs {
     /// --solver ridge, an optional ridge term for stlsq (default 0).
     #[arg(long, allow_hyphen_values = true)]
     pub alpha: Option<f64>,
-    /// Scale every library column to unit 2-norm before solving (thresholds then apply to the
-    /// scaled coefficients); coefficients are reported in the data's units either way.
+    #[command(flatten)]
+    pub columns: ColumnArgs,
+    /// Refit the final support without the penalty: STLSQ's ridge term (PySINDy's `unbias`,
+    /// its default; here off, so that --alpha alone keeps the ridge fixed point) or the
+    /// LASSO's shrinkage.
     #[arg(long)]
-    pub normalize: bool,
+    pub unbias: bool,
 }
+
+/// Column scaling and always-kept terms: shared by every fitting command.
+#[derive(Args, Debug, Clone)]
+pub struct ColumnArgs {
+    /// Scale every library column before solving (thresholds and penalties then apply to the
+    /// scaled coefficients); coefficients are reported in the data's units either way.
+    /// `--normalize` alone (or `=l2`) scales to unit 2-norm, as PySINDy; `--normalize rms` to
+    /// unit root mean square, which does not change with the number of rows (λ_rms = λ_l2/√m).
+    #[arg(
+        long,
+        value_enum,
+        num_args = 0..=1,
+        default_missing_value = "l2",
+        value_name = "l2|rms"
+    )]
+    pub normalize: Option<NormalizeArg>,
+    /// Terms never thresholded (STLSQ) or penalised (LASSO), by name, e.g. x_tx,x_ty: the
+    /// identity terms of a correction model.
+    #[arg(long, value_delimiter = ',', value_name = "term,…")]
+    pub keep: Vec<String>,
+}
+
+/// How `--normalize` scales the columns.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NormalizeArg {
+    /// Unit 2-norm (PySINDy's `normalize_columns`).
+    L2,
+    /// Unit root mean square (independent of the number of rows).
+    Rms,
+}
+
+impl ColumnArgs {
+    /// The normalisation chosen.
+    pub fn normalization(&self) -> Normalization {
+        match self.normalize {
+            None => Normalization::None,
+            Some(NormalizeArg::L2) => Normalization::L2,
+            Some(NormalizeArg::Rms) => Normalization::Rms,
+        }
+    }
+
+    /// The indices of the `--keep` terms in `library` over the inputs `inputs`.
+    ///
+    /// # Errors
+    /// A name that is not a term of the library, with the nearest names.
+    pub fn kept(&self, library: &Polynomial, inputs: &[String]) -> Result<Vec<usize>, CliError> {
+        if self.keep.is_empty() {
+            return Ok(Vec::new());
+        }
+        let features = Features::from_library(library, inputs.len())?;
+        Ok(features.indices_of("keep", &trimmed(&self.keep), &trimmed(inputs))?)
+    }
+}
+
+/// The names of the data's columns, when a command knows them before reading the data.
+pub type Columns<'a> = Option<(&'a [String], &'a [String])>;
 
 impl ModelArgs {
     /// The polynomial library, validated.
@@ -127,8 +193,10 @@ impl ModelArgs {
         library_of_degree(self.degree)
     }
 
-    /// The solver, validated before any data are read.
-    pub fn solver(&self) -> Result<Box<dyn Solver>, CliError> {
+    /// The solver, validated; `columns` (the input and target names) checks the number of
+    /// `--threshold` values and resolves `--keep` (without them those two are left for the fit
+    /// to check, as when a command learns its columns from the data).
+    pub fn solver(&self, columns: Columns<'_>) -> Result<Box<dyn Solver>, CliError> {
         let needs_alpha = |what: &str| {
             self.alpha.ok_or_else(|| {
                 CliError::Invalid(format!(
@@ -137,27 +205,68 @@ impl ModelArgs {
             })
         };
         let max_iter = count("--max-iter", self.max_iter, 1..=MAX_ITER_LIMIT)?;
+        let normalization = self.columns.normalization();
+        let keep = match columns {
+            Some((inputs, _)) => self.columns.kept(&self.library()?, inputs)?,
+            None => Vec::new(),
+        };
+        let no_keep = |what: &str| {
+            if self.columns.keep.is_empty() {
+                Ok(())
+            } else {
+                Err(CliError::Invalid(format!(
+                    "--keep applies to --solver stlsq and lasso; --solver {what} keeps every term"
+                )))
+            }
+        };
         Ok(match self.solver {
-            SolverKind::Stlsq => Box::new(
-                StlsqParams::new(self.threshold)
-                    .max_iter(max_iter)
-                    .ridge_alpha(self.alpha.unwrap_or(0.0))
-                    .normalize(self.normalize)
-                    .check()?,
-            ),
-            SolverKind::Ols => Box::new(OlsParams::new().normalize(self.normalize).check()?),
-            SolverKind::Ridge => Box::new(
-                OlsParams::ridge(needs_alpha("ridge")?)
-                    .normalize(self.normalize)
-                    .check()?,
-            ),
+            SolverKind::Stlsq => {
+                let params = match (self.threshold.as_slice(), columns) {
+                    ([one], _) => StlsqParams::new(*one),
+                    (many, Some((_, targets))) if many.len() != targets.len() => {
+                        return Err(threshold_count(many.len(), targets.len()));
+                    }
+                    (many, _) => StlsqParams::new(0.0).per_target_thresholds(many.to_vec()),
+                };
+                Box::new(
+                    params
+                        .max_iter(max_iter)
+                        .ridge_alpha(self.alpha.unwrap_or(0.0))
+                        .normalization(normalization)
+                        .keep(keep)
+                        .unbias(self.unbias)
+                        .check()?,
+                )
+            }
+            SolverKind::Ols => {
+                no_keep("ols")?;
+                Box::new(OlsParams::new().normalization(normalization).check()?)
+            }
+            SolverKind::Ridge => {
+                no_keep("ridge")?;
+                Box::new(
+                    OlsParams::ridge(needs_alpha("ridge")?)
+                        .normalization(normalization)
+                        .check()?,
+                )
+            }
             SolverKind::Lasso => Box::new(
                 LassoParams::new(needs_alpha("lasso")?)
-                    .normalize(self.normalize)
+                    .normalization(normalization)
+                    .keep(keep)
+                    .unbias(self.unbias)
                     .check()?,
             ),
         })
     }
+}
+
+/// The error for a `--threshold` list whose length is neither 1 nor the number of targets.
+fn threshold_count(given: usize, targets: usize) -> CliError {
+    CliError::Invalid(format!(
+        "--threshold has {given} values, but there are {targets} targets (--targets): give one \
+         value for every target or one per target, in the order of --targets"
+    ))
 }
 
 /// The polynomial library of the `--degree` given, validated.
@@ -221,7 +330,7 @@ pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
 /// Prints the diagnostics of one fit, one line each, to stderr.
 pub fn print_diagnostics(diagnostics: &[Diagnostic], targets: &[String]) {
     for d in diagnostics {
-        eprintln!("warning: {}", d.describe(targets));
+        eprintln!("warning: {}", cli_words(&d.describe(targets)));
     }
 }
 
@@ -252,7 +361,7 @@ pub fn print_diagnostic_summary<'a>(
     for (count, d) in worst.values() {
         eprintln!(
             "warning: {} (in {count} of the {n_fits} {what})",
-            d.describe(targets)
+            cli_words(&d.describe(targets))
         );
     }
 }
@@ -263,6 +372,8 @@ fn kind(d: &Diagnostic) -> &'static str {
         Diagnostic::IllConditioned { .. } => "ill-conditioned",
         Diagnostic::NotConverged { .. } => "not converged",
         Diagnostic::SolverStatus { .. } => "status",
+        Diagnostic::ScaleDependentPenalty { .. } => "scale",
+        _ => "other",
     }
 }
 
@@ -306,7 +417,88 @@ pub fn say_beside(out: &Path, text: &str) -> Result<(), CliError> {
 /// message cannot know which options the command has.
 pub fn with_rows_advice(advice: &'static str) -> impl Fn(CoreError) -> CliError {
     move |e| match e {
-        CoreError::TooFewRows { .. } => CliError::Invalid(format!("{e} (here: {advice})")),
+        CoreError::TooFewRows { .. } => {
+            CliError::Invalid(format!("{} (here: {advice})", cli_words(&e.to_string())))
+        }
         e => e.into(),
+    }
+}
+
+/// The flag of each parameter the library crates name in their messages (in backticks, by
+/// field name: `` `n_points` ``), where it is not simply `--` and the name with dashes.
+const FLAG_OF_FIELD: &[(&str, &str)] = &[("ridge_alpha", "--alpha")];
+
+/// The parameters that are flags of this CLI (by field name).
+const FIELDS_WITH_FLAGS: &[&str] = &[
+    "alpha",
+    "degree",
+    "folds",
+    "gap",
+    "grid",
+    "inputs",
+    "keep",
+    "l1_ratio",
+    "max_iter",
+    "n_points",
+    "normalize",
+    "ridge_alpha",
+    "targets",
+    "threshold",
+    "train_fraction",
+    "train_fractions",
+    "unbias",
+];
+
+/// A library message in the CLI's words: every backticked parameter (`` `n_points` ``) becomes
+/// its flag (`--n-points`); backticked flags lose their backticks; anything else in backticks
+/// is left as it is.
+pub fn cli_words(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(open) = rest.find('`') {
+        out.push_str(&rest[..open]);
+        let after = &rest[open + 1..];
+        let Some(close) = after.find('`') else {
+            out.push_str(&rest[open..]);
+            return out;
+        };
+        let word = &after[..close];
+        if word.starts_with("--") {
+            out.push_str(word);
+        } else if FIELDS_WITH_FLAGS.contains(&word) {
+            match FLAG_OF_FIELD.iter().find(|(f, _)| *f == word) {
+                Some((_, flag)) => out.push_str(flag),
+                None => {
+                    out.push_str("--");
+                    out.push_str(&word.replace('_', "-"));
+                }
+            }
+        } else {
+            out.push('`');
+            out.push_str(word);
+            out.push('`');
+        }
+        rest = &after[close + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cli_words;
+
+    #[test]
+    fn library_words_become_flags() {
+        assert_eq!(
+            cli_words("invalid parameter `n_points` = 0; lower `threshold`"),
+            "invalid parameter --n-points = 0; lower --threshold"
+        );
+        assert_eq!(
+            cli_words("`ridge_alpha` and `--folds`"),
+            "--alpha and --folds"
+        );
+        assert_eq!(cli_words("status `AlmostSolved`"), "status `AlmostSolved`");
+        assert_eq!(cli_words("an odd ` backtick"), "an odd ` backtick");
     }
 }

@@ -65,7 +65,9 @@ impl EvaluationArgs {
         extra_outputs: impl FnOnce(&Dataset, &CvReport, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
         let library = self.model.library()?;
-        let solver = self.model.solver()?;
+        // Checked before the data are read; the per-target counts and --keep once their
+        // columns are known.
+        self.model.solver(None)?;
         for &p in &self.train_fractions {
             sins_core::split::check_holdout_fraction("--train-fractions", p)?;
         }
@@ -73,6 +75,9 @@ impl EvaluationArgs {
         outputs.extend_from_slice(also_written);
         check_paths(inputs, &outputs)?;
         let data = load()?;
+        let solver = self
+            .model
+            .solver(Some((data.input_names(), data.target_names())))?;
         let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())
             .map_err(with_rows_advice("larger --train-fractions"))?;
         let mut files = Outputs::default();

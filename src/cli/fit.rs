@@ -43,7 +43,9 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     // Every parameter and path is checked before the data are read.
     split::check_train_fraction(args.train_fraction)?;
     let library = args.model.library()?;
-    let solver = args.model.solver()?;
+    let solver = args
+        .model
+        .solver(Some((&args.data.inputs, &args.data.targets)))?;
     check_paths(&[args.data.input()], &[("--out", Some(&args.out))])?;
     let data = args.data.load()?;
     let n = split::n_train(args.train_fraction, data.n_rows())?;

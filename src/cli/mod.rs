@@ -5,9 +5,10 @@ use std::path::PathBuf;
 /// Everything a subcommand can fail with. Each message names what is wrong and how to fix it.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    #[error(transparent)]
+    /// The library's message, with its parameter names as this CLI's flags.
+    #[error("{}", common::cli_words(&.0.to_string()))]
     Core(#[from] sins_core::CoreError),
-    #[error(transparent)]
+    #[error("{}", common::cli_words(&.0.to_string()))]
     Vision(#[from] pose_vision::VisionError),
     #[error("{path} is not valid JSON for this command: {source}")]
     Json {

@@ -12,7 +12,7 @@ use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
+    ColumnArgs, DataArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
     print_diagnostic_summary, say, with_rows_advice,
 };
 
@@ -60,9 +60,8 @@ pub struct SweepArgs {
     /// 100000); 1 to 10 000 000.
     #[arg(long, allow_hyphen_values = true)]
     pub max_iter: Option<IntArg>,
-    /// Scale library columns to unit norm before thresholding / penalising.
-    #[arg(long)]
-    pub normalize: bool,
+    #[command(flatten)]
+    pub columns: ColumnArgs,
     /// Elastic-net L1 share in [0, 1] (lasso only; 1 = LASSO; 0, pure ridge, needs --grid).
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub l1_ratio: f64,
@@ -81,15 +80,20 @@ impl SweepArgs {
         library_of_degree(self.degree)
     }
 
-    /// The family and grid, every parameter validated before any data are read.
-    pub fn family_and_grid(&self) -> Result<(PathFamily, Grid), CliError> {
+    /// The family and grid over the inputs `inputs`, every parameter validated before any data
+    /// are read.
+    pub fn family_and_grid(&self, inputs: &[String]) -> Result<(PathFamily, Grid), CliError> {
+        let normalization = self.columns.normalization();
+        let keep = self.columns.kept(&self.library()?, inputs)?;
         let max_iter = self
             .max_iter
             .map(|n| count("--max-iter", n, 1..=MAX_ITER_LIMIT))
             .transpose()?;
         let family = match self.solver {
             SweepSolver::Stlsq => {
-                let mut p = StlsqParams::default().normalize(self.normalize);
+                let mut p = StlsqParams::default()
+                    .normalization(normalization)
+                    .keep(keep);
                 if let Some(n) = max_iter {
                     p = p.max_iter(n);
                 }
@@ -98,7 +102,8 @@ impl SweepArgs {
             SweepSolver::Lasso => {
                 let mut p = LassoParams::default()
                     .l1_ratio(self.l1_ratio)
-                    .normalize(self.normalize)
+                    .normalization(normalization)
+                    .keep(keep)
                     .unbias(self.unbias)
                     .method(match self.lasso_method {
                         MethodArg::Cd => LassoMethod::CoordinateDescent,
@@ -175,7 +180,7 @@ pub struct PathArgs {
 pub fn run(args: &PathArgs) -> Result<(), CliError> {
     sins_core::split::check_holdout_fraction("--train-fraction", args.train_fraction)?;
     let library = args.sweep.library()?;
-    let (family, grid) = args.sweep.family_and_grid()?;
+    let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     check_paths(&[args.data.input()], &[("--json", args.json.as_deref())])?;
     let data = args.data.load()?;
     let report = holdout_path(&data, &library, &family, &grid, args.train_fraction)

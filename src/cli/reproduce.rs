@@ -161,7 +161,9 @@ fn model_at(args: &ReproduceArgs, data: &Dataset, fraction: f64) -> Result<Spars
     Ok(SparseModel::fit(
         &data.rows(train)?,
         &model.library()?,
-        model.solver()?.as_ref(),
+        model
+            .solver(Some((data.input_names(), data.target_names())))?
+            .as_ref(),
     )?)
 }
 

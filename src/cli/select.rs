@@ -67,7 +67,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let folds = count("--folds", args.folds, 2..=MAX_FOLDS)?;
     let gap = count("--gap", args.gap, 0..=u64::MAX)?;
     let library = args.sweep.library()?;
-    let (family, grid) = args.sweep.family_and_grid()?;
+    let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     let rule = match args.rule {
         RuleArg::Min => Rule::Min,
         RuleArg::OneSe => Rule::OneStandardError,
