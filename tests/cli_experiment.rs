@@ -70,7 +70,7 @@ fn same_seed_same_bytes_and_a_scenario_file_reproduces_its_run() {
     let again = run(&["--seed", "9", "--scenario", s(&scenario)], "again.csv");
     assert_eq!(a, again);
     // The paper scenario's rows: the camera's errors are real, and stops are named.
-    let table = Table::read(&f.path("a.csv")).unwrap();
+    let table = Table::read(f.path("a.csv")).unwrap();
     let (x, y) = (column(&table, "x_tz"), column(&table, "y_tz"));
     let mae = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).sum::<f64>() / x.len() as f64;
     assert!((3.0..60.0).contains(&mae), "{mae}");
@@ -114,7 +114,7 @@ fn reproduce_writes_the_report_directory() {
     );
     assert!(tables["scenario"]["rig"].is_object());
     assert_eq!(tables["simulation"]["samples"], 6000);
-    let data = Table::read(&dir.join("dataset.csv")).unwrap();
+    let data = Table::read(dir.join("dataset.csv")).unwrap();
     assert_eq!(data.n_rows(), 6000);
     for stem in ["figure4_position", "figure5_orientation"] {
         let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
