@@ -93,7 +93,7 @@ pub struct SelectArgs {
 pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let (folds, gap, rule) = args.folds.checked()?;
     let library = args.sweep.library()?;
-    let (family, grid) = args.sweep.family_and_grid()?;
+    let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     check_paths(
         &[args.data.input()],
         &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],
