@@ -6,7 +6,8 @@
 //!
 //! This crate holds what every part shares:
 //! - [`Table`] and [`Dataset`]: CSV files with named columns, validated training data;
-//! - [`Term`], [`Library`] and [`Features`]: candidate functions that name themselves;
+//! - [`Term`], [`Library`] and [`Features`]: candidate functions that name themselves, and
+//!   [`CustomRegistry`] for user functions among them;
 //! - [`LinearProblem`] and [`NormalEquations`]: the problem in the Gram form solvers work on,
 //!   accumulated in one blocked pass without materialising Ψ;
 //! - [`Solver`], [`Solution`], [`Diagnostic`]: the interface of every solver;
@@ -19,6 +20,8 @@
 
 #![warn(missing_docs)]
 
+pub mod angles;
+mod custom;
 mod dataset;
 mod error;
 mod evaluation;
@@ -34,10 +37,11 @@ pub mod split;
 mod table;
 mod term;
 
+pub use custom::{Binding, CustomFn, CustomRegistry, is_function_name};
 pub use dataset::{Dataset, to_column_major};
 pub use error::{CoreError, Result};
 pub use evaluation::{CvReport, SplitEvaluation, evaluate_splits};
-pub use library::{Features, Library};
+pub use library::{BlockEvaluator, Features, Library};
 pub use metrics::ErrorStats;
 pub use model::{FORMAT, FORMAT_VERSION, FitReport, SparseModel};
 pub use problem::{Design, LinearProblem, NormalEquations};

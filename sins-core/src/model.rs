@@ -7,6 +7,7 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2};
 use serde::{Deserialize, Serialize};
 
+use crate::custom::CustomRegistry;
 use crate::dataset::{Dataset, check_finite, check_names};
 use crate::error::{CoreError, Result};
 use crate::io::write_output;
@@ -50,6 +51,7 @@ pub struct SparseModel {
     coefficients: Array2<f64>,
     support: Array2<bool>,
     library: String,
+    library_config: Option<serde_json::Value>,
     solver: serde_json::Value,
     fit: FitReport,
 }
@@ -110,6 +112,7 @@ impl SparseModel {
             coefficients: solution.coefficients,
             support: solution.support,
             library: library.describe(),
+            library_config: Some(library.config()),
             solver: solver_json,
             fit,
         })
@@ -151,6 +154,7 @@ impl SparseModel {
             coefficients,
             support,
             library: "given".into(),
+            library_config: None,
             solver: serde_json::json!({ "name": "given" }),
         })
     }
@@ -193,6 +197,13 @@ impl SparseModel {
     /// The library's description.
     pub fn library(&self) -> &str {
         &self.library
+    }
+
+    /// The library's configuration as stored in the model file (`library_config`), from which
+    /// `sins_library::LibraryConfig` rebuilds the library; `None` for a model made from parts
+    /// or read from a file written before the field existed.
+    pub fn library_config(&self) -> Option<&serde_json::Value> {
+        self.library_config.as_ref()
     }
 
     /// The solver's name and configuration.
@@ -302,6 +313,7 @@ impl SparseModel {
             inputs: self.inputs.clone(),
             targets: self.targets.clone(),
             library: self.library.clone(),
+            library_config: self.library_config.clone(),
             terms: self.term_names(),
             term_definitions: self.features.terms().to_vec(),
             coefficients: rows_of(self.coefficients.view()),
@@ -313,12 +325,21 @@ impl SparseModel {
             .map_err(|e| CoreError::Numerical(format!("cannot serialise the model: {e}")))
     }
 
-    /// Reads a model from JSON text; `path` names it in errors.
+    /// Reads a model from JSON text; `path` names it in errors. A model with custom terms
+    /// needs [`SparseModel::from_json_with`].
     ///
     /// # Errors
     /// [`CoreError::BadModel`] for text that is not a model of this format version, or whose
-    /// parts disagree (term names, shapes, input indices).
+    /// parts disagree (term names, shapes, input indices), or that uses a custom function.
     pub fn from_json(text: &str, path: &Path) -> Result<Self> {
+        Self::from_json_with(text, path, &CustomRegistry::new())
+    }
+
+    /// [`SparseModel::from_json`] binding custom terms to the functions of `registry`.
+    ///
+    /// # Errors
+    /// As [`SparseModel::from_json`]; a custom function the registry lacks is named.
+    pub fn from_json_with(text: &str, path: &Path, registry: &CustomRegistry) -> Result<Self> {
         let bad = |message: String| CoreError::BadModel {
             path: path.to_path_buf(),
             message,
@@ -354,7 +375,7 @@ impl SparseModel {
         }
         let file: ModelFile =
             serde_json::from_value(value).map_err(|e| bad(format!("malformed model: {e}")))?;
-        let features = Features::new(file.term_definitions, file.inputs.len())
+        let features = Features::with_registry(file.term_definitions, file.inputs.len(), registry)
             .map_err(|e| bad(e.to_string()))?;
         if features.names(&file.inputs) != file.terms {
             return Err(bad(
@@ -380,6 +401,7 @@ impl SparseModel {
             coefficients,
             support,
             library: file.library,
+            library_config: file.library_config,
             solver: file.solver,
             fit: file.fit,
         })
@@ -398,11 +420,19 @@ impl SparseModel {
     /// # Errors
     /// An unreadable file, or as [`SparseModel::from_json`].
     pub fn load(path: &Path) -> Result<Self> {
+        Self::load_with(path, &CustomRegistry::new())
+    }
+
+    /// Reads a model file, binding its custom terms to the functions of `registry`.
+    ///
+    /// # Errors
+    /// An unreadable file, or as [`SparseModel::from_json_with`].
+    pub fn load_with(path: &Path, registry: &CustomRegistry) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|source| CoreError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_json(&text, path)
+        Self::from_json_with(&text, path, registry)
     }
 }
 
@@ -423,6 +453,8 @@ struct ModelFile {
     inputs: Vec<String>,
     targets: Vec<String>,
     library: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    library_config: Option<serde_json::Value>,
     terms: Vec<String>,
     term_definitions: Vec<Term>,
     coefficients: Vec<Vec<f64>>,
@@ -512,9 +544,9 @@ mod tests {
                 Term::Constant,
                 Term::linear(0),
                 Term::Monomial { factors: vec![(0, 1), (1, 2)] },
-                Term::Sin { input: 1, frequency: freq },
-                Term::Cos { input: 0, frequency: 1.0 },
-                Term::Product { factors: vec![Term::linear(1), Term::Sin { input: 0, frequency: freq }] },
+                Term::Sin { input: 1, frequency: freq, degrees: true },
+                Term::Cos { input: 0, frequency: 1.0, degrees: false },
+                Term::Product { factors: vec![Term::linear(1), Term::Sin { input: 0, frequency: freq, degrees: false }] },
             ];
             let m = SparseModel::from_parts(
                 vec!["a".into(), "b".into()],
@@ -529,6 +561,34 @@ mod tests {
                 prop_assert_eq!(a.to_bits(), b.to_bits());
             }
         }
+    }
+
+    #[test]
+    fn a_file_without_library_config_still_loads() {
+        // A model file as written before `library_config` (and before custom terms) existed.
+        let old = r#"{
+  "format": "sins-model",
+  "format_version": 1,
+  "inputs": ["a", "b"],
+  "targets": ["y"],
+  "library": "polynomial(degree=1, include_bias=true, interaction_only=false)",
+  "terms": ["1", "a", "sin(b)"],
+  "term_definitions": [
+    {"kind": "constant"},
+    {"kind": "monomial", "factors": [[0, 1]]},
+    {"kind": "sin", "input": 1, "frequency": 1.0}
+  ],
+  "coefficients": [[0.5], [2.0], [0.0]],
+  "support": [[true], [true], [false]],
+  "solver": {"name": "stlsq", "threshold": 0.001},
+  "fit": {"seconds": 0.1, "iterations": 2, "iterations_per_target": [2], "nonzeros": [2],
+          "converged": [true], "n_rows": 10, "diagnostics": []}
+}"#;
+        let m = SparseModel::from_json(old, Path::new("old.json")).unwrap();
+        assert_eq!(m.library_config(), None);
+        assert_eq!(m.equations(), ["y = 0.5 + 2 a"]);
+        // Written back, it still has no `library_config` (nothing was invented).
+        assert!(!m.to_json().unwrap().contains("library_config"));
     }
 
     #[test]

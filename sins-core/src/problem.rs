@@ -68,8 +68,9 @@ impl NormalEquations {
         let terms = features.terms();
         // A constant term evaluates to exactly 1: the pass's column of ones.
         let ones = terms.iter().position(|t| t.is_constant());
+        let mut evaluator = features.evaluator(x);
         Ok(blocked_pass(terms.len(), y, ones, |rows, j, col| {
-            terms[j].eval_into(x.slice(s![rows, ..]), col)
+            evaluator.column_into(rows, j, col)
         }))
     }
 
@@ -313,8 +314,9 @@ impl<'a> Design<'a> {
     /// If a column index is out of range.
     pub fn columns(&self, cols: &[usize]) -> Mat<f64> {
         let mut out = Mat::<f64>::zeros(self.x.nrows(), cols.len());
+        let mut evaluator = self.features.evaluator(self.x);
         for (k, &j) in cols.iter().enumerate() {
-            self.features.terms()[j].eval_into(self.x, out.col_as_slice_mut(k));
+            evaluator.column_into(0..self.x.nrows(), j, out.col_as_slice_mut(k));
         }
         out
     }
@@ -350,15 +352,16 @@ impl<'a> Design<'a> {
             Par::Seq,
             Default::default(),
         ));
+        let mut evaluator = self.features.evaluator(self.x);
         let mut start = 0;
         while start < m {
             let end = (start + chunk).min(m);
             let rows = end - start;
             {
                 // Rows `width..` of the stack take the chunk's [Ψ | Y]; rows `..width` hold R.
-                let x = self.x.slice(s![start..end, ..]);
-                for (j, term) in self.features.terms().iter().enumerate() {
-                    term.eval_into(x, &mut stack.col_as_slice_mut(j)[width..width + rows]);
+                for j in 0..n {
+                    let col = &mut stack.col_as_slice_mut(j)[width..width + rows];
+                    evaluator.column_into(start..end, j, col);
                 }
                 for t in 0..k {
                     let dst = &mut stack.col_as_slice_mut(n + t)[width..width + rows];

@@ -5,8 +5,13 @@
 //! serialisable: a saved model carries its terms and can be applied without the library that
 //! made them.
 
+use std::cmp::Ordering;
+use std::collections::BTreeMap;
+
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
+
+use crate::custom::{Binding, is_function_name};
 
 /// The largest power of one input in a monomial: far beyond any library's degree, and small
 /// enough that evaluating it stays exact integer arithmetic on the exponent.
@@ -24,25 +29,49 @@ pub enum Term {
         /// `(input index, power)` pairs.
         factors: Vec<(usize, u32)>,
     },
-    /// sin(f·x_i).
+    /// sin(f·x_i), or sin(f·π/180·x_i) for an input in degrees.
     Sin {
         /// Input index.
         input: usize,
         /// Frequency f.
         frequency: f64,
+        /// The input is an angle in degrees, converted to radians inside the term; the name
+        /// stays `sin(x_roll)`.
+        #[serde(default, skip_serializing_if = "is_false")]
+        degrees: bool,
     },
-    /// cos(f·x_i).
+    /// cos(f·x_i), or cos(f·π/180·x_i) for an input in degrees.
     Cos {
         /// Input index.
         input: usize,
         /// Frequency f.
         frequency: f64,
+        /// As for [`Term::Sin`].
+        #[serde(default, skip_serializing_if = "is_false")]
+        degrees: bool,
     },
-    /// The product of other terms (a tensor-product library's columns).
+    /// A user function of some inputs, named `name(x_a,x_b)`, evaluated by the function a
+    /// [`crate::CustomRegistry`] holds under `name` (see [`crate::CustomRegistry::bind`]).
+    Custom {
+        /// The function's registered name.
+        name: String,
+        /// The input indices it reads, in its argument order.
+        inputs: Vec<usize>,
+        /// The function, once bound; not stored in files.
+        #[serde(skip)]
+        function: Binding,
+    },
+    /// The product of other terms (a tensor-product library's columns). In canonical form
+    /// ([`Term::canonical`]) it is flat, has at least two factors, no constant, at most one
+    /// monomial, and its factors are sorted.
     Product {
         /// The factors, in order.
         factors: Vec<Term>,
     },
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Term {
@@ -91,10 +120,180 @@ impl Term {
                 Err(format!("the frequency {frequency} is not finite"))
             }
             Self::Sin { .. } | Self::Cos { .. } => Ok(()),
+            Self::Custom { name, .. } if !is_function_name(name) => Err(format!(
+                "the custom function name \"{name}\" must be a letter or '_' followed by \
+                 letters, digits or '_', and not sin or cos"
+            )),
+            Self::Custom { name, inputs, .. } if inputs.is_empty() => {
+                Err(format!("the custom term {name} needs at least one input"))
+            }
+            Self::Custom { .. } => Ok(()),
             Self::Product { factors } if factors.is_empty() => {
                 Err("a product needs at least one factor".into())
             }
-            Self::Product { factors } => factors.iter().try_for_each(Self::check),
+            Self::Product { factors } => {
+                factors.iter().try_for_each(Self::check)?;
+                let canonical = self.canonical();
+                if *self == canonical {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "a product must be in canonical form (flat, no constant factor, one \
+                         monomial at most, factors sorted); this one is {}",
+                        canonical.name(&[])
+                    ))
+                }
+            }
+        }
+    }
+
+    /// The one canonical form of the function: a monomial's factors sorted by input with equal
+    /// inputs merged into one power (`x*x` is `x^2`) and zero powers dropped; a product
+    /// flattened, its constant factors dropped, its monomial factors multiplied into one
+    /// monomial and its factors sorted ([`Term::canonical_cmp`]); a product of nothing is the
+    /// constant and a product of one factor that factor. Powers that overflow saturate, and
+    /// [`Term::check`] then refuses them.
+    pub fn canonical(&self) -> Self {
+        match self {
+            Self::Monomial { factors } => monomial_of(factors.iter().copied()),
+            Self::Product { factors } => {
+                let mut leaves = Vec::new();
+                flatten_into(factors, &mut leaves);
+                let mut powers = Vec::new();
+                let mut others = Vec::new();
+                for leaf in leaves {
+                    match leaf {
+                        Self::Constant => {}
+                        Self::Monomial { factors } => powers.extend(factors),
+                        other => others.push(other),
+                    }
+                }
+                let monomial = monomial_of(powers);
+                if !monomial.is_constant() {
+                    others.push(monomial);
+                }
+                others.sort_by(Self::canonical_cmp);
+                match others.len() {
+                    0 => Self::Constant,
+                    1 => others.remove(0),
+                    _ => Self::Product { factors: others },
+                }
+            }
+            other => other.clone(),
+        }
+    }
+
+    /// The order of factors in a canonical product: constant, monomials, sines, cosines,
+    /// custom terms, products; within a kind by input, then frequency (unit, name).
+    pub fn canonical_cmp(&self, other: &Self) -> Ordering {
+        fn rank(t: &Term) -> u8 {
+            match t {
+                Term::Constant => 0,
+                Term::Monomial { .. } => 1,
+                Term::Sin { .. } => 2,
+                Term::Cos { .. } => 3,
+                Term::Custom { .. } => 4,
+                Term::Product { .. } => 5,
+            }
+        }
+        match (self, other) {
+            (Self::Monomial { factors: a }, Self::Monomial { factors: b }) => a.cmp(b),
+            (
+                Self::Sin {
+                    input: i,
+                    frequency: f,
+                    degrees: d,
+                },
+                Self::Sin {
+                    input: j,
+                    frequency: g,
+                    degrees: e,
+                },
+            )
+            | (
+                Self::Cos {
+                    input: i,
+                    frequency: f,
+                    degrees: d,
+                },
+                Self::Cos {
+                    input: j,
+                    frequency: g,
+                    degrees: e,
+                },
+            ) => i.cmp(j).then(f.total_cmp(g)).then(d.cmp(e)),
+            (
+                Self::Custom {
+                    name: a, inputs: i, ..
+                },
+                Self::Custom {
+                    name: b, inputs: j, ..
+                },
+            ) => i.cmp(j).then_with(|| a.cmp(b)),
+            (Self::Product { factors: a }, Self::Product { factors: b }) => a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| x.canonical_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or_else(|| a.len().cmp(&b.len())),
+            _ => rank(self).cmp(&rank(other)),
+        }
+    }
+
+    /// The same function of other inputs: input `i` becomes `map[i]`, in canonical form (a
+    /// sub-library on chosen inputs placed among all of them).
+    ///
+    /// # Panics
+    /// If the term reads an input `≥ map.len()`.
+    pub fn map_inputs(&self, map: &[usize]) -> Self {
+        match self {
+            Self::Constant => Self::Constant,
+            Self::Monomial { factors } => monomial_of(factors.iter().map(|&(i, p)| (map[i], p))),
+            Self::Sin {
+                input,
+                frequency,
+                degrees,
+            } => Self::Sin {
+                input: map[*input],
+                frequency: *frequency,
+                degrees: *degrees,
+            },
+            Self::Cos {
+                input,
+                frequency,
+                degrees,
+            } => Self::Cos {
+                input: map[*input],
+                frequency: *frequency,
+                degrees: *degrees,
+            },
+            Self::Custom {
+                name,
+                inputs,
+                function,
+            } => Self::Custom {
+                name: name.clone(),
+                inputs: inputs.iter().map(|&i| map[i]).collect(),
+                function: function.clone(),
+            },
+            Self::Product { factors } => {
+                Self::product(factors.iter().map(|f| f.map_inputs(map)).collect())
+            }
+        }
+    }
+
+    /// The product of `factors` in canonical form (see [`Term::canonical`]).
+    pub fn product(factors: Vec<Self>) -> Self {
+        Self::Product { factors }.canonical()
+    }
+
+    /// Whether evaluating the term needs a function bound from a registry that is not bound:
+    /// the first such custom function's name.
+    pub fn unbound_function(&self) -> Option<&str> {
+        match self {
+            Self::Custom { name, function, .. } if function.get().is_none() => Some(name),
+            Self::Product { factors } => factors.iter().find_map(Self::unbound_function),
+            _ => None,
         }
     }
 
@@ -104,6 +303,7 @@ impl Term {
             Self::Constant => None,
             Self::Monomial { factors } => factors.iter().map(|&(i, _)| i).max(),
             Self::Sin { input, .. } | Self::Cos { input, .. } => Some(*input),
+            Self::Custom { inputs, .. } => inputs.iter().copied().max(),
             Self::Product { factors } => factors.iter().filter_map(Self::max_input).max(),
         }
     }
@@ -114,12 +314,13 @@ impl Term {
             Self::Constant => true,
             Self::Monomial { factors } => factors.is_empty(),
             Self::Product { factors } => factors.iter().all(Self::is_constant),
-            Self::Sin { .. } | Self::Cos { .. } => false,
+            Self::Sin { .. } | Self::Cos { .. } | Self::Custom { .. } => false,
         }
     }
 
     /// The term's display name built from the input names: `1`, `x`, `x*y`, `x^2`,
-    /// `sin(x)`, `cos(2*x)`.
+    /// `sin(x)`, `cos(2*x)`, `f(x,y)` for a custom function `f`. An input in degrees is named
+    /// as it is (`sin(x_roll)` is the sine of the roll angle).
     ///
     /// Input indices beyond `names` are shown as `x<i>` rather than failing, so a name can
     /// always be printed.
@@ -142,11 +343,21 @@ impl Term {
             Self::Sin {
                 input: i,
                 frequency,
+                ..
             } => format!("sin({})", scaled(*frequency, &input(*i))),
             Self::Cos {
                 input: i,
                 frequency,
+                ..
             } => format!("cos({})", scaled(*frequency, &input(*i))),
+            Self::Custom { name, inputs, .. } => format!(
+                "{name}({})",
+                inputs
+                    .iter()
+                    .map(|&i| input(i))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            ),
             Self::Product { factors } => {
                 let parts: Vec<String> = factors
                     .iter()
@@ -164,6 +375,9 @@ impl Term {
 
     /// Evaluates the term on every row of `x` (rows = samples), writing into `out`
     /// (`out.len() == x.nrows()`).
+    ///
+    /// A custom term whose function is not bound evaluates to NaN ([`crate::Features::new`]
+    /// refuses such terms, so a model never meets one).
     ///
     /// # Panics
     /// If `out` is shorter than `x.nrows()` or the term reads an input column `x` lacks; callers
@@ -185,16 +399,40 @@ impl Term {
                     }
                 }
             }
-            Self::Sin { input, frequency } => {
+            Self::Sin {
+                input,
+                frequency,
+                degrees,
+            } => {
+                let f = angular(*frequency, *degrees);
                 for (o, &v) in out.iter_mut().zip(x.column(*input).iter()) {
-                    *o = (frequency * v).sin();
+                    *o = (f * v).sin();
                 }
             }
-            Self::Cos { input, frequency } => {
+            Self::Cos {
+                input,
+                frequency,
+                degrees,
+            } => {
+                let f = angular(*frequency, *degrees);
                 for (o, &v) in out.iter_mut().zip(x.column(*input).iter()) {
-                    *o = (frequency * v).cos();
+                    *o = (f * v).cos();
                 }
             }
+            Self::Custom {
+                inputs, function, ..
+            } => match function.get() {
+                Some(f) => {
+                    let mut args = vec![0.0; inputs.len()];
+                    for (r, o) in out.iter_mut().enumerate() {
+                        for (a, &i) in args.iter_mut().zip(inputs) {
+                            *a = x[(r, i)];
+                        }
+                        *o = f(&args);
+                    }
+                }
+                None => out.fill(f64::NAN),
+            },
             Self::Product { factors } => {
                 out.fill(1.0);
                 let mut buf = vec![0.0; out.len()];
@@ -205,6 +443,41 @@ impl Term {
                     }
                 }
             }
+        }
+    }
+}
+
+/// The factor applied to an input: the frequency, times π/180 for an input in degrees.
+fn angular(frequency: f64, degrees: bool) -> f64 {
+    if degrees {
+        frequency.to_radians()
+    } else {
+        frequency
+    }
+}
+
+/// The canonical monomial of `(input, power)` pairs in any order: sorted, equal inputs merged,
+/// zero powers dropped; no factor left is the constant.
+fn monomial_of(pairs: impl IntoIterator<Item = (usize, u32)>) -> Term {
+    let mut powers = BTreeMap::<usize, u32>::new();
+    for (i, p) in pairs {
+        let e = powers.entry(i).or_insert(0);
+        *e = e.saturating_add(p);
+    }
+    let factors: Vec<(usize, u32)> = powers.into_iter().filter(|&(_, p)| p > 0).collect();
+    if factors.is_empty() {
+        Term::Constant
+    } else {
+        Term::Monomial { factors }
+    }
+}
+
+/// The canonical leaves of nested products, in order.
+fn flatten_into(factors: &[Term], out: &mut Vec<Term>) {
+    for f in factors {
+        match f {
+            Term::Product { factors } => flatten_into(factors, out),
+            leaf => out.push(leaf.canonical()),
         }
     }
 }
@@ -271,7 +544,8 @@ mod tests {
         assert_eq!(
             Term::Sin {
                 input: 1,
-                frequency: 2.0
+                frequency: 2.0,
+                degrees: false
             }
             .name(&n),
             "sin(2*x_ty)"
@@ -283,6 +557,7 @@ mod tests {
                 Term::Cos {
                     input: 1,
                     frequency: 1.0,
+                    degrees: false,
                 },
             ],
         };
@@ -309,6 +584,7 @@ mod tests {
                 Term::Sin {
                     input: 1,
                     frequency: 0.0,
+                    degrees: false,
                 },
             ],
         }
@@ -329,6 +605,7 @@ mod tests {
             Term::Sin {
                 input: 0,
                 frequency: f64::NAN,
+                degrees: false,
             },
             Term::Product { factors: vec![] },
             Term::Product {
@@ -342,6 +619,97 @@ mod tests {
     }
 
     #[test]
+    fn one_canonical_form_per_function() {
+        let mono = |factors: Vec<(usize, u32)>| Term::Monomial { factors };
+        let sin = |input, frequency| Term::Sin {
+            input,
+            frequency,
+            degrees: false,
+        };
+        // x*x is x^2, inputs sorted, zero powers dropped, nothing left is the constant.
+        assert_eq!(
+            mono(vec![(1, 1), (0, 1), (1, 1)]).canonical(),
+            mono(vec![(0, 1), (1, 2)])
+        );
+        assert_eq!(mono(vec![(0, 0)]).canonical(), Term::Constant);
+        // Nested products flatten, constants drop out, monomials multiply, factors sort.
+        let p = Term::product(vec![
+            sin(1, 2.0),
+            Term::Constant,
+            Term::Product {
+                factors: vec![Term::linear(0), sin(0, 1.0), Term::linear(0)],
+            },
+            mono(vec![(1, 1)]),
+        ]);
+        assert_eq!(
+            p,
+            Term::Product {
+                factors: vec![mono(vec![(0, 2), (1, 1)]), sin(0, 1.0), sin(1, 2.0)]
+            }
+        );
+        assert_eq!(p.name(&names()), "x_tx^2*x_ty*sin(x_tx)*sin(2*x_ty)");
+        assert!(p.check().is_ok());
+        assert_eq!(
+            Term::product(vec![Term::Constant, sin(0, 1.0)]),
+            sin(0, 1.0)
+        );
+        assert_eq!(Term::product(vec![Term::Constant]), Term::Constant);
+        assert_eq!(
+            Term::product(vec![Term::linear(1), Term::linear(0)]),
+            mono(vec![(0, 1), (1, 1)])
+        );
+        // The order of the factors does not matter.
+        assert_eq!(
+            Term::product(vec![sin(1, 2.0), Term::linear(0)]),
+            Term::product(vec![Term::linear(0), sin(1, 2.0)])
+        );
+        // Non-canonical products are refused with their canonical name.
+        let e = Term::Product {
+            factors: vec![sin(0, 1.0), Term::linear(0)],
+        }
+        .check()
+        .unwrap_err();
+        assert!(e.contains("x0*sin(x0)"), "{e}");
+        assert!(
+            Term::Product {
+                factors: vec![Term::Constant, sin(0, 1.0)]
+            }
+            .check()
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn degrees_convert_inside_the_term_only() {
+        let x = array![[90.0], [30.0]];
+        let mut out = [0.0; 2];
+        let s = Term::Sin {
+            input: 0,
+            frequency: 1.0,
+            degrees: true,
+        };
+        s.eval_into(x.view(), &mut out);
+        assert!((out[0] - 1.0).abs() < 1e-15 && (out[1] - 0.5).abs() < 1e-15);
+        assert_eq!(s.name(&["x_roll".into()]), "sin(x_roll)");
+        let c = Term::Cos {
+            input: 0,
+            frequency: 2.0,
+            degrees: true,
+        };
+        c.eval_into(x.view(), &mut out);
+        assert!((out[0] + 1.0).abs() < 1e-15 && (out[1] - 0.5).abs() < 1e-15);
+        assert_eq!(c.name(&["x_roll".into()]), "cos(2*x_roll)");
+        // Radian terms are stored as before: no `degrees` field.
+        let r = serde_json::to_string(&Term::Sin {
+            input: 0,
+            frequency: 1.0,
+            degrees: false,
+        })
+        .unwrap();
+        assert_eq!(r, r#"{"kind":"sin","input":0,"frequency":1.0}"#);
+    }
+
+    #[test]
     fn json_round_trip() {
         let t = Term::Product {
             factors: vec![
@@ -351,6 +719,7 @@ mod tests {
                 Term::Sin {
                     input: 1,
                     frequency: 0.5,
+                    degrees: false,
                 },
             ],
         };

@@ -1,13 +1,14 @@
 //! Polynomial libraries: all monomials of the inputs up to a degree.
 
+use serde::{Deserialize, Serialize};
 use sins_core::{CoreError, Library, Result, Term};
+
+use crate::LibraryConfig;
+use crate::canonical::check_count;
 
 /// The largest degree accepted. Beyond it the number of terms and the conditioning of Ψ make
 /// least squares meaningless in double precision for data in physical units.
 pub const MAX_DEGREE: u32 = 6;
-
-/// Refuse libraries this large: they cannot be solved on one machine anyway.
-const MAX_TERMS: usize = 100_000;
 
 /// All monomials of the inputs up to `degree`, in graded lexicographic order — the paper's
 /// order, and scikit-learn's `PolynomialFeatures`: 1, x1, …, xn, x1², x1x2, …, x1xn, x2², …,
@@ -25,7 +26,7 @@ const MAX_TERMS: usize = 100_000;
 /// let shown: Vec<String> = two.iter().map(|t| t.name(&names)).collect();
 /// assert_eq!(shown, ["1", "a", "b", "a^2", "a*b", "b^2"]);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Polynomial {
     /// Highest total degree, 1 ..= [`MAX_DEGREE`].
     pub degree: u32,
@@ -60,12 +61,12 @@ impl Polynomial {
         Ok(p)
     }
 
-    fn check_degree(&self) -> Result<()> {
+    pub(crate) fn check_degree(&self) -> Result<()> {
         if (1..=MAX_DEGREE).contains(&self.degree) {
             Ok(())
         } else {
             Err(CoreError::invalid(
-                "--degree",
+                "degree",
                 self.degree,
                 format!("the polynomial degree must be between 1 and {MAX_DEGREE}"),
             ))
@@ -73,9 +74,37 @@ impl Polynomial {
     }
 }
 
+impl Polynomial {
+    /// The number of terms for `n_inputs` inputs, by the closed form: Σ_{d ≤ degree} C(n+d−1, d)
+    /// monomials of each degree d (C(n, d) when `interaction_only`), the constant included when
+    /// `include_bias`.
+    ///
+    /// # Errors
+    /// A degree out of range.
+    pub(crate) fn count(&self, n_inputs: usize) -> Result<u128> {
+        self.check_degree()?;
+        let n = n_inputs as u128;
+        // C(a, k) for the small k ≤ MAX_DEGREE, saturating.
+        let binom = |a: u128, k: u128| {
+            if k > a {
+                return 0;
+            }
+            (0..k).fold(1u128, |acc, i| acc.saturating_mul(a - i) / (i + 1))
+        };
+        let per_degree = (1..=u128::from(self.degree)).map(|d| {
+            if self.interaction_only {
+                binom(n, d)
+            } else {
+                binom((n + d).saturating_sub(1), d)
+            }
+        });
+        Ok(per_degree.fold(u128::from(self.include_bias), u128::saturating_add))
+    }
+}
+
 impl Library for Polynomial {
     fn terms(&self, n_inputs: usize) -> Result<Vec<Term>> {
-        self.check_degree()?;
+        check_count(self.count(n_inputs)?, "polynomial")?;
         if n_inputs == 0 {
             return Err(CoreError::invalid(
                 "inputs",
@@ -90,7 +119,7 @@ impl Library for Polynomial {
         let mut combo: Vec<usize> = Vec::with_capacity(self.degree as usize);
         for d in 1..=self.degree as usize {
             combo.clear();
-            self.push_combinations(n_inputs, d, 0, &mut combo, &mut terms)?;
+            self.push_combinations(n_inputs, d, 0, &mut combo, &mut terms);
         }
         Ok(terms)
     }
@@ -100,6 +129,10 @@ impl Library for Polynomial {
             "polynomial(degree={}, include_bias={}, interaction_only={})",
             self.degree, self.include_bias, self.interaction_only
         )
+    }
+
+    fn config(&self) -> serde_json::Value {
+        LibraryConfig::Polynomial(*self).to_value()
     }
 }
 
@@ -114,25 +147,17 @@ impl Polynomial {
         from: usize,
         combo: &mut Vec<usize>,
         out: &mut Vec<Term>,
-    ) -> Result<()> {
+    ) {
         if combo.len() == d {
-            if out.len() >= MAX_TERMS {
-                return Err(CoreError::invalid(
-                    "--degree",
-                    self.degree,
-                    format!("{n} inputs at this degree give more than {MAX_TERMS} terms"),
-                ));
-            }
             out.push(monomial(combo));
-            return Ok(());
+            return;
         }
         for i in from..n {
             combo.push(i);
             let next = if self.interaction_only { i + 1 } else { i };
-            self.push_combinations(n, d, next, combo, out)?;
+            self.push_combinations(n, d, next, combo, out);
             combo.pop();
         }
-        Ok(())
     }
 }
 
@@ -266,7 +291,8 @@ mod tests {
             }
             .terms(6)
             .unwrap_err();
-            assert!(e.to_string().contains("--degree"), "{e}");
+            assert!(e.to_string().contains("degree"), "{e}");
+            assert!(!e.to_string().contains("--degree"), "{e}");
             assert!(Polynomial::new(d).is_err());
         }
         assert!(Polynomial::default().terms(0).is_err());
