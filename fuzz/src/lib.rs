@@ -98,5 +98,6 @@ pub fn all_targets() -> Vec<Box<dyn Target>> {
         Box::new(targets::PnpCases),
         Box::new(targets::PnpGeometry),
         Box::new(targets::Fit),
+        Box::new(targets::Spec),
     ]
 }

@@ -12,6 +12,12 @@ const INPUTS: u64 = 20_000;
 const BUDGET: Duration = Duration::from_secs(5);
 
 #[test]
+fn the_library_spec_is_a_target() {
+    let names: Vec<&str> = all_targets().iter().map(|t| t.name()).collect();
+    assert!(names.contains(&"spec"), "{names:?}");
+}
+
+#[test]
 fn every_target_survives_its_smoke_run() {
     let mut report = Vec::new();
     for target in all_targets() {

@@ -142,26 +142,28 @@ impl Parser<'_> {
     }
 
     fn sum(&mut self) -> Result<Node, SpecError> {
-        let mut parts = vec![self.product()?];
-        while self.eat('+') {
-            parts.push(self.product()?);
-        }
-        Ok(if parts.len() == 1 {
-            parts.remove(0)
-        } else {
-            Node::Sum(parts)
-        })
+        self.chain('+', Self::product, Node::Sum)
     }
 
     fn product(&mut self) -> Result<Node, SpecError> {
-        let mut factors = vec![self.restricted()?];
-        while self.eat('*') {
-            factors.push(self.restricted()?);
+        self.chain('*', Self::restricted, Node::Tensor)
+    }
+
+    /// `operand (op operand)*`, one operand as itself, more wrapped by `wrap`.
+    fn chain(
+        &mut self,
+        op: char,
+        operand: fn(&mut Self) -> Result<Node, SpecError>,
+        wrap: fn(Vec<Node>) -> Node,
+    ) -> Result<Node, SpecError> {
+        let mut nodes = vec![operand(self)?];
+        while self.eat(op) {
+            nodes.push(operand(self)?);
         }
-        Ok(if factors.len() == 1 {
-            factors.remove(0)
+        Ok(if nodes.len() == 1 {
+            nodes.remove(0)
         } else {
-            Node::Tensor(factors)
+            wrap(nodes)
         })
     }
 

@@ -2,13 +2,16 @@
 //!
 //! Text readers ([`CsvTable`], [`ModelJson`], [`CameraJson`], [`PnpCases`]) take the bytes as
 //! the file; the numeric targets ([`Fit`], [`PnpGeometry`]) read a structured case out of the
-//! bytes with `arbitrary`, so every mutation is a new, typed case.
+//! bytes with `arbitrary`, so every mutation is a new, typed case; [`Spec`] takes the bytes as
+//! a `--library` spec.
 
 mod files;
 mod numeric;
+mod spec;
 
 pub use files::{CameraJson, CsvTable, ModelJson, PnpCases};
 pub use numeric::{Fit, PnpGeometry};
+pub use spec::Spec;
 
 use crate::Verdict;
 
