@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use sins_core::io::NamedPath;
-use sins_core::{CoreError, Dataset, Diagnostic, Solver, Table};
+use sins_core::{CoreError, CustomRegistry, Dataset, Diagnostic, Library, Solver, Table};
 use sins_library::Polynomial;
 use sins_solvers::{LassoParams, OlsParams, StlsqParams};
 
@@ -68,6 +68,11 @@ impl DataArgs {
         )?)
     }
 
+    /// The input names as given, trimmed.
+    pub fn input_names(&self) -> Vec<String> {
+        trimmed(&self.inputs)
+    }
+
     /// The data file as an input that no output may overwrite.
     pub fn input(&self) -> NamedPath<'_> {
         NamedPath::new("--data", &self.data)
@@ -96,12 +101,24 @@ pub enum SolverKind {
 /// hours.
 pub const MAX_ITER_LIMIT: u64 = 10_000_000;
 
+/// The long help of `--library`: the spec grammar (see `sins_library::spec`).
+pub const LIBRARY_HELP: &str = "The candidate library as a spec, instead of --degree: \
+poly:D (degree D with the constant and cross terms), trig:K (sin(k*x) and cos(k*x), k = 1..K; \
+inputs named roll, pitch, yaw, rx, ry or rz are taken in degrees, others in radians), A+B \
+(concatenation, each term once), A*B (tensor product; binds tighter than +), (...) to group, \
+and LIB@a,b (LIB on the inputs a and b only; binds tightest), \
+e.g. poly:2+trig:1@x_roll,x_pitch,x_yaw. --degree D is shorthand for poly:D.";
+
 /// The library and solver configuration; the defaults are the paper's.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
     /// Degree of the polynomial library (1–6); 2 gives the paper's 28 terms for 6 inputs.
+    /// Shorthand for --library poly:D; give one or the other.
     #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
     pub degree: IntArg,
+    /// The candidate library as a spec, instead of --degree (e.g. poly:2+trig:1@x_roll).
+    #[arg(long, value_name = "SPEC", conflicts_with = "degree", long_help = LIBRARY_HELP)]
+    pub library: Option<String>,
     /// STLSQ threshold λ: coefficients with |φ| < λ are eliminated.
     #[arg(long, default_value_t = 0.001, allow_hyphen_values = true)]
     pub threshold: f64,
@@ -122,9 +139,9 @@ pub struct ModelArgs {
 }
 
 impl ModelArgs {
-    /// The polynomial library, validated.
-    pub fn library(&self) -> Result<Polynomial, CliError> {
-        library_of_degree(self.degree)
+    /// The library of `--library` or `--degree` for the inputs `input_names`, validated.
+    pub fn library(&self, input_names: &[String]) -> Result<Box<dyn Library>, CliError> {
+        library_of(self.library.as_deref(), self.degree, input_names)
     }
 
     /// The solver, validated before any data are read.
@@ -157,6 +174,26 @@ impl ModelArgs {
                     .check()?,
             ),
         })
+    }
+}
+
+/// The library of the `--library` spec when given, else the polynomial of `--degree`, for the
+/// inputs `input_names`, validated before any term is built.
+///
+/// # Errors
+/// A spec error pointing at its character, or as [`library_of_degree`].
+pub fn library_of(
+    spec: Option<&str>,
+    degree: IntArg,
+    input_names: &[String],
+) -> Result<Box<dyn Library>, CliError> {
+    match spec {
+        None => Ok(Box::new(library_of_degree(degree)?)),
+        Some(spec) => {
+            let config = sins_library::spec::parse(spec, input_names)
+                .map_err(|e| CliError::Invalid(format!("--library: {e}")))?;
+            Ok(config.build(&CustomRegistry::new())?)
+        }
     }
 }
 

@@ -64,7 +64,6 @@ impl EvaluationArgs {
         load: impl FnOnce() -> Result<Dataset, CliError>,
         extra_outputs: impl FnOnce(&Dataset, &CvReport, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
-        let library = self.model.library()?;
         let solver = self.model.solver()?;
         for &p in &self.train_fractions {
             sins_core::split::check_holdout_fraction("--train-fractions", p)?;
@@ -73,8 +72,14 @@ impl EvaluationArgs {
         outputs.extend_from_slice(also_written);
         check_paths(inputs, &outputs)?;
         let data = load()?;
-        let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())
-            .map_err(with_rows_advice("larger --train-fractions"))?;
+        let library = self.model.library(data.input_names())?;
+        let report = evaluate_splits(
+            &data,
+            &self.train_fractions,
+            library.as_ref(),
+            solver.as_ref(),
+        )
+        .map_err(with_rows_advice("larger --train-fractions"))?;
         let mut files = Outputs::default();
         if let Some(path) = &self.json {
             files.add(path, to_json(&report)?);

@@ -42,7 +42,7 @@ pub struct FitArgs {
 pub fn run(args: &FitArgs) -> Result<(), CliError> {
     // Every parameter and path is checked before the data are read.
     split::check_train_fraction(args.train_fraction)?;
-    let library = args.model.library()?;
+    let library = args.model.library(&args.data.input_names())?;
     let solver = args.model.solver()?;
     check_paths(&[args.data.input()], &[("--out", Some(&args.out))])?;
     let data = args.data.load()?;
@@ -59,7 +59,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         .into());
     }
     let train = data.rows(0..n)?;
-    let model = SparseModel::fit(&train, &library, solver.as_ref())
+    let model = SparseModel::fit(&train, library.as_ref(), solver.as_ref())
         .map_err(with_rows_advice("a larger --train-fraction"))?;
     model.save(&args.out)?;
     let show = |text: &str| say_beside(&args.out, text);

@@ -5,14 +5,14 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use sins_core::Library;
 use sins_core::numbers::fixed;
-use sins_library::Polynomial;
 use sins_solvers::path::{Grid, MAX_GRID_POINTS, PathFamily, PathReport, holdout_path};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
+    DataArgs, IntArg, LIBRARY_HELP, MAX_ITER_LIMIT, check_paths, count, library_of,
     print_diagnostic_summary, say, with_rows_advice,
 };
 
@@ -40,9 +40,13 @@ pub struct SweepArgs {
     /// Solver family to sweep.
     #[arg(long, value_enum, default_value_t = SweepSolver::Stlsq)]
     pub solver: SweepSolver,
-    /// Degree of the polynomial library (2: the paper's 28 terms for 6 inputs).
+    /// Degree of the polynomial library (2: the paper's 28 terms for 6 inputs). Shorthand for
+    /// --library poly:D; give one or the other.
     #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
     pub degree: IntArg,
+    /// The candidate library as a spec, instead of --degree (e.g. poly:2+trig:1@x_roll).
+    #[arg(long, value_name = "SPEC", conflicts_with = "degree", long_help = LIBRARY_HELP)]
+    pub library: Option<String>,
     /// Grid values, comma-separated (λ for stlsq, α for lasso), used in the order given.
     #[arg(
         long,
@@ -76,9 +80,9 @@ pub struct SweepArgs {
 }
 
 impl SweepArgs {
-    /// The library, validated.
-    pub fn library(&self) -> Result<Polynomial, CliError> {
-        library_of_degree(self.degree)
+    /// The library for the inputs `input_names`, validated.
+    pub fn library(&self, input_names: &[String]) -> Result<Box<dyn Library>, CliError> {
+        library_of(self.library.as_deref(), self.degree, input_names)
     }
 
     /// The family and grid, every parameter validated before any data are read.
@@ -174,11 +178,11 @@ pub struct PathArgs {
 /// output file that cannot be written; nothing is written on failure.
 pub fn run(args: &PathArgs) -> Result<(), CliError> {
     sins_core::split::check_holdout_fraction("--train-fraction", args.train_fraction)?;
-    let library = args.sweep.library()?;
+    let library = args.sweep.library(&args.data.input_names())?;
     let (family, grid) = args.sweep.family_and_grid()?;
     check_paths(&[args.data.input()], &[("--json", args.json.as_deref())])?;
     let data = args.data.load()?;
-    let report = holdout_path(&data, &library, &family, &grid, args.train_fraction)
+    let report = holdout_path(&data, library.as_ref(), &family, &grid, args.train_fraction)
         .map_err(with_rows_advice("a larger --train-fraction"))?;
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report.to_json())

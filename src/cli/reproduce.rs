@@ -160,7 +160,7 @@ fn model_at(args: &ReproduceArgs, data: &Dataset, fraction: f64) -> Result<Spars
     let model = args.evaluation.model();
     Ok(SparseModel::fit(
         &data.rows(train)?,
-        &model.library()?,
+        model.library(data.input_names())?.as_ref(),
         model.solver()?.as_ref(),
     )?)
 }

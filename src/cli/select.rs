@@ -66,7 +66,7 @@ pub struct SelectArgs {
 pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let folds = count("--folds", args.folds, 2..=MAX_FOLDS)?;
     let gap = count("--gap", args.gap, 0..=u64::MAX)?;
-    let library = args.sweep.library()?;
+    let library = args.sweep.library(&args.data.input_names())?;
     let (family, grid) = args.sweep.family_and_grid()?;
     let rule = match args.rule {
         RuleArg::Min => Rule::Min,
@@ -78,9 +78,10 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     )?;
     let data = args.data.load()?;
     let advice = with_rows_advice("fewer --folds or a smaller --gap");
-    let cv = cross_validate(&data, &library, &family, &grid, folds, gap).map_err(&advice)?;
+    let cv =
+        cross_validate(&data, library.as_ref(), &family, &grid, folds, gap).map_err(&advice)?;
     let choices = select(&cv, rule);
-    let model = refit(&data, &library, &family, &choices).map_err(&advice)?;
+    let model = refit(&data, library.as_ref(), &family, &choices).map_err(&advice)?;
     // Both outputs are encoded, then written together: a failure leaves neither.
     let mut files = Outputs::default();
     files.add(&args.out, model.to_json()?);
