@@ -18,7 +18,8 @@ use super::select::FoldArgs;
 /// Compare model variants with the paper's baseline: same split, same validation rows.
 #[derive(Args, Debug)]
 #[command(after_help = "A variant is NAME=LIBRARY/SOLVER[/OPTIONS]:
-  LIBRARY  poly:D (the polynomial of degree D with bias and cross terms; poly:2 is the paper's)
+  LIBRARY  a library spec as --library reads it: poly:D, trig:K, A+B, A*B, (…), LIB@a,b
+           (e.g. poly:2+trig:1@x_roll,x_pitch,x_yaw; poly:2 is the paper's 28 terms)
   SOLVER   stlsq[:λ|:cv]   STLSQ at λ (0.001 when omitted) or λ chosen per target by CV
            lasso[:α|:cv]   LASSO at α, or α chosen by CV (the default)
            ridge[:α|:cv]   ridge at α, or α chosen by CV (the default)
@@ -29,6 +30,7 @@ CV levels are chosen on rolling-origin folds of the training rows only (--folds,
 --n-points); the validation rows are unseen until the comparison. The paper's baseline
 (paper=poly:2/stlsq:0.001/iter=10) always comes first; without --variant the defaults follow:
   stlsq-cv=poly:2/stlsq:cv/normalize   poly3-stlsq-cv=poly:3/stlsq:cv/normalize
+  trig-stlsq-cv=poly:2+trig:1@ANGLES/stlsq:cv/normalize (the inputs named roll, pitch, yaw…)
   lasso-cv=poly:2/lasso:cv/normalize   ridge-cv=poly:2/ridge:cv/normalize   ols=poly:2/ols
 fit = seconds from the training rows to the model, cross-validation included.
 

@@ -64,7 +64,6 @@ impl EvaluationArgs {
         load: impl FnOnce() -> Result<Dataset, CliError>,
         extra_outputs: impl FnOnce(&Dataset, &CvReport, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
-        let library = self.model.library()?;
         // Checked before the data are read; the per-target counts and --keep once their
         // columns are known.
         self.model.solver(None)?;
@@ -78,8 +77,14 @@ impl EvaluationArgs {
         let solver = self
             .model
             .solver(Some((data.input_names(), data.target_names())))?;
-        let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())
-            .map_err(with_rows_advice("larger --train-fractions"))?;
+        let library = self.model.library(data.input_names())?;
+        let report = evaluate_splits(
+            &data,
+            &self.train_fractions,
+            library.as_ref(),
+            solver.as_ref(),
+        )
+        .map_err(with_rows_advice("larger --train-fractions"))?;
         let mut files = Outputs::default();
         if let Some(path) = &self.json {
             files.add(path, to_json(&report)?);

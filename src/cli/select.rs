@@ -92,7 +92,7 @@ pub struct SelectArgs {
 /// the library, or an output file that cannot be written; nothing is written on failure.
 pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let (folds, gap, rule) = args.folds.checked()?;
-    let library = args.sweep.library()?;
+    let library = args.sweep.library(&args.data.input_names())?;
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     check_paths(
         &[args.data.input()],
@@ -100,9 +100,10 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     )?;
     let data = args.data.load()?;
     let advice = with_rows_advice("fewer --folds or a smaller --gap");
-    let cv = cross_validate(&data, &library, &family, &grid, folds, gap).map_err(&advice)?;
+    let cv =
+        cross_validate(&data, library.as_ref(), &family, &grid, folds, gap).map_err(&advice)?;
     let choices = select(&cv, rule);
-    let model = refit(&data, &library, &family, &choices).map_err(&advice)?;
+    let model = refit(&data, library.as_ref(), &family, &choices).map_err(&advice)?;
     // Both outputs are encoded, then written together: a failure leaves neither.
     let mut files = Outputs::default();
     files.add(&args.out, model.to_json()?);

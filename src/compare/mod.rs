@@ -40,20 +40,33 @@ pub use variant::{DEFAULT_THRESHOLD, SolverChoice, Variant, VariantError, librar
 pub const BASELINE: (&str, &str) = ("paper", "poly:2/stlsq:0.001/iter=10");
 
 /// The variants compared by default, the baseline first: the paper's STLSQ with λ chosen by
-/// cross-validation on normalised columns, the same on the cubic library, the LASSO and ridge
-/// with α chosen the same way, and OLS on all 28 terms.
+/// cross-validation on normalised columns, the same on the cubic library and on the quadratic
+/// one with first harmonics of the angle inputs (when the inputs have angles, by name), the
+/// LASSO and ridge with α chosen the same way, and OLS on all 28 terms.
 pub fn default_variants(inputs: &[String]) -> Vec<(String, String)> {
-    let _ = inputs;
+    let angles: Vec<&str> = inputs
+        .iter()
+        .map(String::as_str)
+        .filter(|n| sins_core::angles::is_angle_name(n))
+        .collect();
+    let trig = (!angles.is_empty()).then(|| {
+        (
+            "trig-stlsq-cv".to_owned(),
+            format!("poly:2+trig:1@{}/stlsq:cv/normalize", angles.join(",")),
+        )
+    });
+    let fixed = |n: &str, s: &str| (n.to_owned(), s.to_owned());
     [
-        BASELINE,
-        ("stlsq-cv", "poly:2/stlsq:cv/normalize"),
-        ("poly3-stlsq-cv", "poly:3/stlsq:cv/normalize"),
-        ("lasso-cv", "poly:2/lasso:cv/normalize"),
-        ("ridge-cv", "poly:2/ridge:cv/normalize"),
-        ("ols", "poly:2/ols"),
+        Some(fixed(BASELINE.0, BASELINE.1)),
+        Some(fixed("stlsq-cv", "poly:2/stlsq:cv/normalize")),
+        Some(fixed("poly3-stlsq-cv", "poly:3/stlsq:cv/normalize")),
+        trig,
+        Some(fixed("lasso-cv", "poly:2/lasso:cv/normalize")),
+        Some(fixed("ridge-cv", "poly:2/ridge:cv/normalize")),
+        Some(fixed("ols", "poly:2/ols")),
     ]
     .into_iter()
-    .map(|(n, s)| (n.to_owned(), s.to_owned()))
+    .flatten()
     .collect()
 }
 

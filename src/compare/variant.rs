@@ -1,7 +1,8 @@
 //! A model variant as one string, `LIBRARY/SOLVER[/OPTIONS]`, e.g.
 //! `poly:2/stlsq:0.001` (the paper's baseline) or `poly:3/lasso:cv/normalize`.
 //!
-//! - `LIBRARY` is a library spec (`poly:D`, see [`library_spec`]).
+//! - `LIBRARY` is a library spec, as `--library` reads it (`poly:2+trig:1@x_roll`, see
+//!   [`library_spec`]).
 //! - `SOLVER` is `stlsq[:λ|:cv]` (λ = 0.001 when omitted), `lasso[:α|:cv]`, `ridge[:α|:cv]`
 //!   (cross-validated when omitted) or `ols`. `cv` chooses the level per target by
 //!   rolling-origin cross-validation on the training rows ([`crate::compare::CompareOptions`]).
@@ -12,7 +13,7 @@
 
 use std::fmt;
 
-use sins_core::{Library, Solver};
+use sins_core::{CustomRegistry, Library, Solver};
 use sins_solvers::path::{PathFamily, lasso_family};
 use sins_solvers::{LassoMethod, LassoParams, OlsParams, StlsqParams};
 
@@ -161,28 +162,22 @@ impl<'a> Iterator for Parts<'a> {
 /// An error at a byte offset of the part being parsed.
 type PartError = (usize, String);
 
-/// A library spec: `poly:D`, the polynomial of degree D with bias and cross terms.
+/// A library spec, as `--library` reads it ([`sins_library::spec`]): `poly:D`, `trig:K`, `A+B`,
+/// `A*B`, `(…)` and `LIB@a,b`.
 ///
 /// # Errors
-/// The offset and a message for anything else.
+/// The byte offset in `text` of the offending character, and the parser's message.
 pub fn library_spec(text: &str, inputs: &[String]) -> Result<Box<dyn Library>, PartError> {
-    let _ = inputs;
-    let Some(degree) = text.strip_prefix("poly:") else {
-        return Err((
-            0,
-            format!("{text:?} is not a library: write poly:D (e.g. poly:2, the paper's 28 terms)"),
-        ));
-    };
-    let max = sins_library::MAX_DEGREE;
-    match degree.parse::<u32>() {
-        Ok(d) if (1..=max).contains(&d) => sins_library::Polynomial::new(d)
-            .map(|p| Box::new(p) as Box<dyn Library>)
-            .map_err(|e| (5, e.to_string())),
-        _ => Err((
-            5,
-            format!("the degree {degree:?} must be an integer from 1 to {max}"),
-        )),
-    }
+    let config = sins_library::spec::parse(text, inputs).map_err(|e| {
+        let offset = text
+            .char_indices()
+            .nth(e.column.saturating_sub(1))
+            .map_or(text.len(), |(i, _)| i);
+        (offset, e.message)
+    })?;
+    config
+        .build(&CustomRegistry::new())
+        .map_err(|e| (0, e.to_string()))
 }
 
 /// The options part: `normalize`, `iter=N`, `l1_ratio=R`.
@@ -390,7 +385,7 @@ mod tests {
         let cases = [
             ("poly:2/stlsk", 7, "not a solver"),
             ("poly:x/stlsq", 5, "degree"),
-            ("trig/stlsq", 0, "not a library"),
+            ("poly:2+tirg:1/stlsq", 7, ""),
             ("poly:2", 6, "solver is missing"),
             ("poly:2/stlsq:-1", 13, "≥ 0"),
             ("poly:2/stlsq:cv/normalise", 16, "not an option"),
