@@ -5,6 +5,7 @@ use std::path::Path;
 
 use ndarray::{Array2, ArrayView2, ShapeBuilder, s};
 
+use crate::angles::{AngleColumns, resolve};
 use crate::error::{CoreError, Result};
 use crate::table::Table;
 
@@ -12,6 +13,10 @@ use crate::table::Table;
 ///
 /// Rows are samples in time order; nothing in the toolkit ever shuffles them. Both matrices are
 /// stored column-major, the layout the numerical kernels read fastest.
+///
+/// A dataset also knows which of its columns are angles in degrees ([`Dataset::with_angles`];
+/// none unless declared): a fit unwraps them about their circular means, predictions wrap them
+/// back and errors on them are wrapped (see [`crate::angles`]).
 ///
 /// ```
 /// use ndarray::array;
@@ -31,6 +36,8 @@ pub struct Dataset {
     targets: Array2<f64>,
     input_names: Vec<String>,
     target_names: Vec<String>,
+    input_angles: Vec<bool>,
+    target_angles: Vec<bool>,
 }
 
 impl Dataset {
@@ -64,9 +71,68 @@ impl Dataset {
         Ok(Self {
             inputs: to_column_major(inputs),
             targets: to_column_major(targets),
+            input_angles: vec![false; input_names.len()],
+            target_angles: vec![false; target_names.len()],
             input_names,
             target_names,
         })
+    }
+
+    /// The dataset with the angle columns `angles` declares (replacing any declared before).
+    ///
+    /// ```
+    /// use ndarray::array;
+    /// use sins_core::Dataset;
+    /// use sins_core::angles::AngleColumns;
+    /// let d = Dataset::new(
+    ///     array![[1.0, 179.0]],
+    ///     array![[-179.0]],
+    ///     vec!["x_tx".into(), "x_roll".into()],
+    ///     vec!["y_roll".into()],
+    /// )
+    /// .unwrap()
+    /// .with_angles(&AngleColumns::ByName)
+    /// .unwrap();
+    /// assert_eq!(d.input_angles(), [false, true]);
+    /// assert_eq!(d.target_angles(), [true]);
+    /// ```
+    ///
+    /// # Errors
+    /// [`CoreError::UnknownAngleColumn`] when a named column is neither an input nor a target.
+    pub fn with_angles(mut self, angles: &AngleColumns) -> Result<Self> {
+        (self.input_angles, self.target_angles) =
+            resolve(angles, &self.input_names, &self.target_names)?;
+        Ok(self)
+    }
+
+    /// Which inputs are angles, one flag per input column.
+    pub fn input_angles(&self) -> &[bool] {
+        &self.input_angles
+    }
+
+    /// Which targets are angles, one flag per target column.
+    pub fn target_angles(&self) -> &[bool] {
+        &self.target_angles
+    }
+
+    /// Whether any column is an angle.
+    pub fn has_angles(&self) -> bool {
+        self.input_angles
+            .iter()
+            .chain(&self.target_angles)
+            .any(|&a| a)
+    }
+
+    /// The same columns, names and angle flags with other values of the same shapes.
+    pub(crate) fn with_values(&self, inputs: Array2<f64>, targets: Array2<f64>) -> Self {
+        Self {
+            inputs: to_column_major(inputs),
+            targets: to_column_major(targets),
+            input_names: self.input_names.clone(),
+            target_names: self.target_names.clone(),
+            input_angles: self.input_angles.clone(),
+            target_angles: self.target_angles.clone(),
+        }
     }
 
     /// Takes the named columns of a CSV table as inputs and targets.
@@ -152,12 +218,10 @@ impl Dataset {
                 self.n_rows()
             )));
         }
-        Ok(Self {
-            inputs: to_column_major(self.inputs.slice(s![range.clone(), ..]).to_owned()),
-            targets: to_column_major(self.targets.slice(s![range, ..]).to_owned()),
-            input_names: self.input_names.clone(),
-            target_names: self.target_names.clone(),
-        })
+        Ok(self.with_values(
+            self.inputs.slice(s![range.clone(), ..]).to_owned(),
+            self.targets.slice(s![range, ..]).to_owned(),
+        ))
     }
 }
 

@@ -44,6 +44,17 @@ pub enum CoreError {
         /// The available columns, comma-separated.
         available: String,
     },
+    /// A column declared an angle is neither an input nor a target.
+    #[error(
+        "angles: column \"{column}\" is neither an input nor a target; angle columns are \
+         chosen among: {available}"
+    )]
+    UnknownAngleColumn {
+        /// The declared column.
+        column: String,
+        /// The inputs and targets, comma-separated.
+        available: String,
+    },
     /// A column name appears twice.
     #[error("column \"{column}\" appears more than once in {source_name}; names must be unique")]
     DuplicateColumn {

@@ -1,9 +1,13 @@
 //! Time-series evaluation in the paper's way: for each training fraction p, fit on the first
 //! ⌊p·m⌋ rows, validate on the rest, and compare with the baseline — the inputs taken as the
 //! estimate of the targets (the camera's own pose against the tracker's).
+//!
+//! Errors on angle targets ([`Dataset::target_angles`]) are wrapped differences, in the
+//! baseline too (target t is compared with input t, as an angle when target t is one).
 
 use serde::{Deserialize, Serialize};
 
+use crate::angles::AngleDiagnostic;
 use crate::dataset::Dataset;
 use crate::error::{CoreError, Result};
 use crate::library::Library;
@@ -32,6 +36,9 @@ pub struct SplitEvaluation {
     /// What the solver reported beside its result (ill-conditioning, eliminated targets…).
     #[serde(default)]
     pub diagnostics: Vec<Diagnostic>,
+    /// What the angle columns of the training rows reported (crossing ±180°, gimbal lock).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub angle_diagnostics: Vec<AngleDiagnostic>,
 }
 
 /// The evaluation of every requested split.
@@ -78,6 +85,7 @@ pub fn evaluate_splits(
         .iter()
         .map(|&p| train_validation("--train-fractions", p, data.n_rows(), 2))
         .collect::<Result<Vec<_>>>()?;
+    let angles = data.target_angles();
     let mut splits = Vec::with_capacity(fractions.len());
     for (&p, (train, validation)) in fractions.iter().zip(ranges) {
         let train_data = data.rows(train.clone())?;
@@ -91,11 +99,12 @@ pub fn evaluate_splits(
             train_fraction: p,
             n_train: train.len(),
             n_validation: validation.len(),
-            baseline: ErrorStats::compute(val.targets(), val.inputs())?,
-            corrected: ErrorStats::compute(val.targets(), predicted.view())?,
+            baseline: ErrorStats::compute_with(val.targets(), val.inputs(), angles)?,
+            corrected: ErrorStats::compute_with(val.targets(), predicted.view(), angles)?,
             nonzeros: model.fit_report().nonzeros.clone(),
             fit_seconds: model.fit_report().seconds,
             diagnostics: model.fit_report().diagnostics.clone(),
+            angle_diagnostics: model.fit_report().angle_diagnostics.clone(),
         });
     }
     Ok(CvReport {

@@ -10,6 +10,8 @@
 //! - [`LinearProblem`] and [`NormalEquations`]: the problem in the Gram form solvers work on,
 //!   accumulated in one blocked pass without materialising Ψ;
 //! - [`Solver`], [`Solution`], [`Diagnostic`]: the interface of every solver;
+//! - [`angles`]: angle columns unwrapped about their circular means for a fit, predictions
+//!   wrapped back to (−180°, 180°], wrapped errors, ±180° and gimbal-lock diagnostics;
 //! - [`SparseModel`]: fit, predict, equations, JSON save/load with a format version;
 //! - [`ErrorStats`], [`split`], [`evaluate_splits`] and [`render_tables`]: the paper's
 //!   time-series evaluation and its Tables 1–3.
@@ -19,6 +21,7 @@
 
 #![warn(missing_docs)]
 
+pub mod angles;
 mod dataset;
 mod error;
 mod evaluation;

@@ -3,6 +3,7 @@
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
+use crate::angles::abs_error;
 use crate::error::{CoreError, Result};
 
 /// Per-target statistics of the absolute error |estimate − truth|.
@@ -25,6 +26,28 @@ impl ErrorStats {
     /// # Errors
     /// [`CoreError::Shape`] when the shapes differ; [`CoreError::Empty`] for zero rows.
     pub fn compute(truth: ArrayView2<'_, f64>, estimate: ArrayView2<'_, f64>) -> Result<Self> {
+        Self::compute_with(truth, estimate, &vec![false; truth.ncols()])
+    }
+
+    /// [`ErrorStats::compute`] with the columns flagged in `angles` compared as angles in
+    /// degrees: their error is the wrapped difference ([`crate::angles::angle_difference`]), so
+    /// 179° against −179° is 2°, not 358°.
+    ///
+    /// # Errors
+    /// As [`ErrorStats::compute`]; [`CoreError::Shape`] when `angles` has not one flag per
+    /// column.
+    pub fn compute_with(
+        truth: ArrayView2<'_, f64>,
+        estimate: ArrayView2<'_, f64>,
+        angles: &[bool],
+    ) -> Result<Self> {
+        if angles.len() != truth.ncols() {
+            return Err(CoreError::Shape(format!(
+                "{} angle flags for {} columns",
+                angles.len(),
+                truth.ncols()
+            )));
+        }
         if truth.dim() != estimate.dim() {
             return Err(CoreError::Shape(format!(
                 "truth is {:?} but the estimate is {:?}",
@@ -43,8 +66,13 @@ impl ErrorStats {
             rmse: Vec::with_capacity(k),
             max: Vec::with_capacity(k),
         };
-        for (t, e) in truth.columns().into_iter().zip(estimate.columns()) {
-            let abs: Vec<f64> = t.iter().zip(e.iter()).map(|(a, b)| (b - a).abs()).collect();
+        let columns = truth.columns().into_iter().zip(estimate.columns());
+        for ((t, e), &angle) in columns.zip(angles) {
+            let abs: Vec<f64> = t
+                .iter()
+                .zip(e.iter())
+                .map(|(a, b)| abs_error(*b, *a, angle))
+                .collect();
             let mean = abs.iter().sum::<f64>() / m as f64;
             // Two-pass variance: accurate when the errors are large and nearly equal.
             let ss: f64 = abs.iter().map(|a| (a - mean).powi(2)).sum();
@@ -75,5 +103,18 @@ mod tests {
         assert!((s.rmse[0] - 5.0f64.sqrt()).abs() < 1e-15);
         assert_eq!(s.max, vec![3.0, 0.0]);
         assert!(ErrorStats::compute(truth.view(), est.t()).is_err());
+    }
+
+    #[test]
+    fn angle_columns_are_compared_wrapped() {
+        let truth = array![[-179.0, -179.0], [10.0, 10.0], [180.0, 180.0]];
+        let est = array![[179.0, 179.0], [20.0, 20.0], [-170.0, -170.0]];
+        let s = ErrorStats::compute_with(truth.view(), est.view(), &[true, false]).unwrap();
+        // Wrapped: |179 − (−179)| is 2, |20 − 10| is 10, |−170 − 180| is 10.
+        assert!((s.mae[0] - 22.0 / 3.0).abs() < 1e-12, "{:?}", s.mae);
+        assert!((s.max[0] - 10.0).abs() < 1e-12);
+        // Unwrapped: 358, 10 and 350.
+        assert!((s.mae[1] - 718.0 / 3.0).abs() < 1e-12);
+        assert!(ErrorStats::compute_with(truth.view(), est.view(), &[true]).is_err());
     }
 }

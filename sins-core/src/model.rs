@@ -7,6 +7,7 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2};
 use serde::{Deserialize, Serialize};
 
+use crate::angles::{AngleDiagnostic, AngleTransform, unwrap_angles};
 use crate::dataset::{Dataset, check_finite, check_names};
 use crate::error::{CoreError, Result};
 use crate::io::write_output;
@@ -39,6 +40,10 @@ pub struct FitReport {
     pub n_rows: usize,
     /// Conditions the solver reported.
     pub diagnostics: Vec<Diagnostic>,
+    /// Conditions of the angle columns of the training data (crossing ±180°, near gimbal lock);
+    /// absent from model files without angle columns.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub angle_diagnostics: Vec<AngleDiagnostic>,
 }
 
 /// A sparse static model: for each target, a sparse combination of library terms of the inputs.
@@ -52,10 +57,16 @@ pub struct SparseModel {
     library: String,
     solver: serde_json::Value,
     fit: FitReport,
+    angles: AngleTransform,
 }
 
 impl SparseModel {
     /// Fits `library` and `solver` to all rows of `data`.
+    ///
+    /// The angle columns of `data` ([`Dataset::with_angles`]) are unwrapped about their circular
+    /// means before fitting, so a series crossing ±180° is continuous; the centres are kept in
+    /// the model ([`SparseModel::angles`]) and the fit report lists what the angle columns
+    /// should tell the user ([`FitReport::angle_diagnostics`]).
     ///
     /// # Errors
     /// [`CoreError::TooFewRows`] when the data have fewer rows than the library has terms, and
@@ -69,7 +80,9 @@ impl SparseModel {
             });
         }
         let start = Instant::now();
-        let problem = LinearProblem::new(&features, data.inputs(), data.targets())?;
+        let unwrapped = unwrap_angles(data, 0..data.n_rows())?;
+        let problem =
+            LinearProblem::new(&features, unwrapped.data.inputs(), unwrapped.data.targets())?;
         let solution = solver.solve(&problem)?;
         let seconds = start.elapsed().as_secs_f64();
         // Whatever a solver does, a model holds finite coefficients or is not made.
@@ -96,6 +109,7 @@ impl SparseModel {
             converged: solution.converged.clone(),
             n_rows: data.n_rows(),
             diagnostics: solution.diagnostics,
+            angle_diagnostics: unwrapped.diagnostics,
         };
         let mut solver_json = serde_json::json!({ "name": solver.name() });
         if let (Some(obj), serde_json::Value::Object(cfg)) =
@@ -112,6 +126,7 @@ impl SparseModel {
             library: library.describe(),
             solver: solver_json,
             fit,
+            angles: unwrapped.transform,
         })
     }
 
@@ -144,6 +159,7 @@ impl SparseModel {
                 converged: vec![true; targets.len()],
                 n_rows: 0,
                 diagnostics: Vec::new(),
+                angle_diagnostics: Vec::new(),
             },
             inputs,
             targets,
@@ -152,6 +168,7 @@ impl SparseModel {
             support,
             library: "given".into(),
             solver: serde_json::json!({ "name": "given" }),
+            angles: AngleTransform::default(),
         })
     }
 
@@ -200,7 +217,15 @@ impl SparseModel {
         &self.solver
     }
 
-    /// Ŷ = Ψ(X)·Φ for inputs `x` (columns in [`SparseModel::inputs`] order).
+    /// The centres the model unwraps its angle inputs and targets about (empty for a model
+    /// without angle columns).
+    pub fn angles(&self) -> &AngleTransform {
+        &self.angles
+    }
+
+    /// Ŷ = Ψ(X)·Φ for inputs `x` (columns in [`SparseModel::inputs`] order). Angle inputs are
+    /// first unwrapped about the centres of the training data, and angle targets are wrapped
+    /// back to (−180°, 180°] ([`SparseModel::angles`]).
     ///
     /// # Errors
     /// [`CoreError::Shape`] for the wrong number of columns, [`CoreError::NonFinite`] for a NaN
@@ -225,7 +250,9 @@ impl SparseModel {
     ) -> Result<Array2<f64>> {
         self.features.check_inputs(x)?;
         check_finite(x, &self.inputs, "inputs")?;
-        let predicted = self.features.eval(x)?.dot(&self.coefficients);
+        let x = self.angles.unwrap_inputs(x, &self.inputs);
+        let x = x.view();
+        let mut predicted = self.features.eval(x)?.dot(&self.coefficients);
         // A prediction is finite or the call fails: find the first row (in row order) whose
         // prediction for some target is not, and blame its term.
         if let Some(((_, t), _)) = predicted.indexed_iter().find(|(_, v)| !v.is_finite()) {
@@ -241,6 +268,7 @@ impl SparseModel {
                 });
             }
         }
+        self.angles.wrap_back(predicted.view_mut(), &self.targets);
         Ok(predicted)
     }
 
@@ -308,6 +336,7 @@ impl SparseModel {
             support: rows_of(self.support.view()),
             solver: self.solver.clone(),
             fit: self.fit.clone(),
+            angles: (!self.angles.is_empty()).then(|| self.angles.clone()),
         };
         serde_json::to_string_pretty(&file)
             .map_err(|e| CoreError::Numerical(format!("cannot serialise the model: {e}")))
@@ -373,6 +402,10 @@ impl SparseModel {
             Some(support.view()),
         )
         .map_err(|e| bad(e.to_string()))?;
+        let angles = file.angles.unwrap_or_default();
+        angles
+            .check(&file.inputs, &file.targets)
+            .map_err(|e| bad(format!("\"angles\": {e}")))?;
         Ok(Self {
             inputs: file.inputs,
             targets: file.targets,
@@ -382,6 +415,7 @@ impl SparseModel {
             library: file.library,
             solver: file.solver,
             fit: file.fit,
+            angles,
         })
     }
 
@@ -429,6 +463,9 @@ struct ModelFile {
     support: Vec<Vec<bool>>,
     solver: serde_json::Value,
     fit: FitReport,
+    /// Absent in files written before angle columns, and for models without them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    angles: Option<AngleTransform>,
 }
 
 /// The checks every model passes, however it was made: unique, non-empty input and target
@@ -528,6 +565,84 @@ mod tests {
             for (a, b) in back.coefficients().iter().zip(m.coefficients().iter()) {
                 prop_assert_eq!(a.to_bits(), b.to_bits());
             }
+        }
+    }
+
+    /// y_roll = 1.0·x_roll + 2.0 as a model file; `angles` is inserted when given.
+    fn roll_model_json(angles: Option<serde_json::Value>) -> String {
+        let m = SparseModel::from_parts(
+            vec!["x_tx".into(), "x_roll".into()],
+            vec!["y_roll".into()],
+            vec![Term::Constant, Term::linear(1)],
+            ndarray::array![[2.0], [1.0]],
+        )
+        .unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&m.to_json().unwrap()).unwrap();
+        assert!(
+            v.get("angles").is_none(),
+            "no field for a model without angles"
+        );
+        assert!(v["fit"].get("angle_diagnostics").is_none());
+        if let Some(a) = angles {
+            v["angles"] = a;
+        }
+        v.to_string()
+    }
+
+    #[test]
+    fn model_files_without_angles_load_and_predict_as_before() {
+        let m = SparseModel::from_json(&roll_model_json(None), Path::new("old.json")).unwrap();
+        assert!(m.angles().is_empty());
+        let p = m
+            .predict(ndarray::array![[0.0, 179.0], [0.0, -179.0]].view())
+            .unwrap();
+        // No wrapping: 181 stays 181.
+        assert_eq!(p, ndarray::array![[181.0], [-177.0]]);
+        assert_eq!(
+            SparseModel::from_json(&m.to_json().unwrap(), Path::new("m.json")).unwrap(),
+            m
+        );
+    }
+
+    #[test]
+    fn stored_angles_unwrap_inputs_and_wrap_predictions() {
+        let angles = serde_json::json!({
+            "inputs": [{"column": "x_roll", "centre": 179.0}],
+            "targets": [{"column": "y_roll", "centre": -178.5}]
+        });
+        let m =
+            SparseModel::from_json(&roll_model_json(Some(angles)), Path::new("a.json")).unwrap();
+        assert_eq!(m.angles().inputs()[0].centre, 179.0);
+        let p = m
+            .predict(ndarray::array![[0.0, 179.0], [0.0, -179.0], [5.0, 10.0]].view())
+            .unwrap();
+        // About 179°, −179 is unwrapped to 181; 179 + 2 and 181 + 2 wrap back to −179 and
+        // −177; 10 is within 180° of 179 and stays, and so does 10 + 2.
+        assert_eq!(p, ndarray::array![[-179.0], [-177.0], [12.0]]);
+        let back = SparseModel::from_json(&m.to_json().unwrap(), Path::new("m.json")).unwrap();
+        assert_eq!(back, m);
+        for (bad, needle) in [
+            (
+                serde_json::json!({"inputs": [{"column": "x_yaw", "centre": 1.0}]}),
+                "inputs",
+            ),
+            (
+                serde_json::json!({"targets": [{"column": "x_roll", "centre": 1.0}]}),
+                "targets",
+            ),
+            (
+                serde_json::json!({"inputs": [{"column": "x_roll"}]}),
+                "centre",
+            ),
+            (
+                serde_json::json!({"inputs": [{"column": "x_roll", "centre": null}]}),
+                "null",
+            ),
+        ] {
+            let e = SparseModel::from_json(&roll_model_json(Some(bad)), Path::new("b.json"))
+                .unwrap_err();
+            assert!(matches!(e, CoreError::BadModel { .. }), "{e}");
+            assert!(e.to_string().contains(needle), "{e}");
         }
     }
 

@@ -97,6 +97,7 @@ mod tests {
                 nonzeros: vec![4, 5],
                 fit_seconds: 0.0,
                 diagnostics: Vec::new(),
+                angle_diagnostics: Vec::new(),
             }],
         };
         let text = render_tables(&report);

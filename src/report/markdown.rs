@@ -205,6 +205,7 @@ mod tests {
                 nonzeros: vec![3; 6],
                 fit_seconds: 0.0,
                 diagnostics: Vec::new(),
+                angle_diagnostics: Vec::new(),
             }],
         };
         let text = error_tables(&cv);
