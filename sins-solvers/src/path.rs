@@ -19,6 +19,7 @@ use std::ops::Range;
 use faer::{Accum, Mat, Par};
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
+use sins_core::angles::{AngleDiagnostic, unwrap_angles, wrap};
 use sins_core::{
     CoreError, Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver,
     split,
@@ -214,7 +215,9 @@ pub fn solve_grid(
 const VALIDATION_BLOCK_ROWS: usize = 256;
 
 /// Mean absolute validation error of every solution on the rows `validation` of `data`, per
-/// target: `[point][target]`.
+/// target: `[point][target]`. Errors on angle targets ([`Dataset::target_angles`]) are wrapped
+/// differences; the inputs are used as they are in `data` (unwrap them first, with
+/// [`sins_core::angles::unwrap_angles`] on the training rows, as the fit did).
 ///
 /// One blocked pass over the validation rows: each block of Ψ is evaluated once and multiplied,
 /// in one matrix product, by the coefficients of every point and target at once. A target whose
@@ -293,10 +296,15 @@ pub fn validation_mae(
             Par::Seq,
         );
         for (c, &(_, t)) in columns.iter().enumerate() {
-            sums[c] += abs_diff_sum(
+            let (p, v) = (
                 &pred.col_as_slice(c)[..rows],
                 &targets[t][start..start + rows],
             );
+            sums[c] += if data.target_angles()[t] {
+                abs_diff_sum(p, v, |d| wrap(d).abs())
+            } else {
+                abs_diff_sum(p, v, f64::abs)
+            };
         }
         start += rows;
     }
@@ -319,19 +327,20 @@ pub fn validation_mae(
         .collect())
 }
 
-/// Σ|a_i − b_i| with eight independent partial sums, so the loop vectorises.
-fn abs_diff_sum(a: &[f64], b: &[f64]) -> f64 {
+/// Σ size(a_i − b_i) with eight independent partial sums, so the loop vectorises (for
+/// `size = f64::abs`).
+fn abs_diff_sum(a: &[f64], b: &[f64], size: impl Fn(f64) -> f64) -> f64 {
     let mut acc = [0.0; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
     let tail: f64 = ca
         .remainder()
         .iter()
         .zip(cb.remainder())
-        .map(|(p, v)| (p - v).abs())
+        .map(|(p, v)| size(p - v))
         .sum();
     for (pa, pb) in ca.zip(cb) {
         for l in 0..8 {
-            acc[l] += (pa[l] - pb[l]).abs();
+            acc[l] += size(pa[l] - pb[l]);
         }
     }
     acc.iter().sum::<f64>() + tail
@@ -368,12 +377,15 @@ pub struct PathReport {
     pub validation_rows: Range<usize>,
     /// One entry per grid value, in grid order.
     pub points: Vec<PathPoint>,
+    /// What the angle columns of the training rows reported (crossing ±180°, gimbal lock).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub angle_diagnostics: Vec<AngleDiagnostic>,
 }
 
 impl PathReport {
     /// The report as the CLI's JSON: `{"parameter", "solver", "targets", "n_train",
     /// "n_validation", "points": [{"lambda"|"alpha", "nonzeros", "validation_mae",
-    /// "converged", "diagnostics"}]}`.
+    /// "converged", "diagnostics"}]}`, and `"angle_diagnostics"` when there are any.
     pub fn to_json(&self) -> serde_json::Value {
         let points: Vec<serde_json::Value> = self
             .points
@@ -391,14 +403,21 @@ impl PathReport {
                 serde_json::Value::Object(o)
             })
             .collect();
-        serde_json::json!({
+        let mut out = serde_json::json!({
             "parameter": self.parameter,
             "solver": self.solver,
             "targets": self.targets,
             "n_train": self.train_rows.len(),
             "n_validation": self.validation_rows.len(),
             "points": points,
-        })
+        });
+        if let (Some(o), false) = (out.as_object_mut(), self.angle_diagnostics.is_empty()) {
+            o.insert(
+                "angle_diagnostics".into(),
+                serde_json::to_value(&self.angle_diagnostics).unwrap_or_default(),
+            );
+        }
+        out
     }
 }
 
@@ -411,7 +430,9 @@ pub(crate) fn family_name(family: &PathFamily) -> &'static str {
 }
 
 /// Evaluates `family` over `grid` on `data`'s time-ordered split: trains on the first
-/// ⌊`train_fraction`·m⌋ rows, validates on the rest.
+/// ⌊`train_fraction`·m⌋ rows, validates on the rest. Angle columns are unwrapped about the
+/// training rows' circular means, as [`SparseModel::fit`](sins_core::SparseModel::fit) does,
+/// and their validation errors are wrapped.
 ///
 /// # Errors
 /// An invalid fraction (or one leaving no validation rows), fewer training rows than terms, an
@@ -426,13 +447,15 @@ pub fn holdout_path(
     let (train, validation) =
         split::train_validation("--train-fraction", train_fraction, data.n_rows(), 1)?;
     let features = Features::from_library(library, data.n_inputs())?;
-    let (train_x, train_y) = rows(data, train.clone());
     if train.len() < features.n_terms() {
         return Err(CoreError::TooFewRows {
             n_rows: train.len(),
             n_terms: features.n_terms(),
         });
     }
+    let unwrapped = unwrap_angles(data, train.clone())?;
+    let data = unwrapped.data.as_ref();
+    let (train_x, train_y) = rows(data, train.clone());
     let problem = LinearProblem::new(&features, train_x, train_y)?;
     let values = grid.values(&problem, family)?;
     let solutions = solve_grid(&problem, family, &values)?;
@@ -455,6 +478,7 @@ pub fn holdout_path(
                 diagnostics: s.diagnostics.clone(),
             })
             .collect(),
+        angle_diagnostics: unwrapped.diagnostics,
     })
 }
 

@@ -16,6 +16,7 @@
 use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
+use sins_core::angles::unwrap_angles;
 use sins_core::{
     Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver, SparseModel,
     split,
@@ -89,7 +90,8 @@ fn mean(values: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Runs `family` over `grid` on `n_folds` rolling-origin folds of `data` with `gap` rows between
-/// each fold's training and validation rows.
+/// each fold's training and validation rows. Angle columns are unwrapped about each fold's
+/// training rows, and their validation errors are wrapped.
 ///
 /// # Errors
 /// Invalid fold count or gap, a fold with fewer training rows than library terms, an invalid
@@ -112,13 +114,18 @@ pub fn cross_validate(
         });
     }
     let values = {
-        let all = LinearProblem::new(&features, data.inputs(), data.targets())?;
+        let all = unwrap_angles(data, 0..data.n_rows())?;
+        let all = LinearProblem::new(&features, all.data.inputs(), all.data.targets())?;
         grid.values(&all, family)?
     };
     let mut mae = Vec::with_capacity(folds.len());
     let mut nonzeros = Vec::with_capacity(folds.len());
     let mut diagnostics = Vec::new();
     for (train, validation) in &folds {
+        // Each fold unwraps its angle columns about its own training rows' means, as its fit
+        // would; what they report is the refit's to say (all rows, see `refit`).
+        let unwrapped = unwrap_angles(data, train.clone())?;
+        let data = unwrapped.data.as_ref();
         let (x, y) = rows(data, train.clone());
         let problem = LinearProblem::new(&features, x, y)?;
         let solutions = solve_grid(&problem, family, &values)?;
