@@ -6,6 +6,7 @@ use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
+use sins_core::angles::{AngleColumns, AngleDiagnostic};
 use sins_core::io::NamedPath;
 use sins_core::{CoreError, Dataset, Diagnostic, Solver, Table};
 use sins_library::Polynomial;
@@ -55,17 +56,47 @@ pub struct DataArgs {
     /// Target columns (the ground truth), comma-separated, in order.
     #[arg(long, value_delimiter = ',', required = true, value_name = "c,d,…")]
     pub targets: Vec<String>,
+    /// Angle columns (degrees) among the inputs and targets, comma-separated, or `none`.
+    /// Default: every column with a name part roll, pitch, yaw, rx, ry or rz (parts split at
+    /// non-alphanumerics: x_roll, y_rz). Angles are unwrapped about the training rows'
+    /// circular mean, predictions wrapped to (−180°, 180°], errors wrapped; pitch columns (by
+    /// name: pitch, ry) are checked for gimbal lock.
+    #[arg(long, value_delimiter = ',', value_name = "COLS|none")]
+    pub angles: Option<Vec<String>>,
 }
 
 impl DataArgs {
-    /// Reads the file and takes the named columns.
+    /// Reads the file, takes the named columns and marks the angle columns.
     pub fn load(&self) -> Result<Dataset, CliError> {
+        let angles = self.angle_columns()?;
         let table = Table::read(&self.data)?;
-        Ok(Dataset::from_table(
-            &table,
-            &trimmed(&self.inputs),
-            &trimmed(&self.targets),
-        )?)
+        let data = Dataset::from_table(&table, &trimmed(&self.inputs), &trimmed(&self.targets))?;
+        data.with_angles(&angles).map_err(|e| match e {
+            CoreError::UnknownAngleColumn { column, available } => CliError::Invalid(format!(
+                "--angles {column}: not one of the --inputs or --targets ({available})"
+            )),
+            e => e.into(),
+        })
+    }
+
+    /// The `--angles` declaration: by name when absent.
+    fn angle_columns(&self) -> Result<AngleColumns, CliError> {
+        let Some(names) = &self.angles else {
+            return Ok(AngleColumns::ByName);
+        };
+        let names = trimmed(names);
+        match names.as_slice() {
+            [none] if none == "none" => Ok(AngleColumns::None),
+            _ if names.iter().any(|n| n == "none") => Err(CliError::Invalid(
+                "--angles none means no angle columns and cannot be listed with columns".into(),
+            )),
+            _ if names.iter().any(String::is_empty) => Err(CliError::Invalid(
+                "--angles has an empty column name; give column names separated by commas, \
+                 or none"
+                    .into(),
+            )),
+            _ => Ok(AngleColumns::Named(names)),
+        }
     }
 
     /// The data file as an input that no output may overwrite.
@@ -222,6 +253,35 @@ pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
 pub fn print_diagnostics(diagnostics: &[Diagnostic], targets: &[String]) {
     for d in diagnostics {
         eprintln!("warning: {}", d.describe(targets));
+    }
+}
+
+/// Prints what the angle columns of one fit's data reported, one line each, to stderr.
+pub fn print_angle_diagnostics(diagnostics: &[AngleDiagnostic]) {
+    print_angle_summary(diagnostics, 1, "");
+}
+
+/// Prints what the angle columns of many fits' data reported (the splits of an evaluation)
+/// without repeating them: one line per column and kind, the first fit's described, with how
+/// many of the `n_fits` fits (`what`) reported it when there are several.
+pub fn print_angle_summary<'a>(
+    diagnostics: impl IntoIterator<Item = &'a AngleDiagnostic>,
+    n_fits: usize,
+    what: &str,
+) {
+    let mut first: BTreeMap<(&str, &str), (usize, &AngleDiagnostic)> = BTreeMap::new();
+    for d in diagnostics {
+        first.entry((d.column(), d.kind())).or_insert((0, d)).0 += 1;
+    }
+    for (count, d) in first.values() {
+        if n_fits > 1 {
+            eprintln!(
+                "warning: {} (in {count} of the {n_fits} {what})",
+                d.describe()
+            );
+        } else {
+            eprintln!("warning: {}", d.describe());
+        }
     }
 }
 

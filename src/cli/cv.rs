@@ -8,15 +8,16 @@ use sins_core::{CvReport, Dataset, evaluate_splits, render_tables};
 
 use super::CliError;
 use super::common::{
-    DataArgs, ModelArgs, Outputs, check_paths, print_diagnostic_summary, say, to_json,
-    with_rows_advice,
+    DataArgs, ModelArgs, Outputs, check_paths, print_angle_summary, print_diagnostic_summary, say,
+    to_json, with_rows_advice,
 };
 
 /// Train on the first part of the rows, validate on the rest, for several fractions.
 #[derive(Args, Debug)]
 #[command(
     after_help = "The baseline takes the inputs as the estimate of the targets (same count, same order):
-the camera's pose against the tracker's. Example (the paper's Tables 1-3):
+the camera's pose against the tracker's; errors on angle targets (see --angles) are wrapped,
+in the baseline too. Example (the paper's Tables 1-3):
   sins cv --data poses.csv \\
       --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\
       --targets y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw \\
@@ -88,6 +89,11 @@ impl EvaluationArgs {
             "splits",
             &report.targets,
             false,
+        );
+        print_angle_summary(
+            report.splits.iter().flat_map(|s| &s.angle_diagnostics),
+            report.splits.len(),
+            "splits",
         );
         if let Some(path) = &self.json {
             say(&format!("results written to {}\n", path.display()))?;

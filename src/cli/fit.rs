@@ -8,7 +8,8 @@ use sins_core::{CoreError, SparseModel, split};
 
 use super::CliError;
 use super::common::{
-    DataArgs, ModelArgs, check_paths, print_diagnostics, say_beside, with_rows_advice,
+    DataArgs, ModelArgs, check_paths, print_angle_diagnostics, print_diagnostics, say_beside,
+    with_rows_advice,
 };
 
 /// Fit the sparse static model Y = Ψ(X)·Φ and save it as JSON.
@@ -66,6 +67,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     show(&model.to_string())?;
     let report = model.fit_report();
     print_diagnostics(&report.diagnostics, model.targets());
+    print_angle_diagnostics(&report.angle_diagnostics);
     show(&format!(
         "fitted {} on {} of {} rows in {} ms: {} terms, nonzeros per target {:?}, {} iterations\n",
         solver.name(),

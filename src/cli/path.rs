@@ -13,7 +13,7 @@ use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 use super::CliError;
 use super::common::{
     DataArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
-    print_diagnostic_summary, say, with_rows_advice,
+    print_angle_diagnostics, print_diagnostic_summary, say, with_rows_advice,
 };
 
 /// The solver family a sweep runs.
@@ -148,7 +148,8 @@ impl SweepArgs {
 
 Trains on the first ⌊P·m⌋ rows, validates on the rest (never shuffled).
 JSON: {\"parameter\", \"solver\", \"targets\", \"n_train\", \"n_validation\",
-       \"points\": [{\"lambda\"|\"alpha\", \"nonzeros\": [...], \"validation_mae\": [...], \"converged\": [...]}]}")]
+       \"points\": [{\"lambda\"|\"alpha\", \"nonzeros\": [...], \"validation_mae\": [...], \"converged\": [...]}]}
+       (and \"angle_diagnostics\" when the angle columns report any; see --angles)")]
 pub struct PathArgs {
     #[command(flatten)]
     data: DataArgs,
@@ -193,6 +194,7 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
         &report.targets,
         true,
     );
+    print_angle_diagnostics(&report.angle_diagnostics);
     if let Some(path) = &args.json {
         say(&format!("path written to {}\n", path.display()))?;
     }

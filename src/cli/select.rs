@@ -10,8 +10,8 @@ use sins_solvers::select::{Choice, CvPath, Rule, cross_validate, refit, select};
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary, print_diagnostics,
-    say_beside, to_json, with_rows_advice,
+    DataArgs, IntArg, Outputs, check_paths, count, print_angle_diagnostics,
+    print_diagnostic_summary, print_diagnostics, say_beside, to_json, with_rows_advice,
 };
 use super::path::SweepArgs;
 
@@ -108,6 +108,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     }
     show(&model.to_string())?;
     print_diagnostics(&model.fit_report().diagnostics, model.targets());
+    print_angle_diagnostics(&model.fit_report().angle_diagnostics);
     show(&format!(
         "refitted on all {} rows; model written to {}\n",
         data.n_rows(),
