@@ -1,11 +1,15 @@
 //! Time-series evaluation in the paper's way: for each training fraction p, fit on the first
 //! ⌊p·m⌋ rows, validate on the rest, and compare with the baseline — the inputs taken as the
 //! estimate of the targets (the camera's own pose against the tracker's).
+//!
+//! Errors on angle targets ([`Dataset::target_angles`]) are wrapped differences, in the
+//! baseline too (target t is compared with input t, as an angle when target t is one).
 
 use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
 
+use crate::angles::AngleDiagnostic;
 use crate::dataset::Dataset;
 use crate::error::{CoreError, Result};
 use crate::library::Library;
@@ -34,6 +38,9 @@ pub struct SplitEvaluation {
     /// What the solver reported beside its result (ill-conditioning, eliminated targets…).
     #[serde(default)]
     pub diagnostics: Vec<Diagnostic>,
+    /// What the angle columns of the training rows reported (crossing ±180°, gimbal lock).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub angle_diagnostics: Vec<AngleDiagnostic>,
 }
 
 /// The evaluation of every requested split.
@@ -116,6 +123,8 @@ pub fn validate_model(
     model: &SparseModel,
 ) -> Result<SplitEvaluation> {
     check_baseline(data)?;
+    // Errors on angle targets are wrapped (179° against −179° is 2°), the baseline's too.
+    let angles = data.target_angles();
     let val = data.rows(validation.clone())?;
     let first = validation.start;
     let predicted = model.predict_located(val.inputs(), &|row| {
@@ -125,10 +134,11 @@ pub fn validate_model(
         train_fraction,
         n_train: train.len(),
         n_validation: validation.len(),
-        baseline: ErrorStats::compute(val.targets(), val.inputs())?,
-        corrected: ErrorStats::compute(val.targets(), predicted.view())?,
+        baseline: ErrorStats::compute_with(val.targets(), val.inputs(), angles)?,
+        corrected: ErrorStats::compute_with(val.targets(), predicted.view(), angles)?,
         nonzeros: model.fit_report().nonzeros.clone(),
         fit_seconds: model.fit_report().seconds,
         diagnostics: model.fit_report().diagnostics.clone(),
+        angle_diagnostics: model.fit_report().angle_diagnostics.clone(),
     })
 }

@@ -167,7 +167,8 @@ pub fn compare(
         train_validation("train_fraction", options.train_fraction, data.n_rows(), 2)?;
     let train_data = data.rows(train.clone())?;
     let unseen = data.rows(validation.clone())?;
-    let uncorrected = ErrorStats::compute(unseen.targets(), unseen.inputs())?;
+    let uncorrected =
+        ErrorStats::compute_with(unseen.targets(), unseen.inputs(), data.target_angles())?;
     let mut results: Vec<VariantResult> = Vec::with_capacity(variants.len());
     for variant in variants {
         let start = Instant::now();
