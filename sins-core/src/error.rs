@@ -116,6 +116,15 @@ pub enum CoreError {
         /// What is wrong.
         message: String,
     },
+    /// Targets cannot be paired with inputs as asked (the residual form and the uncorrected
+    /// baseline pair each target with the input that estimates it): a name that is not a target
+    /// or an input, a target paired twice or not at all, or more targets than inputs to pair by
+    /// position. The CLI reports it under `--pairs`.
+    #[error("pairs: {problem}")]
+    BadPairs {
+        /// What is wrong, naming the column.
+        problem: String,
+    },
     /// A numerical kernel failed in a way no fallback could mend.
     #[error("numerical failure: {0}")]
     Numerical(String),

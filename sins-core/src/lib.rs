@@ -10,6 +10,8 @@
 //! - [`LinearProblem`] and [`NormalEquations`]: the problem in the Gram form solvers work on,
 //!   accumulated in one blocked pass without materialising Ψ;
 //! - [`Solver`], [`Solution`], [`Diagnostic`]: the interface of every solver;
+//! - [`FitOptions`], [`Pairs`] and [`ModelForm`]: the direct or residual form (a correction of
+//!   the inputs that estimate the targets) and the uncorrected baseline;
 //! - [`SparseModel`]: fit, predict, equations, JSON save/load with a format version;
 //! - [`ErrorStats`], [`split`], [`evaluate_splits`] and [`render_tables`]: the paper's
 //!   time-series evaluation and its Tables 1–3.
@@ -22,6 +24,7 @@
 mod dataset;
 mod error;
 mod evaluation;
+mod form;
 pub mod io;
 mod library;
 mod metrics;
@@ -36,10 +39,13 @@ mod term;
 
 pub use dataset::{Dataset, to_column_major};
 pub use error::{CoreError, Result};
-pub use evaluation::{CvReport, SplitEvaluation, evaluate_splits};
+pub use evaluation::{
+    CvReport, SplitEvaluation, evaluate_splits, evaluate_splits_with, worse_than_uncorrected,
+};
+pub use form::{FitOptions, ModelForm, Pairing, Pairs};
 pub use library::{Features, Library};
 pub use metrics::ErrorStats;
-pub use model::{FORMAT, FORMAT_VERSION, FitReport, SparseModel};
+pub use model::{FORMAT, FORMAT_VERSION, FitReport, RESIDUAL_FORMAT_VERSION, SparseModel};
 pub use problem::{Design, LinearProblem, NormalEquations};
 pub use report::render_tables;
 pub use solver::{Diagnostic, Solution, Solver};

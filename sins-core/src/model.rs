@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dataset::{Dataset, check_finite, check_names};
 use crate::error::{CoreError, Result};
+use crate::form::{FitOptions, ModelForm, Pairing, Pairs};
 use crate::io::write_output;
 use crate::library::{Features, Library};
 use crate::problem::LinearProblem;
@@ -19,8 +20,12 @@ use crate::term::Term;
 /// The model file's format name and version. Files of another version are refused with a
 /// message saying so, never misread.
 pub const FORMAT: &str = "sins-model";
-/// See [`FORMAT`].
+/// See [`FORMAT`]. Direct models are written as version 1, which every earlier `sins` reads.
 pub const FORMAT_VERSION: u32 = 1;
+/// The version of model files in the residual form (`"form": {"kind": "residual", …}`): a
+/// reader that predates the form would refuse the file instead of applying the correction as the
+/// whole prediction. This `sins` reads both versions.
+pub const RESIDUAL_FORMAT_VERSION: u32 = 2;
 
 /// How a fit went: timing, iterations, sparsity and diagnostics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -52,6 +57,8 @@ pub struct SparseModel {
     library: String,
     solver: serde_json::Value,
     fit: FitReport,
+    /// The residual form's pairing; `None` for the direct form.
+    pairing: Option<Pairing>,
 }
 
 impl SparseModel {
@@ -61,6 +68,23 @@ impl SparseModel {
     /// [`CoreError::TooFewRows`] when the data have fewer rows than the library has terms, and
     /// whatever the library or solver reject.
     pub fn fit(data: &Dataset, library: &dyn Library, solver: &dyn Solver) -> Result<Self> {
+        Self::fit_with(data, library, solver, &FitOptions::default())
+    }
+
+    /// [`SparseModel::fit`] in the form `options` asks for. In the residual form the solver fits
+    /// the error `E = Y − X_paired` on Ψ(X) — its thresholds and penalties act on the correction
+    /// alone — and [`SparseModel::predict`] adds the paired inputs back; the coefficients are
+    /// the correction's, in the data's units.
+    ///
+    /// # Errors
+    /// As [`SparseModel::fit`], and [`CoreError::BadPairs`] when the targets cannot be paired.
+    pub fn fit_with(
+        data: &Dataset,
+        library: &dyn Library,
+        solver: &dyn Solver,
+        options: &FitOptions,
+    ) -> Result<Self> {
+        let pairing = options.residual_pairing(data)?;
         let features = Features::from_library(library, data.n_inputs())?;
         if data.n_rows() < features.n_terms() {
             return Err(CoreError::TooFewRows {
@@ -69,7 +93,21 @@ impl SparseModel {
             });
         }
         let start = Instant::now();
-        let problem = LinearProblem::new(&features, data.inputs(), data.targets())?;
+        // The residual's rows are formed explicitly (one m × k array, the size of Y) rather than
+        // derived from the direct normal equations (ΨᵀE = ΨᵀY − ΨᵀΨ·e_j when the paired input
+        // is library column j; eᵀe from yᵀy, ΨᵀY and G): the camera's estimate is close to the
+        // truth, so those differences cancel ~log10(|y|/|e|) digits (3 for positions of 10³ mm
+        // with errors of 1 mm) and would need the paired input to be a library column. The
+        // explicit E costs one subtraction per value and gives the blocked pass, its centred
+        // moments and the QR fallback the correction's own digits.
+        let residual = pairing
+            .as_ref()
+            .map(|p| p.residual(data.inputs(), data.targets()))
+            .transpose()?;
+        let targets = residual
+            .as_ref()
+            .map_or_else(|| data.targets(), |e| e.view());
+        let problem = LinearProblem::new(&features, data.inputs(), targets)?;
         let solution = solver.solve(&problem)?;
         let seconds = start.elapsed().as_secs_f64();
         // Whatever a solver does, a model holds finite coefficients or is not made.
@@ -112,6 +150,7 @@ impl SparseModel {
             library: library.describe(),
             solver: solver_json,
             fit,
+            pairing,
         })
     }
 
@@ -152,6 +191,7 @@ impl SparseModel {
             support,
             library: "given".into(),
             solver: serde_json::json!({ "name": "given" }),
+            pairing: None,
         })
     }
 
@@ -175,7 +215,17 @@ impl SparseModel {
         self.features.names(&self.inputs)
     }
 
-    /// Φ, n_terms × n_targets.
+    /// The model's form: direct, or residual with its `(target, input)` pairs.
+    pub fn form(&self) -> ModelForm {
+        match &self.pairing {
+            None => ModelForm::Direct,
+            Some(p) => ModelForm::Residual {
+                pairs: p.names(&self.inputs, &self.targets),
+            },
+        }
+    }
+
+    /// Φ, n_terms × n_targets: in the residual form, the correction's coefficients.
     pub fn coefficients(&self) -> ArrayView2<'_, f64> {
         self.coefficients.view()
     }
@@ -200,7 +250,8 @@ impl SparseModel {
         &self.solver
     }
 
-    /// Ŷ = Ψ(X)·Φ for inputs `x` (columns in [`SparseModel::inputs`] order).
+    /// Ŷ = Ψ(X)·Φ for inputs `x` (columns in [`SparseModel::inputs`] order); in the residual
+    /// form Ŷ = X_paired + Ψ(X)·Φ.
     ///
     /// # Errors
     /// [`CoreError::Shape`] for the wrong number of columns, [`CoreError::NonFinite`] for a NaN
@@ -225,21 +276,33 @@ impl SparseModel {
     ) -> Result<Array2<f64>> {
         self.features.check_inputs(x)?;
         check_finite(x, &self.inputs, "inputs")?;
-        let predicted = self.features.eval(x)?.dot(&self.coefficients);
+        let mut predicted = self.features.eval(x)?.dot(&self.coefficients);
+        if let Some(p) = &self.pairing {
+            // ANGLE PAIRS: the sum is to be wrapped to (−180, 180] for angle targets (see
+            // `Pairing::residual`).
+            predicted += &p.estimate(x)?;
+        }
         // A prediction is finite or the call fails: find the first row (in row order) whose
-        // prediction for some target is not, and blame its term.
-        if let Some(((_, t), _)) = predicted.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        // prediction for some target is not, and blame its term (or, in the residual form, the
+        // sum of a finite correction and its input).
+        if let Some(((row, t), &value)) = predicted.indexed_iter().find(|(_, v)| !v.is_finite()) {
             let column = self.coefficients.column(t);
-            if let Some((row, value, cause)) =
-                self.features.first_non_finite(x, column, &self.inputs)
-            {
-                return Err(CoreError::NonFinitePrediction {
-                    location: locate(row),
-                    target: self.targets[t].clone(),
-                    value,
-                    cause,
+            let (row, value, cause) = self
+                .features
+                .first_non_finite(x, column, &self.inputs)
+                .unwrap_or_else(|| {
+                    (
+                        row,
+                        value,
+                        "the correction plus its paired input overflows".into(),
+                    )
                 });
-            }
+            return Err(CoreError::NonFinitePrediction {
+                location: locate(row),
+                target: self.targets[t].clone(),
+                value,
+                cause,
+            });
         }
         Ok(predicted)
     }
@@ -258,9 +321,12 @@ impl SparseModel {
     }
 
     /// One equation per target, e.g. `y_tz = -2.343 + 0.9346 x_tz + 0.134 roll^2`; every active
-    /// term is shown, however small, with six significant digits.
+    /// term is shown, however small, with six significant digits. In the residual form the
+    /// correction is shown beside its input, `y_tz = x_tz + (-2.1 + 0.0024 x_tz)`, and a target
+    /// without correction terms reads `y_tz = x_tz`.
     pub fn equations(&self) -> Vec<String> {
         let names = self.term_names();
+        let paired = self.pairing.as_ref().map(Pairing::inputs);
         self.targets
             .iter()
             .enumerate()
@@ -283,10 +349,12 @@ impl SparseModel {
                         rhs.push_str(name);
                     }
                 }
-                if rhs.is_empty() {
-                    rhs.push('0');
+                match paired.map(|p| &self.inputs[p[t]]) {
+                    Some(input) if rhs.is_empty() => format!("{target} = {input}"),
+                    Some(input) => format!("{target} = {input} + ({rhs})"),
+                    None if rhs.is_empty() => format!("{target} = 0"),
+                    None => format!("{target} = {rhs}"),
                 }
-                format!("{target} = {rhs}")
             })
             .collect()
     }
@@ -296,9 +364,15 @@ impl SparseModel {
     /// # Errors
     /// Only if serialisation fails (it does not for finite coefficients).
     pub fn to_json(&self) -> Result<String> {
+        let form = self.form();
         let file = ModelFile {
             format: FORMAT.into(),
-            format_version: FORMAT_VERSION,
+            format_version: if form.is_direct() {
+                FORMAT_VERSION
+            } else {
+                RESIDUAL_FORMAT_VERSION
+            },
+            form: (!form.is_direct()).then_some(form),
             inputs: self.inputs.clone(),
             targets: self.targets.clone(),
             library: self.library.clone(),
@@ -336,13 +410,18 @@ impl SparseModel {
             }
             (_, Some(v)) if !v.is_u64() => {
                 return Err(bad(format!(
-                    "format_version must be the number {FORMAT_VERSION}, not {v}"
+                    "format_version must be the number {FORMAT_VERSION} or \
+                     {RESIDUAL_FORMAT_VERSION}, not {v}"
                 )));
             }
-            (_, Some(v)) if v.as_u64() != Some(u64::from(FORMAT_VERSION)) => {
+            (_, Some(v))
+                if !v.as_u64().is_some_and(|v| {
+                    (u64::from(FORMAT_VERSION)..=u64::from(RESIDUAL_FORMAT_VERSION)).contains(&v)
+                }) =>
+            {
                 return Err(bad(format!(
-                    "format_version is {v}, but this sins reads version {FORMAT_VERSION}; \
-                     refit the model with this version"
+                    "format_version is {v}, but this sins reads versions {FORMAT_VERSION} to \
+                     {RESIDUAL_FORMAT_VERSION}; refit the model with this version"
                 )));
             }
             (None, _) | (_, None) => {
@@ -373,6 +452,27 @@ impl SparseModel {
             Some(support.view()),
         )
         .map_err(|e| bad(e.to_string()))?;
+        let pairing = match file.form {
+            None | Some(ModelForm::Direct) => None,
+            Some(ModelForm::Residual { pairs }) => {
+                let in_order = pairs.len() == file.targets.len()
+                    && pairs
+                        .iter()
+                        .zip(&file.targets)
+                        .all(|((t, _), want)| t == want);
+                if !in_order {
+                    return Err(bad(
+                        "\"form\".\"pairs\" must pair every target once, in the order of \
+                         \"targets\"; the file was edited or is corrupt"
+                            .into(),
+                    ));
+                }
+                let pairing = Pairs::Given(pairs)
+                    .resolve(&file.inputs, &file.targets)
+                    .map_err(|e| bad(format!("\"form\": {e}")))?;
+                Some(pairing)
+            }
+        };
         Ok(Self {
             inputs: file.inputs,
             targets: file.targets,
@@ -382,6 +482,7 @@ impl SparseModel {
             library: file.library,
             solver: file.solver,
             fit: file.fit,
+            pairing,
         })
     }
 
@@ -420,6 +521,9 @@ impl fmt::Display for SparseModel {
 struct ModelFile {
     format: String,
     format_version: u32,
+    /// Absent for the direct form (files written before the residual form have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    form: Option<ModelForm>,
     inputs: Vec<String>,
     targets: Vec<String>,
     library: String,

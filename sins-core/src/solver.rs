@@ -90,6 +90,18 @@ pub enum Diagnostic {
         /// The status, as the inner solver names it.
         status: String,
     },
+    /// On held-out rows the model's mean absolute error is worse than that of the uncorrected
+    /// estimate (the target's paired input): applying the model makes the estimate worse.
+    WorseThanUncorrected {
+        /// Target index.
+        target: usize,
+        /// The model's validation (or cross-validated) MAE.
+        mae: f64,
+        /// The uncorrected estimate's MAE on the same rows.
+        uncorrected_mae: f64,
+        /// Whether the model is in the residual form (it decides what to try).
+        residual: bool,
+    },
 }
 
 impl Diagnostic {
@@ -99,7 +111,8 @@ impl Diagnostic {
             Self::AllTermsEliminated { target }
             | Self::IllConditioned { target, .. }
             | Self::NotConverged { target, .. }
-            | Self::SolverStatus { target, .. } => *target,
+            | Self::SolverStatus { target, .. }
+            | Self::WorseThanUncorrected { target, .. } => *target,
         }
     }
 
@@ -129,6 +142,24 @@ impl Diagnostic {
                  (raise --max-iter)"
             ),
             Self::SolverStatus { status, .. } => format!("{name}: solver status {status}"),
+            Self::WorseThanUncorrected {
+                mae,
+                uncorrected_mae,
+                residual,
+                ..
+            } => format!(
+                "{name}: the model's held-out MAE {} is worse than the uncorrected estimate's {} \
+                 (the paired input taken as is): the model makes the estimate worse; {}",
+                crate::numbers::significant(*mae, 6),
+                crate::numbers::significant(*uncorrected_mae, 6),
+                if *residual {
+                    "raise the threshold or α (sins select chooses it by cross-validation and \
+                     keeps the uncorrected estimate when no correction helps)"
+                } else {
+                    "try --residual (fit the correction, which shrinks toward none) and \
+                     --normalize"
+                }
+            ),
         }
     }
 }
