@@ -10,9 +10,16 @@
 //! - LASSO: from `α_max = max_t max_j |Ψ_jᵀ(y_t − ȳ_t)|/m` (every penalised coefficient zero)
 //!   down to `1e-4 ×` the smallest per-target α_max, so every target sees scikit-learn's
 //!   `eps = 1e-3`…`1e-4` range even when the targets are in different units;
-//! - STLSQ: from the largest to the smallest nonzero |φ_OLS| of the training problem (in the
-//!   normalised space when the solver normalises), the range over which the first thresholding
-//!   step goes from eliminating every term to eliminating none.
+//! - STLSQ: from just above the largest to the smallest nonzero |φ_OLS| of the training
+//!   problem (in the normalised space when the solver normalises), the range over which the
+//!   first thresholding step goes from eliminating every term to eliminating none.
+//!
+//! So the first point of a default grid zeroes every term (STLSQ) or every penalised term (the
+//! LASSO keeps its unpenalised intercept): in the residual form ([`FitOptions`]) that is the
+//! uncorrected estimate, or the estimate with a constant offset.
+//!
+//! Every path also reports the **uncorrected** estimate's holdout MAE per target (the targets'
+//! paired inputs taken as is), so each level can be read against applying no correction.
 
 use std::ops::Range;
 
@@ -20,8 +27,8 @@ use faer::{Accum, Mat, Par};
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 use sins_core::{
-    CoreError, Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver,
-    split,
+    CoreError, Dataset, Diagnostic, ErrorStats, Features, FitOptions, Library, LinearProblem,
+    Pairing, Result, Solution, Solver, split,
 };
 
 use crate::lasso::{LassoMethod, LassoParams, Reduced};
@@ -164,7 +171,9 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
                     lo = lo.min(c);
                 }
             }
-            (hi, lo)
+            // A term survives when |φ| ≥ λ: start a hair above the largest, so the first point
+            // eliminates every term (in the residual form, no correction at all).
+            (hi * (1.0 + 1e-9), lo)
         }
     };
     if !(hi > 0.0 && hi.is_finite()) {
@@ -368,12 +377,35 @@ pub struct PathReport {
     pub validation_rows: Range<usize>,
     /// One entry per grid value, in grid order.
     pub points: Vec<PathPoint>,
+    /// Whether the path fits the residual form (each point's coefficients are a correction of
+    /// the paired inputs; its validation MAE is that of the corrected estimate).
+    #[serde(default)]
+    pub residual: bool,
+    /// The uncorrected estimate's validation MAE per target; `None` when the targets cannot be
+    /// paired with inputs (fewer inputs than targets, by position).
+    #[serde(default)]
+    pub uncorrected_mae: Option<Vec<f64>>,
 }
 
 impl PathReport {
+    /// Whether each target's validation MAE at `point` is worse than the uncorrected estimate's
+    /// (all `false` when there is no baseline).
+    pub fn worse_than_uncorrected(&self, point: &PathPoint) -> Vec<bool> {
+        match &self.uncorrected_mae {
+            Some(u) => point
+                .validation_mae
+                .iter()
+                .zip(u)
+                .map(|(m, u)| m > u)
+                .collect(),
+            None => vec![false; point.validation_mae.len()],
+        }
+    }
+
     /// The report as the CLI's JSON: `{"parameter", "solver", "targets", "n_train",
-    /// "n_validation", "points": [{"lambda"|"alpha", "nonzeros", "validation_mae",
-    /// "converged", "diagnostics"}]}`.
+    /// "n_validation", "form", "uncorrected_mae", "points": [{"lambda"|"alpha", "nonzeros",
+    /// "validation_mae", "worse_than_uncorrected", "converged", "diagnostics"}]}`; without a
+    /// baseline, `"uncorrected_mae"` and `"worse_than_uncorrected"` are absent.
     pub fn to_json(&self) -> serde_json::Value {
         let points: Vec<serde_json::Value> = self
             .points
@@ -383,6 +415,12 @@ impl PathReport {
                 o.insert(self.parameter.clone(), p.value.into());
                 o.insert("nonzeros".into(), p.nonzeros.clone().into());
                 o.insert("validation_mae".into(), p.validation_mae.clone().into());
+                if self.uncorrected_mae.is_some() {
+                    o.insert(
+                        "worse_than_uncorrected".into(),
+                        self.worse_than_uncorrected(p).into(),
+                    );
+                }
                 o.insert("converged".into(), p.converged.clone().into());
                 o.insert(
                     "diagnostics".into(),
@@ -391,15 +429,43 @@ impl PathReport {
                 serde_json::Value::Object(o)
             })
             .collect();
-        serde_json::json!({
+        let mut out = serde_json::json!({
             "parameter": self.parameter,
             "solver": self.solver,
             "targets": self.targets,
             "n_train": self.train_rows.len(),
             "n_validation": self.validation_rows.len(),
+            "form": form_name(self.residual),
             "points": points,
-        })
+        });
+        if let (Some(u), Some(o)) = (&self.uncorrected_mae, out.as_object_mut()) {
+            o.insert("uncorrected_mae".into(), u.clone().into());
+        }
+        out
     }
+}
+
+/// `"direct"` or `"residual"`, as reports name the form.
+fn form_name(residual: bool) -> &'static str {
+    if residual { "residual" } else { "direct" }
+}
+
+/// The uncorrected estimate's MAE per target on `range` of `data`: the paired inputs taken as
+/// the estimate of the targets.
+///
+/// # Errors
+/// [`CoreError::Shape`] or [`CoreError::Empty`] when the range or pairing does not fit the data.
+pub fn uncorrected_mae(data: &Dataset, pairing: &Pairing, range: Range<usize>) -> Result<Vec<f64>> {
+    if range.is_empty() || range.end > data.n_rows() {
+        return Err(CoreError::Shape(format!(
+            "rows {}..{} are empty or outside the {} rows of the data",
+            range.start,
+            range.end,
+            data.n_rows()
+        )));
+    }
+    let (x, y) = rows(data, range);
+    Ok(ErrorStats::compute(y, pairing.estimate(x)?.view())?.mae)
 }
 
 /// The family's machine name.
@@ -411,7 +477,8 @@ pub(crate) fn family_name(family: &PathFamily) -> &'static str {
 }
 
 /// Evaluates `family` over `grid` on `data`'s time-ordered split: trains on the first
-/// ⌊`train_fraction`·m⌋ rows, validates on the rest.
+/// ⌊`train_fraction`·m⌋ rows, validates on the rest (direct form, baseline paired by
+/// position).
 ///
 /// # Errors
 /// An invalid fraction (or one leaving no validation rows), fewer training rows than terms, an
@@ -423,8 +490,37 @@ pub fn holdout_path(
     grid: &Grid,
     train_fraction: f64,
 ) -> Result<PathReport> {
+    holdout_path_with(
+        data,
+        library,
+        family,
+        grid,
+        train_fraction,
+        &FitOptions::default(),
+    )
+}
+
+/// [`holdout_path`] in the form `options` asks for: in the residual form every point fits the
+/// correction `Y − X_paired`, and the default grid is that of the correction. The pairs also
+/// give the report's uncorrected baseline.
+///
+/// # Errors
+/// As [`holdout_path`], and [`CoreError::BadPairs`] for pairs that do not fit the data.
+pub fn holdout_path_with(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    grid: &Grid,
+    train_fraction: f64,
+    options: &FitOptions,
+) -> Result<PathReport> {
     let (train, validation) =
         split::train_validation("--train-fraction", train_fraction, data.n_rows(), 1)?;
+    let uncorrected = options
+        .baseline_pairing(data)?
+        .map(|p| uncorrected_mae(data, &p, validation.clone()))
+        .transpose()?;
+    let data = &options.working_data(data)?;
     let features = Features::from_library(library, data.n_inputs())?;
     let (train_x, train_y) = rows(data, train.clone());
     if train.len() < features.n_terms() {
@@ -455,6 +551,8 @@ pub fn holdout_path(
                 diagnostics: s.diagnostics.clone(),
             })
             .collect(),
+        residual: options.residual,
+        uncorrected_mae: uncorrected,
     })
 }
 

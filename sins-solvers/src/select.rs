@@ -12,16 +12,26 @@
 //!
 //! [`pareto_front`] lists the points no other point beats in both sparsity and error.
 //! [`refit`] fits the chosen levels on all rows and returns the model.
+//!
+//! Every fold also scores the **uncorrected** estimate (each target's paired input taken as
+//! is). In the residual form that estimate is a model too — the correction with no terms — and
+//! it competes under the same rule as one more, sparsest, level: a target keeps it
+//! ([`Choice::keeps_uncorrected`]) when no level beats it by the rule's margin, so a residual
+//! selection never writes a correction that cross-validates worse than none. In the direct form
+//! it cannot be written, so a chosen level that is worse is flagged
+//! ([`Choice::worse_than_uncorrected`]).
 
 use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
 use sins_core::{
-    Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver, SparseModel,
-    split,
+    Dataset, Diagnostic, Features, FitOptions, Library, LinearProblem, Result, Solution, Solver,
+    SparseModel, split,
 };
 
-use crate::path::{Grid, PathFamily, family_name, rows, solve_grid, validation_mae};
+use crate::path::{
+    Grid, PathFamily, family_name, rows, solve_grid, uncorrected_mae, validation_mae,
+};
 
 /// How a level is chosen from the cross-validated path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -53,6 +63,13 @@ pub struct CvPath {
     /// What the solver reported beside its results, over every fold and point.
     #[serde(default)]
     pub diagnostics: Vec<Diagnostic>,
+    /// Whether the path fits the residual form.
+    #[serde(default)]
+    pub residual: bool,
+    /// The uncorrected estimate's validation MAE, `[fold][target]`; `None` when the targets
+    /// cannot be paired with inputs (fewer inputs than targets, by position).
+    #[serde(default)]
+    pub uncorrected_mae: Option<Vec<Vec<f64>>>,
 }
 
 impl CvPath {
@@ -77,6 +94,12 @@ impl CvPath {
     pub fn mean_nonzeros(&self, point: usize, target: usize) -> f64 {
         mean(self.nonzeros.iter().map(|f| f[point][target] as f64))
     }
+
+    /// The uncorrected estimate's mean validation MAE over the folds, when there is a baseline.
+    pub fn uncorrected_mean_mae(&self, target: usize) -> Option<f64> {
+        let folds = self.uncorrected_mae.as_ref()?;
+        Some(mean(folds.iter().map(|f| f[target])))
+    }
 }
 
 fn mean(values: impl Iterator<Item = f64>) -> f64 {
@@ -89,7 +112,7 @@ fn mean(values: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Runs `family` over `grid` on `n_folds` rolling-origin folds of `data` with `gap` rows between
-/// each fold's training and validation rows.
+/// each fold's training and validation rows (direct form, baseline paired by position).
 ///
 /// # Errors
 /// Invalid fold count or gap, a fold with fewer training rows than library terms, an invalid
@@ -102,7 +125,44 @@ pub fn cross_validate(
     n_folds: usize,
     gap: usize,
 ) -> Result<CvPath> {
+    cross_validate_with(
+        data,
+        library,
+        family,
+        grid,
+        n_folds,
+        gap,
+        &FitOptions::default(),
+    )
+}
+
+/// [`cross_validate`] in the form `options` asks for (in the residual form every fold fits the
+/// correction, and the default grid is the correction's); the pairs also give the folds'
+/// uncorrected baseline.
+///
+/// # Errors
+/// As [`cross_validate`], and [`sins_core::CoreError::BadPairs`] for pairs that do not fit the
+/// data.
+pub fn cross_validate_with(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    grid: &Grid,
+    n_folds: usize,
+    gap: usize,
+    options: &FitOptions,
+) -> Result<CvPath> {
     let folds = split::rolling_origin(data.n_rows(), n_folds, gap)?;
+    let uncorrected = options
+        .baseline_pairing(data)?
+        .map(|p| {
+            folds
+                .iter()
+                .map(|(_, validation)| uncorrected_mae(data, &p, validation.clone()))
+                .collect::<Result<Vec<_>>>()
+        })
+        .transpose()?;
+    let data = &options.working_data(data)?;
     let features = Features::from_library(library, data.n_inputs())?;
     let n_terms = features.n_terms();
     if let Some((train, _)) = folds.iter().find(|(train, _)| train.len() < n_terms) {
@@ -140,6 +200,8 @@ pub fn cross_validate(
         mae,
         nonzeros,
         diagnostics,
+        residual: options.residual,
+        uncorrected_mae: uncorrected,
     })
 }
 
@@ -160,6 +222,43 @@ pub struct Choice {
     pub mean_nonzeros: f64,
     /// Grid indices on the Pareto front of (mean nonzeros, mean MAE), sparsest first.
     pub pareto: Vec<usize>,
+    /// The uncorrected estimate's mean validation MAE over the folds; `None` without a
+    /// baseline.
+    #[serde(default)]
+    pub uncorrected_mae: Option<f64>,
+    /// Residual form only: no grid level beat the uncorrected estimate by the rule's margin, so
+    /// the model keeps it — the target's correction has no terms. The fields above still
+    /// describe the grid level the rule chose among the levels.
+    #[serde(default)]
+    pub keeps_uncorrected: bool,
+    /// The written model's cross-validated MAE for this target is worse than the uncorrected
+    /// estimate's (only possible in the direct form, which cannot keep it).
+    #[serde(default)]
+    pub worse_than_uncorrected: bool,
+}
+
+impl Choice {
+    /// The cross-validated MAE of what the model writes for this target: the uncorrected
+    /// estimate's when it is kept, else the chosen level's.
+    pub fn written_mae(&self) -> f64 {
+        match self.uncorrected_mae {
+            Some(u) if self.keeps_uncorrected => u,
+            _ => self.mean_mae,
+        }
+    }
+
+    /// The [`Diagnostic::WorseThanUncorrected`] of this choice (target index `target`), when
+    /// the written model cross-validates worse than the uncorrected estimate.
+    pub fn diagnostic(&self, target: usize, residual: bool) -> Option<Diagnostic> {
+        let uncorrected_mae = self.uncorrected_mae?;
+        self.worse_than_uncorrected
+            .then_some(Diagnostic::WorseThanUncorrected {
+                target,
+                mae: self.mean_mae,
+                uncorrected_mae,
+                residual,
+            })
+    }
 }
 
 /// Chooses one grid point per target by `rule` (see the [module documentation](self)).
@@ -180,10 +279,19 @@ pub fn select(cv: &CvPath, rule: Rule) -> Vec<Choice> {
                     .then(nnz[*a].total_cmp(&nnz[*b]))
             };
             let best = (0..points).min_by(by_error).unwrap_or(0);
+            // The margin by which a level must beat a sparser one.
+            let margin = match rule {
+                Rule::Min => 0.0,
+                Rule::OneStandardError => cv.standard_error(best, t),
+            };
+            let uncorrected_mae = cv.uncorrected_mean_mae(t);
+            // The uncorrected estimate is the sparsest candidate of all (no terms).
+            let keeps_uncorrected =
+                cv.residual && uncorrected_mae.is_some_and(|u| u <= err[best] + margin);
             let index = match rule {
                 Rule::Min => best,
                 Rule::OneStandardError => {
-                    let limit = err[best] + cv.standard_error(best, t);
+                    let limit = err[best] + margin;
                     (0..points)
                         .filter(|&i| err[i] <= limit)
                         .min_by(|a, b| {
@@ -202,6 +310,10 @@ pub fn select(cv: &CvPath, rule: Rule) -> Vec<Choice> {
                 standard_error: cv.standard_error(index, t),
                 mean_nonzeros: nnz[index],
                 pareto: pareto_front(&nnz, &err),
+                uncorrected_mae,
+                keeps_uncorrected,
+                worse_than_uncorrected: !keeps_uncorrected
+                    && uncorrected_mae.is_some_and(|u| err[index] > u),
             }
         })
         .collect()
@@ -298,7 +410,7 @@ impl Solver for PerTarget {
 }
 
 /// Fits each target at its chosen level on **all** rows of `data` (cross-validation chose the
-/// level; the final model uses every observation, as `LassoCV` does).
+/// level; the final model uses every observation, as `LassoCV` does); direct form.
 ///
 /// # Errors
 /// As [`SparseModel::fit`], or a chosen value the family rejects.
@@ -308,11 +420,64 @@ pub fn refit(
     family: &PathFamily,
     choices: &[Choice],
 ) -> Result<SparseModel> {
+    refit_with(data, library, family, choices, &FitOptions::default())
+}
+
+/// [`refit`] in the form `options` asks for (the one the choices were cross-validated in). A
+/// target that [keeps the uncorrected estimate](Choice::keeps_uncorrected) gets a correction
+/// with no terms.
+///
+/// # Errors
+/// As [`SparseModel::fit_with`], or a chosen value the family rejects.
+pub fn refit_with(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    choices: &[Choice],
+    options: &FitOptions,
+) -> Result<SparseModel> {
     let solvers = choices
         .iter()
-        .map(|c| family.solver(c.value))
+        .map(|c| {
+            if c.keeps_uncorrected && options.residual {
+                Ok(Box::new(NoCorrection) as Box<dyn Solver>)
+            } else {
+                family.solver(c.value)
+            }
+        })
         .collect::<Result<Vec<_>>>()?;
-    SparseModel::fit(data, library, &PerTarget::new(family_name(family), solvers))
+    SparseModel::fit_with(
+        data,
+        library,
+        &PerTarget::new(family_name(family), solvers),
+        options,
+    )
+}
+
+/// The solver of a residual target that keeps the uncorrected estimate: every coefficient of
+/// its correction is zero and none is active.
+#[derive(Debug, Clone, Copy)]
+struct NoCorrection;
+
+impl Solver for NoCorrection {
+    fn name(&self) -> &'static str {
+        "none"
+    }
+
+    fn config(&self) -> serde_json::Value {
+        serde_json::json!({ "keeps_uncorrected": true })
+    }
+
+    fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
+        let (n, k) = (problem.n_terms(), problem.n_targets());
+        Ok(Solution {
+            coefficients: ndarray::Array2::zeros((n, k)),
+            support: ndarray::Array2::from_elem((n, k), false),
+            iterations: vec![0; k],
+            converged: vec![true; k],
+            diagnostics: Vec::new(),
+        })
+    }
 }
 
 #[cfg(test)]
@@ -329,6 +494,8 @@ mod tests {
             mae,
             nonzeros,
             diagnostics: Vec::new(),
+            residual: false,
+            uncorrected_mae: None,
         }
     }
 
