@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use sins_core::io::NamedPath;
-use sins_core::{CoreError, Dataset, Diagnostic, Solver, Table};
+use sins_core::{CoreError, Dataset, Diagnostic, FitOptions, Pairs, Solver, Table};
 use sins_library::Polynomial;
 use sins_solvers::{LassoParams, OlsParams, StlsqParams};
 
@@ -76,6 +76,74 @@ impl DataArgs {
 
 fn trimmed(names: &[String]) -> Vec<String> {
     names.iter().map(|s| s.trim().to_owned()).collect()
+}
+
+/// The model's form: direct, or a correction of the inputs that estimate the targets.
+#[derive(Args, Debug, Clone, Default)]
+pub struct FormArgs {
+    /// Fit the correction E = Y − X_paired of each target's paired input (the residual form):
+    /// thresholds and penalties then shrink toward no correction, and predictions add the
+    /// paired input back.
+    #[arg(long)]
+    pub residual: bool,
+    /// Pair targets with inputs by name, e.g. `y_tx=x_tx,y_ty=x_ty` (one pair per target);
+    /// without it target t pairs with input t. The pairs serve --residual and the uncorrected
+    /// baseline.
+    #[arg(long, value_delimiter = ',', value_name = "target=input,…")]
+    pub pairs: Option<Vec<String>>,
+}
+
+impl FormArgs {
+    /// The fit options, the `--pairs` syntax checked before any data are read; `baseline` says
+    /// whether the command reports an uncorrected baseline (else `--pairs` only serves
+    /// `--residual`).
+    pub fn options(&self, baseline: bool) -> Result<FitOptions, CliError> {
+        let pairs = match &self.pairs {
+            None => Pairs::ByPosition,
+            Some(_) if !(self.residual || baseline) => {
+                return Err(CliError::Invalid(
+                    "--pairs pairs targets with inputs for --residual; give --residual too, or \
+                     leave --pairs out"
+                        .into(),
+                ));
+            }
+            Some(list) => Pairs::Given(
+                list.iter()
+                    .map(|pair| match pair.split_once('=') {
+                        Some((t, i)) if !t.trim().is_empty() && !i.trim().is_empty() => {
+                            Ok((t.trim().to_owned(), i.trim().to_owned()))
+                        }
+                        _ => Err(CliError::Invalid(format!(
+                            "--pairs: \"{pair}\" is not target=input (e.g. --pairs \
+                             y_tx=x_tx,y_ty=x_ty)"
+                        ))),
+                    })
+                    .collect::<Result<_, _>>()?,
+            ),
+        };
+        Ok(FitOptions {
+            residual: self.residual,
+            pairs,
+        })
+    }
+
+    /// Resolves `options`' pairs against the data's columns (the residual form's and the
+    /// baseline's), so a bad pair is reported under the option that made it before any work.
+    pub fn check(&self, options: &FitOptions, data: &Dataset) -> Result<(), CliError> {
+        options
+            .residual_pairing(data)
+            .and_then(|_| options.baseline_pairing(data))
+            .map(|_| ())
+            .map_err(|e| match e {
+                CoreError::BadPairs { problem } if self.pairs.is_some() => {
+                    CliError::Invalid(format!("--pairs: {problem}"))
+                }
+                CoreError::BadPairs { problem } => {
+                    CliError::Invalid(format!("--residual: {problem} with --pairs"))
+                }
+                e => e.into(),
+            })
+    }
 }
 
 /// Which solver fits the model.
@@ -263,6 +331,7 @@ fn kind(d: &Diagnostic) -> &'static str {
         Diagnostic::IllConditioned { .. } => "ill-conditioned",
         Diagnostic::NotConverged { .. } => "not converged",
         Diagnostic::SolverStatus { .. } => "status",
+        Diagnostic::WorseThanUncorrected { .. } => "worse than uncorrected",
     }
 }
 
@@ -273,6 +342,11 @@ fn severity(d: &Diagnostic) -> f64 {
             reciprocal_condition,
             ..
         } => -reciprocal_condition,
+        Diagnostic::WorseThanUncorrected {
+            mae,
+            uncorrected_mae,
+            ..
+        } => mae / uncorrected_mae,
         _ => 0.0,
     }
 }

@@ -4,19 +4,21 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use sins_core::io::NamedPath;
-use sins_core::{CvReport, Dataset, evaluate_splits, render_tables};
+use sins_core::{CvReport, Dataset, evaluate_splits_with, render_tables};
 
 use super::CliError;
 use super::common::{
-    DataArgs, ModelArgs, Outputs, check_paths, print_diagnostic_summary, say, to_json,
+    DataArgs, FormArgs, ModelArgs, Outputs, check_paths, print_diagnostic_summary, say, to_json,
     with_rows_advice,
 };
 
 /// Train on the first part of the rows, validate on the rest, for several fractions.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "The baseline takes the inputs as the estimate of the targets (same count, same order):
-the camera's pose against the tracker's. Example (the paper's Tables 1-3):
+    after_help = "The baseline takes each target's paired input as its estimate (by position, or
+--pairs): the camera's pose against the tracker's. A split where a target's corrected
+validation MAE is worse than the baseline's is reported on stderr and in the JSON
+(diagnostics, kind worse_than_uncorrected). Example (the paper's Tables 1-3):
   sins cv --data poses.csv \\
       --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\
       --targets y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw \\
@@ -27,6 +29,8 @@ pub struct CvArgs {
     data: DataArgs,
     #[command(flatten)]
     evaluation: EvaluationArgs,
+    #[command(flatten)]
+    form: FormArgs,
 }
 
 /// The evaluation's options, shared by `sins cv` and `sins reproduce`.
@@ -55,10 +59,12 @@ impl EvaluationArgs {
     }
 
     /// Checks every parameter and that the outputs (`--json` and `also_written`) are distinct
-    /// from each other and from `inputs`, then gets the data from `load`, evaluates every split,
-    /// prints the tables and writes the JSON and `extra_outputs` together.
+    /// from each other and from `inputs`, then gets the data from `load`, evaluates every split
+    /// in the `form` asked for, prints the tables and writes the JSON and `extra_outputs`
+    /// together.
     pub fn run(
         &self,
+        form: &FormArgs,
         inputs: &[NamedPath<'_>],
         also_written: &[(&'static str, Option<&Path>)],
         load: impl FnOnce() -> Result<Dataset, CliError>,
@@ -66,6 +72,7 @@ impl EvaluationArgs {
     ) -> Result<CvReport, CliError> {
         let library = self.model.library()?;
         let solver = self.model.solver()?;
+        let options = form.options(true)?;
         for &p in &self.train_fractions {
             sins_core::split::check_holdout_fraction("--train-fractions", p)?;
         }
@@ -73,8 +80,15 @@ impl EvaluationArgs {
         outputs.extend_from_slice(also_written);
         check_paths(inputs, &outputs)?;
         let data = load()?;
-        let report = evaluate_splits(&data, &self.train_fractions, &library, solver.as_ref())
-            .map_err(with_rows_advice("larger --train-fractions"))?;
+        form.check(&options, &data)?;
+        let report = evaluate_splits_with(
+            &data,
+            &self.train_fractions,
+            &library,
+            solver.as_ref(),
+            &options,
+        )
+        .map_err(with_rows_advice("larger --train-fractions"))?;
         let mut files = Outputs::default();
         if let Some(path) = &self.json {
             files.add(path, to_json(&report)?);
@@ -99,6 +113,7 @@ impl EvaluationArgs {
 /// Runs `sins cv`.
 pub fn run(args: &CvArgs) -> Result<(), CliError> {
     args.evaluation.run(
+        &args.form,
         &[args.data.input()],
         &[],
         || args.data.load(),

@@ -8,7 +8,7 @@ use sins_core::{CoreError, SparseModel, split};
 
 use super::CliError;
 use super::common::{
-    DataArgs, ModelArgs, check_paths, print_diagnostics, say_beside, with_rows_advice,
+    DataArgs, FormArgs, ModelArgs, check_paths, print_diagnostics, say_beside, with_rows_advice,
 };
 
 /// Fit the sparse static model Y = Ψ(X)·Φ and save it as JSON.
@@ -33,6 +33,8 @@ pub struct FitArgs {
     train_fraction: f64,
     #[command(flatten)]
     model: ModelArgs,
+    #[command(flatten)]
+    form: FormArgs,
     /// Where to write the model (JSON; `-` for standard output).
     #[arg(long, value_name = "model.json")]
     out: PathBuf,
@@ -44,8 +46,10 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     split::check_train_fraction(args.train_fraction)?;
     let library = args.model.library()?;
     let solver = args.model.solver()?;
+    let options = args.form.options(false)?;
     check_paths(&[args.data.input()], &[("--out", Some(&args.out))])?;
     let data = args.data.load()?;
+    args.form.check(&options, &data)?;
     let n = split::n_train(args.train_fraction, data.n_rows())?;
     if n == 0 {
         return Err(CoreError::invalid(
@@ -59,7 +63,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         .into());
     }
     let train = data.rows(0..n)?;
-    let model = SparseModel::fit(&train, &library, solver.as_ref())
+    let model = SparseModel::fit_with(&train, &library, solver.as_ref(), &options)
         .map_err(with_rows_advice("a larger --train-fraction"))?;
     model.save(&args.out)?;
     let show = |text: &str| say_beside(&args.out, text);
@@ -67,8 +71,13 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     let report = model.fit_report();
     print_diagnostics(&report.diagnostics, model.targets());
     show(&format!(
-        "fitted {} on {} of {} rows in {} ms: {} terms, nonzeros per target {:?}, {} iterations\n",
+        "fitted {}{} on {} of {} rows in {} ms: {} terms, nonzeros per target {:?}, {} iterations\n",
         solver.name(),
+        if options.residual {
+            " (residual form: a correction of the paired inputs)"
+        } else {
+            ""
+        },
         n,
         data.n_rows(),
         fixed(report.seconds * 1e3, 3),

@@ -7,12 +7,12 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use sins_core::numbers::fixed;
 use sins_library::Polynomial;
-use sins_solvers::path::{Grid, MAX_GRID_POINTS, PathFamily, PathReport, holdout_path};
+use sins_solvers::path::{Grid, MAX_GRID_POINTS, PathFamily, PathReport, holdout_path_with};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
+    DataArgs, FormArgs, IntArg, MAX_ITER_LIMIT, check_paths, count, library_of_degree,
     print_diagnostic_summary, say, with_rows_advice,
 };
 
@@ -146,14 +146,20 @@ impl SweepArgs {
       --targets y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw --solver lasso --n-points 50 --json path.json
   sins path --data poses.csv --inputs … --targets … --solver stlsq --grid 0.1,0.01,0.001,0.0001
 
-Trains on the first ⌊P·m⌋ rows, validates on the rest (never shuffled).
-JSON: {\"parameter\", \"solver\", \"targets\", \"n_train\", \"n_validation\",
-       \"points\": [{\"lambda\"|\"alpha\", \"nonzeros\": [...], \"validation_mae\": [...], \"converged\": [...]}]}")]
+Trains on the first ⌊P·m⌋ rows, validates on the rest (never shuffled). The first row of the
+table is the uncorrected estimate (each target's paired input, by position or --pairs); cells
+marked * are worse than it.
+JSON: {\"parameter\", \"solver\", \"targets\", \"n_train\", \"n_validation\", \"form\",
+       \"uncorrected_mae\": [...],
+       \"points\": [{\"lambda\"|\"alpha\", \"nonzeros\": [...], \"validation_mae\": [...],
+                   \"worse_than_uncorrected\": [...], \"converged\": [...]}]}")]
 pub struct PathArgs {
     #[command(flatten)]
     data: DataArgs,
     #[command(flatten)]
     sweep: SweepArgs,
+    #[command(flatten)]
+    form: FormArgs,
     /// Train on the first ⌊P·m⌋ rows, validate on the rest; P in (0, 1).
     #[arg(
         long,
@@ -176,16 +182,28 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
     sins_core::split::check_holdout_fraction("--train-fraction", args.train_fraction)?;
     let library = args.sweep.library()?;
     let (family, grid) = args.sweep.family_and_grid()?;
+    let options = args.form.options(true)?;
     check_paths(&[args.data.input()], &[("--json", args.json.as_deref())])?;
     let data = args.data.load()?;
-    let report = holdout_path(&data, &library, &family, &grid, args.train_fraction)
-        .map_err(with_rows_advice("a larger --train-fraction"))?;
+    args.form.check(&options, &data)?;
+    let report = holdout_path_with(
+        &data,
+        &library,
+        &family,
+        &grid,
+        args.train_fraction,
+        &options,
+    )
+    .map_err(with_rows_advice("a larger --train-fraction"))?;
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report.to_json())
             .map_err(|e| CliError::Invalid(format!("cannot encode the path: {e}")))?;
         sins_core::io::write_output(path, text.as_bytes())?;
     }
     say(&table(&report))?;
+    if report.uncorrected_mae.is_none() {
+        eprintln!("{NO_BASELINE}");
+    }
     print_diagnostic_summary(
         report.points.iter().flat_map(|p| &p.diagnostics),
         report.points.len(),
@@ -199,12 +217,18 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// One row per point: the parameter, then `nonzeros / validation MAE` per target.
+/// The note printed when the targets cannot be paired with inputs for the baseline.
+pub const NO_BASELINE: &str = "note: no uncorrected baseline: there are more targets than \
+     inputs to pair by position (give --pairs target=input,… to name each target's estimate)";
+
+/// One row per point: the parameter, then `nonzeros / validation MAE` per target, a `*` where
+/// that is worse than the uncorrected estimate (the first row, when there is a baseline).
 fn table(report: &PathReport) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{} path: trained on rows {}..{}, validated on rows {}..{}; cells are nonzeros / validation MAE",
+        "{}{} path: trained on rows {}..{}, validated on rows {}..{}; cells are nonzeros / validation MAE",
+        if report.residual { "residual " } else { "" },
         report.solver,
         report.train_rows.start,
         report.train_rows.end,
@@ -216,10 +240,19 @@ fn table(report: &PathReport) -> String {
         let _ = write!(out, " {t:>18}");
     }
     out.push('\n');
+    if let Some(uncorrected) = &report.uncorrected_mae {
+        let _ = write!(out, "{:>12}", "uncorrected");
+        for &e in uncorrected {
+            let _ = write!(out, " {:>18}", format!("0 / {}", fixed(e, 5)));
+        }
+        out.push('\n');
+    }
     for p in &report.points {
         let _ = write!(out, "{:>12.4e}", p.value);
-        for (n, &e) in p.nonzeros.iter().zip(&p.validation_mae) {
-            let _ = write!(out, " {:>18}", format!("{n} / {}", fixed(e, 5)));
+        let worse = report.worse_than_uncorrected(p);
+        for ((n, &e), w) in p.nonzeros.iter().zip(&p.validation_mae).zip(worse) {
+            let mark = if w { "*" } else { "" };
+            let _ = write!(out, " {:>18}", format!("{n} / {}{mark}", fixed(e, 5)));
         }
         if p.converged.iter().any(|c| !c) {
             out.push_str("  (not converged)");

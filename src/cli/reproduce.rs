@@ -10,7 +10,7 @@ use sins::report::{figures, markdown};
 use sins_core::{CvReport, Dataset, SparseModel, split};
 
 use super::CliError;
-use super::common::{Outputs, say, to_json};
+use super::common::{FormArgs, Outputs, say, to_json};
 use super::cv::EvaluationArgs;
 use super::experiment::{Run, SimulationArgs};
 
@@ -100,6 +100,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     // Filled by the load step, read by the output step: the evaluation runs in between.
     let simulated: std::cell::OnceCell<Run> = std::cell::OnceCell::new();
     args.evaluation.run(
+        &FormArgs::default(),
         &inputs,
         &written,
         || {

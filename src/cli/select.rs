@@ -6,14 +6,14 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use sins_core::numbers::fixed;
-use sins_solvers::select::{Choice, CvPath, Rule, cross_validate, refit, select};
+use sins_solvers::select::{Choice, CvPath, Rule, cross_validate_with, refit_with, select};
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary, print_diagnostics,
-    say_beside, to_json, with_rows_advice,
+    DataArgs, FormArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary,
+    print_diagnostics, say_beside, to_json, with_rows_advice,
 };
-use super::path::SweepArgs;
+use super::path::{NO_BASELINE, SweepArgs};
 
 /// The selection rule.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,12 +35,20 @@ pub enum RuleArg {
 Folds are rolling-origin (expanding window, scikit-learn's TimeSeriesSplit): the last
 folds·⌊m/(folds+1)⌋ rows form the validation blocks; each fold trains on all earlier rows
 except the --gap rows just before its block. Never shuffled. Each target chooses its own
-level; the model is then refitted on ALL rows at the chosen levels.")]
+level; the model is then refitted on ALL rows at the chosen levels.
+
+Every fold also scores the uncorrected estimate (each target's paired input, by position or
+--pairs). With --residual it competes as the sparsest level: a target keeps it (a correction
+with no terms) unless a level beats it by the rule's margin. Without --residual a chosen level
+that cross-validates worse than it is reported on stderr and in the JSON
+(choices[].worse_than_uncorrected, choices[].uncorrected_mae).")]
 pub struct SelectArgs {
     #[command(flatten)]
     data: DataArgs,
     #[command(flatten)]
     sweep: SweepArgs,
+    #[command(flatten)]
+    form: FormArgs,
     /// Number of rolling-origin folds (2 to 1000).
     #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
     folds: IntArg,
@@ -68,6 +76,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let gap = count("--gap", args.gap, 0..=u64::MAX)?;
     let library = args.sweep.library()?;
     let (family, grid) = args.sweep.family_and_grid()?;
+    let options = args.form.options(true)?;
     let rule = match args.rule {
         RuleArg::Min => Rule::Min,
         RuleArg::OneSe => Rule::OneStandardError,
@@ -77,10 +86,12 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],
     )?;
     let data = args.data.load()?;
+    args.form.check(&options, &data)?;
     let advice = with_rows_advice("fewer --folds or a smaller --gap");
-    let cv = cross_validate(&data, &library, &family, &grid, folds, gap).map_err(&advice)?;
+    let cv = cross_validate_with(&data, &library, &family, &grid, folds, gap, &options)
+        .map_err(&advice)?;
     let choices = select(&cv, rule);
-    let model = refit(&data, &library, &family, &choices).map_err(&advice)?;
+    let model = refit_with(&data, &library, &family, &choices, &options).map_err(&advice)?;
     // Both outputs are encoded, then written together: a failure leaves neither.
     let mut files = Outputs::default();
     files.add(&args.out, model.to_json()?);
@@ -93,6 +104,9 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     files.write()?;
     let show = |text: &str| say_beside(&args.out, text);
     show(&describe(&cv, &choices))?;
+    if cv.uncorrected_mae.is_none() {
+        eprintln!("{NO_BASELINE}");
+    }
     print_diagnostic_summary(
         &cv.diagnostics,
         cv.folds.len() * cv.grid.len(),
@@ -100,6 +114,12 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         &cv.targets,
         true,
     );
+    let worse: Vec<_> = choices
+        .iter()
+        .enumerate()
+        .filter_map(|(t, c)| c.diagnostic(t, cv.residual))
+        .collect();
+    print_diagnostics(&worse, &cv.targets);
     if let Some(path) = &args.json {
         show(&format!(
             "cross-validation results written to {}\n",
@@ -125,7 +145,8 @@ fn describe(cv: &CvPath, choices: &[Choice]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{} over {} grid points, {} rolling-origin folds:",
+        "{}{} over {} grid points, {} rolling-origin folds:",
+        if cv.residual { "residual " } else { "" },
         cv.solver,
         cv.grid.len(),
         cv.folds.len()
@@ -147,6 +168,16 @@ fn describe(cv: &CvPath, choices: &[Choice]) -> String {
             c.mean_nonzeros,
             front.join(", ")
         );
+        if let Some(u) = c.uncorrected_mae {
+            let verdict = if c.keeps_uncorrected {
+                "no level beats it: the model keeps the uncorrected estimate (no correction terms)"
+            } else if c.worse_than_uncorrected {
+                "the chosen level is WORSE"
+            } else {
+                "the chosen level is better"
+            };
+            let _ = writeln!(out, "    uncorrected mean MAE {}; {verdict}", fixed(u, 5));
+        }
     }
     out
 }
