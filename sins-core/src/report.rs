@@ -98,6 +98,8 @@ mod tests {
                 fit_seconds: 0.0,
                 diagnostics: Vec::new(),
             }],
+            residual: false,
+            pairs: Vec::new(),
         };
         let text = render_tables(&report);
         assert!(text.contains("30 %") && text.contains("70 %"), "{text}");

@@ -206,6 +206,8 @@ mod tests {
                 fit_seconds: 0.0,
                 diagnostics: Vec::new(),
             }],
+            residual: false,
+            pairs: Vec::new(),
         };
         let text = error_tables(&cv);
         assert!(text.contains("### Table 3."), "{text}");
