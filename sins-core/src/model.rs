@@ -452,6 +452,15 @@ impl SparseModel {
             Some(support.view()),
         )
         .map_err(|e| bad(e.to_string()))?;
+        let residual = matches!(file.form, Some(ModelForm::Residual { .. }));
+        if residual != (file.format_version == RESIDUAL_FORMAT_VERSION) {
+            return Err(bad(format!(
+                "format_version {} does not match its \"form\": version \
+                 {RESIDUAL_FORMAT_VERSION} files are residual models, version {FORMAT_VERSION} \
+                 files direct ones; the file was edited or is corrupt",
+                file.format_version
+            )));
+        }
         let pairing = match file.form {
             None | Some(ModelForm::Direct) => None,
             Some(ModelForm::Residual { pairs }) => {
