@@ -103,7 +103,9 @@ fn the_default_variants_and_the_pareto_plot() {
             "poly3-stlsq-cv",
             "lasso-cv",
             "ridge-cv",
-            "ols"
+            "ols",
+            "residual-stlsq-cv",
+            "residual-lasso-cv"
         ]
     );
     let png = std::fs::read(plots.join("pareto.png")).unwrap();

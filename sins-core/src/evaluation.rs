@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::angles::AngleDiagnostic;
 use crate::dataset::Dataset;
 use crate::error::{CoreError, Result};
+use crate::form::{FitOptions, Pairing};
 use crate::library::Library;
 use crate::metrics::ErrorStats;
 use crate::model::SparseModel;
@@ -52,21 +53,46 @@ pub struct CvReport {
     pub targets: Vec<String>,
     /// One entry per training fraction, in the order given.
     pub splits: Vec<SplitEvaluation>,
+    /// Whether the models are in the residual form (a correction of the paired inputs).
+    #[serde(default)]
+    pub residual: bool,
+    /// The `(target, input)` pairs of the baseline (and of the residual form), in the targets'
+    /// order.
+    #[serde(default)]
+    pub pairs: Vec<(String, String)>,
 }
 
-/// Fits and validates one model per training fraction.
+/// Fits and validates one model per training fraction (direct form, targets paired with inputs
+/// by position for the baseline).
 ///
 /// # Errors
-/// [`CoreError::Shape`] when the inputs cannot serve as the baseline (their count differs from
-/// the targets'); an invalid fraction or one leaving no validation rows; too few training rows
-/// for the library; whatever the fit rejects.
+/// As [`evaluate_splits_with`].
 pub fn evaluate_splits(
     data: &Dataset,
     fractions: &[f64],
     library: &dyn Library,
     solver: &dyn Solver,
 ) -> Result<CvReport> {
-    check_baseline(data)?;
+    evaluate_splits_with(data, fractions, library, solver, &FitOptions::default())
+}
+
+/// [`evaluate_splits`] in the form `options` asks for; its pairs also pair the baseline. Where
+/// a split's corrected validation MAE for a target is worse than the baseline's, the split
+/// carries a [`Diagnostic::WorseThanUncorrected`].
+///
+/// # Errors
+/// [`CoreError::Shape`] when the inputs cannot serve as the baseline (fewer inputs than targets
+/// paired by position); [`CoreError::BadPairs`] for pairs that do not fit the data; an invalid
+/// fraction or one leaving no validation rows; too few training rows for the library; whatever
+/// the fit rejects.
+pub fn evaluate_splits_with(
+    data: &Dataset,
+    fractions: &[f64],
+    library: &dyn Library,
+    solver: &dyn Solver,
+    options: &FitOptions,
+) -> Result<CvReport> {
+    let pairing = baseline_pairing(data, options)?;
     if fractions.is_empty() {
         return Err(CoreError::invalid(
             "train_fractions",
@@ -82,47 +108,54 @@ pub fn evaluate_splits(
         .collect::<Result<Vec<_>>>()?;
     let mut splits = Vec::with_capacity(fractions.len());
     for (&p, (train, validation)) in fractions.iter().zip(ranges) {
-        let model = SparseModel::fit(&data.rows(train.clone())?, library, solver)?;
-        splits.push(validate_model(data, p, train, validation, &model)?);
+        let model = SparseModel::fit_with(&data.rows(train.clone())?, library, solver, options)?;
+        splits.push(validate_model(
+            data, &pairing, p, train, validation, &model,
+        )?);
     }
     Ok(CvReport {
         inputs: data.input_names().to_vec(),
         targets: data.target_names().to_vec(),
         splits,
+        residual: options.residual,
+        pairs: pairing.names(data.input_names(), data.target_names()),
     })
 }
 
-/// Checks that the inputs can serve as the baseline estimate of the targets.
+/// The pairing of every target with the input that estimates it (the uncorrected baseline),
+/// as `options` asks: by position unless pairs are given.
 ///
 /// # Errors
-/// [`CoreError::Shape`] when their counts differ.
-pub fn check_baseline(data: &Dataset) -> Result<()> {
-    if data.n_inputs() == data.n_targets() {
-        return Ok(());
-    }
-    Err(CoreError::Shape(format!(
-        "the baseline takes the inputs as the estimate of the targets, so their counts must \
-         match: {} inputs, {} targets",
-        data.n_inputs(),
-        data.n_targets()
-    )))
+/// [`CoreError::Shape`] when the targets cannot be paired by position (fewer inputs than
+/// targets); [`CoreError::BadPairs`] for pairs that do not fit the data.
+pub fn baseline_pairing(data: &Dataset, options: &FitOptions) -> Result<Pairing> {
+    options.baseline_pairing(data)?.ok_or_else(|| {
+        CoreError::Shape(format!(
+            "the baseline takes each target's paired input as its estimate, by position unless \
+             pairs are given: {} inputs cannot pair {} targets",
+            data.n_inputs(),
+            data.n_targets()
+        ))
+    })
 }
 
 /// Validates `model`, fitted on the rows `train` of `data` (fraction `train_fraction`), on the
-/// rows `validation`, against the baseline: the one evaluation behind `sins cv` and every
-/// variant of `sins compare`, so their numbers agree.
+/// rows `validation`, against the uncorrected estimate `baseline` pairs with the targets: the
+/// one evaluation behind `sins cv` and every variant of `sins compare`, so their numbers agree.
+/// Targets whose corrected error is worse than the uncorrected one get a
+/// [`Diagnostic::WorseThanUncorrected`].
 ///
 /// # Errors
-/// [`CoreError::Shape`] when the inputs cannot serve as the baseline; a validation range
-/// outside the data; [`CoreError::NonFinitePrediction`] naming the data row.
+/// A validation range outside the data; [`CoreError::NonFinitePrediction`] naming the data
+/// row.
 pub fn validate_model(
     data: &Dataset,
+    baseline: &Pairing,
     train_fraction: f64,
     train: Range<usize>,
     validation: Range<usize>,
     model: &SparseModel,
 ) -> Result<SplitEvaluation> {
-    check_baseline(data)?;
     // Errors on angle targets are wrapped (179° against −179° is 2°), the baseline's too.
     let angles = data.target_angles();
     let val = data.rows(validation.clone())?;
@@ -130,15 +163,42 @@ pub fn validate_model(
     let predicted = model.predict_located(val.inputs(), &|row| {
         format!("data row {} (a validation row)", first + row + 1)
     })?;
+    let uncorrected = baseline.estimate(val.inputs())?;
+    let baseline = ErrorStats::compute_with(val.targets(), uncorrected.view(), angles)?;
+    let corrected = ErrorStats::compute_with(val.targets(), predicted.view(), angles)?;
+    let mut diagnostics = model.fit_report().diagnostics.clone();
+    diagnostics.extend(worse_than_uncorrected(
+        &corrected.mae,
+        &baseline.mae,
+        !model.form().is_direct(),
+    ));
     Ok(SplitEvaluation {
         train_fraction,
         n_train: train.len(),
         n_validation: validation.len(),
-        baseline: ErrorStats::compute_with(val.targets(), val.inputs(), angles)?,
-        corrected: ErrorStats::compute_with(val.targets(), predicted.view(), angles)?,
+        baseline,
+        corrected,
         nonzeros: model.fit_report().nonzeros.clone(),
         fit_seconds: model.fit_report().seconds,
-        diagnostics: model.fit_report().diagnostics.clone(),
+        diagnostics,
         angle_diagnostics: model.fit_report().angle_diagnostics.clone(),
     })
+}
+
+/// A [`Diagnostic::WorseThanUncorrected`] for every target whose held-out `mae` exceeds the
+/// uncorrected estimate's on the same rows (both per target, in the targets' order).
+pub fn worse_than_uncorrected(mae: &[f64], uncorrected: &[f64], residual: bool) -> Vec<Diagnostic> {
+    mae.iter()
+        .zip(uncorrected)
+        .enumerate()
+        .filter(|(_, (m, u))| m > u)
+        .map(
+            |(target, (&mae, &uncorrected_mae))| Diagnostic::WorseThanUncorrected {
+                target,
+                mae,
+                uncorrected_mae,
+                residual,
+            },
+        )
+        .collect()
 }

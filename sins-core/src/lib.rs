@@ -13,6 +13,8 @@
 //! - [`Solver`], [`Solution`], [`Diagnostic`]: the interface of every solver;
 //! - [`angles`]: angle columns unwrapped about their circular means for a fit, predictions
 //!   wrapped back to (−180°, 180°], wrapped errors, ±180° and gimbal-lock diagnostics;
+//! - [`FitOptions`], [`Pairs`] and [`ModelForm`]: the direct or residual form (a correction of
+//!   the inputs that estimate the targets) and the uncorrected baseline;
 //! - [`SparseModel`]: fit, predict, equations, JSON save/load with a format version;
 //! - [`ErrorStats`], [`split`], [`evaluate_splits`] and [`render_tables`]: the paper's
 //!   time-series evaluation and its Tables 1–3.
@@ -27,6 +29,7 @@ mod custom;
 mod dataset;
 mod error;
 mod evaluation;
+mod form;
 pub mod io;
 mod library;
 mod metrics;
@@ -42,10 +45,14 @@ mod term;
 pub use custom::{Binding, CustomFn, CustomRegistry, is_function_name};
 pub use dataset::{Dataset, to_column_major};
 pub use error::{CoreError, Result};
-pub use evaluation::{CvReport, SplitEvaluation, check_baseline, evaluate_splits, validate_model};
+pub use evaluation::{
+    CvReport, SplitEvaluation, baseline_pairing, evaluate_splits, evaluate_splits_with,
+    validate_model, worse_than_uncorrected,
+};
+pub use form::{FitOptions, ModelForm, Pairing, Pairs};
 pub use library::{BlockEvaluator, Features, Library};
 pub use metrics::ErrorStats;
-pub use model::{FORMAT, FORMAT_VERSION, FitReport, SparseModel};
+pub use model::{FORMAT, FORMAT_VERSION, FitReport, RESIDUAL_FORMAT_VERSION, SparseModel};
 pub use problem::{Design, LinearProblem, NormalEquations};
 pub use report::render_tables;
 pub use solver::{Diagnostic, SCALE_RATIO_LIMIT, Solution, Solver, TargetSolution, check_target};

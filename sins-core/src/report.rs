@@ -99,6 +99,8 @@ mod tests {
                 diagnostics: Vec::new(),
                 angle_diagnostics: Vec::new(),
             }],
+            residual: false,
+            pairs: Vec::new(),
         };
         let text = render_tables(&report);
         assert!(text.contains("30 %") && text.contains("70 %"), "{text}");

@@ -209,6 +209,18 @@ pub enum Diagnostic {
         /// The solver's name (`"lasso"`, `"elastic_net"`, `"ridge"`).
         solver: String,
     },
+    /// On held-out rows the model's mean absolute error is worse than that of the uncorrected
+    /// estimate (the target's paired input): applying the model makes the estimate worse.
+    WorseThanUncorrected {
+        /// Target index.
+        target: usize,
+        /// The model's validation (or cross-validated) MAE.
+        mae: f64,
+        /// The uncorrected estimate's MAE on the same rows.
+        uncorrected_mae: f64,
+        /// Whether the model is in the residual form (it decides what to try).
+        residual: bool,
+    },
 }
 
 /// Above this ratio of the largest to the smallest penalised column norm, a penalised fit
@@ -224,6 +236,7 @@ impl Diagnostic {
             | Self::NotConverged { target, .. }
             | Self::SolverStatus { target, .. }
             | Self::ScaleDependentPenalty { target, .. } => *target,
+            Self::WorseThanUncorrected { target, .. } => *target,
         }
     }
 
@@ -263,6 +276,24 @@ impl Diagnostic {
                  differ by a factor {norm_ratio:.1e}, so terms are penalised by their units \
                  rather than their importance (set `normalize` to scale the columns first, as \
                  glmnet does by default)"
+            ),
+            Self::WorseThanUncorrected {
+                mae,
+                uncorrected_mae,
+                residual,
+                ..
+            } => format!(
+                "{name}: the model's held-out MAE {} is worse than the uncorrected estimate's {} \
+                 (the paired input taken as is): the model makes the estimate worse; {}",
+                crate::numbers::significant(*mae, 6),
+                crate::numbers::significant(*uncorrected_mae, 6),
+                if *residual {
+                    "raise the threshold or α (sins select chooses it by cross-validation and \
+                     keeps the uncorrected estimate when no correction helps)"
+                } else {
+                    "try --residual (fit the correction, which shrinks toward none) and \
+                     --normalize"
+                }
             ),
         }
     }

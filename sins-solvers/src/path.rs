@@ -10,11 +10,18 @@
 //! - LASSO: from `α_max = max_t max_j |Ψ_jᵀ(y_t − ȳ_t)|/m` (every penalised coefficient zero)
 //!   down to `1e-4 ×` the smallest per-target α_max, so every target sees scikit-learn's
 //!   `eps = 1e-3`…`1e-4` range even when the targets are in different units;
-//! - STLSQ: from the largest to the smallest nonzero |φ_OLS| of the training problem (in the
-//!   normalised space when the solver normalises), the range over which the first thresholding
-//!   step goes from eliminating every term to eliminating none;
+//! - STLSQ: from just above the largest to the smallest nonzero |φ_OLS| of the training
+//!   problem (in the normalised space when the solver normalises), the range over which the
+//!   first thresholding step goes from eliminating every term to eliminating none;
 //! - ridge (a shrinkage baseline, no sparsity): from the largest diagonal entry of the
 //!   (equilibrated, with `normalize`) Gram matrix down to `1e-10 ×` it.
+//!
+//! So the first point of a default grid zeroes every term (STLSQ) or every penalised term (the
+//! LASSO keeps its unpenalised intercept): in the residual form ([`FitOptions`]) that is the
+//! uncorrected estimate, or the estimate with a constant offset.
+//!
+//! Every path also reports the **uncorrected** estimate's holdout MAE per target (the targets'
+//! paired inputs taken as is), so each level can be read against applying no correction.
 
 use std::ops::Range;
 
@@ -23,8 +30,8 @@ use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 use sins_core::angles::{AngleDiagnostic, unwrap_angles, wrap};
 use sins_core::{
-    CoreError, Dataset, Diagnostic, Features, Library, LinearProblem, Result, Solution, Solver,
-    split,
+    CoreError, Dataset, Diagnostic, ErrorStats, Features, FitOptions, Library, LinearProblem,
+    Pairing, Result, Solution, Solver, split,
 };
 
 use crate::lasso::{LassoMethod, LassoParams, Reduced};
@@ -181,7 +188,9 @@ fn default_range(problem: &LinearProblem<'_>, family: &PathFamily) -> Result<(f6
                     lo = lo.min(c);
                 }
             }
-            (hi, lo)
+            // A term survives when |φ| ≥ λ: start a hair above the largest, so the first point
+            // eliminates every term (in the residual form, no correction at all).
+            (hi * (1.0 + 1e-9), lo)
         }
     };
     if !(hi > 0.0 && hi.is_finite()) {
@@ -396,12 +405,36 @@ pub struct PathReport {
     /// What the angle columns of the training rows reported (crossing ±180°, gimbal lock).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub angle_diagnostics: Vec<AngleDiagnostic>,
+    /// Whether the path fits the residual form (each point's coefficients are a correction of
+    /// the paired inputs; its validation MAE is that of the corrected estimate).
+    #[serde(default)]
+    pub residual: bool,
+    /// The uncorrected estimate's validation MAE per target; `None` when the targets cannot be
+    /// paired with inputs (fewer inputs than targets, by position).
+    #[serde(default)]
+    pub uncorrected_mae: Option<Vec<f64>>,
 }
 
 impl PathReport {
+    /// Whether each target's validation MAE at `point` is worse than the uncorrected estimate's
+    /// (all `false` when there is no baseline).
+    pub fn worse_than_uncorrected(&self, point: &PathPoint) -> Vec<bool> {
+        match &self.uncorrected_mae {
+            Some(u) => point
+                .validation_mae
+                .iter()
+                .zip(u)
+                .map(|(m, u)| m > u)
+                .collect(),
+            None => vec![false; point.validation_mae.len()],
+        }
+    }
+
     /// The report as the CLI's JSON: `{"parameter", "solver", "targets", "n_train",
-    /// "n_validation", "points": [{"lambda"|"alpha", "nonzeros", "validation_mae",
-    /// "converged", "diagnostics"}]}`, and `"angle_diagnostics"` when there are any.
+    /// "n_validation", "form", "uncorrected_mae", "points": [{"lambda"|"alpha", "nonzeros",
+    /// "validation_mae", "worse_than_uncorrected", "converged", "diagnostics"}]}`; without a
+    /// baseline, `"uncorrected_mae"` and `"worse_than_uncorrected"` are absent; with
+    /// `"angle_diagnostics"` when there are any.
     pub fn to_json(&self) -> serde_json::Value {
         let points: Vec<serde_json::Value> = self
             .points
@@ -411,6 +444,12 @@ impl PathReport {
                 o.insert(self.parameter.clone(), p.value.into());
                 o.insert("nonzeros".into(), p.nonzeros.clone().into());
                 o.insert("validation_mae".into(), p.validation_mae.clone().into());
+                if self.uncorrected_mae.is_some() {
+                    o.insert(
+                        "worse_than_uncorrected".into(),
+                        self.worse_than_uncorrected(p).into(),
+                    );
+                }
                 o.insert("converged".into(), p.converged.clone().into());
                 o.insert(
                     "diagnostics".into(),
@@ -425,6 +464,7 @@ impl PathReport {
             "targets": self.targets,
             "n_train": self.train_rows.len(),
             "n_validation": self.validation_rows.len(),
+            "form": form_name(self.residual),
             "points": points,
         });
         if let (Some(o), false) = (out.as_object_mut(), self.angle_diagnostics.is_empty()) {
@@ -433,8 +473,34 @@ impl PathReport {
                 serde_json::to_value(&self.angle_diagnostics).unwrap_or_default(),
             );
         }
+        if let (Some(u), Some(o)) = (&self.uncorrected_mae, out.as_object_mut()) {
+            o.insert("uncorrected_mae".into(), u.clone().into());
+        }
         out
     }
+}
+
+/// `"direct"` or `"residual"`, as reports name the form.
+fn form_name(residual: bool) -> &'static str {
+    if residual { "residual" } else { "direct" }
+}
+
+/// The uncorrected estimate's MAE per target on `range` of `data`: the paired inputs taken as
+/// the estimate of the targets.
+///
+/// # Errors
+/// [`CoreError::Shape`] or [`CoreError::Empty`] when the range or pairing does not fit the data.
+pub fn uncorrected_mae(data: &Dataset, pairing: &Pairing, range: Range<usize>) -> Result<Vec<f64>> {
+    if range.is_empty() || range.end > data.n_rows() {
+        return Err(CoreError::Shape(format!(
+            "rows {}..{} are empty or outside the {} rows of the data",
+            range.start,
+            range.end,
+            data.n_rows()
+        )));
+    }
+    let (x, y) = rows(data, range);
+    Ok(ErrorStats::compute_with(y, pairing.estimate(x)?.view(), data.target_angles())?.mae)
 }
 
 /// The family's machine name.
@@ -447,9 +513,10 @@ pub(crate) fn family_name(family: &PathFamily) -> &'static str {
 }
 
 /// Evaluates `family` over `grid` on `data`'s time-ordered split: trains on the first
-/// ⌊`train_fraction`·m⌋ rows, validates on the rest. Angle columns are unwrapped about the
-/// training rows' circular means, as [`SparseModel::fit`](sins_core::SparseModel::fit) does,
-/// and their validation errors are wrapped.
+/// ⌊`train_fraction`·m⌋ rows, validates on the rest (direct form, baseline paired by
+/// position). Angle columns are unwrapped about the training rows' circular means, as
+/// [`SparseModel::fit`](sins_core::SparseModel::fit) does, and their validation errors are
+/// wrapped.
 ///
 /// # Errors
 /// An invalid fraction (or one leaving no validation rows), fewer training rows than terms, an
@@ -461,8 +528,37 @@ pub fn holdout_path(
     grid: &Grid,
     train_fraction: f64,
 ) -> Result<PathReport> {
+    holdout_path_with(
+        data,
+        library,
+        family,
+        grid,
+        train_fraction,
+        &FitOptions::default(),
+    )
+}
+
+/// [`holdout_path`] in the form `options` asks for: in the residual form every point fits the
+/// correction `Y − X_paired`, and the default grid is that of the correction. The pairs also
+/// give the report's uncorrected baseline.
+///
+/// # Errors
+/// As [`holdout_path`], and [`CoreError::BadPairs`] for pairs that do not fit the data.
+pub fn holdout_path_with(
+    data: &Dataset,
+    library: &dyn Library,
+    family: &PathFamily,
+    grid: &Grid,
+    train_fraction: f64,
+    options: &FitOptions,
+) -> Result<PathReport> {
     let (train, validation) =
         split::train_validation("train_fraction", train_fraction, data.n_rows(), 1)?;
+    let uncorrected = options
+        .baseline_pairing(data)?
+        .map(|p| uncorrected_mae(data, &p, validation.clone()))
+        .transpose()?;
+    let data = &options.working_data(data)?;
     let features = Features::from_library(library, data.n_inputs())?;
     if train.len() < features.n_terms() {
         return Err(CoreError::TooFewRows {
@@ -496,6 +592,8 @@ pub fn holdout_path(
             })
             .collect(),
         angle_diagnostics: unwrapped.diagnostics,
+        residual: options.residual,
+        uncorrected_mae: uncorrected,
     })
 }
 

@@ -25,13 +25,16 @@ use super::select::FoldArgs;
            ridge[:α|:cv]   ridge at α, or α chosen by CV (the default)
            ols             least squares on every term
   OPTIONS  comma-separated: normalize (thresholds and penalties on unit-norm columns),
-           iter=N (STLSQ passes, LASSO sweeps), l1_ratio=R (elastic net)
+           residual (fit the correction of the inputs paired by position: it shrinks toward
+           no correction), iter=N (STLSQ passes, LASSO sweeps), l1_ratio=R (elastic net)
 CV levels are chosen on rolling-origin folds of the training rows only (--folds, --gap, --rule,
 --n-points); the validation rows are unseen until the comparison. The paper's baseline
 (paper=poly:2/stlsq:0.001/iter=10) always comes first; without --variant the defaults follow:
   stlsq-cv=poly:2/stlsq:cv/normalize   poly3-stlsq-cv=poly:3/stlsq:cv/normalize
   trig-stlsq-cv=poly:2+trig:1@ANGLES/stlsq:cv/normalize (the inputs named roll, pitch, yaw…)
   lasso-cv=poly:2/lasso:cv/normalize   ridge-cv=poly:2/ridge:cv/normalize   ols=poly:2/ols
+  residual-stlsq-cv=poly:2/stlsq:cv/normalize,residual
+  residual-lasso-cv=poly:2/lasso:cv/normalize,residual
 fit = seconds from the training rows to the model, cross-validation included.
 
 Example:

@@ -4,20 +4,22 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use sins_core::io::NamedPath;
-use sins_core::{CvReport, Dataset, evaluate_splits, render_tables};
+use sins_core::{CvReport, Dataset, evaluate_splits_with, render_tables};
 
 use super::CliError;
 use super::common::{
-    DataArgs, ModelArgs, Outputs, check_paths, print_angle_summary, print_diagnostic_summary, say,
-    to_json, with_rows_advice,
+    DataArgs, FormArgs, ModelArgs, Outputs, check_paths, print_angle_summary,
+    print_diagnostic_summary, say, to_json, with_rows_advice,
 };
 
 /// Train on the first part of the rows, validate on the rest, for several fractions.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "The baseline takes the inputs as the estimate of the targets (same count, same order):
-the camera's pose against the tracker's; errors on angle targets (see --angles) are wrapped,
-in the baseline too. Example (the paper's Tables 1-3):
+    after_help = "The baseline takes each target's paired input as its estimate (by position, or
+--pairs): the camera's pose against the tracker's; errors on angle targets (see --angles) are
+wrapped, in the baseline too. A split where a target's corrected validation MAE is worse than
+the baseline's is reported on stderr and in the JSON (diagnostics, kind worse_than_uncorrected).
+Example (the paper's Tables 1-3):
   sins cv --data poses.csv \\
       --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\
       --targets y_tx,y_ty,y_tz,y_roll,y_pitch,y_yaw \\
@@ -28,6 +30,8 @@ pub struct CvArgs {
     data: DataArgs,
     #[command(flatten)]
     evaluation: EvaluationArgs,
+    #[command(flatten)]
+    form: FormArgs,
 }
 
 /// The evaluation's options, shared by `sins cv` and `sins reproduce`.
@@ -56,10 +60,12 @@ impl EvaluationArgs {
     }
 
     /// Checks every parameter and that the outputs (`--json` and `also_written`) are distinct
-    /// from each other and from `inputs`, then gets the data from `load`, evaluates every split,
-    /// prints the tables and writes the JSON and `extra_outputs` together.
+    /// from each other and from `inputs`, then gets the data from `load`, evaluates every split
+    /// in the `form` asked for, prints the tables and writes the JSON and `extra_outputs`
+    /// together.
     pub fn run(
         &self,
+        form: &FormArgs,
         inputs: &[NamedPath<'_>],
         also_written: &[(&'static str, Option<&Path>)],
         load: impl FnOnce() -> Result<Dataset, CliError>,
@@ -68,6 +74,7 @@ impl EvaluationArgs {
         // Checked before the data are read; the per-target counts and --keep once their
         // columns are known.
         self.model.solver(None)?;
+        let options = form.options(true)?;
         for &p in &self.train_fractions {
             sins_core::split::check_holdout_fraction("--train-fractions", p)?;
         }
@@ -79,11 +86,13 @@ impl EvaluationArgs {
             .model
             .solver(Some((data.input_names(), data.target_names())))?;
         let library = self.model.library(data.input_names())?;
-        let report = evaluate_splits(
+        form.check(&options, &data)?;
+        let report = evaluate_splits_with(
             &data,
             &self.train_fractions,
             library.as_ref(),
             solver.as_ref(),
+            &options,
         )
         .map_err(with_rows_advice("larger --train-fractions"))?;
         let mut files = Outputs::default();
@@ -115,6 +124,7 @@ impl EvaluationArgs {
 /// Runs `sins cv`.
 pub fn run(args: &CvArgs) -> Result<(), CliError> {
     args.evaluation.run(
+        &args.form,
         &[args.data.input()],
         &[],
         || args.data.load(),

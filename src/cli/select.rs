@@ -6,14 +6,14 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use sins_core::numbers::fixed;
-use sins_solvers::select::{Choice, CvPath, Rule, cross_validate, refit, select};
+use sins_solvers::select::{Choice, CvPath, Rule, cross_validate_with, refit_with, select};
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths, count, print_angle_diagnostics,
+    DataArgs, FormArgs, IntArg, Outputs, check_paths, count, print_angle_diagnostics,
     print_diagnostic_summary, print_diagnostics, say_beside, to_json, with_rows_advice,
 };
-use super::path::SweepArgs;
+use super::path::{NO_BASELINE, SweepArgs};
 
 /// The selection rule.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,12 +69,20 @@ impl FoldArgs {
 Folds are rolling-origin (expanding window, scikit-learn's TimeSeriesSplit): the last
 folds·⌊m/(folds+1)⌋ rows form the validation blocks; each fold trains on all earlier rows
 except the --gap rows just before its block. Never shuffled. Each target chooses its own
-level; the model is then refitted on ALL rows at the chosen levels.")]
+level; the model is then refitted on ALL rows at the chosen levels.
+
+Every fold also scores the uncorrected estimate (each target's paired input, by position or
+--pairs). With --residual it competes as the sparsest level: a target keeps it (a correction
+with no terms) unless a level beats it by the rule's margin. Without --residual a chosen level
+that cross-validates worse than it is reported on stderr and in the JSON
+(choices[].worse_than_uncorrected, choices[].uncorrected_mae).")]
 pub struct SelectArgs {
     #[command(flatten)]
     data: DataArgs,
     #[command(flatten)]
     sweep: SweepArgs,
+    #[command(flatten)]
+    form: FormArgs,
     #[command(flatten)]
     folds: FoldArgs,
     /// Where to write the model (JSON; `-` for standard output).
@@ -94,16 +102,27 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let (folds, gap, rule) = args.folds.checked()?;
     let library = args.sweep.library(&args.data.input_names())?;
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
+    let options = args.form.options(true)?;
     check_paths(
         &[args.data.input()],
         &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],
     )?;
     let data = args.data.load()?;
+    args.form.check(&options, &data)?;
     let advice = with_rows_advice("fewer --folds or a smaller --gap");
-    let cv =
-        cross_validate(&data, library.as_ref(), &family, &grid, folds, gap).map_err(&advice)?;
+    let cv = cross_validate_with(
+        &data,
+        library.as_ref(),
+        &family,
+        &grid,
+        folds,
+        gap,
+        &options,
+    )
+    .map_err(&advice)?;
     let choices = select(&cv, rule);
-    let model = refit(&data, library.as_ref(), &family, &choices).map_err(&advice)?;
+    let model =
+        refit_with(&data, library.as_ref(), &family, &choices, &options).map_err(&advice)?;
     // Both outputs are encoded, then written together: a failure leaves neither.
     let mut files = Outputs::default();
     files.add(&args.out, model.to_json()?);
@@ -116,6 +135,9 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     files.write()?;
     let show = |text: &str| say_beside(&args.out, text);
     show(&describe(&cv, &choices))?;
+    if cv.uncorrected_mae.is_none() {
+        eprintln!("{NO_BASELINE}");
+    }
     print_diagnostic_summary(
         &cv.diagnostics,
         cv.folds.len() * cv.grid.len(),
@@ -123,6 +145,12 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         &cv.targets,
         true,
     );
+    let worse: Vec<_> = choices
+        .iter()
+        .enumerate()
+        .filter_map(|(t, c)| c.diagnostic(t, cv.residual))
+        .collect();
+    print_diagnostics(&worse, &cv.targets);
     if let Some(path) = &args.json {
         show(&format!(
             "cross-validation results written to {}\n",
@@ -149,7 +177,8 @@ fn describe(cv: &CvPath, choices: &[Choice]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{} over {} grid points, {} rolling-origin folds:",
+        "{}{} over {} grid points, {} rolling-origin folds:",
+        if cv.residual { "residual " } else { "" },
         cv.solver,
         cv.grid.len(),
         cv.folds.len()
@@ -171,6 +200,16 @@ fn describe(cv: &CvPath, choices: &[Choice]) -> String {
             c.mean_nonzeros,
             front.join(", ")
         );
+        if let Some(u) = c.uncorrected_mae {
+            let verdict = if c.keeps_uncorrected {
+                "no level beats it: the model keeps the uncorrected estimate (no correction terms)"
+            } else if c.worse_than_uncorrected {
+                "the chosen level is WORSE"
+            } else {
+                "the chosen level is better"
+            };
+            let _ = writeln!(out, "    uncorrected mean MAE {}; {verdict}", fixed(u, 5));
+        }
     }
     out
 }

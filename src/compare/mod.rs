@@ -28,9 +28,11 @@ use std::time::Instant;
 
 use serde::Serialize;
 use sins_core::split::train_validation;
-use sins_core::{CoreError, Dataset, Diagnostic, ErrorStats, SparseModel, check_baseline};
+use sins_core::{
+    CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, SparseModel, baseline_pairing,
+};
 use sins_solvers::path::Grid;
-use sins_solvers::select::{Rule, cross_validate, refit, select};
+use sins_solvers::select::{Rule, cross_validate_with, refit_with, select};
 
 pub use plot::pareto_figure;
 pub use variant::{DEFAULT_THRESHOLD, SolverChoice, Variant, VariantError, library_spec};
@@ -42,7 +44,8 @@ pub const BASELINE: (&str, &str) = ("paper", "poly:2/stlsq:0.001/iter=10");
 /// The variants compared by default, the baseline first: the paper's STLSQ with λ chosen by
 /// cross-validation on normalised columns, the same on the cubic library and on the quadratic
 /// one with first harmonics of the angle inputs (when the inputs have angles, by name), the
-/// LASSO and ridge with α chosen the same way, and OLS on all 28 terms.
+/// LASSO and ridge with α chosen the same way, OLS on all 28 terms, and the residual forms of
+/// the cross-validated STLSQ and LASSO (corrections that shrink toward none).
 pub fn default_variants(inputs: &[String]) -> Vec<(String, String)> {
     let angles: Vec<&str> = inputs
         .iter()
@@ -64,6 +67,14 @@ pub fn default_variants(inputs: &[String]) -> Vec<(String, String)> {
         Some(fixed("lasso-cv", "poly:2/lasso:cv/normalize")),
         Some(fixed("ridge-cv", "poly:2/ridge:cv/normalize")),
         Some(fixed("ols", "poly:2/ols")),
+        Some(fixed(
+            "residual-stlsq-cv",
+            "poly:2/stlsq:cv/normalize,residual",
+        )),
+        Some(fixed(
+            "residual-lasso-cv",
+            "poly:2/lasso:cv/normalize,residual",
+        )),
     ]
     .into_iter()
     .flatten()
@@ -155,7 +166,8 @@ pub fn compare(
     variants: &[Variant],
     options: &CompareOptions,
 ) -> Result<Comparison, CoreError> {
-    check_baseline(data)?;
+    // The uncorrected estimate pairs targets with inputs by position, as `sins cv` does.
+    let pairing = baseline_pairing(data, &FitOptions::default())?;
     if variants.is_empty() {
         return Err(CoreError::invalid(
             "variants",
@@ -167,8 +179,11 @@ pub fn compare(
         train_validation("train_fraction", options.train_fraction, data.n_rows(), 2)?;
     let train_data = data.rows(train.clone())?;
     let unseen = data.rows(validation.clone())?;
-    let uncorrected =
-        ErrorStats::compute_with(unseen.targets(), unseen.inputs(), data.target_angles())?;
+    let uncorrected = ErrorStats::compute_with(
+        unseen.targets(),
+        pairing.estimate(unseen.inputs())?.view(),
+        data.target_angles(),
+    )?;
     let mut results: Vec<VariantResult> = Vec::with_capacity(variants.len());
     for variant in variants {
         let start = Instant::now();
@@ -176,6 +191,7 @@ pub fn compare(
         let fit_seconds = start.elapsed().as_secs_f64();
         let evaluation = sins_core::validate_model(
             data,
+            &pairing,
             options.train_fraction,
             train.clone(),
             validation.clone(),
@@ -229,7 +245,7 @@ fn fit_variant(
     variant: &Variant,
     options: &CompareOptions,
 ) -> Result<(SparseModel, Chosen), CoreError> {
-    let library = variant.library.as_ref();
+    let (library, form) = (variant.library.as_ref(), &variant.form);
     match &variant.solver {
         SolverChoice::Fixed(solver) => {
             Ok((SparseModel::fit(train, library, solver.as_ref())?, None))
@@ -238,9 +254,10 @@ fn fit_variant(
             let grid = Grid::LogSpaced {
                 n_points: options.n_points,
             };
-            let cv = cross_validate(train, library, family, &grid, options.folds, options.gap)?;
+            let (folds, gap) = (options.folds, options.gap);
+            let cv = cross_validate_with(train, library, family, &grid, folds, gap, form)?;
             let choices = select(&cv, options.rule);
-            let model = refit(train, library, family, &choices)?;
+            let model = refit_with(train, library, family, &choices, form)?;
             let levels = choices.iter().map(|c| c.value).collect();
             Ok((model, Some((cv.parameter, levels))))
         }

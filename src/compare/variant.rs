@@ -7,13 +7,15 @@
 //!   (cross-validated when omitted) or `ols`. `cv` chooses the level per target by
 //!   rolling-origin cross-validation on the training rows ([`crate::compare::CompareOptions`]).
 //! - `OPTIONS` are comma-separated: `normalize` (thresholds and penalties on unit-norm columns),
-//!   `iter=N` (STLSQ passes, LASSO sweeps), `l1_ratio=R` (elastic net).
+//!   `residual` (fit the correction of the inputs paired with the targets by position, so
+//!   penalties shrink toward no correction), `iter=N` (STLSQ passes, LASSO sweeps),
+//!   `l1_ratio=R` (elastic net).
 //!
 //! A bad spec is a [`VariantError`] that points at the offending character.
 
 use std::fmt;
 
-use sins_core::{CustomRegistry, Library, Solver};
+use sins_core::{CustomRegistry, FitOptions, Library, Solver};
 use sins_solvers::path::{PathFamily, lasso_family};
 use sins_solvers::{LassoMethod, LassoParams, OlsParams, StlsqParams};
 
@@ -72,6 +74,9 @@ pub struct Variant {
     pub library: Box<dyn Library>,
     /// The solver.
     pub solver: SolverChoice,
+    /// The form: direct, or (option `residual`) the correction of the inputs paired with the
+    /// targets by position.
+    pub form: FitOptions,
 }
 
 impl Variant {
@@ -124,6 +129,11 @@ impl Variant {
             spec: spec.to_owned(),
             library,
             solver,
+            form: if options.residual {
+                FitOptions::residual()
+            } else {
+                FitOptions::default()
+            },
         })
     }
 }
@@ -180,10 +190,11 @@ pub fn library_spec(text: &str, inputs: &[String]) -> Result<Box<dyn Library>, P
         .map_err(|e| (0, e.to_string()))
 }
 
-/// The options part: `normalize`, `iter=N`, `l1_ratio=R`.
+/// The options part: `normalize`, `residual`, `iter=N`, `l1_ratio=R`.
 #[derive(Debug, Default)]
 struct Options {
     normalize: bool,
+    residual: bool,
     max_iter: Option<usize>,
     l1_ratio: Option<f64>,
 }
@@ -200,6 +211,7 @@ impl Options {
             let value_at = at + key.len() + 1;
             match (key, value) {
                 ("normalize", None) => out.normalize = true,
+                ("residual", None) => out.residual = true,
                 ("iter", Some(v)) => {
                     out.max_iter = Some(
                         v.parse::<u64>()
@@ -228,8 +240,8 @@ impl Options {
                     return Err((
                         at,
                         format!(
-                            "{option:?} is not an option: write normalize, iter=N or l1_ratio=R, \
-                             separated by commas"
+                            "{option:?} is not an option: write normalize, residual, iter=N or \
+                             l1_ratio=R, separated by commas"
                         ),
                     ));
                 }
@@ -361,6 +373,13 @@ mod tests {
                 .solver,
             SolverChoice::Fixed(_)
         ));
+        assert!(
+            parse("poly:2/lasso/normalize,residual")
+                .unwrap()
+                .form
+                .residual
+        );
+        assert!(!parse("poly:2/lasso").unwrap().form.residual);
         assert!(matches!(
             parse("poly:2/ridge").unwrap().solver,
             SolverChoice::CrossValidated(PathFamily::Ridge(_))

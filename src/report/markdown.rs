@@ -207,6 +207,8 @@ mod tests {
                 diagnostics: Vec::new(),
                 angle_diagnostics: Vec::new(),
             }],
+            residual: false,
+            pairs: Vec::new(),
         };
         let text = error_tables(&cv);
         assert!(text.contains("### Table 3."), "{text}");
