@@ -101,6 +101,7 @@ fn the_default_variants_and_the_pareto_plot() {
             "paper",
             "stlsq-cv",
             "poly3-stlsq-cv",
+            "trig-stlsq-cv",
             "lasso-cv",
             "ridge-cv",
             "ols",

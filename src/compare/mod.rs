@@ -128,8 +128,9 @@ pub struct VariantResult {
     pub ratio_to_baseline: Vec<f64>,
     /// The swept parameter (`lambda`, `alpha`) when the level was cross-validated.
     pub parameter: Option<String>,
-    /// The level each target chose, when cross-validated.
-    pub levels: Option<Vec<f64>>,
+    /// The level each target chose, when cross-validated; `None` for a target whose
+    /// cross-validation kept the uncorrected estimate (residual form, no level beat it).
+    pub levels: Option<Vec<Option<f64>>>,
     /// The library's term names, one per row of `coefficients`.
     pub terms: Vec<String>,
     /// The coefficients, one row per term, one column per target.
@@ -237,8 +238,8 @@ pub fn compare(
     })
 }
 
-/// The swept parameter's name and the level each target chose.
-type Chosen = Option<(String, Vec<f64>)>;
+/// The swept parameter's name and the level each target chose (`None`: no correction).
+type Chosen = Option<(String, Vec<Option<f64>>)>;
 
 fn fit_variant(
     train: &Dataset,
@@ -258,7 +259,10 @@ fn fit_variant(
             let cv = cross_validate_with(train, library, family, &grid, folds, gap, form)?;
             let choices = select(&cv, options.rule);
             let model = refit_with(train, library, family, &choices, form)?;
-            let levels = choices.iter().map(|c| c.value).collect();
+            let levels = choices
+                .iter()
+                .map(|c| (!c.keeps_uncorrected).then_some(c.value))
+                .collect();
             Ok((model, Some((cv.parameter, levels))))
         }
     }

@@ -98,11 +98,11 @@ impl Comparison {
                 let _ = write!(out, "{:<label$}", v.name);
                 let symbol = if parameter == "lambda" { "λ" } else { "α" };
                 for l in levels {
-                    let _ = write!(
-                        out,
-                        "{:>width$}",
-                        format!("{symbol} {}", significant(*l, 3))
-                    );
+                    let level = match l {
+                        Some(l) => format!("{symbol} {}", significant(*l, 3)),
+                        None => "uncorrected".to_owned(),
+                    };
+                    let _ = write!(out, "{level:>width$}");
                 }
                 out.push('\n');
             }

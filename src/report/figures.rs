@@ -107,7 +107,7 @@ pub trait Drawing {
     fn draw<B: DrawingBackend>(&self, root: DrawingArea<B, Shift>) -> Result<(), FigureError>;
 }
 
-/// Renders `drawing` as SVG and PNG, [`SIZE`] pixels, with the shipped font.
+/// Renders `drawing` as SVG and PNG, 1400 × 1000 pixels, with the shipped font.
 ///
 /// # Errors
 /// [`FigureError`] when the font cannot be loaded or a backend fails.
