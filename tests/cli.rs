@@ -4,7 +4,7 @@
 use std::path::Path;
 
 mod common;
-use common::{Fixture, INPUTS, TARGETS, fails, fit_args, s, sins, stderr, stdout};
+use common::{Fixture, TARGETS, fails, fit_args, on_columns, s, sins, stderr, stdout};
 
 use sins::core::SparseModel;
 
@@ -137,19 +137,11 @@ fn cv_prints_the_tables_and_writes_the_json() {
     // Enough rows that even the 30 % split spans several trajectories.
     let data = f.poses(6000);
     let json = f.path("cv.json");
-    let o = sins(&[
+    let o = sins(&on_columns(
         "cv",
-        "--data",
         s(&data),
-        "--inputs",
-        INPUTS,
-        "--targets",
-        TARGETS,
-        "--train-fractions",
-        "0.3,0.5,0.7",
-        "--json",
-        s(&json),
-    ]);
+        &["--train-fractions", "0.3,0.5,0.7", "--json", s(&json)],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     assert!(
@@ -274,19 +266,11 @@ fn bad_parameters_are_refused_before_any_work() {
     with(&["--train-fraction", "0.2"], &["20 training rows", "28"]);
     let json = f.path("cv.json");
     fails(
-        &[
+        &on_columns(
             "cv",
-            "--data",
             s(&data),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--train-fractions",
-            "0.5,1.0",
-            "--json",
-            s(&json),
-        ],
+            &["--train-fractions", "0.5,1.0", "--json", s(&json)],
+        ),
         &json,
         &["--train-fractions", "(0, 1)"],
     );

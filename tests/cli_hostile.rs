@@ -6,7 +6,8 @@ use std::path::Path;
 
 mod common;
 use common::{
-    Fixture, INPUTS, TARGETS, fails, fails_with, fit_args, ok, read_json, s, sins, stderr,
+    Fixture, INPUTS, TARGETS, fails, fails_with, fit_args, ok, on_columns, read_json, s, sins,
+    stderr,
 };
 
 /// The data set with one input cell replaced by `value` on data row `row` (1-based).
@@ -51,17 +52,7 @@ fn cv_and_path_refuse_non_finite_validation_errors() {
     let json = f.path("out.json");
     let cv = fails_with(
         1,
-        &[
-            "cv",
-            "--data",
-            s(&huge),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--json",
-            s(&json),
-        ],
+        &on_columns("cv", s(&huge), &["--json", s(&json)]),
         &json,
         &["data row 150", "x_tx^2"],
     );
@@ -69,17 +60,7 @@ fn cv_and_path_refuse_non_finite_validation_errors() {
     assert!(stderr(&cv).len() < 400, "{}", stderr(&cv));
     fails_with(
         1,
-        &[
-            "path",
-            "--data",
-            s(&huge),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--json",
-            s(&json),
-        ],
+        &on_columns("path", s(&huge), &["--json", s(&json)]),
         &json,
         &["data row 150", "inf"],
     );
@@ -112,23 +93,20 @@ fn ridge_paths_need_a_grid() {
         fails_with(1, &args, &json, &["--l1-ratio", "--grid"]);
     }
     // With a grid it runs, and no point has α = 0 unless asked.
-    ok(&sins(&[
+    ok(&sins(&on_columns(
         "path",
-        "--data",
         s(&data),
-        "--inputs",
-        INPUTS,
-        "--targets",
-        TARGETS,
-        "--solver",
-        "lasso",
-        "--l1-ratio",
-        "0",
-        "--grid",
-        "10,1,0.1",
-        "--json",
-        s(&json),
-    ]));
+        &[
+            "--solver",
+            "lasso",
+            "--l1-ratio",
+            "0",
+            "--grid",
+            "10,1,0.1",
+            "--json",
+            s(&json),
+        ],
+    )));
     let points = read_json(&json)["points"].as_array().unwrap().clone();
     assert_eq!(points.len(), 3);
 }
@@ -235,19 +213,11 @@ fn iteration_counts_and_tiny_validation_sets_are_honest() {
     let json = f.path("cv.json");
     fails_with(
         1,
-        &[
+        &on_columns(
             "cv",
-            "--data",
             s(&data),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--train-fractions",
-            "0.999",
-            "--json",
-            s(&json),
-        ],
+            &["--train-fractions", "0.999", "--json", s(&json)],
+        ),
         &json,
         &["--train-fractions", "1 validation row"],
     );
@@ -269,38 +239,18 @@ fn sizes_are_checked_against_stated_limits() {
     for n in ["18446744073709551615", "10000000000", "-3", "0"] {
         fails_with(
             1,
-            &[
-                "path",
-                "--data",
-                s(&data),
-                "--inputs",
-                INPUTS,
-                "--targets",
-                TARGETS,
-                "--n-points",
-                n,
-                "--json",
-                s(&json),
-            ],
+            &on_columns("path", s(&data), &["--n-points", n, "--json", s(&json)]),
             &json,
             &["--n-points", "10000"],
         );
     }
     fails_with(
         1,
-        &[
+        &on_columns(
             "select",
-            "--data",
             s(&data),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--folds",
-            "99999999999999999999",
-            "--out",
-            s(&json),
-        ],
+            &["--folds", "99999999999999999999", "--out", s(&json)],
+        ),
         &json,
         &["--folds"],
     );
@@ -358,19 +308,7 @@ fn messages_name_the_options_the_command_has() {
     // select has folds, not a training fraction: 7 folds of 200 rows leave 25 training rows.
     let o = fails_with(
         1,
-        &[
-            "select",
-            "--data",
-            s(&data),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--folds",
-            "7",
-            "--out",
-            s(&json),
-        ],
+        &on_columns("select", s(&data), &["--folds", "7", "--out", s(&json)]),
         &json,
         &["25 training rows", "--folds"],
     );

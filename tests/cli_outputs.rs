@@ -7,8 +7,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::{
-    Fixture, INPUTS, TARGETS, assert_no_temporaries, fails_with, fit_args, ok, s, sins, stderr,
-    stdout,
+    Fixture, assert_no_temporaries, fails_with, fit_args, ok, on_columns, s, sins, stderr, stdout,
 };
 
 /// `sins predict` with a model fitted on `rows` rows, writing to `out`.
@@ -134,19 +133,7 @@ fn outputs_on_inputs_or_on_each_other_are_refused_before_any_work() {
     let both = f.path("x.json");
     fails_with(
         1,
-        &[
-            "select",
-            "--data",
-            s(&data),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--out",
-            s(&both),
-            "--json",
-            s(&both),
-        ],
+        &on_columns("select", s(&data), &["--out", s(&both), "--json", s(&both)]),
         &both,
         &["--json", "--out", "same file"],
     );
@@ -167,19 +154,11 @@ fn outputs_on_inputs_or_on_each_other_are_refused_before_any_work() {
     assert!(stderr(&o).contains("--model"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&model).unwrap(), model_before);
     // Two device outputs are fine.
-    ok(&sins(&[
+    ok(&sins(&on_columns(
         "select",
-        "--data",
         s(&data),
-        "--inputs",
-        INPUTS,
-        "--targets",
-        TARGETS,
-        "--out",
-        "/dev/null",
-        "--json",
-        "/dev/null",
-    ]));
+        &["--out", "/dev/null", "--json", "/dev/null"],
+    )));
 }
 
 /// Two outputs of one command are written together: the first waits in its temporary while

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 mod common;
-use common::{fails, ok, s, sins};
+use common::{fails, ok, on_columns, s, sins};
 
 use sins::core::SparseModel;
 
@@ -87,27 +87,24 @@ fn select_writes_a_model_that_predicts() {
     let out = dir.path().join("model.json");
     let cv = dir.path().join("cv.json");
     for rule in ["min", "1se"] {
-        ok(&sins(&[
+        ok(&sins(&on_columns(
             "select",
-            "--data",
             s(&data),
-            "--inputs",
-            INPUTS,
-            "--targets",
-            TARGETS,
-            "--folds",
-            "4",
-            "--gap",
-            "10",
-            "--rule",
-            rule,
-            "--n-points",
-            "8",
-            "--out",
-            s(&out),
-            "--json",
-            s(&cv),
-        ]));
+            &[
+                "--folds",
+                "4",
+                "--gap",
+                "10",
+                "--rule",
+                rule,
+                "--n-points",
+                "8",
+                "--out",
+                s(&out),
+                "--json",
+                s(&cv),
+            ],
+        )));
         let m = SparseModel::load(&out).unwrap();
         assert_eq!(m.terms().len(), 28);
         assert!(cv.exists());
