@@ -123,6 +123,22 @@ impl Dataset {
             .any(|&a| a)
     }
 
+    /// Checks that `range` is a non-empty range of this dataset's rows.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] naming the range and the number of rows.
+    pub(crate) fn check_rows(&self, range: &Range<usize>) -> Result<()> {
+        if range.start >= range.end || range.end > self.n_rows() {
+            return Err(CoreError::Shape(format!(
+                "row range {}..{} is empty or outside the {} rows of the dataset",
+                range.start,
+                range.end,
+                self.n_rows()
+            )));
+        }
+        Ok(())
+    }
+
     /// The same columns, names and angle flags with other values of the same shapes.
     pub(crate) fn with_values(&self, inputs: Array2<f64>, targets: Array2<f64>) -> Self {
         Self {
@@ -210,14 +226,7 @@ impl Dataset {
     /// # Errors
     /// [`CoreError::Shape`] when the range is empty or reaches past the last row.
     pub fn rows(&self, range: Range<usize>) -> Result<Self> {
-        if range.start >= range.end || range.end > self.n_rows() {
-            return Err(CoreError::Shape(format!(
-                "row range {}..{} is empty or outside the {} rows of the dataset",
-                range.start,
-                range.end,
-                self.n_rows()
-            )));
-        }
+        self.check_rows(&range)?;
         Ok(self.with_values(
             self.inputs.slice(s![range.clone(), ..]).to_owned(),
             self.targets.slice(s![range, ..]).to_owned(),

@@ -15,11 +15,20 @@
 use std::borrow::Cow;
 use std::ops::Range;
 
-use ndarray::{ArrayView1, ArrayView2, ArrayViewMut2, CowArray, Ix2};
+use ndarray::{ArrayView2, ArrayViewMut2, CowArray, Ix2, s};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::Dataset;
 use crate::error::{CoreError, Result};
+
+mod circular;
+mod diagnostic;
+
+pub use circular::{
+    abs_error, angle_difference, circular_mean, sin_cos_degrees, unwrap_about, wrap,
+};
+pub use diagnostic::AngleDiagnostic;
+use diagnostic::column_diagnostics;
 
 /// The name parts that mark an angle column.
 const ANGLE_PARTS: [&str; 6] = ["roll", "pitch", "yaw", "rx", "ry", "rz"];
@@ -49,63 +58,6 @@ pub fn is_angle_name(name: &str) -> bool {
 /// `pitch` or `ry`): the angle whose ±90° is the gimbal lock of Z-Y-X Tait–Bryan angles.
 pub fn is_pitch_name(name: &str) -> bool {
     has_part(name, &PITCH_PARTS)
-}
-
-/// The whole turns n with `d − 360·n` in (−180, 180].
-fn turns(d: f64) -> f64 {
-    ((d - 180.0) / 360.0).ceil()
-}
-
-/// `degrees` wrapped to (−180, 180]: the value congruent to it modulo 360. Values already in
-/// that interval are returned unchanged; NaN and infinities give NaN.
-pub fn wrap(degrees: f64) -> f64 {
-    if degrees > -180.0 && degrees <= 180.0 {
-        return degrees;
-    }
-    let w = degrees - 360.0 * turns(degrees);
-    // One rounding can land a hair outside (or, for huge values, anywhere): fall back on the
-    // remainder, which is always within [0, 360].
-    let w = if w > -180.0 && w <= 180.0 {
-        w
-    } else {
-        (degrees + 180.0).rem_euclid(360.0) - 180.0
-    };
-    if w <= -180.0 { w + 360.0 } else { w }
-}
-
-/// The wrapped difference `a − b` in (−180, 180]: `angle_difference(179.0, -179.0)` is −2.
-pub fn angle_difference(a: f64, b: f64) -> f64 {
-    wrap(a - b)
-}
-
-/// `x` unwrapped about `centre`: the value congruent to `x` modulo 360 in
-/// (centre − 180, centre + 180]. `x` itself when it is already there.
-pub fn unwrap_about(x: f64, centre: f64) -> f64 {
-    let d = x - centre;
-    if d > -180.0 && d <= 180.0 {
-        x
-    } else {
-        x - 360.0 * turns(d)
-    }
-}
-
-/// The circular mean of angles in degrees, in (−180, 180]: the direction of the sum of their
-/// unit vectors. `None` when there are no values or the vectors cancel (the mean resultant
-/// length is below 1e-12, e.g. 0° and 180°), so that no direction is the mean.
-///
-/// ```
-/// let m = sins_core::angles::circular_mean([179.0, -179.0]).unwrap();
-/// assert!(sins_core::angles::angle_difference(m, 180.0).abs() < 1e-12);
-/// ```
-pub fn circular_mean(degrees: impl IntoIterator<Item = f64>) -> Option<f64> {
-    let (mut s, mut c, mut n) = (0.0, 0.0, 0usize);
-    for d in degrees {
-        let (sin, cos) = d.to_radians().sin_cos();
-        s += sin;
-        c += cos;
-        n += 1;
-    }
-    (n > 0 && s.hypot(c) >= 1e-12 * n as f64).then(|| wrap(s.atan2(c).to_degrees()))
 }
 
 /// Which columns of a data set are angles (degrees).
@@ -142,8 +94,14 @@ pub struct AngleTransform {
 impl AngleTransform {
     /// Centres at the circular means of the angle columns of `data` (all its rows).
     pub fn fit(data: &Dataset) -> Self {
+        Self::fit_rows(data, 0..data.n_rows())
+    }
+
+    /// Centres at the circular means of the angle columns over `rows` of `data`, read in place.
+    fn fit_rows(data: &Dataset, rows: Range<usize>) -> Self {
         let centres = |m: ArrayView2<'_, f64>, names: &[String], angles: &[bool]| {
-            m.columns()
+            m.slice(s![rows.clone(), ..])
+                .columns()
                 .into_iter()
                 .zip(names.iter().zip(angles))
                 .filter(|(_, (_, is_angle))| **is_angle)
@@ -245,13 +203,19 @@ impl AngleTransform {
     /// [`is_pitch_name`]) within [`GIMBAL_LOCK_MARGIN`] of ±90°. Inputs first, then targets,
     /// each in column order.
     pub fn diagnostics(&self, data: &Dataset) -> Vec<AngleDiagnostic> {
+        self.diagnostics_rows(data, 0..data.n_rows())
+    }
+
+    /// [`AngleTransform::diagnostics`] of `rows` of `data`, read in place.
+    fn diagnostics_rows(&self, data: &Dataset, rows: Range<usize>) -> Vec<AngleDiagnostic> {
         let mut out = Vec::new();
         for (centres, m, names) in [
             (&self.inputs, data.inputs(), data.input_names()),
             (&self.targets, data.targets(), data.target_names()),
         ] {
             for (j, centre) in positions(centres, names).unwrap_or_default() {
-                out.extend(column_diagnostics(&names[j], centre, m.column(j)));
+                let values = m.slice(s![rows.clone(), j]);
+                out.extend(column_diagnostics(&names[j], centre, values));
             }
         }
         out
@@ -289,55 +253,6 @@ fn unwrap_columns<'a>(
     CowArray::from(out)
 }
 
-fn column_diagnostics(
-    name: &str,
-    centre: f64,
-    values: ArrayView1<'_, f64>,
-) -> Vec<AngleDiagnostic> {
-    let mut out = Vec::new();
-    let n_rows = values.len();
-    let shifted = values
-        .iter()
-        .filter(|&&x| unwrap_about(x, centre) != x)
-        .count();
-    if shifted > 0 {
-        let (low, high) = values
-            .iter()
-            .map(|&x| unwrap_about(x, centre))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
-                (lo.min(u), hi.max(u))
-            });
-        out.push(AngleDiagnostic::CrossesWrap {
-            column: name.to_owned(),
-            centre,
-            shifted,
-            n_rows,
-            low,
-            high,
-        });
-    }
-    if is_pitch_name(name) {
-        let distance = |x: f64| (wrap(x).abs() - 90.0).abs();
-        let near = values
-            .iter()
-            .filter(|&&x| distance(x) <= GIMBAL_LOCK_MARGIN)
-            .count();
-        let closest = values
-            .iter()
-            .copied()
-            .min_by(|a, b| distance(*a).total_cmp(&distance(*b)));
-        if let (true, Some(closest)) = (near > 0, closest) {
-            out.push(AngleDiagnostic::NearGimbalLock {
-                column: name.to_owned(),
-                closest: wrap(closest),
-                near,
-                n_rows,
-            });
-        }
-    }
-    out
-}
-
 /// Unwraps the angle columns of `data` about the circular means of its rows `fit_rows` (the
 /// training rows of a split), with what those rows should tell the user.
 ///
@@ -351,13 +266,9 @@ pub fn unwrap_angles(data: &Dataset, fit_rows: Range<usize>) -> Result<Unwrapped
             diagnostics: Vec::new(),
         });
     }
-    let fit_data = if fit_rows == (0..data.n_rows()) {
-        Cow::Borrowed(data)
-    } else {
-        Cow::Owned(data.rows(fit_rows)?)
-    };
-    let transform = AngleTransform::fit(&fit_data);
-    let diagnostics = transform.diagnostics(&fit_data);
+    data.check_rows(&fit_rows)?;
+    let transform = AngleTransform::fit_rows(data, fit_rows.clone());
+    let diagnostics = transform.diagnostics_rows(data, fit_rows);
     Ok(Unwrapped {
         data: transform.unwrap_dataset(data),
         transform,
@@ -374,94 +285,6 @@ pub struct Unwrapped<'a> {
     pub data: Cow<'a, Dataset>,
     /// What the fitting rows should tell the user.
     pub diagnostics: Vec<AngleDiagnostic>,
-}
-
-/// A condition of the angle columns of a fit's data (not of its solver), reported beside the
-/// fit's result.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-#[non_exhaustive]
-pub enum AngleDiagnostic {
-    /// Some values lie more than 180° from the column's circular mean: the series crosses ±180°
-    /// (or is given outside (−180°, 180°]). The fit uses them unwrapped about the mean.
-    CrossesWrap {
-        /// The column.
-        column: String,
-        /// Its circular mean, degrees.
-        centre: f64,
-        /// How many values were unwrapped (moved by a multiple of 360°).
-        shifted: usize,
-        /// The rows looked at.
-        n_rows: usize,
-        /// The smallest unwrapped value.
-        low: f64,
-        /// The largest unwrapped value.
-        high: f64,
-    },
-    /// A pitch column (by name, [`is_pitch_name`]) comes within [`GIMBAL_LOCK_MARGIN`] of ±90°,
-    /// where roll and yaw are not determined.
-    NearGimbalLock {
-        /// The column.
-        column: String,
-        /// The value closest to ±90°, degrees.
-        closest: f64,
-        /// How many values are within the margin.
-        near: usize,
-        /// The rows looked at.
-        n_rows: usize,
-    },
-}
-
-impl AngleDiagnostic {
-    /// The column the diagnostic is about.
-    pub fn column(&self) -> &str {
-        match self {
-            Self::CrossesWrap { column, .. } | Self::NearGimbalLock { column, .. } => column,
-        }
-    }
-
-    /// The kind, as in the JSON's `"kind"`: `"crosses_wrap"` or `"near_gimbal_lock"`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Self::CrossesWrap { .. } => "crosses_wrap",
-            Self::NearGimbalLock { .. } => "near_gimbal_lock",
-        }
-    }
-
-    /// A sentence for the user, naming the column.
-    pub fn describe(&self) -> String {
-        let deg = |v: f64| format!("{}°", crate::numbers::fixed(v, 3));
-        match self {
-            Self::CrossesWrap {
-                column,
-                centre,
-                shifted,
-                n_rows,
-                low,
-                high,
-            } => format!(
-                "{column}: {shifted} of {n_rows} values lie more than 180° from the column's \
-                 circular mean {}: the angles cross ±180° (or are given outside (−180°, 180°]); \
-                 the fit uses them unwrapped to {} … {} and wraps predictions back to \
-                 (−180°, 180°]",
-                deg(*centre),
-                deg(*low),
-                deg(*high)
-            ),
-            Self::NearGimbalLock {
-                column,
-                closest,
-                near,
-                n_rows,
-            } => format!(
-                "{column}: {near} of {n_rows} pitch values (a pitch by the column's name) are \
-                 within {} of gimbal lock at ±90° (closest {}); there roll and yaw are not \
-                 determined, and a model of them is unreliable",
-                deg(GIMBAL_LOCK_MARGIN),
-                deg(*closest)
-            ),
-        }
-    }
 }
 
 /// The angle flags of the inputs and targets named `inputs` and `targets` under a declaration.
@@ -503,20 +326,10 @@ pub(crate) fn resolve(
     }
 }
 
-/// `|wrap(a − b)|` when `angle`, else `|a − b|`: the absolute error of one value.
-pub fn abs_error(a: f64, b: f64, angle: bool) -> f64 {
-    if angle {
-        angle_difference(a, b).abs()
-    } else {
-        (a - b).abs()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use ndarray::{Array2, array};
-    use proptest::prelude::*;
 
     fn names(v: &[&str]) -> Vec<String> {
         v.iter().map(|s| s.to_string()).collect()
@@ -539,87 +352,6 @@ mod tests {
         }
         assert!(is_pitch_name("x_pitch") && is_pitch_name("y_ry"));
         assert!(!is_pitch_name("x_roll") && !is_pitch_name("x_rz"));
-    }
-
-    #[test]
-    fn wrap_closed_forms() {
-        for (x, w) in [
-            (180.0, 180.0),
-            (-180.0, 180.0),
-            (190.0, -170.0),
-            (-190.0, 170.0),
-            (359.0, -1.0),
-            (540.0, 180.0),
-            (-540.0, 180.0),
-            (720.0, 0.0),
-            (-1e3, 80.0),
-        ] {
-            assert_eq!(wrap(x), w, "wrap({x})");
-        }
-        // In range: unchanged, bit for bit.
-        for x in [0.1, -179.999_999, 180.0, -0.0, 1e-300] {
-            assert_eq!(wrap(x).to_bits(), x.to_bits());
-        }
-        assert!(wrap(f64::NAN).is_nan() && wrap(f64::INFINITY).is_nan());
-        assert_eq!(angle_difference(179.0, -179.0), -2.0);
-        assert_eq!(angle_difference(-179.0, 179.0), 2.0);
-        assert_eq!(abs_error(179.0, -179.0, true), 2.0);
-        assert_eq!(abs_error(179.0, -179.0, false), 358.0);
-    }
-
-    #[test]
-    fn circular_mean_closed_forms() {
-        let mean = |v: &[f64]| circular_mean(v.iter().copied());
-        assert!(same_angle(mean(&[179.0, -179.0]).unwrap(), 180.0, 1e-12));
-        assert!(same_angle(mean(&[350.0, 10.0]).unwrap(), 0.0, 1e-12));
-        assert!(same_angle(mean(&[10.0, 20.0]).unwrap(), 15.0, 1e-12));
-        assert!(same_angle(
-            mean(&[-100.0, -80.0, -90.0]).unwrap(),
-            -90.0,
-            1e-12
-        ));
-        // atan2(1 + 1 + 0, 0 + 0 + 1): the mean of 90°, 90° and 0°.
-        let want = 2.0f64.atan2(1.0).to_degrees();
-        assert!((mean(&[90.0, 90.0, 0.0]).unwrap() - want).abs() < 1e-12);
-        // No direction: nothing, or opposite vectors.
-        assert_eq!(mean(&[]), None);
-        assert_eq!(mean(&[0.0, 180.0]), None);
-        assert_eq!(mean(&[0.0, 120.0, 240.0]), None);
-        let m = mean(&[179.0, -179.0]).unwrap();
-        assert!(m > -180.0 && m <= 180.0);
-    }
-
-    #[test]
-    fn unwrap_closed_forms() {
-        assert_eq!(unwrap_about(-179.0, 179.0), 181.0);
-        assert_eq!(unwrap_about(179.0, 179.0), 179.0);
-        assert_eq!(unwrap_about(0.0, 179.0), 0.0);
-        assert_eq!(unwrap_about(-1.0, 179.0), 359.0);
-        assert_eq!(unwrap_about(179.0, -179.0), -181.0);
-        assert_eq!(unwrap_about(350.0, 0.0), -10.0);
-        assert_eq!(unwrap_about(-0.5, 0.0).to_bits(), (-0.5f64).to_bits());
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
-        #[test]
-        fn wrap_is_in_range_and_congruent(x in -1e6..1e6f64) {
-            let w = wrap(x);
-            prop_assert!(w > -180.0 && w <= 180.0, "wrap({}) = {}", x, w);
-            let turns = (x - w) / 360.0;
-            prop_assert!((turns - turns.round()).abs() < 1e-9, "{} vs {}", x, w);
-        }
-
-        #[test]
-        fn transform_round_trips(centre in -180.0..180.0f64, x in -720.0..720.0f64) {
-            let u = unwrap_about(x, centre);
-            prop_assert!(u - centre > -180.0 && u - centre <= 180.0 + 1e-12);
-            // Unwrap then wrap back is the identity modulo 360°.
-            prop_assert!(same_angle(wrap(u), x, 1e-12), "{} -> {}", x, u);
-            // And the unwrapped value is a whole number of turns from x.
-            let turns = (x - u) / 360.0;
-            prop_assert!((turns - turns.round()).abs() < 1e-12);
-        }
     }
 
     /// A roll column centred at `centre` (±3°, wrapped), a plain column and a pitch column.
