@@ -26,6 +26,10 @@ pub use file::{FORMAT, FORMAT_VERSION, RESIDUAL_FORMAT_VERSION};
 pub struct FitReport {
     /// Seconds spent building Ψ (its normal equations) and solving; no file I/O.
     pub seconds: f64,
+    /// Seconds spent preparing the training rows before that: unwrapping the angle columns
+    /// about their circular means, and forming the residual in the residual form.
+    #[serde(default)]
+    pub prepare_seconds: f64,
     /// The largest iteration count over the targets.
     pub iterations: usize,
     /// Iterations per target.
@@ -97,7 +101,7 @@ impl SparseModel {
                 n_terms: features.n_terms(),
             });
         }
-        let start = Instant::now();
+        let prepare = Instant::now();
         let unwrapped = unwrap_angles(data, 0..data.n_rows())?;
         // The residual's rows are formed explicitly (one m × k array, the size of Y) rather than
         // derived from the direct normal equations (ΨᵀE = ΨᵀY − ΨᵀΨ·e_j when the paired input
@@ -110,6 +114,8 @@ impl SparseModel {
         let (x, y) = (unwrapped.data.inputs(), unwrapped.data.targets());
         let residual = pairing.as_ref().map(|p| p.residual(x, y)).transpose()?;
         let targets = residual.as_ref().map_or(y, |e| e.view());
+        let prepare_seconds = prepare.elapsed().as_secs_f64();
+        let start = Instant::now();
         let problem = LinearProblem::new(&features, x, targets)?;
         let solution = solver.solve(&problem)?;
         let seconds = start.elapsed().as_secs_f64();
@@ -131,6 +137,7 @@ impl SparseModel {
         drop(problem);
         let fit = FitReport {
             seconds,
+            prepare_seconds,
             iterations: solution.iterations.iter().copied().max().unwrap_or(0),
             iterations_per_target: solution.iterations.clone(),
             nonzeros: solution.nonzeros(),
@@ -183,6 +190,7 @@ impl SparseModel {
         Ok(Self {
             fit: FitReport {
                 seconds: 0.0,
+                prepare_seconds: 0.0,
                 iterations: 0,
                 iterations_per_target: vec![0; targets.len()],
                 nonzeros,
