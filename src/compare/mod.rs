@@ -24,6 +24,8 @@ mod plot;
 mod render;
 mod variant;
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
 use serde::Serialize;
@@ -185,8 +187,8 @@ pub fn compare(
         pairing.estimate(unseen.inputs())?.view(),
         data.target_angles(),
     )?;
-    let mut results: Vec<VariantResult> = Vec::with_capacity(variants.len());
-    for variant in variants {
+    let cost = |v: &Variant| estimated_cost(v, data.n_inputs(), options.folds);
+    let fitted = fit_all(variants, cost, |variant| {
         let start = Instant::now();
         let (model, chosen) = fit_variant(&train_data, variant, options)?;
         let fit_seconds = start.elapsed().as_secs_f64();
@@ -198,6 +200,10 @@ pub fn compare(
             validation.clone(),
             &model,
         )?;
+        Ok((model, chosen, fit_seconds, evaluation))
+    })?;
+    let mut results: Vec<VariantResult> = Vec::with_capacity(variants.len());
+    for (variant, (model, chosen, fit_seconds, evaluation)) in variants.iter().zip(fitted) {
         let baseline_mae = results
             .first()
             .map_or(&evaluation.corrected.mae, |b| &b.corrected.mae);
@@ -240,6 +246,53 @@ pub fn compare(
 
 /// The swept parameter's name and the level each target chose (`None`: no correction).
 type Chosen = Option<(String, Vec<Option<f64>>)>;
+
+/// `work` on every variant, on the threads of the current rayon pool, the results in the
+/// variants' order. Each thread takes the next variant from a queue ordered by `cost`,
+/// heaviest first (a longest-processing-time schedule: the cubic and trigonometric
+/// cross-validations would otherwise end up on one core); the variants share nothing, so the
+/// results are the same on any number of threads. The first error in the variants' order wins.
+fn fit_all<T: Send>(
+    variants: &[Variant],
+    cost: impl Fn(&Variant) -> usize,
+    work: impl Fn(&Variant) -> Result<T, CoreError> + Sync,
+) -> Result<Vec<T>, CoreError> {
+    let mut order: Vec<usize> = (0..variants.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(cost(&variants[i])));
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<Result<T, CoreError>>>> =
+        variants.iter().map(|_| Mutex::new(None)).collect();
+    let workers = rayon::current_num_threads().clamp(1, variants.len().max(1));
+    rayon::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|_| {
+                while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let result = work(&variants[i]);
+                    *slots[i].lock().unwrap_or_else(PoisonError::into_inner) = Some(result);
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner()
+                .unwrap_or_else(PoisonError::into_inner)
+                .expect("every variant is taken from the queue")
+        })
+        .collect()
+}
+
+/// A variant's cost in Gram-pass units: terms² per pass over the training rows, one pass for a
+/// fixed level, the folds, the grid's pass and the refit for a cross-validated one. A library that cannot be built counts as free: its error comes out of `work` at once.
+fn estimated_cost(variant: &Variant, n_inputs: usize, folds: usize) -> usize {
+    let terms = variant.library.terms(n_inputs).map_or(0, |t| t.len());
+    let passes = match variant.solver {
+        SolverChoice::Fixed(_) => 1,
+        SolverChoice::CrossValidated(_) => folds + 2,
+    };
+    terms * terms * passes
+}
 
 fn fit_variant(
     train: &Dataset,
