@@ -18,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     let variants = specs
         .iter()
-        .map(|(name, spec)| Variant::parse(name, spec, data.input_names()))
+        .map(|(name, spec)| Variant::parse(name, spec, data.input_names(), &data.angle_columns()))
         .collect::<Result<Vec<_>, _>>()?;
     let comparison = compare(&data, &variants, &CompareOptions::default())?;
     print!("{}", comparison.render());

@@ -259,3 +259,24 @@ fn bad_angle_declarations_are_refused_before_any_output() {
     let cv = args("cv", s(&data), &["--angles", "bogus"]);
     fails(&cv, &out, &["--angles bogus"]);
 }
+
+#[test]
+fn trig_takes_the_declared_angles_in_degrees() {
+    let f = Fixture::new();
+    let data = f.write("d.csv", &csv(300, 20.0, 10.0));
+    // Which inputs of `trig:1@x_roll` the model file says are in degrees, under `extra`.
+    let degrees = |name: &str, extra: &[&str]| {
+        let model = f.path(name);
+        let mut args = vec!["fit", "--data", s(&data), "--inputs", INPUTS, "--targets"];
+        args.extend([TARGETS, "--library", "poly:1+trig:1@x_roll", "--out", s(&model)]);
+        args.extend_from_slice(extra);
+        ok(&sins(&args));
+        let config = &read_json(&model)["library_config"]["parts"][1]["library"];
+        assert_eq!(config["kind"], "trigonometric");
+        config["angle_inputs"].as_array().unwrap().len()
+    };
+    assert_eq!(degrees("by_name.json", &[]), 1);
+    assert_eq!(degrees("none.json", &["--angles", "none"]), 0);
+    assert_eq!(degrees("other.json", &["--angles", "x_pitch"]), 0);
+    assert_eq!(degrees("named.json", &["--angles", "x_roll"]), 1);
+}

@@ -139,6 +139,21 @@ impl Dataset {
         Ok(())
     }
 
+    /// The angle columns as a declaration: exactly the inputs and targets flagged as angles.
+    pub fn angle_columns(&self) -> AngleColumns {
+        let flagged = |names: &[String], flags: &[bool]| {
+            names
+                .iter()
+                .zip(flags)
+                .filter(|(_, a)| **a)
+                .map(|(n, _)| n.clone())
+                .collect::<Vec<_>>()
+        };
+        let mut names = flagged(&self.input_names, &self.input_angles);
+        names.extend(flagged(&self.target_names, &self.target_angles));
+        AngleColumns::Named(names)
+    }
+
     /// The same columns, names and angle flags with other values of the same shapes.
     pub(crate) fn with_values(&self, inputs: Array2<f64>, targets: Array2<f64>) -> Self {
         Self {

@@ -20,6 +20,7 @@ pub const MAX_POWER: u32 = 64;
 /// One candidate function ψ(x) of the input vector x.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Term {
     /// The constant 1.
     Constant,

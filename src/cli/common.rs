@@ -83,7 +83,10 @@ impl DataArgs {
     }
 
     /// The `--angles` declaration: by name when absent.
-    fn angle_columns(&self) -> Result<AngleColumns, CliError> {
+    ///
+    /// # Errors
+    /// `none` listed with columns, or an empty column name.
+    pub fn angle_columns(&self) -> Result<AngleColumns, CliError> {
         let Some(names) = &self.angles else {
             return Ok(AngleColumns::ByName);
         };
@@ -290,7 +293,8 @@ impl ColumnArgs {
         }
     }
 
-    /// The indices of the `--keep` terms in `library` over the inputs `inputs`.
+    /// The indices of the `--keep` terms in `library` over the inputs `inputs` (term names do
+    /// not depend on which inputs are angles, so any angle declaration builds the same names).
     ///
     /// # Errors
     /// A name that is not a term of the library, with the nearest names.
@@ -308,8 +312,12 @@ pub type Columns<'a> = Option<(&'a [String], &'a [String])>;
 
 impl ModelArgs {
     /// The library of `--library` or `--degree` for the inputs `input_names`, validated.
-    pub fn library(&self, input_names: &[String]) -> Result<Box<dyn Library>, CliError> {
-        library_of(self.library.as_deref(), self.degree, input_names)
+    pub fn library(
+        &self,
+        input_names: &[String],
+        angles: &AngleColumns,
+    ) -> Result<Box<dyn Library>, CliError> {
+        library_of(self.library.as_deref(), self.degree, input_names, angles)
     }
 
     /// The solver, validated; `columns` (the input and target names) checks the number of
@@ -326,7 +334,10 @@ impl ModelArgs {
         let max_iter = count("--max-iter", self.max_iter, 1..=MAX_ITER_LIMIT)?;
         let normalization = self.columns.normalization();
         let keep = match columns {
-            Some((inputs, _)) => self.columns.kept(self.library(inputs)?.as_ref(), inputs)?,
+            Some((inputs, _)) => self.columns.kept(
+                self.library(inputs, &AngleColumns::ByName)?.as_ref(),
+                inputs,
+            )?,
             None => Vec::new(),
         };
         let no_keep = |what: &str| {
@@ -392,17 +403,20 @@ fn threshold_count(given: usize, targets: usize) -> CliError {
 /// inputs `input_names`, validated before any term is built.
 ///
 /// # Errors
-/// A spec error pointing at its character, or as [`library_of_degree`].
+/// A spec error pointing at its character, or as [`library_of_degree`]. `trig:K` takes the
+/// inputs that `angles` declares in degrees.
 pub fn library_of(
     spec: Option<&str>,
     degree: IntArg,
     input_names: &[String],
+    angles: &AngleColumns,
 ) -> Result<Box<dyn Library>, CliError> {
     match spec {
         None => Ok(Box::new(library_of_degree(degree)?)),
         Some(spec) => {
-            let config = sins_library::spec::parse(spec, input_names)
-                .map_err(|e| CliError::Invalid(format!("--library: {e}")))?;
+            let config =
+                sins_library::spec::parse_with_angles(spec, input_names, &|n| angles.is_angle(n))
+                    .map_err(|e| CliError::Invalid(format!("--library: {e}")))?;
             Ok(config.build(&CustomRegistry::new())?)
         }
     }

@@ -81,10 +81,11 @@ impl CompareArgs {
 
     /// The variants, the baseline first, parsed for the input names.
     fn variants(&self) -> Result<Vec<Variant>, CliError> {
-        let inputs: Vec<String> = self.data.inputs.iter().map(|s| s.trim().into()).collect();
+        let inputs = self.data.input_names();
+        let angles = self.data.angle_columns()?;
         let mut specs = vec![(BASELINE.0.to_owned(), BASELINE.1.to_owned())];
         if self.variants.is_empty() {
-            specs.extend(default_variants(&inputs).into_iter().skip(1));
+            specs.extend(default_variants(&inputs, &angles).into_iter().skip(1));
         }
         for given in &self.variants {
             let Some((name, spec)) = given.split_once('=') else {
@@ -107,7 +108,7 @@ impl CompareArgs {
         specs
             .iter()
             .map(|(name, spec)| {
-                Variant::parse(name, spec, &inputs)
+                Variant::parse(name, spec, &inputs, &angles)
                     .map_err(|e| CliError::Invalid(format!("--variant {name}: {e}")))
             })
             .collect()

@@ -85,7 +85,9 @@ impl EvaluationArgs {
         let solver = self
             .model
             .solver(Some((data.input_names(), data.target_names())))?;
-        let library = self.model.library(data.input_names())?;
+        let library = self
+            .model
+            .library(data.input_names(), &data.angle_columns())?;
         form.check(&options, &data)?;
         let report = evaluate_splits_with(
             &data,

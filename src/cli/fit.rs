@@ -45,7 +45,9 @@ pub struct FitArgs {
 pub fn run(args: &FitArgs) -> Result<(), CliError> {
     // Every parameter and path is checked before the data are read.
     split::check_train_fraction(args.train_fraction)?;
-    let library = args.model.library(&args.data.input_names())?;
+    let library = args
+        .model
+        .library(&args.data.input_names(), &args.data.angle_columns()?)?;
     let solver = args
         .model
         .solver(Some((&args.data.inputs, &args.data.targets)))?;

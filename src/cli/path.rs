@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use sins_core::Library;
+use sins_core::angles::AngleColumns;
 use sins_core::numbers::fixed;
 use sins_solvers::path::{Grid, MAX_GRID_POINTS, PathFamily, PathReport, holdout_path_with};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
@@ -80,15 +81,22 @@ pub struct SweepArgs {
 
 impl SweepArgs {
     /// The library for the inputs `input_names`, validated.
-    pub fn library(&self, input_names: &[String]) -> Result<Box<dyn Library>, CliError> {
-        library_of(self.library.as_deref(), self.degree, input_names)
+    pub fn library(
+        &self,
+        input_names: &[String],
+        angles: &AngleColumns,
+    ) -> Result<Box<dyn Library>, CliError> {
+        library_of(self.library.as_deref(), self.degree, input_names, angles)
     }
 
     /// The family and grid over the inputs `inputs`, every parameter validated before any data
     /// are read.
     pub fn family_and_grid(&self, inputs: &[String]) -> Result<(PathFamily, Grid), CliError> {
         let normalization = self.columns.normalization();
-        let keep = self.columns.kept(self.library(inputs)?.as_ref(), inputs)?;
+        let keep = self.columns.kept(
+            self.library(inputs, &AngleColumns::ByName)?.as_ref(),
+            inputs,
+        )?;
         let max_iter = self
             .max_iter
             .map(|n| count("--max-iter", n, 1..=MAX_ITER_LIMIT))
@@ -190,7 +198,9 @@ pub struct PathArgs {
 /// output file that cannot be written; nothing is written on failure.
 pub fn run(args: &PathArgs) -> Result<(), CliError> {
     sins_core::split::check_holdout_fraction("--train-fraction", args.train_fraction)?;
-    let library = args.sweep.library(&args.data.input_names())?;
+    let library = args
+        .sweep
+        .library(&args.data.input_names(), &args.data.angle_columns()?)?;
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     let options = args.form.options(true)?;
     check_paths(&[args.data.input()], &[("--json", args.json.as_deref())])?;

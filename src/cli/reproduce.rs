@@ -161,7 +161,9 @@ fn model_at(args: &ReproduceArgs, data: &Dataset, fraction: f64) -> Result<Spars
     let model = args.evaluation.model();
     Ok(SparseModel::fit(
         &data.rows(train)?,
-        model.library(data.input_names())?.as_ref(),
+        model
+            .library(data.input_names(), &data.angle_columns())?
+            .as_ref(),
         model
             .solver(Some((data.input_names(), data.target_names())))?
             .as_ref(),

@@ -100,7 +100,9 @@ pub struct SelectArgs {
 /// the library, or an output file that cannot be written; nothing is written on failure.
 pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let (folds, gap, rule) = args.folds.checked()?;
-    let library = args.sweep.library(&args.data.input_names())?;
+    let library = args
+        .sweep
+        .library(&args.data.input_names(), &args.data.angle_columns()?)?;
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     let options = args.form.options(true)?;
     check_paths(

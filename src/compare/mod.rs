@@ -10,9 +10,10 @@
 //! use sins::compare::{CompareOptions, Variant, compare, default_variants};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let data = sins::experiment::paper_dataset(63_551, 1)?;
-//! let variants = default_variants(data.input_names())
+//! let angles = data.angle_columns();
+//! let variants = default_variants(data.input_names(), &angles)
 //!     .into_iter()
-//!     .map(|(name, spec)| Variant::parse(&name, &spec, data.input_names()))
+//!     .map(|(name, spec)| Variant::parse(&name, &spec, data.input_names(), &angles))
 //!     .collect::<Result<Vec<_>, _>>()?;
 //! let comparison = compare(&data, &variants, &CompareOptions::default())?;
 //! print!("{}", comparison.render());
@@ -29,6 +30,7 @@ use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
 use serde::Serialize;
+use sins_core::angles::AngleColumns;
 use sins_core::split::train_validation;
 use sins_core::{
     CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, SparseModel, baseline_pairing,
@@ -45,14 +47,14 @@ pub const BASELINE: (&str, &str) = ("paper", "poly:2/stlsq:0.001/iter=10");
 
 /// The variants compared by default, the baseline first: the paper's STLSQ with λ chosen by
 /// cross-validation on normalised columns, the same on the cubic library and on the quadratic
-/// one with first harmonics of the angle inputs (when the inputs have angles, by name), the
+/// one with first harmonics of the angle inputs (when `angles` declares some inputs), the
 /// LASSO and ridge with α chosen the same way, OLS on all 28 terms, and the residual forms of
 /// the cross-validated STLSQ and LASSO (corrections that shrink toward none).
-pub fn default_variants(inputs: &[String]) -> Vec<(String, String)> {
+pub fn default_variants(inputs: &[String], angles: &AngleColumns) -> Vec<(String, String)> {
     let angles: Vec<&str> = inputs
         .iter()
         .map(String::as_str)
-        .filter(|n| sins_core::angles::is_angle_name(n))
+        .filter(|n| angles.is_angle(n))
         .collect();
     let trig = (!angles.is_empty()).then(|| {
         (
@@ -318,5 +320,32 @@ fn fit_variant(
                 .collect();
             Ok((model, Some((cv.parameter, levels))))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trigonometric_default_follows_the_angle_declaration() {
+        let inputs: Vec<String> = ["x_tx", "x_roll", "x_yaw"].map(String::from).to_vec();
+        let spec_of = |angles: &AngleColumns| {
+            default_variants(&inputs, angles)
+                .into_iter()
+                .find(|(name, _)| name == "trig-stlsq-cv")
+                .map(|(_, spec)| spec)
+        };
+        assert_eq!(
+            spec_of(&AngleColumns::ByName).as_deref(),
+            Some("poly:2+trig:1@x_roll,x_yaw/stlsq:cv/normalize")
+        );
+        assert_eq!(
+            spec_of(&AngleColumns::Named(vec!["x_yaw".into()])).as_deref(),
+            Some("poly:2+trig:1@x_yaw/stlsq:cv/normalize")
+        );
+        assert_eq!(spec_of(&AngleColumns::None), None);
+        let all = default_variants(&inputs, &AngleColumns::ByName);
+        assert_eq!(all[0], (BASELINE.0.to_owned(), BASELINE.1.to_owned()));
     }
 }

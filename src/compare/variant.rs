@@ -15,6 +15,7 @@
 
 use std::fmt;
 
+use sins_core::angles::AngleColumns;
 use sins_core::{CustomRegistry, FitOptions, Library, Solver};
 use sins_solvers::path::{PathFamily, lasso_family};
 use sins_solvers::{LassoMethod, LassoParams, OlsParams, StlsqParams};
@@ -80,20 +81,28 @@ pub struct Variant {
 }
 
 impl Variant {
-    /// Parses `spec` for the data's input names.
+    /// Parses `spec` for the data's input names; `trig:K` takes the inputs `angles` declares in
+    /// degrees.
     ///
     /// ```
     /// use sins::compare::{SolverChoice, Variant};
+    /// use sins_core::angles::AngleColumns;
     /// let inputs: Vec<String> = ["x_tx", "x_ty"].map(String::from).to_vec();
-    /// let v = Variant::parse("baseline", "poly:2/stlsq:0.001", &inputs).unwrap();
+    /// let by_name = AngleColumns::ByName;
+    /// let v = Variant::parse("baseline", "poly:2/stlsq:0.001", &inputs, &by_name).unwrap();
     /// assert!(matches!(v.solver, SolverChoice::Fixed(_)));
-    /// let err = Variant::parse("bad", "poly:2/stlsk", &inputs).unwrap_err();
+    /// let err = Variant::parse("bad", "poly:2/stlsk", &inputs, &by_name).unwrap_err();
     /// assert_eq!(err.offset, 7);
     /// ```
     ///
     /// # Errors
     /// [`VariantError`] pointing at the library, solver or option that cannot be read.
-    pub fn parse(name: &str, spec: &str, inputs: &[String]) -> Result<Self, VariantError> {
+    pub fn parse(
+        name: &str,
+        spec: &str,
+        inputs: &[String],
+        angles: &AngleColumns,
+    ) -> Result<Self, VariantError> {
         let fail = |offset: usize, message: String| VariantError {
             spec: spec.to_owned(),
             offset,
@@ -104,8 +113,8 @@ impl Variant {
         }
         let mut parts = Parts::new(spec);
         let (lib_at, lib_text) = parts.next().unwrap_or((0, ""));
-        let library =
-            library_spec(lib_text, inputs).map_err(|(at, message)| fail(lib_at + at, message))?;
+        let library = library_spec(lib_text, inputs, angles)
+            .map_err(|(at, message)| fail(lib_at + at, message))?;
         let Some((solver_at, solver_text)) = parts.next() else {
             return Err(fail(
                 spec.len(),
@@ -177,8 +186,13 @@ type PartError = (usize, String);
 ///
 /// # Errors
 /// The byte offset in `text` of the offending character, and the parser's message.
-pub fn library_spec(text: &str, inputs: &[String]) -> Result<Box<dyn Library>, PartError> {
-    let config = sins_library::spec::parse(text, inputs).map_err(|e| {
+pub fn library_spec(
+    text: &str,
+    inputs: &[String],
+    angles: &AngleColumns,
+) -> Result<Box<dyn Library>, PartError> {
+    let parsed = sins_library::spec::parse_with_angles(text, inputs, &|n| angles.is_angle(n));
+    let config = parsed.map_err(|e| {
         let offset = text
             .char_indices()
             .nth(e.column.saturating_sub(1))
@@ -349,7 +363,7 @@ mod tests {
     }
 
     fn parse(spec: &str) -> Result<Variant, VariantError> {
-        Variant::parse("v", spec, &inputs())
+        Variant::parse("v", spec, &inputs(), &AngleColumns::ByName)
     }
 
     #[test]
@@ -421,6 +435,6 @@ mod tests {
             let caret = shown.lines().last().unwrap();
             assert_eq!(caret.find('^'), Some(2 + offset), "{shown}");
         }
-        assert!(Variant::parse(" ", "poly:2/ols", &inputs()).is_err());
+        assert!(Variant::parse(" ", "poly:2/ols", &inputs(), &AngleColumns::ByName).is_err());
     }
 }

@@ -71,6 +71,24 @@ pub enum AngleColumns {
     Named(Vec<String>),
 }
 
+impl AngleColumns {
+    /// Whether the column `name` is an angle under this declaration.
+    ///
+    /// ```
+    /// use sins_core::angles::AngleColumns;
+    /// assert!(AngleColumns::ByName.is_angle("x_roll"));
+    /// assert!(!AngleColumns::None.is_angle("x_roll"));
+    /// assert!(AngleColumns::Named(vec!["theta".into()]).is_angle("theta"));
+    /// ```
+    pub fn is_angle(&self, name: &str) -> bool {
+        match self {
+            Self::ByName => is_angle_name(name),
+            Self::None => false,
+            Self::Named(names) => names.iter().any(|n| n == name),
+        }
+    }
+}
+
 /// One angle column and the centre its values are unwrapped about.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AngleCentre {
