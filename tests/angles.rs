@@ -4,6 +4,7 @@
 
 use ndarray::Array2;
 use sins::prelude::*;
+use sins_core::FitOptions;
 use sins_core::angles::{AngleColumns, angle_difference, wrap};
 use sins_solvers::path::{Grid, PathFamily, holdout_path};
 use sins_solvers::select::{Rule, cross_validate, refit, select};
@@ -86,6 +87,27 @@ fn a_model_across_180_degrees_fits_as_well_as_one_away_from_it() {
     // The same data as plain numbers: the jump of 360° ruins the fit.
     let plain = across.clone().with_angles(&AngleColumns::None).unwrap();
     assert!(holdout_mae(&plain) > 1.0);
+}
+
+#[test]
+fn a_residual_model_across_180_degrees_fits_the_wrapped_correction() {
+    for centre in [179.0, 0.0, -179.5] {
+        let data = planted(centre, 400);
+        let model =
+            SparseModel::fit_with(&data, &linear(), &Ols::new(), &FitOptions::residual()).unwrap();
+        // The correction of y_roll is the wrapped y_roll − x_roll = 0.5 + 0.01·x_tx, whichever
+        // side of ±180° each column's values fall on.
+        let c = model.coefficients();
+        for (j, want) in [0.5, 0.01, 0.0].into_iter().enumerate() {
+            assert!((c[(j, 1)] - want).abs() < 1e-9, "centre {centre}: {c}");
+        }
+        let p = model.predict(data.inputs()).unwrap();
+        let mae = ErrorStats::compute_with(data.targets(), p.view(), data.target_angles())
+            .unwrap()
+            .mae[1];
+        assert!(mae < 1e-9, "centre {centre}: MAE {mae}");
+        assert!(p.column(1).iter().all(|v| *v > -180.0 && *v <= 180.0));
+    }
 }
 
 #[test]

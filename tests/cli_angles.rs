@@ -268,7 +268,13 @@ fn trig_takes_the_declared_angles_in_degrees() {
     let degrees = |name: &str, extra: &[&str]| {
         let model = f.path(name);
         let mut args = vec!["fit", "--data", s(&data), "--inputs", INPUTS, "--targets"];
-        args.extend([TARGETS, "--library", "poly:1+trig:1@x_roll", "--out", s(&model)]);
+        args.extend([
+            TARGETS,
+            "--library",
+            "poly:1+trig:1@x_roll",
+            "--out",
+            s(&model),
+        ]);
         args.extend_from_slice(extra);
         ok(&sins(&args));
         let config = &read_json(&model)["library_config"]["parts"][1]["library"];

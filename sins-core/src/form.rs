@@ -10,10 +10,13 @@
 //! Targets pair with inputs by position (target t with input t) unless the pairs are given by
 //! name ([`Pairs::Given`]).
 
+use std::borrow::Cow;
+
 use ndarray::{Array2, ArrayView2, ShapeBuilder};
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::Dataset;
+use crate::angles::wrap;
+use crate::dataset::{Dataset, check_finite};
 use crate::error::{CoreError, Result};
 
 /// How targets are paired with the inputs that estimate them (the request, by name).
@@ -145,20 +148,22 @@ impl FitOptions {
     }
 
     /// The data a solver sees: `data` itself for the direct form; for the residual form the
-    /// same inputs with each target replaced by its error `y − x_paired` (same names), whose
+    /// same inputs with each target replaced by its error `y − x_paired` (same names and angle
+    /// flags: an angle target's error is a wrapped difference, an angle itself), whose
     /// validation errors are those of the corrected prediction in the user's units.
     ///
     /// # Errors
-    /// As [`Pairs::resolve`].
-    pub fn working_data(&self, data: &Dataset) -> Result<Dataset> {
+    /// As [`Pairs::resolve`], and [`CoreError::NonFinite`] for an error that overflows.
+    pub fn working_data<'a>(&self, data: &'a Dataset) -> Result<Cow<'a, Dataset>> {
         match self.residual_pairing(data)? {
-            None => Ok(data.clone()),
-            Some(p) => Dataset::new(
-                data.inputs().to_owned(),
-                p.residual(data.inputs(), data.targets())?,
-                data.input_names().to_vec(),
-                data.target_names().to_vec(),
-            ),
+            None => Ok(Cow::Borrowed(data)),
+            Some(p) => {
+                let residual = p.residual(data.inputs(), data.targets(), data.target_angles())?;
+                check_finite(residual.view(), data.target_names(), "targets")?;
+                Ok(Cow::Owned(
+                    data.with_values(data.inputs().to_owned(), residual),
+                ))
+            }
         }
     }
 }
@@ -205,27 +210,34 @@ impl Pairing {
         Ok(out)
     }
 
-    /// The error of the uncorrected estimate, `E = Y − X_paired`, m × k.
-    ///
-    /// Computed plainly, in the data's units. ANGLE PAIRS: when a target and its input are
-    /// angles in degrees, this difference must be wrapped to (−180, 180] (a pose at 179° against
-    /// a truth at −179° is 2° off, not 358°), and predictions wrapped back; the angle-aware
-    /// columns connect here.
+    /// The error of the uncorrected estimate, `E = Y − X_paired`, m × k, in the data's units.
+    /// The errors of the targets flagged in `angles` (degrees) are wrapped to (−180°, 180°]: a
+    /// pose at 179° against a truth at −179° is 2° off, not −358°, whichever way the two
+    /// columns were unwrapped.
     ///
     /// # Errors
-    /// [`CoreError::Shape`] when `x` and `y` differ in rows, `y` has another number of targets,
-    /// or `x` lacks a paired column.
-    pub fn residual(&self, x: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Array2<f64>> {
-        if y.dim() != (x.nrows(), self.input_of.len()) {
+    /// [`CoreError::Shape`] when `x` and `y` differ in rows, `y` or `angles` has another number
+    /// of targets, or `x` lacks a paired column.
+    pub fn residual(
+        &self,
+        x: ArrayView2<'_, f64>,
+        y: ArrayView2<'_, f64>,
+        angles: &[bool],
+    ) -> Result<Array2<f64>> {
+        let k = self.input_of.len();
+        if y.dim() != (x.nrows(), k) || angles.len() != k {
             return Err(CoreError::Shape(format!(
-                "targets are {:?}, expected {} rows × {} paired targets",
+                "targets are {:?} with {} angle flags, expected {} rows × {k} paired targets",
                 y.dim(),
+                angles.len(),
                 x.nrows(),
-                self.input_of.len()
             )));
         }
         let mut e = self.estimate(x)?;
         e.zip_mut_with(&y, |e, &y| *e = y - *e);
+        for (mut column, _) in e.columns_mut().into_iter().zip(angles).filter(|(_, a)| **a) {
+            column.mapv_inplace(wrap);
+        }
         Ok(e)
     }
 }
@@ -272,9 +284,29 @@ mod tests {
             [("ya".into(), "c".into()), ("yb".into(), "a".into())]
         );
         let e = p
-            .residual(array![[1.0, 2.0, 3.0]].view(), array![[10.0, 20.0]].view())
+            .residual(
+                array![[1.0, 2.0, 3.0]].view(),
+                array![[10.0, 20.0]].view(),
+                &[false, false],
+            )
             .unwrap();
         assert_eq!(e, array![[7.0, 19.0]]);
+    }
+
+    #[test]
+    fn angle_errors_are_wrapped() {
+        let p = Pairs::ByPosition
+            .resolve(&names(&["x_roll", "x_tx"]), &names(&["y_roll", "y_tx"]))
+            .unwrap();
+        let (x, y) = (
+            array![[179.0, 179.0], [-1.0, 0.0]],
+            array![[-179.0, -179.0], [358.5, 1.0]],
+        );
+        let e = p.residual(x.view(), y.view(), &[true, false]).unwrap();
+        // The roll pair is 2° and −0.5° off, whichever way its columns were unwrapped; the plain
+        // pair is differenced as numbers.
+        assert_eq!(e, array![[2.0, -358.0], [-0.5, 1.0]]);
+        assert!(p.residual(x.view(), y.view(), &[true]).is_err());
     }
 
     #[test]

@@ -112,7 +112,11 @@ impl SparseModel {
         // moments and the QR fallback the correction's own digits. Angle pairs are differenced
         // wrapped, on the unwrapped data.
         let (x, y) = (unwrapped.data.inputs(), unwrapped.data.targets());
-        let residual = pairing.as_ref().map(|p| p.residual(x, y)).transpose()?;
+        let angles = unwrapped.data.target_angles();
+        let residual = pairing
+            .as_ref()
+            .map(|p| p.residual(x, y, angles))
+            .transpose()?;
         let targets = residual.as_ref().map_or(y, |e| e.view());
         let prepare_seconds = prepare.elapsed().as_secs_f64();
         let start = Instant::now();
