@@ -26,6 +26,15 @@ pub enum CoreError {
         /// What is wrong, with the line number where known.
         message: String,
     },
+    /// A NumPy `.npy` or `.npz` file cannot be used (not an array, wrong type or shape,
+    /// truncated).
+    #[error("{path}: {message}")]
+    Npy {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A cell of a CSV file is not a finite number.
     #[error("{path}, line {line}, column \"{column}\": {problem}")]
     BadCell {

@@ -34,6 +34,7 @@ pub mod io;
 mod library;
 mod metrics;
 mod model;
+pub mod npy;
 pub mod numbers;
 mod problem;
 mod report;

@@ -1,0 +1,410 @@
+//! NumPy input: `.npy` matrices whose columns the caller names, and `.npz` archives that hold
+//! one array per column, named by its key (`numpy.savez("poses.npz", x_tx=…, y_tx=…)`).
+//!
+//! Values must be `float64` or `float32` (read exactly as `f64`), in either byte order and
+//! either memory order. Every failure names the file and what is wrong with it.
+//!
+//! A `.npy` file is memory-mapped rather than read once it is large ([`MAP_FROM_BYTES`]): the
+//! columns are copied straight from the mapping into the column-major matrix, so the file is
+//! never held twice. A `.npz` member is decompressed into memory, never more bytes than the
+//! member declares and at most [`MAX_MEMBER_BYTES`].
+
+use std::fs::File;
+use std::io::Read;
+use std::path::Path;
+
+use ndarray::{Array2, ArrayViewD, Axis, ShapeBuilder};
+use ndarray_npy::{ViewNpyError, ViewNpyExt};
+
+use crate::error::{CoreError, Result};
+
+/// Files from this size on (bytes) are memory-mapped instead of read.
+pub const MAP_FROM_BYTES: u64 = 64 << 20;
+
+/// The largest `.npz` member read (bytes, uncompressed): 16 GiB, far beyond any pose log, so
+/// that a forged size cannot make the reader allocate without bound.
+pub const MAX_MEMBER_BYTES: u64 = 16 << 30;
+
+/// A `.npy` file's bytes, 8-byte aligned so its values can be viewed in place.
+enum Bytes {
+    /// Read into memory; `u64` storage for alignment, `len` bytes of it used.
+    Owned { words: Vec<u64>, len: usize },
+    /// Mapped from the file.
+    Mapped(memmap2::Mmap),
+}
+
+impl Bytes {
+    fn as_slice(&self) -> &[u8] {
+        match self {
+            Self::Owned { words, len } => {
+                // SAFETY: any initialised u64 storage is valid as bytes, and `len` is within it.
+                let all = unsafe {
+                    std::slice::from_raw_parts(words.as_ptr().cast::<u8>(), words.len() * 8)
+                };
+                &all[..*len]
+            }
+            Self::Mapped(map) => map,
+        }
+    }
+
+    /// At most `limit` bytes of `reader` (refusing more), into aligned storage.
+    fn read(mut reader: impl Read, declared: u64, limit: u64) -> std::io::Result<Self> {
+        let capacity = usize::try_from(declared.min(limit)).unwrap_or(usize::MAX);
+        let mut bytes = Vec::with_capacity(capacity);
+        reader.by_ref().take(limit + 1).read_to_end(&mut bytes)?;
+        if bytes.len() as u64 > limit {
+            return Err(std::io::Error::other(format!(
+                "it holds more than {limit} bytes, the most this reader accepts"
+            )));
+        }
+        let len = bytes.len();
+        let mut words = vec![0u64; len.div_ceil(8)];
+        for (word, chunk) in words.iter_mut().zip(bytes.chunks(8)) {
+            let mut b = [0u8; 8];
+            b[..chunk.len()].copy_from_slice(chunk);
+            *word = u64::from_ne_bytes(b);
+        }
+        Ok(Self::Owned { words, len })
+    }
+}
+
+/// A numeric `.npy` array viewed in place: float64 or float32, one or two dimensions.
+enum Values<'a> {
+    F64(ArrayViewD<'a, f64>),
+    F32(ArrayViewD<'a, f32>),
+}
+
+impl<'a> Values<'a> {
+    fn view(bytes: &'a [u8], source: &dyn Fn(String) -> CoreError) -> Result<Self> {
+        match ArrayViewD::<f64>::view_npy(bytes) {
+            Ok(v) => return Ok(Self::F64(v)),
+            Err(ViewNpyError::WrongDescriptor(_)) => {}
+            Err(e) => return Err(source(describe(&e))),
+        }
+        match ArrayViewD::<f32>::view_npy(bytes) {
+            Ok(v) => Ok(Self::F32(v)),
+            Err(ViewNpyError::WrongDescriptor(d)) => Err(source(format!(
+                "its values are of type {d}; only float64 and float32 arrays can be read \
+                 (convert with numpy's .astype('float64'))"
+            ))),
+            Err(e) => Err(source(describe(&e))),
+        }
+    }
+
+    fn shape(&self) -> &[usize] {
+        match self {
+            Self::F64(v) => v.shape(),
+            Self::F32(v) => v.shape(),
+        }
+    }
+
+    /// Copies column `j` of the (rows × cols) matrix this array is, or the whole array when it
+    /// is one-dimensional, into `out`.
+    fn copy_column(&self, j: usize, out: ndarray::ArrayViewMut1<'_, f64>) {
+        fn copy<T: Copy + Into<f64>>(
+            v: &ArrayViewD<'_, T>,
+            j: usize,
+            mut out: ndarray::ArrayViewMut1<'_, f64>,
+        ) {
+            let column = if v.ndim() == 1 {
+                v.view()
+            } else {
+                v.index_axis(Axis(1), j)
+            };
+            out.zip_mut_with(&column, |o, &x| *o = x.into());
+        }
+        match self {
+            Self::F64(v) => copy(v, j, out),
+            Self::F32(v) => copy(v, j, out),
+        }
+    }
+}
+
+fn describe(e: &ViewNpyError) -> String {
+    match e {
+        ViewNpyError::MissingBytes(n) => {
+            format!("it is truncated: {n} bytes of the array its header describes are missing")
+        }
+        ViewNpyError::ExtraBytes(n) => format!(
+            "{n} bytes follow the array its header describes; the file is not one .npy array"
+        ),
+        ViewNpyError::LengthOverflow => "its header describes an array too large to exist".into(),
+        e => format!("not a readable .npy file ({e})"),
+    }
+}
+
+/// Reads a `.npy` file holding an m × c matrix of float64 or float32 (or, for c = 1, a vector
+/// of m values) into a column-major m × c array.
+///
+/// # Errors
+/// [`CoreError::Io`] when the file cannot be opened or read; [`CoreError::Npy`] when it is not
+/// a `.npy` array, is truncated, holds another type or more than two dimensions, or holds no
+/// rows.
+pub fn read_matrix(path: impl AsRef<Path>) -> Result<Array2<f64>> {
+    let path = path.as_ref();
+    let io = |source| CoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = File::open(path).map_err(io)?;
+    let size = file.metadata().map_err(io)?.len();
+    let bytes = if size >= MAP_FROM_BYTES {
+        // SAFETY: the mapping is read once, at once, into our own matrix; a file truncated by
+        // another process while it is read is outside what this reader promises (as for any
+        // program that maps its input).
+        Bytes::Mapped(unsafe { memmap2::Mmap::map(&file) }.map_err(io)?)
+    } else {
+        Bytes::read(&file, size, size).map_err(io)?
+    };
+    let npy = |message| CoreError::Npy {
+        path: path.to_path_buf(),
+        message,
+    };
+    matrix(&Values::view(bytes.as_slice(), &npy)?, &npy)
+}
+
+fn matrix(values: &Values<'_>, npy: &dyn Fn(String) -> CoreError) -> Result<Array2<f64>> {
+    let (rows, cols) = match *values.shape() {
+        [rows] => (rows, 1),
+        [rows, cols] => (rows, cols),
+        ref shape => {
+            return Err(npy(format!(
+                "its array has shape {shape:?}; give a matrix (rows × columns) or a vector"
+            )));
+        }
+    };
+    if rows == 0 || cols == 0 {
+        return Err(npy(format!(
+            "its array has shape ({rows}, {cols}) and holds no data"
+        )));
+    }
+    let mut out = Array2::<f64>::zeros((rows, cols).f());
+    for (j, column) in out.columns_mut().into_iter().enumerate() {
+        values.copy_column(j, column);
+    }
+    Ok(out)
+}
+
+/// A `.npz` archive of columns: one one-dimensional array per column, named by its key.
+#[derive(Debug)]
+pub struct NpzColumns {
+    path: std::path::PathBuf,
+    archive: zip::ZipArchive<File>,
+    keys: Vec<String>,
+}
+
+impl NpzColumns {
+    /// Opens an archive and lists its keys (member names without `.npy`, as NumPy does).
+    ///
+    /// # Errors
+    /// [`CoreError::Io`] when it cannot be opened; [`CoreError::Npy`] when it is not a zip
+    /// archive.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let file = File::open(&path).map_err(|source| CoreError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let archive = zip::ZipArchive::new(file).map_err(|e| CoreError::Npy {
+            path: path.clone(),
+            message: format!("not a readable .npz archive ({e})"),
+        })?;
+        let keys = archive
+            .file_names()
+            .map(|n| n.strip_suffix(".npy").unwrap_or(n).to_owned())
+            .collect();
+        Ok(Self {
+            path,
+            archive,
+            keys,
+        })
+    }
+
+    /// The column names: the archive's keys, in its order.
+    pub fn keys(&self) -> &[String] {
+        &self.keys
+    }
+
+    /// The named columns as a column-major m × names.len() matrix.
+    ///
+    /// # Errors
+    /// [`CoreError::MissingColumn`] for a name that is not a key (listing the keys);
+    /// [`CoreError::Npy`] for a member that is not a one-dimensional float64 or float32 array,
+    /// or columns of different lengths.
+    pub fn columns(&mut self, names: &[String]) -> Result<Array2<f64>> {
+        let mut out: Option<Array2<f64>> = None;
+        for (j, name) in names.iter().enumerate() {
+            let column = self.column(name)?;
+            let target = out.get_or_insert_with(|| Array2::zeros((column.len(), names.len()).f()));
+            if column.len() != target.nrows() {
+                return Err(CoreError::Npy {
+                    path: self.path.clone(),
+                    message: format!(
+                        "column \"{name}\" has {} values but \"{}\" has {}; every column needs \
+                         one value per row",
+                        column.len(),
+                        names[0],
+                        target.nrows()
+                    ),
+                });
+            }
+            target.column_mut(j).assign(&column);
+        }
+        out.ok_or_else(|| CoreError::Empty(self.path.display().to_string()))
+    }
+
+    fn column(&mut self, name: &str) -> Result<ndarray::Array1<f64>> {
+        let Some(index) = self.keys.iter().position(|k| k == name) else {
+            return Err(CoreError::MissingColumn {
+                column: name.to_owned(),
+                source_name: self.path.display().to_string(),
+                available: self.keys.join(", "),
+            });
+        };
+        let path = self.path.clone();
+        let npy = |message: String| CoreError::Npy {
+            path: path.clone(),
+            message: format!("member \"{name}\": {message}"),
+        };
+        let member = self
+            .archive
+            .by_index(index)
+            .map_err(|e| npy(format!("cannot be read ({e})")))?;
+        let declared = member.size();
+        let bytes = Bytes::read(member, declared, MAX_MEMBER_BYTES)
+            .map_err(|e| npy(format!("cannot be read ({e})")))?;
+        let values = Values::view(bytes.as_slice(), &npy)?;
+        if values.shape().len() != 1 {
+            return Err(npy(format!(
+                "its array has shape {:?}; an .npz of columns holds one vector per column",
+                values.shape()
+            )));
+        }
+        let m = matrix(&values, &npy)?;
+        Ok(m.column(0).to_owned())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+    use ndarray_npy::{NpzWriter, WriteNpyExt};
+
+    fn names(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn matrices_in_both_orders_and_types_read_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = array![[1.5, -2.0], [3.25, 1e-300], [0.1, 7.0]];
+        let c_order = dir.path().join("c.npy");
+        m.write_npy(File::create(&c_order).unwrap()).unwrap();
+        let f_order = dir.path().join("f.npy");
+        m.t()
+            .to_owned()
+            .reversed_axes()
+            .write_npy(File::create(&f_order).unwrap())
+            .unwrap();
+        let single = dir.path().join("s.npy");
+        m.mapv(|v| v as f32)
+            .write_npy(File::create(&single).unwrap())
+            .unwrap();
+        let vector = dir.path().join("v.npy");
+        array![1.0, 2.0]
+            .write_npy(File::create(&vector).unwrap())
+            .unwrap();
+        assert_eq!(read_matrix(&c_order).unwrap(), m);
+        assert_eq!(read_matrix(&f_order).unwrap(), m);
+        assert_eq!(
+            read_matrix(&single).unwrap(),
+            m.mapv(|v| f64::from(v as f32))
+        );
+        assert_eq!(read_matrix(&vector).unwrap(), array![[1.0], [2.0]]);
+    }
+
+    #[test]
+    fn bad_files_are_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = |bytes: &[u8]| {
+            let p = dir.path().join("bad.npy");
+            std::fs::write(&p, bytes).unwrap();
+            read_matrix(&p).unwrap_err().to_string()
+        };
+        let empty = err(b"");
+        assert!(
+            empty.contains("bad.npy: not a readable .npy file"),
+            "{empty}"
+        );
+        assert!(err(b"x_tx,y_tx\n1,2\n").contains("not a readable .npy file"));
+        let mut ints = Vec::new();
+        array![[1i64, 2]].write_npy(&mut ints).unwrap();
+        assert!(
+            err(&ints).contains("only float64 and float32"),
+            "{}",
+            err(&ints)
+        );
+        let mut good = Vec::new();
+        array![[1.0, 2.0], [3.0, 4.0]].write_npy(&mut good).unwrap();
+        assert!(err(&good[..good.len() - 3]).contains("truncated"));
+        let mut three = Vec::new();
+        ndarray::Array3::<f64>::zeros((2, 2, 2))
+            .write_npy(&mut three)
+            .unwrap();
+        assert!(err(&three).contains("shape [2, 2, 2]"));
+        let mut empty = Vec::new();
+        Array2::<f64>::zeros((0, 3)).write_npy(&mut empty).unwrap();
+        assert!(err(&empty).contains("holds no data"));
+        // A header that claims 10¹⁵ rows of a tiny file: refused at once, nothing allocated.
+        let mut dict =
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000000, 2), }".to_owned();
+        while (10 + dict.len() + 1) % 64 != 0 {
+            dict.push(' ');
+        }
+        dict.push('\n');
+        let mut forged = b"\x93NUMPY\x01\x00".to_vec();
+        forged.extend((dict.len() as u16).to_le_bytes());
+        forged.extend(dict.as_bytes());
+        forged.extend([0u8; 32]);
+        assert!(err(&forged).contains("truncated"), "{}", err(&forged));
+        assert!(matches!(
+            read_matrix(dir.path().join("absent.npy")),
+            Err(CoreError::Io { .. })
+        ));
+    }
+
+    #[test]
+    fn archives_give_columns_by_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("d.npz");
+        let mut npz = NpzWriter::new_compressed(File::create(&path).unwrap());
+        npz.add_array("x_tx", &array![1.0, 2.0, 3.0]).unwrap();
+        npz.add_array("y_tx", &array![1.5f32, 2.5, 3.5]).unwrap();
+        npz.add_array("short", &array![1.0]).unwrap();
+        npz.add_array("matrix", &array![[1.0, 2.0]]).unwrap();
+        npz.finish().unwrap();
+        let mut cols = NpzColumns::open(&path).unwrap();
+        assert_eq!(cols.keys(), names(&["x_tx", "y_tx", "short", "matrix"]));
+        let m = cols.columns(&names(&["y_tx", "x_tx"])).unwrap();
+        assert_eq!(m, array![[1.5, 1.0], [2.5, 2.0], [3.5, 3.0]]);
+        let missing = cols.columns(&names(&["x_ty"])).unwrap_err().to_string();
+        assert!(missing.contains("\"x_ty\" not found") && missing.contains("x_tx, y_tx"));
+        let ragged = cols.columns(&names(&["x_tx", "short"])).unwrap_err();
+        assert!(
+            ragged
+                .to_string()
+                .contains("\"short\" has 1 values but \"x_tx\" has 3")
+        );
+        let not_vector = cols.columns(&names(&["matrix"])).unwrap_err().to_string();
+        assert!(not_vector.contains("member \"matrix\"") && not_vector.contains("one vector"));
+        let p = dir.path().join("not.npz");
+        std::fs::write(&p, "x,y\n").unwrap();
+        assert!(
+            NpzColumns::open(&p)
+                .unwrap_err()
+                .to_string()
+                .contains("not a readable .npz")
+        );
+    }
+}
