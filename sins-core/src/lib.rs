@@ -6,6 +6,7 @@
 //!
 //! This crate holds what every part shares:
 //! - [`Table`] and [`Dataset`]: CSV files with named columns, validated training data;
+//!   [`CsvSource`]: the same files read in chunks of rows, in bounded memory, on every core;
 //! - [`Term`], [`Library`] and [`Features`]: candidate functions that name themselves, and
 //!   [`CustomRegistry`] for user functions among them;
 //! - [`LinearProblem`] and [`NormalEquations`]: the problem in the Gram form solvers work on,
@@ -25,6 +26,7 @@
 #![warn(missing_docs)]
 
 pub mod angles;
+pub mod csv_source;
 mod custom;
 mod dataset;
 mod error;
@@ -42,6 +44,7 @@ pub mod split;
 mod table;
 mod term;
 
+pub use csv_source::{Chunk, Chunks, CsvSource};
 pub use custom::{Binding, CustomFn, CustomRegistry, is_function_name};
 pub use dataset::{Dataset, to_column_major};
 pub use error::{CoreError, Result};

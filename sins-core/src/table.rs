@@ -1,22 +1,46 @@
 //! CSV tables with named columns.
 //!
-//! A [`Table`] keeps the cells of a CSV file as text and parses only the columns that are asked
-//! for, so a log may carry timestamps or notes beside its numbers. Every failure names the file,
-//! the 1-based line and the column.
+//! A [`Table`] keeps a CSV file's bytes and parses only the columns that are asked for, so a log
+//! may carry timestamps or notes beside its numbers. Every failure names the file, the 1-based
+//! line and the column.
 
-use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use ndarray::{Array2, ShapeBuilder};
+use ndarray::{Array2, Axis, ShapeBuilder};
+use rayon::prelude::*;
 
+use crate::csv_source::{Frame, Framer, Header, RowParser};
 use crate::error::{CoreError, Result};
 
+/// Rows parsed by one task: small enough that both cores stay busy to the end, large enough
+/// that a task costs far more than its scheduling.
+const ROWS_PER_TASK: usize = 4096;
+
 /// A CSV file read into memory: a header of unique column names and rows of text cells.
-#[derive(Debug, Clone)]
+///
+/// The file's bytes are kept as they are, with where each data row starts; [`Table::columns`]
+/// parses the asked columns of all rows in parallel with the fast parser of
+/// [`CsvSource`](crate::CsvSource), under the same rules.
+#[derive(Clone)]
 pub struct Table {
     source: PathBuf,
-    headers: Vec<String>,
-    rows: Vec<csv::StringRecord>,
+    header: Header,
+    /// The whole file.
+    bytes: Vec<u8>,
+    /// Byte offset and 1-based line of each data row.
+    starts: Vec<usize>,
+    lines: Vec<u64>,
+}
+
+impl std::fmt::Debug for Table {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Not the bytes: a table may hold gigabytes.
+        f.debug_struct("Table")
+            .field("source", &self.source)
+            .field("headers", &self.header.names)
+            .field("n_rows", &self.n_rows())
+            .finish_non_exhaustive()
+    }
 }
 
 impl Table {
@@ -24,70 +48,57 @@ impl Table {
     ///
     /// # Errors
     /// A missing or unreadable file, a file without a header, an empty or duplicate column
-    /// name, rows whose number of fields differs from the header's, or no data rows.
+    /// name, rows whose number of fields differs from the header's or that are not UTF-8, or
+    /// no data rows.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let file = std::fs::File::open(path).map_err(|source| CoreError::Io {
+        let bytes = std::fs::read(path).map_err(|source| CoreError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_reader(file, path)
+        Self::from_bytes(bytes, path)
     }
 
     /// Reads CSV text from any reader; `source` names it in error messages.
     ///
     /// # Errors
     /// As [`Table::read`].
-    pub fn from_reader(reader: impl std::io::Read, source: &Path) -> Result<Self> {
-        let csv_err = |message: String| CoreError::Csv {
+    pub fn from_reader(mut reader: impl std::io::Read, source: &Path) -> Result<Self> {
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).map_err(|e| CoreError::Io {
             path: source.to_path_buf(),
-            message,
-        };
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .flexible(false)
-            .from_reader(reader);
-        let headers: Vec<String> = rdr
-            .headers()
-            .map_err(|e| csv_err(describe_csv_error(&e)))?
-            .iter()
-            .map(str::to_owned)
-            .collect();
-        if headers.is_empty() || headers.iter().all(String::is_empty) {
-            return Err(csv_err(
-                "the file is empty or has no header row; the first line must name the columns"
-                    .into(),
-            ));
+            source: e,
+        })?;
+        Self::from_bytes(bytes, source)
+    }
+
+    fn from_bytes(bytes: Vec<u8>, source: &Path) -> Result<Self> {
+        let header = Header::read(&bytes[..], source)?;
+        // Where the rows are: one sequential pass at memchr speed; their fields are checked
+        // below, in parallel.
+        let mut framer = Framer::new();
+        let (mut starts, mut lines) = (Vec::new(), Vec::new());
+        let (mut pos, mut line) = (header.data_offset as usize, header.data_line);
+        while let Frame::Record(record) = framer.next(&bytes, pos, line, true) {
+            starts.push(record.start);
+            lines.push(record.line);
+            pos = record.next;
+            line = record.next_line;
         }
-        // A set, not a scan of the names before each one: a file may have 10⁵ columns.
-        let mut seen = HashSet::with_capacity(headers.len());
-        for (i, h) in headers.iter().enumerate() {
-            if h.is_empty() {
-                return Err(csv_err(format!(
-                    "column {} of the header has no name; every column needs a unique name",
-                    i + 1
-                )));
-            }
-            if !seen.insert(h.as_str()) {
-                return Err(CoreError::DuplicateColumn {
-                    column: quoted(h),
-                    source_name: source.display().to_string(),
-                });
-            }
-        }
-        let mut rows = Vec::new();
-        for record in rdr.records() {
-            rows.push(record.map_err(|e| csv_err(describe_csv_error(&e)))?);
-        }
-        if rows.is_empty() {
+        if starts.is_empty() {
             return Err(CoreError::Empty(source.display().to_string()));
         }
-        Ok(Self {
+        let table = Self {
             source: source.to_path_buf(),
-            headers,
-            rows,
-        })
+            header,
+            bytes,
+            starts,
+            lines,
+        };
+        // Every row's field count and encoding, checked now as `read` always did.
+        let no_columns = RowParser::new(source, table.header.names.len(), &[], &[]);
+        table.parse(&no_columns)?;
+        Ok(table)
     }
 
     /// The file this table was read from.
@@ -97,20 +108,17 @@ impl Table {
 
     /// The column names, in file order.
     pub fn headers(&self) -> &[String] {
-        &self.headers
+        &self.header.names
     }
 
     /// Number of data rows (the header excluded).
     pub fn n_rows(&self) -> usize {
-        self.rows.len()
+        self.starts.len()
     }
 
     /// The 1-based line of the file where data row `row` (0-based) starts.
     pub fn line(&self, row: usize) -> u64 {
-        self.rows
-            .get(row)
-            .and_then(csv::StringRecord::position)
-            .map_or(row as u64 + 2, csv::Position::line)
+        self.lines.get(row).copied().unwrap_or(row as u64 + 2)
     }
 
     /// Parses the named columns into an `n_rows × names.len()` column-major matrix.
@@ -118,108 +126,42 @@ impl Table {
     /// # Errors
     /// A name that is not a column of the file ([`CoreError::MissingColumn`], listing the
     /// columns there are), a name asked for twice, or a cell that is empty, not a number, NaN
-    /// or infinite ([`CoreError::BadCell`] with the line and column).
+    /// or infinite ([`CoreError::BadCell`] with the line and column of the first such cell in
+    /// file order).
     pub fn columns(&self, names: &[String]) -> Result<Array2<f64>> {
-        let indices = self.column_indices(names)?;
-        let mut out = Array2::<f64>::zeros((self.rows.len(), names.len()).f());
-        for (j, (&col, name)) in indices.iter().zip(names).enumerate() {
-            for (i, record) in self.rows.iter().enumerate() {
-                let cell = record.get(col).unwrap_or("");
-                out[(i, j)] = parse_cell(cell).map_err(|problem| CoreError::BadCell {
-                    path: self.source.clone(),
-                    line: self.line(i),
-                    column: quoted(name),
-                    problem,
-                })?;
-            }
-        }
-        Ok(out)
+        let indices = self.header.indices(names, &self.source)?;
+        self.parse(&RowParser::new(
+            &self.source,
+            self.header.names.len(),
+            &indices,
+            names,
+        ))
     }
 
-    fn column_indices(&self, names: &[String]) -> Result<Vec<usize>> {
-        let by_name: HashMap<&str, usize> = self
-            .headers
-            .iter()
+    /// All rows through `parser`, in tasks of [`ROWS_PER_TASK`] rows run in parallel; the
+    /// first error in file order wins, whatever the number of threads.
+    fn parse(&self, parser: &RowParser) -> Result<Array2<f64>> {
+        let n = self.n_rows();
+        let mut out = Array2::<f64>::zeros((n, parser.width()).f());
+        let tasks: Vec<_> = out
+            .axis_chunks_iter_mut(Axis(0), ROWS_PER_TASK)
             .enumerate()
-            .map(|(i, h)| (h.as_str(), i))
             .collect();
-        let mut requested = HashSet::with_capacity(names.len());
-        names
-            .iter()
-            .map(|name| {
-                if !requested.insert(name.as_str()) {
-                    return Err(CoreError::DuplicateColumn {
-                        column: quoted(name),
-                        source_name: "the requested columns".into(),
-                    });
-                }
-                by_name
-                    .get(name.as_str())
+        let results: Vec<Result<()>> = tasks
+            .into_par_iter()
+            .map(|(task, rows)| {
+                let first = task * ROWS_PER_TASK;
+                let end = self
+                    .starts
+                    .get(first + rows.nrows())
                     .copied()
-                    .ok_or_else(|| CoreError::MissingColumn {
-                        column: quoted(name),
-                        source_name: self.source.display().to_string(),
-                        available: list_of(&self.headers),
-                    })
+                    .unwrap_or(self.bytes.len());
+                let bytes = &self.bytes[self.starts[first]..end];
+                parser.parse(bytes, self.lines[first], rows, None)
             })
-            .collect()
-    }
-}
-
-/// Longest text quoted back in a message: enough to recognise a cell or a name, never the
-/// gigabyte a broken file can hold in one field.
-const MAX_QUOTED: usize = 60;
-
-/// Names listed in a message before the rest are counted.
-const MAX_LISTED: usize = 20;
-
-/// `text`, cut to [`MAX_QUOTED`] characters with the omitted length said.
-fn quoted(text: &str) -> String {
-    match text.char_indices().nth(MAX_QUOTED) {
-        None => text.to_owned(),
-        Some((cut, _)) => format!("{}… ({} bytes in all)", &text[..cut], text.len()),
-    }
-}
-
-/// The first [`MAX_LISTED`] names, comma-separated, then how many more there are.
-fn list_of(names: &[String]) -> String {
-    let shown: Vec<String> = names.iter().take(MAX_LISTED).map(|n| quoted(n)).collect();
-    match names.len().saturating_sub(MAX_LISTED) {
-        0 => shown.join(", "),
-        more => format!("{}, … and {more} more", shown.join(", ")),
-    }
-}
-
-fn parse_cell(cell: &str) -> std::result::Result<f64, String> {
-    if cell.is_empty() {
-        return Err("the cell is empty; every cell of a used column must hold a number".into());
-    }
-    let v: f64 = cell
-        .parse()
-        .map_err(|_| format!("\"{}\" is not a number", quoted(cell)))?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(format!("\"{}\" is not a finite number", quoted(cell)))
-    }
-}
-
-fn describe_csv_error(e: &csv::Error) -> String {
-    match e.kind() {
-        csv::ErrorKind::UnequalLengths {
-            pos,
-            expected_len,
-            len,
-        } => format!(
-            "line {} has {len} fields but the header has {expected_len}; every row needs one \
-             field per column",
-            pos.as_ref().map_or(0, csv::Position::line)
-        ),
-        csv::ErrorKind::Utf8 { pos, .. } => format!(
-            "line {} is not valid UTF-8 text",
-            pos.as_ref().map_or(0, csv::Position::line)
-        ),
-        _ => e.to_string(),
+            .collect();
+        results.into_iter().collect::<Result<()>>()?;
+        Ok(out)
     }
 }
 

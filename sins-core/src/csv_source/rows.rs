@@ -1,0 +1,109 @@
+//! Whole records parsed into rows of a matrix: each record checked (field count, UTF-8), the
+//! used columns' cells parsed, the others skipped unread.
+
+use std::path::{Path, PathBuf};
+
+use ndarray::ArrayViewMut2;
+
+use super::cell::{parse_cell, quoted, trim};
+use super::header::csv_error;
+use super::record::{Frame, Framer};
+use crate::error::{CoreError, Result};
+
+/// Marks a file column that no output column takes.
+const UNUSED: usize = usize::MAX;
+
+/// How the records of one file become rows: which file column goes to which output column.
+#[derive(Debug, Clone)]
+pub(crate) struct RowParser {
+    source: PathBuf,
+    /// For each file column, its output column or [`UNUSED`].
+    output_of: Vec<usize>,
+    /// The output columns' names, for messages.
+    names: Vec<String>,
+}
+
+impl RowParser {
+    /// Parses the file columns `indices` (of `n_fields`), named `names`, into output columns
+    /// `0..indices.len()`.
+    pub fn new(source: &Path, n_fields: usize, indices: &[usize], names: &[String]) -> Self {
+        let mut output_of = vec![UNUSED; n_fields];
+        for (j, &i) in indices.iter().enumerate() {
+            output_of[i] = j;
+        }
+        Self {
+            source: source.to_path_buf(),
+            output_of,
+            names: names.to_vec(),
+        }
+    }
+
+    /// Number of output columns.
+    pub fn width(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Parses the `out.nrows()` records of `bytes` (whole records, the first on line `line`)
+    /// into the rows of `out`, and pushes each record's line to `lines` if given.
+    ///
+    /// # Errors
+    /// The first problem in file order: a record with the wrong number of fields or invalid
+    /// UTF-8, or a used cell that is empty, not a number or not finite.
+    pub fn parse(
+        &self,
+        bytes: &[u8],
+        mut line: u64,
+        mut out: ArrayViewMut2<'_, f64>,
+        mut lines: Option<&mut Vec<u64>>,
+    ) -> Result<()> {
+        let mut framer = Framer::new();
+        let mut pos = 0;
+        for row in 0..out.nrows() {
+            let Frame::Record(record) = framer.next(bytes, pos, line, true) else {
+                return Err(csv_error(
+                    &self.source,
+                    format!("line {line}: the file ended inside a record"),
+                ));
+            };
+            let fields = framer.fields(bytes, &record);
+            if std::str::from_utf8(fields.text()).is_err() {
+                return Err(csv_error(
+                    &self.source,
+                    format!("line {} is not valid UTF-8 text", record.line),
+                ));
+            }
+            let n_fields = fields.try_for_each(|i, field| {
+                match self.output_of.get(i) {
+                    Some(&j) if j != UNUSED => {
+                        out[(row, j)] =
+                            parse_cell(trim(field)).map_err(|problem| CoreError::BadCell {
+                                path: self.source.clone(),
+                                line: record.line,
+                                column: quoted(&self.names[j]),
+                                problem,
+                            })?;
+                    }
+                    _ => {}
+                }
+                Ok(())
+            })?;
+            if n_fields != self.output_of.len() {
+                return Err(csv_error(
+                    &self.source,
+                    format!(
+                        "line {} has {n_fields} fields but the header has {}; every row needs \
+                         one field per column",
+                        record.line,
+                        self.output_of.len()
+                    ),
+                ));
+            }
+            if let Some(lines) = lines.as_mut() {
+                lines.push(record.line);
+            }
+            pos = record.next;
+            line = record.next_line;
+        }
+        Ok(())
+    }
+}
