@@ -73,7 +73,7 @@ impl Table {
     }
 
     fn from_bytes(bytes: Vec<u8>, source: &Path) -> Result<Self> {
-        let header = Header::read(&bytes[..], source)?;
+        let header = Header::from_bytes(&bytes, source)?;
         // Where the rows are: one sequential pass at memchr speed; their fields are checked
         // below, in parallel.
         let mut framer = Framer::new();

@@ -9,7 +9,7 @@ use super::record::{Frame, Framer};
 use crate::error::{CoreError, Result};
 
 /// Bytes read from the file at a time.
-const BLOCK: u64 = 1 << 20;
+pub(crate) const BLOCK: u64 = 1 << 20;
 
 /// Whole records cut from the file, not parsed yet.
 #[derive(Debug)]
@@ -35,12 +35,14 @@ pub(crate) struct Blocks {
     line: u64,
     row: usize,
     eof: bool,
+    /// Bytes read at a time ([`BLOCK`] but in tests, which cut records at every byte).
+    block: u64,
     framer: Framer,
 }
 
 impl Blocks {
-    /// Starts reading `path` at byte `offset`, which is on line `line`.
-    pub fn open(path: &Path, offset: u64, line: u64) -> Result<Self> {
+    /// Starts reading `path` at byte `offset`, which is on line `line`, `block` bytes at a time.
+    pub fn open(path: &Path, offset: u64, line: u64, block: u64) -> Result<Self> {
         let io = |source| CoreError::Io {
             path: path.to_path_buf(),
             source,
@@ -55,6 +57,7 @@ impl Blocks {
             line,
             row: 0,
             eof: false,
+            block,
             framer: Framer::new(),
         })
     }
@@ -70,7 +73,7 @@ impl Blocks {
         self.pos -= keep_from;
         // `take` + `read_to_end` reads into the spare capacity, without zeroing it first.
         let read = (&mut self.file)
-            .take(BLOCK)
+            .take(self.block)
             .read_to_end(&mut self.buf)
             .map_err(|source| CoreError::Io {
                 path: self.path.clone(),

@@ -3,9 +3,11 @@
 //! columns looked up in it.
 
 use std::collections::{HashMap, HashSet};
+use std::io::Read;
 use std::path::Path;
 
 use super::cell::{list_of, quoted};
+use super::record::line_breaks;
 use crate::error::{CoreError, Result};
 
 /// A checked header and where the data rows begin.
@@ -20,12 +22,50 @@ pub(crate) struct Header {
 }
 
 impl Header {
-    /// Reads and checks the header at the start of `reader`; `source` names it in errors.
+    /// Reads and checks the header at the start of `bytes`, the whole file `source`.
     ///
     /// # Errors
-    /// An empty file, a header without names, an unnamed or a repeated column, an unreadable or
-    /// malformed header.
-    pub fn read(reader: impl std::io::Read, source: &Path) -> Result<Self> {
+    /// An empty file, a header without names, an unnamed or a repeated column, a malformed
+    /// header.
+    pub fn from_bytes(bytes: &[u8], source: &Path) -> Result<Self> {
+        let (names, data_offset) = Self::read(bytes, source)?;
+        Ok(Self::at(names, data_offset, bytes))
+    }
+
+    /// Reads and checks the header of the file `path`, reading no more of it than the header
+    /// and a block after it.
+    ///
+    /// # Errors
+    /// As [`Header::from_bytes`], and a file that cannot be read.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let io = |source| CoreError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = std::fs::File::open(path).map_err(io)?;
+        let (names, data_offset) = Self::read(std::io::BufReader::new(file), path)?;
+        // The header's bytes again, and the one after them, to count its line breaks.
+        let mut prefix = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(data_offset + 1).read_to_end(&mut prefix))
+            .map_err(io)?;
+        Ok(Self::at(names, data_offset, &prefix))
+    }
+
+    /// The header `names` ending at `data_offset` of a file that starts with `prefix`.
+    fn at(names: Vec<String>, data_offset: u64, prefix: &[u8]) -> Self {
+        // csv's own line count sees only `\n`; a lone `\r` also ends a line (see `record`).
+        let end = (data_offset as usize).min(prefix.len());
+        Self {
+            names,
+            data_offset,
+            data_line: 1 + line_breaks(prefix, 0, end),
+        }
+    }
+
+    /// The names of the header at the start of `reader` and the offset after it; `source` names
+    /// it in errors.
+    fn read(reader: impl Read, source: &Path) -> Result<(Vec<String>, u64)> {
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(true)
             .trim(csv::Trim::All)
@@ -63,13 +103,8 @@ impl Header {
             }
         }
         // The position after the header is where csv-core stopped: after its terminator's
-        // first byte, so a CRLF's `\n` is still ahead and counted as a line by the framer.
-        let position = rdr.position();
-        Ok(Self {
-            data_offset: position.byte(),
-            data_line: position.line(),
-            names,
-        })
+        // first byte, so a CRLF's `\n` is still ahead, for the framer to skip.
+        Ok((names, rdr.position().byte()))
     }
 
     /// The file positions of the columns `names`, in the order asked.

@@ -31,6 +31,8 @@ mod cell;
 mod header;
 mod record;
 mod rows;
+#[cfg(test)]
+mod tests;
 
 use std::collections::VecDeque;
 use std::ops::Range;
@@ -50,6 +52,8 @@ pub(crate) use rows::RowParser;
 pub struct CsvSource {
     path: PathBuf,
     header: Header,
+    /// Bytes read at a time.
+    block: u64,
 }
 
 impl CsvSource {
@@ -60,14 +64,11 @@ impl CsvSource {
     /// name, or no data rows.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let file = std::fs::File::open(path).map_err(|source| CoreError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let header = Header::read(std::io::BufReader::new(file), path)?;
+        let header = Header::from_file(path)?;
         let source = Self {
             path: path.to_path_buf(),
             header,
+            block: blocks::BLOCK,
         };
         if source.blocks()?.skip(1)? == 0 {
             return Err(CoreError::Empty(path.display().to_string()));
@@ -136,7 +137,18 @@ impl CsvSource {
     }
 
     fn blocks(&self) -> Result<Blocks> {
-        Blocks::open(&self.path, self.header.data_offset, self.header.data_line)
+        Blocks::open(
+            &self.path,
+            self.header.data_offset,
+            self.header.data_line,
+            self.block,
+        )
+    }
+
+    /// The same source read `block` bytes at a time, so that tests cut records everywhere.
+    #[cfg(test)]
+    fn with_block(self, block: u64) -> Self {
+        Self { block, ..self }
     }
 }
 

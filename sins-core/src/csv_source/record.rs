@@ -197,8 +197,9 @@ impl Framer {
     }
 }
 
-/// Line breaks in `buf[from..to]`: each `\n`, and each `\r` not followed by `\n`.
-fn line_breaks(buf: &[u8], from: usize, to: usize) -> u64 {
+/// Line breaks in `buf[from..to]`: each `\n`, and each `\r` not followed by `\n` (the byte at
+/// `to` is looked at for a `\r` just before it).
+pub(crate) fn line_breaks(buf: &[u8], from: usize, to: usize) -> u64 {
     let newlines = memchr_iter(b'\n', &buf[from..to]).count();
     let lone_returns = memchr_iter(b'\r', &buf[from..to])
         .filter(|&i| buf.get(from + i + 1) != Some(&b'\n'))
