@@ -133,6 +133,7 @@ impl CsvSource {
             rows_per_chunk,
             parser,
             ready: VecDeque::new(),
+            cut: None,
         })
     }
 
@@ -205,6 +206,8 @@ pub struct Chunks {
     parser: RowParser,
     /// Chunks parsed and not yet yielded.
     ready: VecDeque<Result<Chunk>>,
+    /// The next batch of runs of rows, cut while the last one was parsed.
+    cut: Option<Result<Vec<RawChunk>>>,
 }
 
 impl Chunks {
@@ -241,9 +244,12 @@ impl Iterator for Chunks {
             return Some(chunk);
         }
         let blocks = self.blocks.as_mut()?;
-        let batch = blocks
-            .skip(std::mem::take(&mut self.skip))
-            .and_then(|_| Self::cut_batch(blocks, self.end, self.rows_per_chunk));
+        let batch = match self.cut.take() {
+            Some(batch) => batch,
+            None => blocks
+                .skip(std::mem::take(&mut self.skip))
+                .and_then(|_| Self::cut_batch(blocks, self.end, self.rows_per_chunk)),
+        };
         let batch = match batch {
             Ok(batch) if batch.is_empty() => {
                 self.blocks = None;
@@ -255,11 +261,19 @@ impl Iterator for Chunks {
                 return Some(Err(e));
             }
         };
-        let parser = &self.parser;
-        let parsed: Vec<Result<Chunk>> = batch
-            .into_par_iter()
-            .map(|raw| Self::parse(parser, raw))
-            .collect();
+        // The next batch is read and cut while this one is parsed: reading and framing are
+        // sequential, and would otherwise leave the other threads idle.
+        let (parser, end, rows_per_chunk) = (&self.parser, self.end, self.rows_per_chunk);
+        let (parsed, cut): (Vec<Result<Chunk>>, _) = rayon::join(
+            || {
+                batch
+                    .into_par_iter()
+                    .map(|raw| Self::parse(parser, raw))
+                    .collect()
+            },
+            || Self::cut_batch(blocks, end, rows_per_chunk),
+        );
+        self.cut = Some(cut);
         // Yield up to the first error, in file order, then nothing.
         for chunk in parsed {
             let failed = chunk.is_err();
