@@ -10,7 +10,7 @@
 //! The cell rules are [`Table`](crate::Table)'s (which reads through the same code): cells
 //! trimmed of surrounding whitespace, RFC 4180 quotes (doubled quotes, separators and line breaks
 //! inside quotes), `\n`, `\r\n` or `\r` line ends, blank lines skipped; a used cell that is empty,
-//! not a number, NaN or infinite is a [`CoreError::BadCell`](crate::CoreError::BadCell) with its
+//! not a number, NaN or infinite is a [`CoreError::BadCell`] with its
 //! line and column; a row with the wrong number of fields is refused with its line.
 //!
 //! ```
