@@ -387,15 +387,34 @@ impl Term {
         match self {
             Self::Constant => out.fill(1.0),
             Self::Monomial { factors } => {
-                out.fill(1.0);
-                for &(i, p) in factors {
-                    let col = x.column(i);
-                    // A contiguous column (column-major data) takes the slice path, which the
-                    // compiler vectorises; ndarray's general iterator does not (it made this
-                    // several times slower: about half of the whole Gram pass).
-                    match col.as_slice() {
-                        Some(col) => mul_power(out, col.iter().copied(), p),
-                        None => mul_power(out, col.iter().copied(), p),
+                // The first factor writes and the others multiply, in one pass when there are
+                // two: no pass filling ones first (1·v = v exactly, so the values are those of
+                // multiplying into ones), which made the degree-2 library a third cheaper.
+                // A contiguous column (column-major data) takes the slice path, which the
+                // compiler vectorises; ndarray's general iterator does not (it made this
+                // several times slower: about half of the whole Gram pass).
+                let column = |i: usize| x.column(i);
+                match factors.as_slice() {
+                    [] => out.fill(1.0),
+                    &[(i, 1), (j, 1)] => match (column(i).as_slice(), column(j).as_slice()) {
+                        (Some(a), Some(b)) => {
+                            product_into(out, a.iter().copied(), b.iter().copied())
+                        }
+                        _ => {
+                            product_into(out, column(i).iter().copied(), column(j).iter().copied())
+                        }
+                    },
+                    [(i, p), rest @ ..] => {
+                        match column(*i).as_slice() {
+                            Some(col) => power_into(out, col.iter().copied(), *p),
+                            None => power_into(out, column(*i).iter().copied(), *p),
+                        }
+                        for &(i, p) in rest {
+                            match column(i).as_slice() {
+                                Some(col) => mul_power(out, col.iter().copied(), p),
+                                None => mul_power(out, column(i).iter().copied(), p),
+                            }
+                        }
                     }
                 }
             }
@@ -480,6 +499,24 @@ fn flatten_into(factors: &[Term], out: &mut Vec<Term>) {
             leaf => out.push(leaf.canonical()),
         }
     }
+}
+
+/// `out[r] = col[r]^p`, with the power chosen once outside the loop.
+#[inline(always)]
+fn power_into(out: &mut [f64], col: impl Iterator<Item = f64>, p: u32) {
+    match p {
+        1 => out.iter_mut().zip(col).for_each(|(o, v)| *o = v),
+        2 => out.iter_mut().zip(col).for_each(|(o, v)| *o = v * v),
+        _ => out.iter_mut().zip(col).for_each(|(o, v)| *o = powi(v, p)),
+    }
+}
+
+/// `out[r] = a[r]·b[r]`.
+#[inline(always)]
+fn product_into(out: &mut [f64], a: impl Iterator<Item = f64>, b: impl Iterator<Item = f64>) {
+    out.iter_mut()
+        .zip(a.zip(b))
+        .for_each(|(o, (a, b))| *o = a * b);
 }
 
 /// `out[r] *= col[r]^p`, with the power chosen once outside the loop.
@@ -590,6 +627,39 @@ mod tests {
         }
         .eval_into(x.view(), &mut out);
         assert_eq!(out, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn monomials_equal_their_factors_multiplied_into_ones() {
+        // The value of a monomial is 1·x_a^p·x_b^q… in factor order, bit for bit, on
+        // column-major (contiguous) and row-major (strided) inputs alike.
+        let rows = 37;
+        let x = ndarray::Array2::from_shape_fn((rows, 3), |(r, c)| {
+            ((r * 7 + c * 3) as f64 * 0.37).sin() * 1000.0 + c as f64
+        });
+        let columns = x.t().as_standard_layout().reversed_axes().to_owned();
+        assert!(columns.column(0).as_slice().is_some());
+        for factors in [
+            vec![(0, 1), (1, 1)],
+            vec![(1, 2)],
+            vec![(2, 1)],
+            vec![(0, 2), (1, 3), (2, 1)],
+            vec![(0, 1), (2, 4)],
+        ] {
+            let term = Term::Monomial {
+                factors: factors.clone(),
+            };
+            for data in [&x, &columns] {
+                let mut out = vec![0.0; rows];
+                term.eval_into(data.view(), &mut out);
+                for (r, value) in out.iter().enumerate() {
+                    let expected = factors
+                        .iter()
+                        .fold(1.0, |acc, &(i, p)| acc * powi(data[(r, i)], p));
+                    assert_eq!(value.to_bits(), expected.to_bits(), "{factors:?} row {r}");
+                }
+            }
+        }
     }
 
     #[test]
