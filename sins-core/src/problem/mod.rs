@@ -3,12 +3,12 @@
 //! Solvers see the normal equations — the Gram matrix ΨᵀΨ, ΨᵀY and the targets' sums of
 //! squares — so after one pass over the data their cost does not depend on the number of rows.
 //! Ψ is never materialised for that pass: rows are evaluated in cache-sized blocks and their
-//! products accumulated.
+//! products accumulated, by a [`GramAccumulator`] (which also extends and merges such sums).
 //!
 //! The same pass accumulates the **centred** moments `Σ(ψ_i − ψ̄_i)(ψ_j − ψ̄_j)` and the column
 //! means, from sums of the data shifted by the first block's means (a provisional mean, close
 //! enough to the true one to leave at most ~m/512 rounding units of cancellation, see
-//! `blocked_pass`). Subtracting `m·ψ̄_iψ̄_j` from raw sums would cancel catastrophically at the
+//! [`GramAccumulator`]). Subtracting `m·ψ̄_iψ̄_j` from raw sums would cancel catastrophically at the
 //! product's offsets (positions ~10³ mm, their squares ~10⁶, spreads far smaller than the
 //! means): a column with mean μ and spread σ keeps a relative accuracy of about ε·μ²/σ² that
 //! way, but ε·|μ|/σ centred (the rounding of the mean itself). The raw sums are
@@ -20,23 +20,19 @@
 //! ([`LinearProblem::r_factor`]), when the Gram matrix is too ill-conditioned to be trusted (its
 //! condition number is the square of Ψ's).
 
-use std::ops::Range;
+mod gram;
+
 use std::sync::OnceLock;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::matmul::{
-    self,
-    triangular::{self, BlockStructure},
-};
 use faer::linalg::qr::no_pivoting::factor as qr;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Mat, MatRef, Par};
 use ndarray::{ArrayView2, s};
 
 use crate::error::{CoreError, Result};
 use crate::library::Features;
-
-/// Rows per block of the Gram accumulation: the block of Ψ (rows × terms) stays in L2 cache.
-const BLOCK_ROWS: usize = 512;
+use gram::copy_into;
+pub use gram::{GramAccumulator, PARALLEL_CHUNK_ROWS};
 
 /// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows, raw and centred, and the column means.
 #[derive(Debug, Clone)]
@@ -65,13 +61,9 @@ impl NormalEquations {
     ) -> Result<Self> {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
-        let terms = features.terms();
-        // A constant term evaluates to exactly 1: the pass's column of ones.
-        let ones = terms.iter().position(|t| t.is_constant());
-        let mut evaluator = features.evaluator(x);
-        Ok(blocked_pass(terms.len(), y, ones, |rows, j, col| {
-            evaluator.column_into(rows, j, col)
-        }))
+        let mut sums = GramAccumulator::for_features(features, y.ncols());
+        sums.push(features, x, y)?;
+        sums.finish()
     }
 
     /// The normal equations of an already materialised design matrix `psi` (m × n).
@@ -80,9 +72,9 @@ impl NormalEquations {
     /// As [`NormalEquations::accumulate`].
     pub fn from_design(psi: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> Result<Self> {
         check_rows(psi.nrows(), y.nrows())?;
-        Ok(blocked_pass(psi.ncols(), y, None, |rows, j, col| {
-            copy_into(col, psi.slice(s![rows, j]))
-        }))
+        let mut sums = GramAccumulator::new(psi.ncols(), y.ncols(), None)?;
+        sums.push_design(psi, y)?;
+        sums.finish()
     }
 
     /// ΨᵀΨ, n × n, symmetric.
@@ -192,111 +184,6 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
         return Err(CoreError::Empty("the training data".into()));
     }
     Ok(())
-}
-
-/// The one pass over the rows behind every [`NormalEquations`].
-///
-/// Each block of rows is laid out as `[Ψ_b | Y_b]` (`fill(rows, j, column)` writes Ψ's column j,
-/// the targets are copied beside them), shifted by `s`, the first block's column means, and one
-/// lower-triangular product accumulates the shifted `[Ψ Y]ᵀ[Ψ Y]` — ΨᵀΨ, YᵀΨ and, on the
-/// diagonal, yᵀy in a single gemm call, which keeps the microkernel busy on the 6 target columns
-/// too. A column of ones rides along unshifted — Ψ's own constant term when `ones` names it,
-/// else one more column — so the same product also yields the shifted sums `S = Σ(ψ − s)`; the
-/// shift itself is a rank-one update `B −= 1·sᵀ` by faer's matmul, whose kernels dispatch to
-/// the machine's widest SIMD (loops of our own compile for baseline x86-64, and summing and
-/// shifting every column that way cost twice as much).
-///
-/// With `δ = S/m = ψ̄ − s`, the centred moments are `M = Σ(ψ − s)(ψ − s)ᵀ − m·δδᵀ`. The
-/// correction cancels only as far as δ is large against the spread σ, and it cannot be: the
-/// first block (b rows) has mean s, so `σ² ≥ (b/m)·δ²`, i.e. `(δ/σ)² ≤ m/b` — at most ~90
-/// rounding units for the paper's 44 485 rows in blocks of 512, however the data drift.
-fn blocked_pass(
-    n: usize,
-    y: ArrayView2<'_, f64>,
-    ones: Option<usize>,
-    mut fill: impl FnMut(Range<usize>, usize, &mut [f64]),
-) -> NormalEquations {
-    let (m, k) = y.dim();
-    let width = n + k;
-    let (o, total) = match ones {
-        Some(j) => (j, width),
-        None => (width, width + 1),
-    };
-    let mut block = Mat::<f64>::zeros(BLOCK_ROWS.min(m), total);
-    block.col_as_slice_mut(o).fill(1.0);
-    let mut sums = Mat::<f64>::zeros(total, total);
-    // −sᵀ, with 0 for the ones column.
-    let mut neg_shift = Mat::<f64>::zeros(1, total);
-    let ones_col = Mat::<f64>::ones(block.nrows(), 1);
-    let mut start = 0;
-    while start < m {
-        let end = (start + BLOCK_ROWS).min(m);
-        let rows = end - start;
-        for j in (0..width).filter(|&j| j != o) {
-            let col = &mut block.col_as_slice_mut(j)[..rows];
-            if j < n {
-                fill(start..end, j, col);
-            } else {
-                copy_into(col, y.slice(s![start..end, j - n]));
-            }
-            if start == 0 {
-                neg_shift[(0, j)] = -col.iter().sum::<f64>() / rows as f64;
-            }
-        }
-        let mut b = block.as_mut().subrows_mut(0, rows);
-        matmul::matmul(
-            b.as_mut(),
-            Accum::Add,
-            ones_col.as_ref().subrows(0, rows),
-            neg_shift.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        let b = b.as_ref();
-        triangular::matmul(
-            sums.as_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Add,
-            b.transpose(),
-            BlockStructure::Rectangular,
-            b,
-            BlockStructure::Rectangular,
-            1.0,
-            Par::Seq,
-        );
-        start = end;
-    }
-    let shifted = |i: usize, j: usize| sums[(i.max(j), i.min(j))];
-    let delta: Vec<f64> = (0..width).map(|j| shifted(o, j) / m as f64).collect();
-    let mean: Vec<f64> = (0..width).map(|j| delta[j] - neg_shift[(0, j)]).collect();
-    let centred = |i: usize, j: usize| {
-        if i == o || j == o {
-            // The constant: no spread, exactly.
-            0.0
-        } else {
-            shifted(i, j) - m as f64 * delta[i] * delta[j]
-        }
-    };
-    let raw = |i: usize, j: usize| centred(i, j) + m as f64 * mean[i] * mean[j];
-    NormalEquations {
-        gram: Mat::from_fn(n, n, raw),
-        xty: Mat::from_fn(n, k, |j, t| raw(n + t, j)),
-        yty: (0..k).map(|t| raw(n + t, n + t)).collect(),
-        centered_gram: Mat::from_fn(n, n, centred),
-        centered_xty: Mat::from_fn(n, k, |j, t| centred(n + t, j)),
-        centered_yty: (0..k).map(|t| centred(n + t, n + t)).collect(),
-        means: mean[..n].to_vec(),
-        target_means: mean[n..].to_vec(),
-        n_rows: m,
-    }
-}
-
-/// Copies a (possibly strided) column into the head of a contiguous slice.
-fn copy_into(dst: &mut [f64], src: ndarray::ArrayView1<'_, f64>) {
-    match src.as_slice() {
-        Some(src) => dst[..src.len()].copy_from_slice(src),
-        None => dst.iter_mut().zip(src).for_each(|(d, v)| *d = *v),
-    }
 }
 
 /// The data behind a problem, so a solver can materialise columns of Ψ when it needs them.
@@ -502,6 +389,7 @@ impl<'a> LinearProblem<'a> {
 
 #[cfg(test)]
 mod tests {
+    use super::gram::BLOCK_ROWS;
     use super::*;
     use crate::term::Term;
     use ndarray::Array2;
