@@ -57,8 +57,10 @@ pub const PARALLEL_CHUNK_ROWS: usize = 32_768;
 /// let all = acc.finish().unwrap();
 /// assert_eq!((two.n_rows(), all.n_rows()), (2, 3));
 /// assert_eq!(all.gram()[(1, 1)], 21.0);
+/// // All rows in one push: the same sums up to rounding (another provisional shift).
 /// let once = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
-/// assert_eq!(once.xty()[(1, 0)], all.xty()[(1, 0)]);
+/// assert!((once.xty()[(1, 0)] - 49.0).abs() < 1e-12 * 49.0);
+/// assert!((all.xty()[(1, 0)] - 49.0).abs() < 1e-12 * 49.0);
 /// ```
 #[derive(Debug, Clone)]
 pub struct GramAccumulator {
