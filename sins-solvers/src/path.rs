@@ -220,7 +220,7 @@ pub fn solve_grid(
     match family {
         PathFamily::Lasso(p) => {
             let reduced = Reduced::of(problem, p)?;
-            let mut warm = vec![vec![0.0; reduced.n_free()]; problem.n_targets()];
+            let mut warm = reduced.cold_starts(problem.n_targets());
             grid.iter()
                 .map(|&alpha| {
                     let params = p.clone().alpha(alpha).check()?;

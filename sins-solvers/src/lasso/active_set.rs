@@ -22,25 +22,25 @@
 //! only for a singular system or when rounding stalls it, and its result is accepted only when
 //! it satisfies every KKT condition within the tolerance — the same test coordinate descent
 //! stops on.
-
-use faer::{Mat, Side};
+//!
+//! The systems are at most p × p (27 for the paper's library), so they are factored in the
+//! [`Workspace`]'s buffers by a plain Cholesky rather than through faer, whose setup for a
+//! matrix this small cost more than the factorisation; and the line search prices each
+//! candidate step in O(s) from the objective's exact quadratic along the search direction,
+//! not by evaluating the objective (O(p·s)) at every candidate.
 
 use super::Subproblem;
+use super::workspace::Workspace;
 
 impl Subproblem<'_> {
-    /// The objective `½θᵀ(Q + diag μ)θ − cᵀθ + Σ λ_j|θ_j|` (up to the constant ½yᵀy/m).
-    fn objective(&self, theta: &[f64]) -> f64 {
+    /// The objective `½θᵀ(Q + diag μ)θ − cᵀθ + Σ λ_j|θ_j|` (up to the constant ½yᵀy/m) at θ with
+    /// gradient `g = c − Qθ`, in O(p): `θᵀQθ = θᵀ(c − g)`.
+    fn objective_at(&self, theta: &[f64], g: &[f64]) -> f64 {
         let mut f = 0.0;
         for (j, &tj) in theta.iter().enumerate() {
-            if tj == 0.0 {
-                continue;
+            if tj != 0.0 {
+                f += tj * (0.5 * (self.mu[j] * tj - self.c[j] - g[j])) + self.lambda[j] * tj.abs();
             }
-            let col = self.q.col_as_slice(j);
-            let mut qt = 0.0;
-            for (i, &ti) in theta.iter().enumerate() {
-                qt += col[i] * ti;
-            }
-            f += tj * (0.5 * (qt + self.mu[j] * tj) - self.c[j]) + self.lambda[j] * tj.abs();
         }
         f
     }
@@ -48,17 +48,25 @@ impl Subproblem<'_> {
     /// Runs the feature-sign search (see the [module documentation](self)) from `theta`.
     /// On success `theta` holds the optimum, exactly sparse, and the number of linear solves is
     /// returned; on failure `theta` is unchanged.
-    pub(crate) fn polish(&self, theta: &mut [f64]) -> Option<usize> {
+    pub(crate) fn polish(&self, theta: &mut [f64], ws: &mut Workspace) -> Option<usize> {
         let p = theta.len();
         let tol = self.control.tol;
-        let mut x = theta.to_vec();
-        let mut f = self.objective(&x);
-        // Signs of the pattern: those of x, plus the coordinate activated at this step.
-        let mut sigma: Vec<f64> = vec![0.0; p];
-        let mut candidate = vec![0.0; p];
+        let Workspace {
+            x,
+            gx: g,
+            sigma,
+            support,
+            factor,
+            rhs,
+            z,
+            residual: d,
+            ..
+        } = ws;
+        x.copy_from_slice(theta);
         let mut full_step = false;
         for step in 0..(4 * p + 16) {
-            let g = self.gradient(&x);
+            self.gradient_into(x, g);
+            let f = self.objective_at(x, g);
             for j in 0..p {
                 sigma[j] = if x[j] == 0.0 { 0.0 } else { x[j].signum() };
             }
@@ -79,71 +87,184 @@ impl Subproblem<'_> {
                     // Optimal within the tolerance; it ends on the pattern's exact solution, so
                     // an interior point's approximate coefficients are replaced too.
                     _ if full_step => {
-                        theta.copy_from_slice(&x);
+                        theta.copy_from_slice(x);
                         return Some(step);
                     }
                     _ => {}
                 }
             }
             // The pattern's solution z.
-            let support: Vec<usize> = (0..p).filter(|&j| sigma[j] != 0.0).collect();
+            support.clear();
+            support.extend((0..p).filter(|&j| sigma[j] != 0.0));
             let s = support.len();
-            let lhs = Mat::<f64>::from_fn(s, s, |a, b| {
-                let (i, j) = (support[a], support[b]);
-                self.q[(i, j)] + if a == b { self.mu[i] } else { 0.0 }
-            });
-            let llt = lhs.llt(Side::Lower).ok()?;
-            let rhs = Mat::<f64>::from_fn(s, 1, |a, _| {
-                let j = support[a];
-                self.c[j] - self.lambda[j] * sigma[j]
-            });
-            let mut z = faer::linalg::solvers::Solve::solve(&llt, rhs.as_ref());
+            let factor = &mut factor[..s * s];
+            if !self.factor_pattern(support, factor) {
+                return None;
+            }
+            for (a, &j) in support.iter().enumerate() {
+                rhs[a] = self.c[j] - self.lambda[j] * sigma[j];
+            }
+            z[..s].copy_from_slice(&rhs[..s]);
+            solve_factored(factor, &mut z[..s]);
             // One step of iterative refinement: the Gram matrix of raw-unit data is ill
             // conditioned, and the KKT test downstream is strict.
-            let residual = &rhs - &lhs * &z;
-            z += faer::linalg::solvers::Solve::solve(&llt, residual.as_ref());
-            if !(0..s).all(|a| z[(a, 0)].is_finite()) {
+            self.pattern_residual(support, &rhs[..s], &z[..s], &mut d[..s]);
+            solve_factored(factor, &mut d[..s]);
+            for a in 0..s {
+                z[a] += d[a];
+            }
+            if !z[..s].iter().all(|v| v.is_finite()) {
                 return None;
             }
-            // Discrete line search over t = 1 and the zero crossings of x + t·(z − x).
-            let mut best: Option<(f64, f64, Option<usize>)> = None;
-            let mut consider = |t: f64, zeroed: Option<usize>, candidate: &mut [f64]| {
-                candidate.fill(0.0);
-                for (a, &j) in support.iter().enumerate() {
-                    candidate[j] = x[j] + t * (z[(a, 0)] - x[j]);
-                }
-                if let Some(j) = zeroed {
-                    candidate[j] = 0.0;
-                }
-                let fc = self.objective(candidate);
-                if best.is_none_or(|(fb, _, _)| fc < fb) {
-                    best = Some((fc, t, zeroed));
-                }
-            };
-            consider(1.0, None, &mut candidate);
+            // Discrete line search over t = 1 and the zero crossings of x + t·d, d = z − x: the
+            // smooth part changes by t·slope + ½t²·curvature (exactly: it is quadratic), the L1
+            // part is summed over the pattern (x is zero off it).
+            let mut slope = 0.0;
             for (a, &j) in support.iter().enumerate() {
-                let (xj, zj) = (x[j], z[(a, 0)]);
+                d[a] = z[a] - x[j];
+                slope += d[a] * (self.mu[j] * x[j] - g[j]);
+            }
+            let curvature = self.pattern_curvature(support, &d[..s]);
+            let change = |t: f64, zeroed: Option<usize>| {
+                let mut v = t * slope + 0.5 * t * t * curvature;
+                for (a, &j) in support.iter().enumerate() {
+                    let new = if zeroed == Some(a) {
+                        0.0
+                    } else {
+                        x[j] + t * d[a]
+                    };
+                    v += self.lambda[j] * (new.abs() - x[j].abs());
+                }
+                v
+            };
+            let mut best = (change(1.0, None), 1.0, None);
+            for (a, &j) in support.iter().enumerate() {
+                let (xj, zj) = (x[j], z[a]);
                 if xj != 0.0 && (zj == 0.0 || zj.signum() != xj.signum()) {
-                    consider(xj / (xj - zj), Some(j), &mut candidate);
+                    let t = xj / (xj - zj);
+                    let v = change(t, Some(a));
+                    if v < best.0 {
+                        best = (v, t, Some(a));
+                    }
                 }
             }
-            let (fb, t, zeroed) = best?;
+            let (fb, t, zeroed) = best;
             // Rounding can make a step at the optimum look a hair worse; a real increase means
             // the search has stalled.
-            if fb > f + 1e-12 * f.abs().max(1e-300) {
+            if fb.is_nan() || fb > 1e-12 * f.abs().max(1e-300) {
                 return None;
             }
             for (a, &j) in support.iter().enumerate() {
-                x[j] = x[j] + t * (z[(a, 0)] - x[j]);
+                x[j] = if zeroed == Some(a) {
+                    0.0
+                } else if t == 1.0 {
+                    z[a]
+                } else {
+                    x[j] + t * d[a]
+                };
             }
-            if let Some(j) = zeroed {
-                x[j] = 0.0;
-            }
-            f = fb;
             // Landing on z with the pattern's own signs solves the pattern: the next test of its
             // KKT conditions can fail only by rounding.
-            full_step = zeroed.is_none() && support.iter().all(|&j| x[j].signum() == sigma[j]);
+            full_step = zeroed.is_none() && support.iter().all(|&j| x[j] * sigma[j] > 0.0);
         }
         None
+    }
+
+    /// The Cholesky factor L (row-major s × s, lower triangle) of `Q_SS + diag μ_S` for the
+    /// coordinates `support`, into `l`; `false` when the system is not positive definite.
+    fn factor_pattern(&self, support: &[usize], l: &mut [f64]) -> bool {
+        let s = support.len();
+        for (a, &i) in support.iter().enumerate() {
+            let col = self.q.col_as_slice(i);
+            for (b, &j) in support[..=a].iter().enumerate() {
+                l[a * s + b] = col[j];
+            }
+            l[a * s + a] += self.mu[i];
+        }
+        for k in 0..s {
+            let (done, rest) = l.split_at_mut(k * s);
+            let row_k = &mut rest[..s];
+            // Row k of L from the rows above it (left-looking, contiguous dot products).
+            for b in 0..k {
+                let row_b = &done[b * s..b * s + b + 1];
+                let mut v = row_k[b];
+                for m in 0..b {
+                    v -= row_k[m] * row_b[m];
+                }
+                row_k[b] = v / row_b[b];
+            }
+            let mut pivot = row_k[k];
+            for m in 0..k {
+                pivot -= row_k[m] * row_k[m];
+            }
+            if !pivot.is_finite() || pivot <= 0.0 {
+                return false;
+            }
+            row_k[k] = pivot.sqrt();
+        }
+        true
+    }
+
+    /// `rhs − (Q_SS + diag μ_S)·z` into `out`.
+    fn pattern_residual(&self, support: &[usize], rhs: &[f64], z: &[f64], out: &mut [f64]) {
+        for (a, &i) in support.iter().enumerate() {
+            let col = self.q.col_as_slice(i);
+            let mut v = rhs[a] - self.mu[i] * z[a];
+            for (b, &j) in support.iter().enumerate() {
+                v -= col[j] * z[b];
+            }
+            out[a] = v;
+        }
+    }
+
+    /// `dᵀ(Q_SS + diag μ_S)d`.
+    fn pattern_curvature(&self, support: &[usize], d: &[f64]) -> f64 {
+        let mut total = 0.0;
+        for (a, &i) in support.iter().enumerate() {
+            let col = self.q.col_as_slice(i);
+            let mut v = self.mu[i] * d[a];
+            for (b, &j) in support.iter().enumerate() {
+                v += col[j] * d[b];
+            }
+            total += d[a] * v;
+        }
+        total
+    }
+}
+
+/// Solves `L·Lᵀ·x = b` in place, L the row-major lower factor of [`Subproblem::factor_pattern`].
+fn solve_factored(l: &[f64], b: &mut [f64]) {
+    let s = b.len();
+    for i in 0..s {
+        let row = &l[i * s..i * s + i];
+        let mut v = b[i];
+        for (m, &lm) in row.iter().enumerate() {
+            v -= lm * b[m];
+        }
+        b[i] = v / l[i * s + i];
+    }
+    for i in (0..s).rev() {
+        let mut v = b[i];
+        for m in i + 1..s {
+            v -= l[m * s + i] * b[m];
+        }
+        b[i] = v / l[i * s + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::solve_factored;
+
+    #[test]
+    fn factored_solve_inverts_a_known_factor() {
+        // L = [[2, 0], [1, 3]]: L·Lᵀ = [[4, 2], [2, 10]], and [[4, 2], [2, 10]]·[1, −1] = [2, −8].
+        let l = [2.0, 0.0, 1.0, 3.0];
+        let mut b = [2.0, -8.0];
+        solve_factored(&l, &mut b);
+        assert!(
+            (b[0] - 1.0).abs() < 1e-15 && (b[1] + 1.0).abs() < 1e-15,
+            "{b:?}"
+        );
     }
 }

@@ -7,7 +7,8 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 
-use super::{ClarabelOptions, Outcome, Subproblem};
+use super::workspace::Workspace;
+use super::{ClarabelOptions, Outcome, Subproblem, WarmStart};
 
 impl Subproblem<'_> {
     /// Solves with Clarabel, snaps interior-point zeros and finishes with the exact active-set
@@ -18,11 +19,12 @@ impl Subproblem<'_> {
         theta: &mut [f64],
         options: &ClarabelOptions,
         zero_tol: f64,
+        ws: &mut Workspace,
     ) -> Outcome {
         let p = theta.len();
         if p == 0 || self.lambda.iter().all(|&l| l == 0.0) {
             // No L1 term: a smooth problem the exact polish solves in one factorisation.
-            return self.coordinate_descent(theta);
+            return self.coordinate_descent(theta, WarmStart::Unknown, ws);
         }
         let settings = DefaultSettings {
             verbose: false,
@@ -40,7 +42,9 @@ impl Subproblem<'_> {
         let cones = [NonnegativeConeT(2 * p)];
         let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) {
             Ok(s) => s,
-            Err(e) => return self.fallback(theta, 0, format!("Clarabel setup failed ({e})")),
+            Err(e) => {
+                return self.fallback(theta, 0, format!("Clarabel setup failed ({e})"), ws);
+            }
         };
         solver.solve();
         let sol = &solver.solution;
@@ -48,7 +52,7 @@ impl Subproblem<'_> {
         let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
             && sol.x[..p].iter().all(|v| v.is_finite());
         if !usable {
-            return self.fallback(theta, sol.iterations as usize, format!("{status:?}"));
+            return self.fallback(theta, sol.iterations as usize, format!("{status:?}"), ws);
         }
         let snap = zero_tol * self.y_scale;
         for (th, &x) in theta.iter_mut().zip(&sol.x[..p]) {
@@ -60,8 +64,8 @@ impl Subproblem<'_> {
         // the snap tolerance or a sign pattern off by a term; the active-set search repairs the
         // pattern from Clarabel's point (usually in one or two solves) and ends on its exact
         // solution. Coordinate descent, warm-started there, is the safety net should it stall.
-        if self.polish(theta).is_none() {
-            let refine = self.coordinate_descent(theta);
+        if self.polish(theta, ws).is_none() {
+            let refine = self.coordinate_descent(theta, WarmStart::Unknown, ws);
             iterations += refine.iterations;
             converged = refine.converged;
         }
@@ -74,8 +78,15 @@ impl Subproblem<'_> {
 
     /// Coordinate descent in place of a failed interior-point solve (after `spent` interior-point
     /// iterations, counted in), reported as a status; whether it converged is the outcome's.
-    fn fallback(&self, theta: &mut [f64], spent: usize, why: String) -> Outcome {
-        let mut out = self.coordinate_descent(theta);
+    fn fallback(
+        &self,
+        theta: &mut [f64],
+        spent: usize,
+        why: String,
+        ws: &mut Workspace,
+    ) -> Outcome {
+        // Clarabel's point is no solution at a known α: nothing to screen from.
+        let mut out = self.coordinate_descent(theta, WarmStart::Unknown, ws);
         out.iterations += spent;
         out.status = Some(format!("{why}; continued by coordinate descent"));
         out
@@ -102,7 +113,7 @@ impl Subproblem<'_> {
         }
         let pm = CscMatrix::new(nz, nz, colptr, rowval, nzval);
         let mut q: Vec<f64> = self.c.iter().map(|c| -c).collect();
-        q.extend_from_slice(&self.lambda);
+        q.extend_from_slice(self.lambda);
         // A: rows 2j (θ_j − t_j ≤ 0) and 2j+1 (−θ_j − t_j ≤ 0).
         let mut colptr = Vec::with_capacity(nz + 1);
         let mut rowval = Vec::with_capacity(4 * p);

@@ -38,6 +38,7 @@ mod active_set;
 mod clarabel;
 mod coordinate_descent;
 mod reduced;
+mod workspace;
 
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -49,8 +50,9 @@ use crate::linalg;
 use crate::normalize::{Normalization, ScaledProblem, scale_warning};
 use crate::stlsq::kept_mask;
 
-pub(crate) use coordinate_descent::CdControl;
+pub(crate) use coordinate_descent::{CdControl, WarmStart};
 pub(crate) use reduced::Reduced;
+use workspace::Workspace;
 
 /// The algorithm that solves the (reduced, scaled) problem of each target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -310,18 +312,122 @@ impl Solver for Lasso {
 
     fn solve(&self, problem: &LinearProblem<'_>) -> Result<Solution> {
         let reduced = Reduced::of(problem, &self.params)?;
-        let k = problem.n_targets();
-        let mut warm = vec![vec![0.0; reduced.n_free()]; k];
+        let mut warm = reduced.cold_starts(problem.n_targets());
         reduced.solve_all(problem, &self.params, &mut warm)
     }
 
     fn solve_target(&self, problem: &LinearProblem<'_>, target: usize) -> Result<TargetSolution> {
         check_target(problem, target)?;
         let reduced = Reduced::of(problem, &self.params)?;
-        let mut warm = vec![0.0; reduced.n_free()];
+        let mut warm = reduced.cold_starts(1).remove(0);
         let working = ScaledProblem::new(problem, self.params.normalize);
-        let mut kernel = linalg::LeastSquares::new(&working);
-        reduced.solve_one(&mut kernel, &self.params, target, &mut warm)
+        let mut solve = TargetSolve::new(&reduced, &working, &self.params)?;
+        solve.run(target, &mut warm)
+    }
+}
+
+/// One target's warm start along a path: its last θ, and the α it is the solution at (when its
+/// solve converged), which lets coordinate descent screen by the sequential strong rule.
+#[derive(Debug, Clone)]
+pub(crate) struct Warm {
+    theta: Vec<f64>,
+    solves: Option<f64>,
+}
+
+/// What every target's solve at one α shares: the penalty weights, the unbias kernel, the
+/// scratch space — built once per [`Reduced::solve_all`], not once per target.
+struct TargetSolve<'r, 's, 'p, 'a> {
+    reduced: &'r Reduced,
+    params: &'r LassoParams,
+    /// λ_j = α·l1_ratio·s_j and μ_j = α·(1 − l1_ratio)·s_j² of the free coordinates.
+    lambda: Vec<f64>,
+    mu: Vec<f64>,
+    penalised: Vec<bool>,
+    kernel: linalg::LeastSquares<'s, 'p, 'a>,
+    workspace: Workspace,
+}
+
+impl<'r, 's, 'p, 'a> TargetSolve<'r, 's, 'p, 'a> {
+    /// The shared state of `params` on `reduced`, `working` the problem in the LASSO's working
+    /// space (for the unbias refits and the scale warning).
+    fn new(
+        reduced: &'r Reduced,
+        working: &'s ScaledProblem<'p, 'a>,
+        params: &'r LassoParams,
+    ) -> Result<Self> {
+        let l1 = params.alpha * params.l1_ratio;
+        let l2 = params.alpha * (1.0 - params.l1_ratio);
+        let penalised = params
+            .unpenalised(working.problem())?
+            .into_iter()
+            .map(|u| !u)
+            .collect();
+        Ok(Self {
+            reduced,
+            params,
+            lambda: reduced.scale.iter().map(|s| l1 * s).collect(),
+            mu: reduced.scale.iter().map(|s| l2 * s * s).collect(),
+            penalised,
+            kernel: linalg::LeastSquares::new(working),
+            workspace: Workspace::new(reduced.n_free()),
+        })
+    }
+
+    /// Solves target `t`, starting from and updating its warm start.
+    fn run(&mut self, t: usize, warm: &mut Warm) -> Result<TargetSolution> {
+        let (reduced, params) = (self.reduced, self.params);
+        let sub = reduced.target(t, params, &self.lambda, &self.mu);
+        let theta = &mut warm.theta;
+        let outcome = match params.method {
+            LassoMethod::CoordinateDescent => {
+                let start = match warm.solves {
+                    _ if theta.iter().all(|&v| v == 0.0) => WarmStart::SolutionAt {
+                        ratio: sub.zero_solution_ratio(),
+                    },
+                    Some(previous) if previous >= params.alpha && params.alpha > 0.0 => {
+                        WarmStart::SolutionAt {
+                            ratio: previous / params.alpha,
+                        }
+                    }
+                    _ => WarmStart::Unknown,
+                };
+                sub.coordinate_descent(theta, start, &mut self.workspace)
+            }
+            LassoMethod::Clarabel => sub.clarabel(
+                theta,
+                &params.clarabel,
+                params.zero_tol,
+                &mut self.workspace,
+            ),
+        };
+        warm.solves = outcome.converged.then_some(params.alpha);
+        let mut diagnostics = Vec::new();
+        if let Some(status) = outcome.status {
+            diagnostics.push(Diagnostic::SolverStatus { target: t, status });
+        }
+        // Either method can end unconverged (Clarabel through its coordinate-descent fallback
+        // or safety net): the status above says what happened, this that it did not finish.
+        if !outcome.converged {
+            diagnostics.push(Diagnostic::NotConverged {
+                target: t,
+                iterations: outcome.iterations,
+            });
+        }
+        diagnostics.extend(scale_warning(
+            self.kernel.system().problem(),
+            params.normalize,
+            &self.penalised,
+            params.solver_name(),
+            t,
+        ));
+        let mut out = reduced.write_target(t, theta);
+        out.iterations = outcome.iterations;
+        out.converged = outcome.converged;
+        out.diagnostics = diagnostics;
+        if params.unbias {
+            unbias(&mut self.kernel, t, &mut out)?;
+        }
+        Ok(out)
     }
 }
 
@@ -350,83 +456,48 @@ impl Reduced {
         best / l1_ratio.max(f64::MIN_POSITIVE)
     }
 
-    /// Solves every target at `params`, starting from and updating `warm` (one θ per target).
+    /// Cold starts (θ = 0) for `k` targets.
+    pub(crate) fn cold_starts(&self, k: usize) -> Vec<Warm> {
+        vec![
+            Warm {
+                theta: vec![0.0; self.n_free()],
+                solves: None,
+            };
+            k
+        ]
+    }
+
+    /// Solves every target at `params`, starting from and updating `warm` (one per target).
     pub(crate) fn solve_all(
         &self,
         problem: &LinearProblem<'_>,
         params: &LassoParams,
-        warm: &mut [Vec<f64>],
+        warm: &mut [Warm],
     ) -> Result<Solution> {
-        // The unbias refits share one kernel (and its QR fallback) over the targets.
         let working = ScaledProblem::new(problem, params.normalize);
-        let mut kernel = linalg::LeastSquares::new(&working);
+        let mut solve = TargetSolve::new(self, &working, params)?;
         let targets = warm
             .iter_mut()
             .enumerate()
-            .map(|(t, theta)| self.solve_one(&mut kernel, params, t, theta))
+            .map(|(t, w)| solve.run(t, w))
             .collect::<Result<Vec<_>>>()?;
         Solution::from_targets(self.n_terms, targets)
     }
 
-    /// Solves target `t` at `params`, starting from and updating its warm start `theta`;
-    /// `kernel` (on the problem in the LASSO's working space) does the unbias refit.
-    pub(crate) fn solve_one(
-        &self,
-        kernel: &mut linalg::LeastSquares<'_, '_, '_>,
-        params: &LassoParams,
+    /// The subproblem of target `t` with the penalty weights `lambda` and `mu`.
+    fn target<'s>(
+        &'s self,
         t: usize,
-        theta: &mut [f64],
-    ) -> Result<TargetSolution> {
-        let sub = self.target(t, params);
-        let outcome = match params.method {
-            LassoMethod::CoordinateDescent => sub.coordinate_descent(theta),
-            LassoMethod::Clarabel => sub.clarabel(theta, &params.clarabel, params.zero_tol),
-        };
-        let mut diagnostics = Vec::new();
-        if let Some(status) = outcome.status {
-            diagnostics.push(Diagnostic::SolverStatus { target: t, status });
-        }
-        // Either method can end unconverged (Clarabel through its coordinate-descent fallback
-        // or safety net): the status above says what happened, this that it did not finish.
-        if !outcome.converged {
-            diagnostics.push(Diagnostic::NotConverged {
-                target: t,
-                iterations: outcome.iterations,
-            });
-        }
-        let problem = kernel.system().problem();
-        let penalised: Vec<bool> = params
-            .unpenalised(problem)?
-            .into_iter()
-            .map(|u| !u)
-            .collect();
-        diagnostics.extend(scale_warning(
-            problem,
-            params.normalize,
-            &penalised,
-            params.solver_name(),
-            t,
-        ));
-        let mut out = self.write_target(t, theta);
-        out.iterations = outcome.iterations;
-        out.converged = outcome.converged;
-        out.diagnostics = diagnostics;
-        if params.unbias {
-            unbias(kernel, t, &mut out)?;
-        }
-        Ok(out)
-    }
-
-    /// The subproblem of one target at one α.
-    fn target(&self, t: usize, params: &LassoParams) -> Subproblem<'_> {
-        let l1 = params.alpha * params.l1_ratio;
-        let l2 = params.alpha * (1.0 - params.l1_ratio);
+        params: &LassoParams,
+        lambda: &'s [f64],
+        mu: &'s [f64],
+    ) -> Subproblem<'s> {
         let y_scale = self.y_scale[t];
         Subproblem {
             q: &self.q,
             c: self.c.col_as_slice(t),
-            lambda: self.scale.iter().map(|s| l1 * s).collect(),
-            mu: self.scale.iter().map(|s| l2 * s * s).collect(),
+            lambda,
+            mu,
             control: CdControl {
                 tol: params.tol * y_scale,
                 max_sweeps: params.max_iter,
@@ -486,8 +557,8 @@ fn unbias(
 pub(crate) struct Subproblem<'a> {
     q: &'a Mat<f64>,
     c: &'a [f64],
-    lambda: Vec<f64>,
-    mu: Vec<f64>,
+    lambda: &'a [f64],
+    mu: &'a [f64],
     control: CdControl,
     y_scale: f64,
 }

@@ -1,0 +1,45 @@
+//! Scratch space of the inner solvers, allocated once per reduced problem and reused by every
+//! target and every grid point: a LASSO solve on the paper's 27 free columns costs a few
+//! microseconds, so per-target allocations and faer's setup for tiny matrices would dominate
+//! it.
+
+/// Buffers sized for a reduced problem with `p` free coordinates.
+#[derive(Debug, Clone)]
+pub(crate) struct Workspace {
+    /// The gradient `g = c − Qθ` of the point coordinate descent is at.
+    pub(super) g: Vec<f64>,
+    /// Coordinate descent's working set: the coordinates it sweeps.
+    pub(super) working: Vec<usize>,
+    /// Whether each coordinate is in the working set.
+    pub(super) in_working: Vec<bool>,
+    /// The active-set search's point, gradient and sign pattern.
+    pub(super) x: Vec<f64>,
+    pub(super) gx: Vec<f64>,
+    pub(super) sigma: Vec<f64>,
+    /// The pattern's coordinates, its system's Cholesky factor (s × s, column-major), the
+    /// right-hand side, solution and refinement residual.
+    pub(super) support: Vec<usize>,
+    pub(super) factor: Vec<f64>,
+    pub(super) rhs: Vec<f64>,
+    pub(super) z: Vec<f64>,
+    pub(super) residual: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers for `p` free coordinates.
+    pub(crate) fn new(p: usize) -> Self {
+        Self {
+            g: vec![0.0; p],
+            working: Vec::with_capacity(p),
+            in_working: vec![false; p],
+            x: vec![0.0; p],
+            gx: vec![0.0; p],
+            sigma: vec![0.0; p],
+            support: Vec::with_capacity(p),
+            factor: vec![0.0; p * p],
+            rhs: vec![0.0; p],
+            z: vec![0.0; p],
+            residual: vec![0.0; p],
+        }
+    }
+}
