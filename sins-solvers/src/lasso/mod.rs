@@ -55,15 +55,22 @@ pub(crate) use reduced::Reduced;
 use workspace::Workspace;
 
 /// The algorithm that solves the (reduced, scaled) problem of each target.
+///
+/// Both give the same coefficients (the shared active-set polish solves the final sign pattern
+/// exactly); coordinate descent, the default, is about ten times faster on the paper's
+/// workload (~0.1 ms against ~1.5 ms for 6 targets of 27 free terms) and warm-starts along a
+/// path, which an interior point cannot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum LassoMethod {
     /// Clarabel's interior-point method on the quadratic program
-    /// `z = [θ; t]`, `−t ≤ θ ≤ t`, cost `½θᵀQθ − cᵀθ + Σ w_j t_j`.
-    #[default]
+    /// `z = [θ; t]`, `−t ≤ θ ≤ t`, cost `½θᵀQθ − cᵀθ + Σ w_j t_j`: an independent second
+    /// algorithm for the same problem.
     Clarabel,
-    /// Cyclic coordinate descent with covariance updates (cost per sweep independent of m).
+    /// Cyclic coordinate descent with covariance updates (cost per sweep independent of m),
+    /// strong-rule screening and warm starts.
+    #[default]
     CoordinateDescent,
 }
 
@@ -140,12 +147,12 @@ impl Default for LassoParams {
 }
 
 impl LassoParams {
-    /// LASSO with penalty `alpha` and the default options (Clarabel, no unbias).
+    /// LASSO with penalty `alpha` and the default options (coordinate descent, no unbias).
     pub fn new(alpha: f64) -> Self {
         Self {
             alpha,
             l1_ratio: 1.0,
-            method: LassoMethod::Clarabel,
+            method: LassoMethod::default(),
             unbias: false,
             normalize: Normalization::None,
             keep: Vec::new(),
@@ -596,6 +603,7 @@ mod tests {
             ..ClarabelOptions::default()
         };
         LassoParams::new(0.05)
+            .method(LassoMethod::Clarabel)
             .clarabel(options)
             .max_iter(cd_sweeps)
             .check()
@@ -645,5 +653,88 @@ mod tests {
                 }
             ]
         );
+    }
+
+    /// 12 correlated Gaussian columns (each shares a common factor) and the constant, 400 rows,
+    /// two targets with decaying true coefficients: along a path the active set grows one or a
+    /// few terms at a time.
+    fn correlated_problem() -> LinearProblem<'static> {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let normal = Normal::new(0.0, 1.0).unwrap();
+        let (m, n) = (400, 13);
+        let mut psi = Array2::<f64>::ones((m, n));
+        for i in 0..m {
+            let common: f64 = normal.sample(&mut rng);
+            for j in 1..n {
+                psi[(i, j)] = 0.6 * common + normal.sample(&mut rng) + j as f64;
+            }
+        }
+        let y = Array2::from_shape_fn((m, 2), |(i, t)| {
+            (1..n)
+                .map(|j| psi[(i, j)] * (if t == 0 { 1.0 } else { -0.7 }) / (j * j) as f64)
+                .sum::<f64>()
+                + 0.05 * ((i * 7 + t) % 11) as f64
+        });
+        let ne = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+        let mut constant = vec![false; n];
+        constant[0] = true;
+        LinearProblem::from_normal(ne, constant).unwrap()
+    }
+
+    #[test]
+    fn strong_rule_screening_changes_no_solution_along_a_path() {
+        // Every point of a 50-point path, solved with the sequential strong rule from the
+        // previous point, equals an unscreened solve from zero (every coordinate swept) to
+        // 1e-10 — at the points where the active set grows too; and the rule did screen.
+        let problem = correlated_problem();
+        let base = LassoParams::new(1.0).method(LassoMethod::CoordinateDescent);
+        let reduced = Reduced::of(&problem, &base).unwrap();
+        let working = ScaledProblem::new(&problem, base.normalize);
+        let p = reduced.n_free();
+        let (mut screened_out, mut growths) = (0, 0);
+        for t in 0..problem.n_targets() {
+            let alpha_max = reduced.alpha_max(t, 1.0);
+            let grid = crate::path::log_spaced(alpha_max, alpha_max * 1e-4, 50);
+            let mut screened = vec![0.0; p];
+            let mut previous: Option<f64> = None;
+            let mut ws = Workspace::new(p);
+            let mut last_nonzeros = 0;
+            for &alpha in &grid {
+                let params = base.clone().alpha(alpha);
+                let solve = TargetSolve::new(&reduced, &working, &params).unwrap();
+                let sub = reduced.target(t, &params, &solve.lambda, &solve.mu);
+                let start = match previous {
+                    Some(a) => WarmStart::SolutionAt { ratio: a / alpha },
+                    None => WarmStart::SolutionAt {
+                        ratio: sub.zero_solution_ratio(),
+                    },
+                };
+                assert!(
+                    sub.coordinate_descent(&mut screened, start, &mut ws)
+                        .converged
+                );
+                screened_out += p - ws.working.len();
+                previous = Some(alpha);
+                let mut unscreened = vec![0.0; p];
+                let mut ws_all = Workspace::new(p);
+                let full = sub.coordinate_descent(&mut unscreened, WarmStart::Unknown, &mut ws_all);
+                assert!(full.converged);
+                for (a, b) in screened.iter().zip(&unscreened) {
+                    assert!(
+                        (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                        "target {t}, α = {alpha:e}: {a} vs {b}"
+                    );
+                    assert_eq!(*a == 0.0, *b == 0.0, "target {t}, α = {alpha:e}");
+                }
+                let nonzeros = screened.iter().filter(|v| **v != 0.0).count();
+                growths += usize::from(nonzeros > last_nonzeros && last_nonzeros > 0);
+                last_nonzeros = nonzeros;
+            }
+            assert_eq!(last_nonzeros, p, "target {t}: the path ends dense");
+        }
+        assert!(screened_out > 0, "the strong rule never screened");
+        assert!(growths >= 4, "the active set grew at only {growths} points");
     }
 }
