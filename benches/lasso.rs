@@ -6,7 +6,8 @@
 //! - `lasso_paper`: the paper's LASSO workload — the six inputs standardised (scikit-learn's
 //!   `StandardScaler` fitted on the training rows), α = 0.00169 — as a whole fit (Gram pass
 //!   included) and as the solve alone (normal equations built once, outside the loop), so the
-//!   solver's share of `fit.seconds` is measured apart from the Gram pass.
+//!   solver's share of `fit.seconds` is measured apart from the Gram pass; and the 50 solves of
+//!   a default path (`solve_grid`, without the Gram pass and the validation).
 //!
 //! Run: `cargo bench --bench lasso -- --warm-up-time 1 --measurement-time 3`.
 
@@ -16,7 +17,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use ndarray::Axis;
 use sins_core::{Dataset, Features, LinearProblem, Solver, SparseModel, split};
 use sins_library::Polynomial;
-use sins_solvers::path::{Grid, PathFamily, holdout_path, lasso_family};
+use sins_solvers::path::{Grid, PathFamily, holdout_path, lasso_family, solve_grid};
 use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 const ROWS: usize = sins::experiment::PAPER_SAMPLES;
@@ -106,6 +107,13 @@ fn lasso_paper(c: &mut Criterion) {
         });
         g.bench_function(format!("solve/{name}"), |b| {
             b.iter(|| s.solve(black_box(&problem)).expect("solve"))
+        });
+        let family = PathFamily::Lasso(LassoParams::default().method(method));
+        let grid = Grid::LogSpaced { n_points: 50 }
+            .values(&problem, &family)
+            .expect("default grid");
+        g.bench_function(format!("path50_solve/{name}"), |b| {
+            b.iter(|| solve_grid(black_box(&problem), &family, &grid).expect("path"))
         });
     }
     g.finish();

@@ -28,9 +28,11 @@ pub enum SweepSolver {
 /// The LASSO's inner algorithm.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MethodArg {
-    /// Coordinate descent, warm-started along the grid (fastest for paths).
+    /// Coordinate descent, warm-started along the grid, with strong-rule screening (the
+    /// default, fastest).
     Cd,
-    /// Clarabel's interior point, one solve per point (same results).
+    /// Clarabel's interior point: the same points, but much slower on a path — it cannot
+    /// warm-start, so every point and target is a fresh interior-point solve.
     Clarabel,
 }
 
@@ -69,8 +71,9 @@ pub struct SweepArgs {
     /// Elastic-net L1 share in [0, 1] (lasso only; 1 = LASSO; 0, pure ridge, needs --grid).
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub l1_ratio: f64,
-    /// The LASSO's algorithm. Clarabel gives the same points but cannot warm-start, so a
-    /// 50-point path costs it ~8× coordinate descent's time.
+    /// The LASSO's algorithm. Clarabel gives the same points but cannot warm-start, so it is
+    /// much slower: the 50 solves of a default path on the paper's data (6 targets) take it
+    /// ~150 ms, against ~1.2 ms for coordinate descent.
     #[arg(long, value_enum, default_value_t = MethodArg::Cd)]
     pub lasso_method: MethodArg,
     /// Refit each LASSO support by least squares (removes the shrinkage).

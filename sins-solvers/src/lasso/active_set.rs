@@ -187,16 +187,10 @@ impl Subproblem<'_> {
             // Row k of L from the rows above it (left-looking, contiguous dot products).
             for b in 0..k {
                 let row_b = &done[b * s..b * s + b + 1];
-                let mut v = row_k[b];
-                for m in 0..b {
-                    v -= row_k[m] * row_b[m];
-                }
-                row_k[b] = v / row_b[b];
+                let dot: f64 = row_k[..b].iter().zip(&row_b[..b]).map(|(u, v)| u * v).sum();
+                row_k[b] = (row_k[b] - dot) / row_b[b];
             }
-            let mut pivot = row_k[k];
-            for m in 0..k {
-                pivot -= row_k[m] * row_k[m];
-            }
+            let pivot = row_k[k] - row_k[..k].iter().map(|v| v * v).sum::<f64>();
             if !pivot.is_finite() || pivot <= 0.0 {
                 return false;
             }

@@ -97,8 +97,8 @@ impl Subproblem<'_> {
     /// (all of them without a known solution to screen from).
     fn screen(&self, theta: &[f64], warm: WarmStart, ws: &mut Workspace) {
         ws.working.clear();
-        for j in 0..theta.len() {
-            let keep = theta[j] != 0.0
+        for (j, &theta_j) in theta.iter().enumerate() {
+            let keep = theta_j != 0.0
                 || self.lambda[j] == 0.0
                 || match warm {
                     WarmStart::SolutionAt { ratio } => {
@@ -117,8 +117,8 @@ impl Subproblem<'_> {
     /// `false` when there are none.
     fn admit_violators(&self, theta: &[f64], ws: &mut Workspace) -> bool {
         let before = ws.working.len();
-        for j in 0..theta.len() {
-            if !ws.in_working[j] && self.violation(j, theta[j], ws.g[j]) > self.control.tol {
+        for (j, &theta_j) in theta.iter().enumerate() {
+            if !ws.in_working[j] && self.violation(j, theta_j, ws.g[j]) > self.control.tol {
                 ws.in_working[j] = true;
                 ws.working.push(j);
             }
