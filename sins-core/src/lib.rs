@@ -40,6 +40,7 @@ pub mod npy;
 pub mod numbers;
 mod problem;
 mod report;
+pub mod simd;
 mod solver;
 pub mod split;
 mod table;

@@ -359,7 +359,7 @@ mod tests {
         // A header that claims 10¹⁵ rows of a tiny file: refused at once, nothing allocated.
         let mut dict =
             "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000000, 2), }".to_owned();
-        while (10 + dict.len() + 1) % 64 != 0 {
+        while !(10 + dict.len() + 1).is_multiple_of(64) {
             dict.push(' ');
         }
         dict.push('\n');

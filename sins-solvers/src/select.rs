@@ -21,13 +21,15 @@
 //! it cannot be written, so a chosen level that is worse is flagged
 //! ([`Choice::worse_than_uncorrected`]).
 
+use std::borrow::Cow;
 use std::ops::Range;
 
+use ndarray::{ArrayView2, s};
 use serde::{Deserialize, Serialize};
-use sins_core::angles::unwrap_angles;
+use sins_core::angles::{Unwrapped, unwrap_angles};
 use sins_core::{
-    Dataset, Diagnostic, Features, FitOptions, Library, LinearProblem, Result, Solution, Solver,
-    SparseModel, TargetSolution, split,
+    Dataset, Diagnostic, Features, FitOptions, GramAccumulator, Library, LinearProblem, Result,
+    Solution, Solver, SparseModel, TargetSolution, split,
 };
 
 use crate::path::{
@@ -175,22 +177,33 @@ pub fn cross_validate_with(
             n_terms,
         });
     }
+    // Each fold unwraps its angle columns about its own training rows' means, as its fit
+    // would; what they report is the refit's to say (all rows, see `refit`).
+    let unwrapped = folds
+        .iter()
+        .map(|(train, _)| unwrap_angles(data, train.clone()))
+        .collect::<Result<Vec<_>>>()?;
+    let all = unwrap_angles(data, 0..data.n_rows())?;
+    // The folds' problems first, in their order (their training rows grow), then all rows'.
+    let mut normals = ExpandingSums::new(&features, data, &unwrapped, &all);
+    let problems = folds
+        .iter()
+        .zip(&unwrapped)
+        .map(|((train, _), u)| {
+            let (x, y) = rows(u.data.as_ref(), train.clone());
+            normals.problem(&features, x, y)
+        })
+        .collect::<Result<Vec<_>>>()?;
     let values = {
-        let all = unwrap_angles(data, 0..data.n_rows())?;
-        let all = LinearProblem::new(&features, all.data.inputs(), all.data.targets())?;
-        grid.values(&all, family)?
+        let (x, y) = (all.data.inputs(), all.data.targets());
+        grid.values(&normals.problem(&features, x, y)?, family)?
     };
     let mut mae = Vec::with_capacity(folds.len());
     let mut nonzeros = Vec::with_capacity(folds.len());
     let mut diagnostics = Vec::new();
-    for (train, validation) in &folds {
-        // Each fold unwraps its angle columns about its own training rows' means, as its fit
-        // would; what they report is the refit's to say (all rows, see `refit`).
-        let unwrapped = unwrap_angles(data, train.clone())?;
+    for (((_, validation), unwrapped), problem) in folds.iter().zip(&unwrapped).zip(&problems) {
         let data = unwrapped.data.as_ref();
-        let (x, y) = rows(data, train.clone());
-        let problem = LinearProblem::new(&features, x, y)?;
-        let solutions = solve_grid(&problem, family, &values)?;
+        let solutions = solve_grid(problem, family, &values)?;
         mae.push(validation_mae(
             &features,
             data,
@@ -212,6 +225,47 @@ pub fn cross_validate_with(
         residual: options.residual,
         uncorrected_mae: uncorrected,
     })
+}
+
+/// The normal equations of the folds' training rows, which grow from row 0: when no fold's
+/// angle unwrap moves a value (so every fold sees the same rows), one [`GramAccumulator`] is
+/// extended from each fold's end to the next instead of summing every fold from row 0 — the
+/// five default folds and the grid's pass over all rows cost one pass instead of 3.5. Otherwise
+/// each problem is summed on its own.
+struct ExpandingSums {
+    shared: Option<GramAccumulator>,
+}
+
+impl ExpandingSums {
+    fn new(
+        features: &Features,
+        data: &Dataset,
+        folds: &[Unwrapped<'_>],
+        all: &Unwrapped<'_>,
+    ) -> Self {
+        let unmoved = |u: &Unwrapped<'_>| matches!(u.data, Cow::Borrowed(_));
+        let shared = (folds.iter().all(unmoved) && unmoved(all))
+            .then(|| GramAccumulator::for_features(features, data.n_targets()));
+        Self { shared }
+    }
+
+    /// The problem on `x` and `y`, the first rows of the data: the shared sums extended to
+    /// them, or summed afresh. Calls must come in order of growing row counts to share.
+    fn problem<'a>(
+        &mut self,
+        features: &'a Features,
+        x: ArrayView2<'a, f64>,
+        y: ArrayView2<'a, f64>,
+    ) -> Result<LinearProblem<'a>> {
+        match &mut self.shared {
+            Some(sums) if sums.n_rows() <= x.nrows() => {
+                let from = sums.n_rows();
+                sums.push(features, x.slice(s![from.., ..]), y.slice(s![from.., ..]))?;
+                LinearProblem::with_normal(features, x, y, sums.finish()?)
+            }
+            _ => LinearProblem::new(features, x, y),
+        }
+    }
 }
 
 /// The level chosen for one target.
@@ -478,6 +532,50 @@ impl Solver for NoCorrection {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn expanding_sums_equal_sums_from_row_zero() {
+        // Offset, drifting positions, as a pose log's: the shift argument must survive extension.
+        let m = 3000;
+        let x = ndarray::Array2::from_shape_fn((m, 3), |(i, j)| {
+            1000.0 * (j + 1) as f64 + 0.01 * i as f64 + 5.0 * ((i * (j + 3)) as f64 * 0.37).sin()
+        });
+        let y =
+            ndarray::Array2::from_shape_fn((m, 2), |(i, t)| x[(i, t)] + (i as f64 * 0.11).cos());
+        let names = |p: &str, n: usize| (0..n).map(|j| format!("{p}{j}")).collect();
+        let data = Dataset::new(x, y, names("x", 3), names("y", 2)).unwrap();
+        let features =
+            Features::from_library(&sins_library::Polynomial::new(2).unwrap(), 3).unwrap();
+        let folds = split::rolling_origin(m, 5, 7).unwrap();
+        let unwrapped: Vec<_> = folds
+            .iter()
+            .map(|(t, _)| unwrap_angles(&data, t.clone()).unwrap())
+            .collect();
+        let all = unwrap_angles(&data, 0..m).unwrap();
+        let mut sums = ExpandingSums::new(&features, &data, &unwrapped, &all);
+        assert!(sums.shared.is_some());
+        for end in folds.iter().map(|(t, _)| t.end).chain([m]) {
+            let (x, y) = rows(&data, 0..end);
+            let extended = sums.problem(&features, x, y).unwrap();
+            let fresh = LinearProblem::new(&features, x, y).unwrap();
+            let (a, b) = (extended.normal(), fresh.normal());
+            assert_eq!(a.n_rows(), end);
+            for i in 0..a.n_terms() {
+                for j in 0..a.n_terms() {
+                    let scale = (b.centered_gram()[(i, i)] * b.centered_gram()[(j, j)])
+                        .sqrt()
+                        .max(1.0);
+                    let d = (a.centered_gram()[(i, j)] - b.centered_gram()[(i, j)]).abs();
+                    assert!(
+                        d <= 1e-12 * scale,
+                        "rows {end}, ({i}, {j}): {d:e} of {scale:e}"
+                    );
+                    let raw = (a.gram()[(i, j)] - b.gram()[(i, j)]).abs();
+                    assert!(raw <= 1e-12 * b.gram()[(i, j)].abs().max(1.0));
+                }
+            }
+        }
+    }
 
     fn cv(mae: Vec<Vec<Vec<f64>>>, nonzeros: Vec<Vec<Vec<usize>>>) -> CvPath {
         CvPath {

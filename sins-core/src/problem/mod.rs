@@ -304,6 +304,35 @@ impl<'a> LinearProblem<'a> {
         y: ArrayView2<'a, f64>,
     ) -> Result<Self> {
         let normal = NormalEquations::accumulate(features, x, y)?;
+        Self::with_normal(features, x, y, normal)
+    }
+
+    /// The problem for `features` on `x` and `y` whose normal equations were summed already,
+    /// over exactly these rows — e.g. a [`GramAccumulator`] extended fold by fold over an
+    /// expanding window — keeping the data for the accurate fallbacks.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `normal` has other terms, targets or rows than `features`,
+    /// `y` and `x`; [`CoreError::Numerical`] as for [`LinearProblem::new`].
+    pub fn with_normal(
+        features: &'a Features,
+        x: ArrayView2<'a, f64>,
+        y: ArrayView2<'a, f64>,
+        normal: NormalEquations,
+    ) -> Result<Self> {
+        let shape = (normal.n_rows(), normal.n_terms(), normal.n_targets());
+        if shape != (x.nrows(), features.n_terms(), y.ncols()) || x.nrows() != y.nrows() {
+            return Err(CoreError::Shape(format!(
+                "normal equations of {} rows, {} terms and {} targets for data of {} rows, {} \
+                 terms and {} targets",
+                shape.0,
+                shape.1,
+                shape.2,
+                x.nrows(),
+                features.n_terms(),
+                y.ncols()
+            )));
+        }
         if !normal.is_finite() {
             let largest = |m: ArrayView2<'_, f64>| m.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             return Err(CoreError::Numerical(format!(
