@@ -9,6 +9,32 @@ use crate::angles::{AngleColumns, resolve};
 use crate::error::{CoreError, Result};
 use crate::table::Table;
 
+/// The kinds of data file, by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DataFormat {
+    /// Comma-separated text with a header row (any extension but the two below).
+    Csv,
+    /// A NumPy `.npy` matrix.
+    Npy,
+    /// A NumPy `.npz` archive of one array per column.
+    Npz,
+}
+
+impl DataFormat {
+    /// The format of `path` by its extension (case ignored): `.npy`, `.npz`, else CSV.
+    pub fn of(path: &Path) -> Self {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ext.eq_ignore_ascii_case("npy") {
+            Self::Npy
+        } else if ext.eq_ignore_ascii_case("npz") {
+            Self::Npz
+        } else {
+            Self::Csv
+        }
+    }
+}
+
 /// Inputs `X` (m × n) and targets `Y` (m × k) with unique column names, all values finite.
 ///
 /// Rows are samples in time order; nothing in the toolkit ever shuffles them. Both matrices are
@@ -182,6 +208,95 @@ impl Dataset {
     /// As [`Table::read`] and [`Dataset::from_table`].
     pub fn from_csv(path: impl AsRef<Path>, inputs: &[String], targets: &[String]) -> Result<Self> {
         Self::from_table(&Table::read(path)?, inputs, targets)
+    }
+
+    /// Reads the named columns of a data file by its extension: `.npz` (one array per column,
+    /// named by its key), `.npy` (a matrix whose columns are `inputs` then `targets`, or, with
+    /// `targets_file`, the inputs alone beside a second `.npy` of the targets), anything else
+    /// as CSV.
+    ///
+    /// # Errors
+    /// As [`Dataset::from_csv`], [`Dataset::from_npz`] and [`Dataset::from_npy`];
+    /// [`CoreError::InvalidParameter`] naming `targets_file` when it is given for a file that
+    /// is not `.npy`.
+    pub fn read(
+        path: impl AsRef<Path>,
+        targets_file: Option<&Path>,
+        inputs: &[String],
+        targets: &[String],
+    ) -> Result<Self> {
+        let path = path.as_ref();
+        match (DataFormat::of(path), targets_file) {
+            (DataFormat::Npy, _) => Self::from_npy(path, targets_file, inputs, targets),
+            (_, Some(t)) => Err(CoreError::invalid(
+                "targets_file",
+                t.display(),
+                "a separate targets file goes with a .npy file of inputs; a CSV or .npz file \
+                 holds the targets as its columns",
+            )),
+            (DataFormat::Npz, None) => Self::from_npz(path, inputs, targets),
+            (DataFormat::Csv, None) => Self::from_csv(path, inputs, targets),
+        }
+    }
+
+    /// The named columns of a `.npz` archive of one array per column.
+    ///
+    /// # Errors
+    /// As [`crate::npy::NpzColumns`] and [`Dataset::new`].
+    pub fn from_npz(path: impl AsRef<Path>, inputs: &[String], targets: &[String]) -> Result<Self> {
+        let mut archive = crate::npy::NpzColumns::open(path)?;
+        let x = archive.columns(inputs)?;
+        let y = archive.columns(targets)?;
+        Self::new(x, y, inputs.to_vec(), targets.to_vec())
+    }
+
+    /// A `.npy` matrix whose columns are `inputs` then `targets`; or, with `targets_file`, the
+    /// inputs' matrix and the targets' in a second `.npy` file.
+    ///
+    /// # Errors
+    /// As [`crate::npy::read_matrix`] and [`Dataset::new`]; [`CoreError::Npy`] when a matrix
+    /// has another number of columns than the names given for it.
+    pub fn from_npy(
+        path: impl AsRef<Path>,
+        targets_file: Option<&Path>,
+        inputs: &[String],
+        targets: &[String],
+    ) -> Result<Self> {
+        let path = path.as_ref();
+        let columns = |file: &Path, m: &Array2<f64>, names: &str, n: usize| {
+            if m.ncols() == n {
+                Ok(())
+            } else {
+                Err(CoreError::Npy {
+                    path: file.to_path_buf(),
+                    message: format!(
+                        "its matrix has {} columns but {n} are named ({names}); name one column \
+                         per matrix column, in order",
+                        m.ncols()
+                    ),
+                })
+            }
+        };
+        let x = crate::npy::read_matrix(path)?;
+        let (x, y) = match targets_file {
+            Some(t) => {
+                let y = crate::npy::read_matrix(t)?;
+                columns(path, &x, "the inputs", inputs.len())?;
+                columns(t, &y, "the targets", targets.len())?;
+                (x, y)
+            }
+            None => {
+                columns(
+                    path,
+                    &x,
+                    "the inputs then the targets",
+                    inputs.len() + targets.len(),
+                )?;
+                let y = x.slice(s![.., inputs.len()..]).to_owned();
+                (x.slice_move(s![.., ..inputs.len()]).to_owned(), y)
+            }
+        };
+        Self::new(x, y, inputs.to_vec(), targets.to_vec())
     }
 
     /// Number of samples.

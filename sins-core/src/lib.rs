@@ -40,7 +40,6 @@ pub mod npy;
 pub mod numbers;
 mod problem;
 mod report;
-pub mod simd;
 mod solver;
 pub mod split;
 mod table;
@@ -48,7 +47,7 @@ mod term;
 
 pub use csv_source::{Chunk, Chunks, CsvSource};
 pub use custom::{Binding, CustomFn, CustomRegistry, is_function_name};
-pub use dataset::{Dataset, to_column_major};
+pub use dataset::{DataFormat, Dataset, to_column_major};
 pub use error::{CoreError, Result};
 pub use evaluation::{
     CvReport, SplitEvaluation, baseline_pairing, evaluate_splits, evaluate_splits_with,

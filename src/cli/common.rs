@@ -10,7 +10,6 @@ use sins_core::angles::{AngleColumns, AngleDiagnostic};
 use sins_core::io::NamedPath;
 use sins_core::{
     CoreError, CustomRegistry, Dataset, Diagnostic, Features, FitOptions, Library, Pairs, Solver,
-    Table,
 };
 use sins_library::Polynomial;
 use sins_solvers::{LassoParams, Normalization, OlsParams, StlsqParams};
@@ -50,9 +49,15 @@ pub fn count(
 /// Where the data are and which columns play which part.
 #[derive(Args, Debug, Clone)]
 pub struct DataArgs {
-    /// CSV file with a header row naming the columns.
-    #[arg(long, value_name = "FILE.csv")]
+    /// The data: a CSV file with a header row naming the columns; a NumPy `.npz` archive of
+    /// one array per column, named by its key; or a `.npy` matrix whose columns are the
+    /// --inputs then the --targets, in order (or the inputs alone, with --targets-data).
+    #[arg(long, value_name = "FILE.csv|.npz|.npy")]
     pub data: PathBuf,
+    /// With a `.npy` --data of the inputs: a second `.npy` matrix of the targets, one column
+    /// per --targets name, in order, row for row with the inputs.
+    #[arg(long, value_name = "Y.npy")]
+    pub targets_data: Option<PathBuf>,
     /// Input columns (the camera's estimate), comma-separated, in order.
     #[arg(long, value_delimiter = ',', required = true, value_name = "a,b,…")]
     pub inputs: Vec<String>,
@@ -72,8 +77,20 @@ impl DataArgs {
     /// Reads the file, takes the named columns and marks the angle columns.
     pub fn load(&self) -> Result<Dataset, CliError> {
         let angles = self.angle_columns()?;
-        let table = Table::read(&self.data)?;
-        let data = Dataset::from_table(&table, &trimmed(&self.inputs), &trimmed(&self.targets))?;
+        let data = Dataset::read(
+            &self.data,
+            self.targets_data.as_deref(),
+            &trimmed(&self.inputs),
+            &trimmed(&self.targets),
+        )
+        .map_err(|e| match e {
+            CoreError::InvalidParameter {
+                name: "targets_file",
+                expected,
+                ..
+            } => CliError::Invalid(format!("--targets-data: {expected}")),
+            e => e.into(),
+        })?;
         data.with_angles(&angles).map_err(|e| match e {
             CoreError::UnknownAngleColumn { column, available } => CliError::Invalid(format!(
                 "--angles {column}: not one of the --inputs or --targets ({available})"
@@ -111,8 +128,20 @@ impl DataArgs {
     }
 
     /// The data file as an input that no output may overwrite.
-    pub fn input(&self) -> NamedPath<'_> {
+    fn input(&self) -> NamedPath<'_> {
         NamedPath::new("--data", &self.data)
+    }
+
+    /// Every data file (--data, and --targets-data when given) as inputs that no output may
+    /// overwrite.
+    pub fn inputs(&self) -> Vec<NamedPath<'_>> {
+        let mut files = vec![self.input()];
+        files.extend(
+            self.targets_data
+                .as_deref()
+                .map(|t| NamedPath::new("--targets-data", t)),
+        );
+        files
     }
 }
 

@@ -131,7 +131,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
     let variants = args.variants()?;
     let plots = args.plot_files();
     check_paths(
-        &[args.data.input()],
+        &args.data.inputs(),
         &[
             ("--json", args.json.as_deref()),
             ("--plot", plots.as_ref().map(|p| p.0.as_path())),

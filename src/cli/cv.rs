@@ -127,7 +127,7 @@ impl EvaluationArgs {
 pub fn run(args: &CvArgs) -> Result<(), CliError> {
     args.evaluation.run(
         &args.form,
-        &[args.data.input()],
+        &args.data.inputs(),
         &[],
         || args.data.load(),
         |_, _, _| Ok(()),

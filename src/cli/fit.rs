@@ -52,7 +52,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         .model
         .solver(Some((&args.data.inputs, &args.data.targets)))?;
     let options = args.form.options(false)?;
-    check_paths(&[args.data.input()], &[("--out", Some(&args.out))])?;
+    check_paths(&args.data.inputs(), &[("--out", Some(&args.out))])?;
     let data = args.data.load()?;
     args.form.check(&options, &data)?;
     let n = split::n_train(args.train_fraction, data.n_rows())?;

@@ -206,7 +206,7 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
         .library(&args.data.input_names(), &args.data.angle_columns()?)?;
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     let options = args.form.options(true)?;
-    check_paths(&[args.data.input()], &[("--json", args.json.as_deref())])?;
+    check_paths(&args.data.inputs(), &[("--json", args.json.as_deref())])?;
     let data = args.data.load()?;
     args.form.check(&options, &data)?;
     let report = holdout_path_with(

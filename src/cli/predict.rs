@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sins_core::io::NamedPath;
-use sins_core::{SparseModel, Table, to_csv_string};
+use sins_core::{SparseModel, to_csv_string};
 
 use super::CliError;
 use super::common::{check_paths, say_beside};
@@ -17,8 +17,9 @@ pub struct PredictArgs {
     /// A model written by `sins fit` or `sins select`.
     #[arg(long, value_name = "model.json")]
     model: PathBuf,
-    /// CSV file holding (at least) the model's input columns.
-    #[arg(long, value_name = "FILE.csv")]
+    /// The data: a CSV file or a NumPy `.npz` archive holding (at least) the model's input
+    /// columns by name, or a `.npy` matrix of exactly the model's inputs, in order.
+    #[arg(long, value_name = "FILE.csv|.npz|.npy")]
     data: PathBuf,
     /// Where to write the corrected values (CSV, one column per target; `-` for standard
     /// output).
@@ -36,8 +37,7 @@ pub fn run(args: &PredictArgs) -> Result<(), CliError> {
         &[("--out", Some(&args.out))],
     )?;
     let model = SparseModel::load(&args.model)?;
-    let table = Table::read(&args.data)?;
-    let predicted = model.predict_table(&table)?;
+    let predicted = model.predict_file(&args.data)?;
     sins_core::io::write_output(
         &args.out,
         to_csv_string(model.targets(), predicted.view())?.as_bytes(),

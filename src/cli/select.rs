@@ -106,7 +106,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     let options = args.form.options(true)?;
     check_paths(
-        &[args.data.input()],
+        &args.data.inputs(),
         &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],
     )?;
     let data = args.data.load()?;

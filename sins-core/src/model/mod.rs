@@ -2,6 +2,7 @@
 //! loads it.
 
 use std::fmt;
+use std::path::Path;
 use std::time::Instant;
 
 use ndarray::{Array2, ArrayView2};
@@ -354,6 +355,42 @@ impl SparseModel {
         let x = table.columns(&self.inputs)?;
         self.predict_located(x.view(), &|row| {
             format!("{}, line {}", table.source().display(), table.line(row))
+        })
+    }
+
+    /// Predicts from a data file by its extension ([`crate::DataFormat`]): a CSV file or a
+    /// `.npz` archive, the model's inputs looked up by name, or a `.npy` matrix whose columns
+    /// are the model's inputs in order. Errors name the file (and the line of a CSV file, the
+    /// row of a NumPy one).
+    ///
+    /// # Errors
+    /// As [`SparseModel::predict_table`], [`crate::npy::read_matrix`] and
+    /// [`crate::npy::NpzColumns::columns`]; [`CoreError::Npy`] for a `.npy` matrix with another
+    /// number of columns than the model has inputs.
+    pub fn predict_file(&self, path: impl AsRef<Path>) -> Result<Array2<f64>> {
+        let path = path.as_ref();
+        let x = match crate::DataFormat::of(path) {
+            crate::DataFormat::Npz => crate::npy::NpzColumns::open(path)?.columns(&self.inputs)?,
+            crate::DataFormat::Npy => {
+                let x = crate::npy::read_matrix(path)?;
+                if x.ncols() != self.inputs.len() {
+                    return Err(CoreError::Npy {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "its matrix has {} columns but the model has {} inputs ({}); give \
+                             them in that order",
+                            x.ncols(),
+                            self.inputs.len(),
+                            self.inputs.join(", ")
+                        ),
+                    });
+                }
+                x
+            }
+            _ => return self.predict_table(&Table::read(path)?),
+        };
+        self.predict_located(x.view(), &|row| {
+            format!("{}, row {}", path.display(), row + 1)
         })
     }
 

@@ -445,7 +445,6 @@ impl GramAccumulator {
             1.0,
             Par::Seq,
         );
-        crate::simd::clear_upper_state();
         self.n_rows += rows;
     }
 }
