@@ -1,0 +1,473 @@
+//! The Gram pass's inner loop for one block of `Z = [Ψ | Y | 1]` held column by column: the
+//! columns that are products of two others (see [`super::plan`]), the provisional shift `s`
+//! (set by the first block), then `A += (Z − 1·sᵀ)ᵀ(Z − 1·sᵀ)`, lower triangle.
+//!
+//! The block is tall and narrow (hundreds of rows, a few dozen columns), so every entry of the
+//! product is a long dot product: the kernel keeps a tile of `MR × NR` entries in SIMD
+//! accumulators (one lane per row residue) over all the block's rows and reduces the lanes once
+//! per block, so loads are half the fused multiply–adds and the lanes' reduction is a few per
+//! cent of the work. Only tiles on or below the diagonal are computed.
+//!
+//! The same generic code is compiled three times and chosen at run time, once per process:
+//! AVX-512 (8 lanes, 4 × 4 tiles in 16 of its 32 registers), AVX2 with FMA (4 lanes, 3 × 4 tiles
+//! so that accumulators and operands fit its 16 registers), and a portable version for any
+//! other machine. The workspace builds for baseline x86-64 (SSE2), where loops of our own
+//! would run at a quarter of the machine's width; general-purpose gemm, which does dispatch,
+//! pays its packing and a first-call setup (cache sizes, a thread-local buffer) that costs
+//! more than this whole pass on the paper's problem. Results depend on the instruction set
+//! (lane count and fused rounding), never on the thread count or the order of calls.
+
+/// A column-major block of `Z`: `ld` values per column (a multiple of [`MAX_LANES`]), of which
+/// the first `rows` are data; what lies below them is overwritten with zeros.
+pub(super) struct Block<'a> {
+    pub data: &'a mut [f64],
+    pub ld: usize,
+    pub width: usize,
+    pub rows: usize,
+    /// The column of ones, which is never shifted.
+    pub ones: usize,
+}
+
+/// What the kernel does to one block, beside its data.
+pub(super) struct Pass<'a> {
+    /// Columns to form as products of earlier columns, in order, before anything else.
+    pub products: &'a [Product],
+    /// `−s`, one per column; when `set_shift`, set first to minus the block's column means
+    /// (0 for the ones column).
+    pub neg_shift: &'a mut [f64],
+    pub set_shift: bool,
+    /// The lower triangle of `A`, column-major, `width × width`.
+    pub sums: &'a mut [f64],
+}
+
+use super::plan::Product;
+
+/// The widest SIMD lane count any kernel uses: blocks' column lengths are multiples of it.
+pub(super) const MAX_LANES: usize = 8;
+
+/// Forms the block's product columns, sets the shift if asked, shifts every column but the
+/// ones by it, zeroes the padding rows and adds the lower triangle of the block's `ZᵀZ` to
+/// the sums.
+pub(super) fn accumulate(block: Block<'_>, pass: Pass<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        match isa() {
+            Isa::Avx512 => {
+                // SAFETY: the CPU has AVX-512F (checked by `isa`).
+                return unsafe { avx512(block, pass) };
+            }
+            Isa::Avx2Fma => {
+                // SAFETY: the CPU has AVX2 and FMA (checked by `isa`).
+                return unsafe { avx2_fma(block, pass) };
+            }
+            Isa::Portable => {}
+        }
+    }
+    kernel::<Portable, 2, 2>(block, pass);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+enum Isa {
+    Avx512,
+    Avx2Fma,
+    Portable,
+}
+
+/// The widest instruction set this CPU offers the kernel (detected once; the standard
+/// library caches the CPU's features).
+#[cfg(target_arch = "x86_64")]
+fn isa() -> Isa {
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        Isa::Avx512
+    } else if std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        Isa::Avx2Fma
+    } else {
+        Isa::Portable
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn avx512(block: Block<'_>, pass: Pass<'_>) {
+    kernel::<x86::Avx512, 4, 4>(block, pass);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn avx2_fma(block: Block<'_>, pass: Pass<'_>) {
+    kernel::<x86::Avx2Fma, 3, 4>(block, pass);
+}
+
+/// One SIMD register of `LANES` doubles and the three operations the kernel needs. The
+/// methods are always inlined into a function compiled for the instruction set (above), so
+/// the intrinsics inside them become single instructions.
+trait Simd {
+    const LANES: usize;
+    type V: Copy;
+    fn zero() -> Self::V;
+    /// # Safety
+    /// `p` points to `LANES` readable doubles, and the CPU has the instruction set.
+    unsafe fn load(p: *const f64) -> Self::V;
+    /// `a·b + c`.
+    ///
+    /// # Safety
+    /// The CPU has the instruction set.
+    unsafe fn multiply_add(a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+    /// # Safety
+    /// The CPU has the instruction set.
+    unsafe fn sum(v: Self::V) -> f64;
+}
+
+/// Two lanes of plain arithmetic, which compilers vectorise on any target with 128-bit SIMD.
+struct Portable;
+
+impl Simd for Portable {
+    const LANES: usize = 2;
+    type V = [f64; 2];
+    #[inline(always)]
+    fn zero() -> Self::V {
+        [0.0; 2]
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f64) -> Self::V {
+        // SAFETY: the caller guarantees two readable doubles.
+        unsafe { [*p, *p.add(1)] }
+    }
+    #[inline(always)]
+    unsafe fn multiply_add(a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+        [a[0] * b[0] + c[0], a[1] * b[1] + c[1]]
+    }
+    #[inline(always)]
+    unsafe fn sum(v: Self::V) -> f64 {
+        v[0] + v[1]
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::Simd;
+
+    pub(super) struct Avx512;
+
+    impl Simd for Avx512 {
+        const LANES: usize = 8;
+        type V = __m512d;
+        #[inline(always)]
+        fn zero() -> Self::V {
+            // SAFETY: only called where AVX-512F is enabled (the `avx512` entry point).
+            unsafe { _mm512_setzero_pd() }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f64) -> Self::V {
+            // SAFETY: the caller guarantees eight readable doubles and AVX-512F.
+            unsafe { _mm512_loadu_pd(p) }
+        }
+        #[inline(always)]
+        unsafe fn multiply_add(a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+            // SAFETY: the caller guarantees AVX-512F.
+            unsafe { _mm512_fmadd_pd(a, b, c) }
+        }
+        #[inline(always)]
+        unsafe fn sum(v: Self::V) -> f64 {
+            // SAFETY: the caller guarantees AVX-512F.
+            unsafe { _mm512_reduce_add_pd(v) }
+        }
+    }
+
+    pub(super) struct Avx2Fma;
+
+    impl Simd for Avx2Fma {
+        const LANES: usize = 4;
+        type V = __m256d;
+        #[inline(always)]
+        fn zero() -> Self::V {
+            // SAFETY: only called where AVX is enabled (the `avx2_fma` entry point).
+            unsafe { _mm256_setzero_pd() }
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f64) -> Self::V {
+            // SAFETY: the caller guarantees four readable doubles and AVX.
+            unsafe { _mm256_loadu_pd(p) }
+        }
+        #[inline(always)]
+        unsafe fn multiply_add(a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+            // SAFETY: the caller guarantees FMA.
+            unsafe { _mm256_fmadd_pd(a, b, c) }
+        }
+        #[inline(always)]
+        unsafe fn sum(v: Self::V) -> f64 {
+            // SAFETY: the caller guarantees AVX: (v0 + v2, v1 + v3), then their sum.
+            unsafe {
+                let pair = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
+                _mm_cvtsd_f64(_mm_add_sd(pair, _mm_unpackhi_pd(pair, pair)))
+            }
+        }
+    }
+}
+
+/// The whole pass over a block, with `S`'s registers in `MR × NR` tiles.
+#[inline(always)]
+fn kernel<S: Simd, const MR: usize, const NR: usize>(block: Block<'_>, pass: Pass<'_>) {
+    let Block {
+        data,
+        ld,
+        width,
+        rows,
+        ones,
+    } = block;
+    let Pass {
+        products,
+        neg_shift,
+        set_shift,
+        sums,
+    } = pass;
+    assert!(
+        ld.is_multiple_of(MAX_LANES)
+            && data.len() >= ld * width
+            && rows <= ld
+            && neg_shift.len() == width
+            && sums.len() == width * width
+    );
+    for &Product { dst, left, right } in products {
+        assert!(left < dst && right < dst && dst < width);
+        let (earlier, later) = data.split_at_mut(dst * ld);
+        let (a, b) = (
+            &earlier[left * ld..][..rows],
+            &earlier[right * ld..][..rows],
+        );
+        let out = &mut later[..rows];
+        for r in 0..rows {
+            out[r] = a[r] * b[r];
+        }
+    }
+    for (j, (col, shift)) in data.chunks_exact_mut(ld).zip(neg_shift).enumerate() {
+        let (values, padding) = col.split_at_mut(rows);
+        if j != ones {
+            if set_shift {
+                *shift = -values.iter().sum::<f64>() / rows as f64;
+            }
+            let shift = *shift;
+            for v in values {
+                *v += shift;
+            }
+        }
+        padding.fill(0.0);
+    }
+    // The rows the tiles run over: the data rounded up to whole registers (the padding is
+    // zero), never past the column's end since `ld` is a multiple of every lane count.
+    let steps = rows.div_ceil(S::LANES);
+    assert!(steps * S::LANES <= ld);
+    let base = data.as_ptr();
+    for j0 in (0..width).step_by(NR) {
+        for i0 in (j0..width).step_by(MR) {
+            // Columns past the block's width stand in as repeats of its last (their sums
+            // are dropped below), so the tile's shape stays fixed.
+            let mut a = [base; MR];
+            for (r, p) in a.iter_mut().enumerate() {
+                // SAFETY: the column index is below `width`, so the offset is within `data`.
+                *p = unsafe { base.add((i0 + r).min(width - 1) * ld) };
+            }
+            let mut b = [base; NR];
+            for (c, p) in b.iter_mut().enumerate() {
+                // SAFETY: as above.
+                *p = unsafe { base.add((j0 + c).min(width - 1) * ld) };
+            }
+            let mut acc = [[S::zero(); NR]; MR];
+            for step in 0..steps {
+                let at = step * S::LANES;
+                // SAFETY: `at + LANES ≤ steps·LANES ≤ ld`: within each column; the entry
+                // points only run this with their instruction set.
+                unsafe {
+                    let mut bv = [S::zero(); NR];
+                    for c in 0..NR {
+                        bv[c] = S::load(b[c].add(at));
+                    }
+                    for r in 0..MR {
+                        let av = S::load(a[r].add(at));
+                        for c in 0..NR {
+                            acc[r][c] = S::multiply_add(av, bv[c], acc[r][c]);
+                        }
+                    }
+                }
+            }
+            for (r, row) in acc.iter().enumerate() {
+                for (c, lanes) in row.iter().enumerate() {
+                    let (i, j) = (i0 + r, j0 + c);
+                    if i < width && j < width && i >= j {
+                        // SAFETY: as above.
+                        sums[i + j * width] += unsafe { S::sum(*lanes) };
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Small integers in the data rows (exact products and sums), garbage below them that the
+    /// kernel must clear.
+    fn block_data(rows: usize, width: usize, ld: usize) -> Vec<f64> {
+        (0..width * ld)
+            .map(|k| {
+                let (j, i) = (k / ld, k % ld);
+                if i < rows {
+                    ((i * 7 + j * 3) % 11) as f64 - 5.0
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect()
+    }
+
+    /// The lower triangle of `(Z − 1·sᵀ)ᵀ(Z − 1·sᵀ)` by the plain triple loop.
+    fn reference(z: &[f64], rows: usize, width: usize, ld: usize, neg_shift: &[f64]) -> Vec<f64> {
+        let at = |i: usize, j: usize| z[j * ld + i] + neg_shift[j];
+        let mut sums = vec![0.0; width * width];
+        for j in 0..width {
+            for i in j..width {
+                sums[i + j * width] = (0..rows).map(|r| at(r, i) * at(r, j)).sum();
+            }
+        }
+        sums
+    }
+
+    fn run(
+        kernel_of: impl Fn(Block<'_>, Pass<'_>),
+        z: &mut [f64],
+        shape: (usize, usize, usize),
+        products: &[Product],
+        neg_shift: &mut [f64],
+        set_shift: bool,
+    ) -> Vec<f64> {
+        let (rows, width, ld) = shape;
+        let mut sums = vec![0.0; width * width];
+        let block = Block {
+            data: z,
+            ld,
+            width,
+            rows,
+            ones: width - 1,
+        };
+        kernel_of(
+            block,
+            Pass {
+                products,
+                neg_shift,
+                set_shift,
+                sums: &mut sums,
+            },
+        );
+        sums
+    }
+
+    #[test]
+    fn every_width_and_row_count_matches_the_plain_sums() {
+        // Integers: every product and partial sum is exact, so any kernel and lane count must
+        // give exactly the plain loop's lower triangle (and zeros above it). The last column is
+        // the ones column: never shifted.
+        for width in [1usize, 2, 3, 4, 5, 7, 13, 34, 35] {
+            for rows in [0usize, 1, 7, 8, 9, 63, 512] {
+                let ld = rows.div_ceil(MAX_LANES).max(1) * MAX_LANES;
+                let mut neg_shift: Vec<f64> = (0..width).map(|j| (j % 3) as f64 - 1.0).collect();
+                neg_shift[width - 1] = 0.0;
+                let mut z = block_data(rows, width, ld);
+                let expected = reference(&z, rows, width, ld, &neg_shift);
+                let sums = run(
+                    accumulate,
+                    &mut z,
+                    (rows, width, ld),
+                    &[],
+                    &mut neg_shift,
+                    false,
+                );
+                assert_eq!(sums, expected, "width {width}, rows {rows}");
+                for j in 0..width {
+                    assert!(z[j * ld + rows..(j + 1) * ld].iter().all(|&v| v == 0.0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn products_and_the_shift_come_before_the_sums() {
+        // Columns 2 = 0·1 and 3 = 2·0, the shift set from the block's means (exact here: the
+        // means of 8 small integers are multiples of 1/8).
+        let (rows, width, ld) = (8, 5, 8);
+        let mut z = block_data(rows, width, ld);
+        let products = [
+            Product {
+                dst: 2,
+                left: 0,
+                right: 1,
+            },
+            Product {
+                dst: 3,
+                left: 2,
+                right: 0,
+            },
+        ];
+        let mut expected_z = z.clone();
+        for r in 0..rows {
+            expected_z[2 * ld + r] = z[r] * z[ld + r];
+            expected_z[3 * ld + r] = expected_z[2 * ld + r] * z[r];
+        }
+        let mut expected_shift: Vec<f64> = (0..width)
+            .map(|j| -expected_z[j * ld..j * ld + rows].iter().sum::<f64>() / rows as f64)
+            .collect();
+        expected_shift[width - 1] = 0.0;
+        let expected = reference(&expected_z, rows, width, ld, &expected_shift);
+        let mut neg_shift = vec![0.0; width];
+        let sums = run(
+            accumulate,
+            &mut z,
+            (rows, width, ld),
+            &products,
+            &mut neg_shift,
+            true,
+        );
+        assert_eq!(neg_shift, expected_shift);
+        assert_eq!(sums, expected);
+    }
+
+    #[test]
+    fn the_portable_kernel_agrees_with_the_dispatched_one() {
+        let (rows, width, ld) = (300, 34, 304);
+        let z: Vec<f64> = (0..width * ld)
+            .map(|k| ((k as f64) * 0.618_033_988_7).fract() - 0.5)
+            .collect();
+        let products = [Product {
+            dst: 7,
+            left: 1,
+            right: 2,
+        }];
+        let (mut a, mut b) = (z.clone(), z);
+        let (mut sa, mut sb) = (vec![0.0; width], vec![0.0; width]);
+        let fast = run(
+            accumulate,
+            &mut a,
+            (rows, width, ld),
+            &products,
+            &mut sa,
+            true,
+        );
+        let portable = run(
+            kernel::<Portable, 2, 2>,
+            &mut b,
+            (rows, width, ld),
+            &products,
+            &mut sb,
+            true,
+        );
+        for (x, y) in fast.iter().zip(&portable).chain(sa.iter().zip(&sb)) {
+            assert!((x - y).abs() <= 1e-13 * x.abs().max(1.0), "{x} vs {y}");
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! Which columns of Ψ a block can form as the product of two columns it already holds.
+//!
+//! A polynomial library holds, beside `x_i·x_j`, both `x_i` and `x_j` (and beside a cubic
+//! monomial, a quadratic one and a linear one that multiply to it), so most of its columns are
+//! one multiplication of two earlier columns of the same block — done at the machine's full
+//! SIMD width by the [`super::kernel`] — instead of an evaluation of the term from the inputs.
+
+use std::collections::HashMap;
+
+use crate::library::Features;
+use crate::term::Term;
+
+/// Column `dst` of the block is column `left` times column `right`, both before `dst`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct Product {
+    pub dst: usize,
+    pub left: usize,
+    pub right: usize,
+}
+
+/// The columns of Ψ formed as products, in column order (so a product's factors are formed
+/// before it).
+#[derive(Debug, Clone, Default)]
+pub(super) struct ColumnPlan {
+    products: Vec<Product>,
+    is_product: Vec<bool>,
+}
+
+impl ColumnPlan {
+    /// For each monomial of degree ≥ 2, the first factorisation `m = m' · x_i` in which both
+    /// `m'` and `x_i` are earlier columns of `features`; other terms are evaluated.
+    pub fn new(features: &Features) -> Self {
+        let terms = features.terms();
+        let mut columns: HashMap<&[(usize, u32)], usize> = HashMap::new();
+        let mut plan = Self {
+            products: Vec::new(),
+            is_product: vec![false; terms.len()],
+        };
+        for (dst, term) in terms.iter().enumerate() {
+            let Term::Monomial { factors } = term else {
+                continue;
+            };
+            if let Some((left, right)) = factorisation(factors, &columns) {
+                plan.products.push(Product { dst, left, right });
+                plan.is_product[dst] = true;
+            }
+            columns.entry(factors.as_slice()).or_insert(dst);
+        }
+        plan
+    }
+
+    /// The products, in column order.
+    pub fn products(&self) -> &[Product] {
+        &self.products
+    }
+
+    /// Whether column `j` of Ψ is one of the products.
+    pub fn is_product(&self, j: usize) -> bool {
+        self.is_product.get(j).copied().unwrap_or(false)
+    }
+}
+
+/// `(m', x_i)` columns with `m'·x_i = m`, for a monomial `m` of degree ≥ 2.
+fn factorisation(
+    factors: &[(usize, u32)],
+    columns: &HashMap<&[(usize, u32)], usize>,
+) -> Option<(usize, usize)> {
+    let degree: u32 = factors.iter().map(|&(_, p)| p).sum();
+    if degree < 2 {
+        return None;
+    }
+    factors.iter().enumerate().find_map(|(k, &(input, power))| {
+        let linear = *columns.get([(input, 1)].as_slice())?;
+        let mut rest = factors.to_vec();
+        if power == 1 {
+            rest.remove(k);
+        } else {
+            rest[k].1 -= 1;
+        }
+        let left = *columns.get(rest.as_slice())?;
+        Some((left, linear))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cubic_library_forms_every_monomial_of_degree_two_and_more_from_earlier_columns() {
+        let library = |n: usize| {
+            let mut terms = vec![Term::Constant];
+            terms.extend((0..n).map(Term::linear));
+            for i in 0..n {
+                for j in i..n {
+                    terms.push(Term::Monomial {
+                        factors: if i == j {
+                            vec![(i, 2)]
+                        } else {
+                            vec![(i, 1), (j, 1)]
+                        },
+                    });
+                }
+            }
+            terms.push(Term::Monomial {
+                factors: vec![(0, 2), (1, 1)],
+            });
+            terms.push(Term::Monomial {
+                factors: vec![(2, 3)],
+            });
+            Features::new(terms, n).unwrap()
+        };
+        let f = library(3);
+        let plan = ColumnPlan::new(&f);
+        // 1, x0, x1, x2, x0², x0x1, x0x2, x1², x1x2, x2², x0²x1, x2³.
+        let expected = [
+            (4, 1, 1),
+            (5, 2, 1),
+            (6, 3, 1),
+            (7, 2, 2),
+            (8, 3, 2),
+            (9, 3, 3),
+            (10, 5, 1),
+            (11, 9, 3),
+        ];
+        let got: Vec<_> = plan
+            .products()
+            .iter()
+            .map(|p| (p.dst, p.left, p.right))
+            .collect();
+        assert_eq!(got, expected);
+        for p in plan.products() {
+            assert!(p.left < p.dst && p.right < p.dst);
+        }
+        assert!(!plan.is_product(0) && !plan.is_product(3) && plan.is_product(11));
+    }
+
+    #[test]
+    fn terms_without_their_factors_in_the_library_are_evaluated() {
+        let terms = vec![
+            Term::Monomial {
+                factors: vec![(0, 1), (1, 1)],
+            },
+            Term::linear(0),
+            Term::Sin {
+                input: 0,
+                frequency: 1.0,
+                degrees: false,
+            },
+        ];
+        let plan = ColumnPlan::new(&Features::new(terms, 2).unwrap());
+        assert!(plan.products().is_empty());
+    }
+}

@@ -1,0 +1,332 @@
+use super::*;
+use crate::term::Term;
+use ndarray::Array2;
+use proptest::prelude::*;
+
+/// Every monomial of degree ≤ 2 in `n_inputs` inputs, the constant first.
+fn quadratic(n_inputs: usize) -> Features {
+    let mut terms = vec![Term::Constant];
+    terms.extend((0..n_inputs).map(Term::linear));
+    for i in 0..n_inputs {
+        for j in i..n_inputs {
+            let factors = if i == j {
+                vec![(i, 2)]
+            } else {
+                vec![(i, 1), (j, 1)]
+            };
+            terms.push(Term::Monomial { factors });
+        }
+    }
+    Features::new(terms, n_inputs).unwrap()
+}
+
+/// Positions near 1000 mm with a spread of ~10 mm (and drifting), an angle near 0: the
+/// raw second moments of the products are ~10⁸ times their spread's.
+fn offset_data(m: usize) -> (Array2<f64>, Array2<f64>) {
+    let x = Array2::from_shape_fn((m, 3), |(i, j)| {
+        let t = i as f64;
+        [
+            1000.0 + 10.0 * (t / 97.0).sin() + t * 1e-3,
+            -1000.0 + 10.0 * (t / 31.0).cos(),
+            5.0 * (t / 13.0).sin(),
+        ][j]
+    });
+    let y = Array2::from_shape_fn((m, 2), |(i, t)| {
+        1.001 * x[(i, t)] + 1e-4 * x[(i, 0)] * x[(i, 1)] + ((i * 7) % 11) as f64 * 0.01
+    });
+    (x, y)
+}
+
+/// Σ of `values` with Neumaier's compensation.
+fn compensated(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut carry) = (0.0_f64, 0.0_f64);
+    for v in values {
+        let t = sum + v;
+        carry += if sum.abs() >= v.abs() {
+            (sum - t) + v
+        } else {
+            (v - t) + sum
+        };
+        sum = t;
+    }
+    sum + carry
+}
+
+/// The columns of `[Ψ | Y]`, materialised.
+fn columns(f: &Features, x: &Array2<f64>, y: &Array2<f64>) -> Vec<Vec<f64>> {
+    let psi = f.eval(x.view()).unwrap();
+    psi.columns()
+        .into_iter()
+        .chain(y.columns())
+        .map(|c| c.to_vec())
+        .collect()
+}
+
+/// Entry (i, j) of `[Ψ | Y]`'s centred moments from `ne`, either block.
+fn centred_entry(ne: &NormalEquations, i: usize, j: usize) -> f64 {
+    let n = ne.n_terms();
+    match (i < n, j < n) {
+        (true, true) => ne.centered_gram()[(i, j)],
+        (true, false) => ne.centered_xty()[(i, j - n)],
+        (false, true) => ne.centered_xty()[(j, i - n)],
+        (false, false) => ne.centered_yty()[i - n],
+    }
+}
+
+/// Entry (i, j) of `[Ψ | Y]`'s raw moments from `ne` (the targets' diagonal only).
+fn raw_entry(ne: &NormalEquations, i: usize, j: usize) -> f64 {
+    let n = ne.n_terms();
+    match (i < n, j < n) {
+        (true, true) => ne.gram()[(i, j)],
+        (true, false) => ne.xty()[(i, j - n)],
+        (false, true) => ne.xty()[(j, i - n)],
+        (false, false) => ne.yty()[i - n],
+    }
+}
+
+/// The pairs (i, j) of `[Ψ | Y]` that the normal equations hold.
+fn entries(ne: &NormalEquations) -> impl Iterator<Item = (usize, usize)> {
+    let (n, k) = (ne.n_terms(), ne.n_targets());
+    (0..n + k).flat_map(move |i| {
+        (0..n + k)
+            .map(move |j| (i, j))
+            .filter(move |&(i, j)| i < n || j < n || i == j)
+    })
+}
+
+/// The largest difference of every sum between `a` and `b`, relative to the scale of the
+/// entry (√(M_ii·M_jj) for centred moments, √(G_ii·G_jj) for raw ones, |mean| or the spread
+/// for means).
+fn worst_difference(a: &NormalEquations, b: &NormalEquations) -> f64 {
+    assert_eq!((a.n_rows(), a.n_terms()), (b.n_rows(), b.n_terms()));
+    let mut worst = 0.0_f64;
+    for (i, j) in entries(a) {
+        let c = (centred_entry(b, i, i) * centred_entry(b, j, j)).sqrt();
+        if c > 0.0 {
+            worst = worst.max((centred_entry(a, i, j) - centred_entry(b, i, j)).abs() / c);
+        } else {
+            assert_eq!(
+                centred_entry(a, i, j),
+                0.0,
+                "the constant's centred {i},{j}"
+            );
+        }
+        let r = (raw_entry(b, i, i) * raw_entry(b, j, j)).sqrt();
+        worst = worst.max((raw_entry(a, i, j) - raw_entry(b, i, j)).abs() / r);
+    }
+    let m = a.n_rows() as f64;
+    for (j, (ma, mb)) in a.means().iter().zip(b.means()).enumerate() {
+        let spread = (b.centered_gram()[(j, j)] / m).sqrt();
+        worst = worst.max((ma - mb).abs() / mb.abs().max(spread));
+    }
+    for (t, (ma, mb)) in a.target_means().iter().zip(b.target_means()).enumerate() {
+        let spread = (b.centered_yty()[t] / m).sqrt();
+        worst = worst.max((ma - mb).abs() / mb.abs().max(spread));
+    }
+    worst
+}
+
+fn rows(a: &Array2<f64>, r: std::ops::Range<usize>) -> ArrayView2<'_, f64> {
+    a.slice(s![r, ..])
+}
+
+/// Accumulators of the consecutive row ranges cut at `cuts` (sorted, within 0..=m).
+fn parts(f: &Features, x: &Array2<f64>, y: &Array2<f64>, cuts: &[usize]) -> Vec<GramAccumulator> {
+    let bounds: Vec<usize> = std::iter::once(0)
+        .chain(cuts.iter().copied())
+        .chain(std::iter::once(x.nrows()))
+        .collect();
+    bounds
+        .windows(2)
+        .map(|w| {
+            let mut acc = GramAccumulator::for_features(f, y.ncols());
+            acc.push(f, rows(x, w[0]..w[1]), rows(y, w[0]..w[1]))
+                .unwrap();
+            acc
+        })
+        .collect()
+}
+
+#[test]
+fn centred_moments_match_a_compensated_two_pass_reference_after_merges() {
+    let (x, y) = offset_data(5000);
+    let f = quadratic(3);
+    let cols = columns(&f, &x, &y);
+    let m = x.nrows() as f64;
+    let means: Vec<f64> = cols
+        .iter()
+        .map(|c| compensated(c.iter().copied()) / m)
+        .collect();
+    let moment = |i: usize, j: usize| {
+        compensated(
+            cols[i]
+                .iter()
+                .zip(&cols[j])
+                .map(|(a, b)| (a - means[i]) * (b - means[j])),
+        )
+    };
+    let once = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+    // Seven parts of uneven sizes merged out of order: the last first, then the rest.
+    let mut p = parts(&f, &x, &y, &[3, 700, 701, 2048, 3333, 4999]);
+    let mut merged = p.pop().unwrap();
+    for part in p.iter().rev() {
+        merged.merge(part).unwrap();
+    }
+    let merged = merged.finish().unwrap();
+    for ne in [&once, &merged] {
+        let mut worst = 0.0_f64;
+        for (i, j) in entries(ne) {
+            let reference = if i == 0 || j == 0 { 0.0 } else { moment(i, j) };
+            let scale = (moment(i, i) * moment(j, j)).sqrt().max(f64::MIN_POSITIVE);
+            worst = worst.max((centred_entry(ne, i, j) - reference).abs() / scale);
+        }
+        // ε·|μ|/σ ≈ 2e-16·10⁶/10⁴ for the products of positions: ~1e-14 expected.
+        assert!(worst < 1e-11, "centred moments off by {worst:e}");
+        for (j, mean) in ne.means().iter().enumerate() {
+            let error = (mean - means[j]).abs() / means[j].abs().max(1.0);
+            // Summation over 5000 rows: a few ε·√m.
+            assert!(error < 1e-13, "mean {j} off by {error:e}");
+        }
+    }
+    assert!(worst_difference(&merged, &once) < 1e-12);
+}
+
+#[test]
+fn finish_leaves_the_sums_to_extend() {
+    // An expanding window: finish after 2000 rows, push the next 1000, finish again.
+    let (x, y) = offset_data(3000);
+    let f = quadratic(3);
+    let mut acc = GramAccumulator::for_features(&f, 2);
+    acc.push(&f, rows(&x, 0..2000), rows(&y, 0..2000)).unwrap();
+    let first = acc.finish().unwrap();
+    acc.push(&f, rows(&x, 2000..3000), rows(&y, 2000..3000))
+        .unwrap();
+    let second = acc.finish().unwrap();
+    assert_eq!(first.n_rows(), 2000);
+    let head = NormalEquations::accumulate(&f, rows(&x, 0..2000), rows(&y, 0..2000)).unwrap();
+    assert_eq!(first.gram(), head.gram());
+    let all = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+    // Blocks start at rows 0, 512, …, 1536, 2000, 2512: the same shift, other blocks.
+    assert!(worst_difference(&second, &all) < 1e-12);
+    assert_eq!(acc.n_rows(), 3000);
+}
+
+#[test]
+fn the_design_path_equals_the_features_path() {
+    let (x, y) = offset_data(1500);
+    let f = quadratic(3);
+    let psi = f.eval(x.view()).unwrap();
+    let by_features = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+    let by_design = NormalEquations::from_design(psi.view(), y.view()).unwrap();
+    assert!(worst_difference(&by_design, &by_features) < 1e-12);
+    // The design's constant column can serve as the ones (the same sums exactly).
+    let mut acc = GramAccumulator::new(f.n_terms(), 2, Some(0)).unwrap();
+    acc.push_design(psi.view(), y.view()).unwrap();
+    assert_eq!(acc.finish().unwrap().gram(), by_features.gram());
+}
+
+#[test]
+fn parallel_accumulation_does_not_depend_on_the_thread_count() {
+    let (x, y) = offset_data(3 * PARALLEL_CHUNK_ROWS + 123);
+    let f = quadratic(3);
+    let in_pool = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut acc = GramAccumulator::for_features(&f, 2);
+            acc.par_push(&f, x.view(), y.view()).unwrap();
+            acc.finish().unwrap()
+        })
+    };
+    let (one, three) = (in_pool(1), in_pool(3));
+    assert_eq!(one.gram(), three.gram());
+    assert_eq!(one.centered_xty(), three.centered_xty());
+    assert_eq!(one.means(), three.means());
+    let serial = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+    assert!(worst_difference(&one, &serial) < 1e-12);
+}
+
+#[test]
+fn bad_shapes_and_constants_are_refused_naming_what_is_wrong() {
+    let f = quadratic(2);
+    let x = Array2::<f64>::ones((4, 2));
+    let y = Array2::<f64>::ones((4, 1));
+    let e = GramAccumulator::new(3, 1, Some(3)).unwrap_err().to_string();
+    assert!(e.contains("`constant`") && e.contains("n_terms = 3"), "{e}");
+    let mut acc = GramAccumulator::for_features(&f, 1);
+    let e = acc.finish().unwrap_err().to_string();
+    assert!(e.contains("no data rows"), "{e}");
+    let e = acc
+        .push(&quadratic(3), x.view(), y.view())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("6 terms but the library has 10"), "{e}");
+    let e = acc
+        .push(&f, x.view(), Array2::ones((4, 2)).view())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("1 targets but the data have 2"), "{e}");
+    let e = acc
+        .push(&f, x.view(), Array2::ones((3, 1)).view())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("4 rows but targets have 3"), "{e}");
+    let mut psi = f.eval(x.view()).unwrap();
+    psi[(2, 0)] = 0.5;
+    let e = acc
+        .push_design(psi.view(), y.view())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`psi`") && e.contains("row 2, column 0"), "{e}");
+    let other = GramAccumulator::new(6, 1, None).unwrap();
+    let e = acc.merge(&other).unwrap_err().to_string();
+    assert!(e.contains("cannot merge"), "{e}");
+    // The library's constant must be where the accumulator takes it.
+    let mut acc = GramAccumulator::new(6, 1, Some(1)).unwrap();
+    let e = acc.push(&f, x.view(), y.view()).unwrap_err().to_string();
+    assert!(e.contains("term 1 is not constant"), "{e}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Pushing all rows at once, pushing them in pieces cut anywhere, and merging the
+    /// pieces' accumulators in any order agree to 1e-12 relative.
+    #[test]
+    fn pushes_and_merges_in_any_order_agree(
+        mut cuts in proptest::collection::vec(0usize..=2600, 0..6),
+        order_seed in any::<u64>(),
+    ) {
+        let (x, y) = offset_data(2600);
+        let f = quadratic(3);
+        cuts.sort_unstable();
+        let once = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+
+        let mut pushed = GramAccumulator::for_features(&f, 2);
+        let mut start = 0;
+        for &cut in cuts.iter().chain(std::iter::once(&2600)) {
+            pushed.push(&f, rows(&x, start..cut), rows(&y, start..cut)).unwrap();
+            start = cut;
+        }
+        let pushed = pushed.finish().unwrap();
+        prop_assert!(worst_difference(&pushed, &once) < 1e-12);
+
+        // The parts in an order drawn from the seed (a deterministic shuffle).
+        let mut p = parts(&f, &x, &y, &cuts);
+        let mut state = order_seed | 1;
+        for i in (1..p.len()).rev() {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            p.swap(i, (state % (i as u64 + 1)) as usize);
+        }
+        let mut merged = GramAccumulator::for_features(&f, 2);
+        for part in &p {
+            merged.merge(part).unwrap();
+        }
+        let merged = merged.finish().unwrap();
+        prop_assert!(worst_difference(&merged, &once) < 1e-12);
+    }
+}
