@@ -57,7 +57,10 @@ pub use form::{FitOptions, ModelForm, Pairing, Pairs};
 pub use library::{BlockEvaluator, Features, Library};
 pub use metrics::ErrorStats;
 pub use model::{FORMAT, FORMAT_VERSION, FitReport, RESIDUAL_FORMAT_VERSION, SparseModel};
-pub use problem::{Design, GramAccumulator, LinearProblem, NormalEquations, PARALLEL_CHUNK_ROWS};
+pub use problem::{
+    Design, GramAccumulator, LinearProblem, NormalEquations, PARALLEL_CHUNK_ROWS, QrAccumulator,
+    QrFactor,
+};
 pub use report::render_tables;
 pub use solver::{Diagnostic, SCALE_RATIO_LIMIT, Solution, Solver, TargetSolution, check_target};
 pub use table::{Table, to_csv_string};

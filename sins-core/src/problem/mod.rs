@@ -18,12 +18,16 @@
 //! Where the data are at hand, the problem also keeps a [`Design`], from which a solver can
 //! materialise chosen columns of Ψ, or the triangular factor R of `[Ψ | Y]`
 //! ([`LinearProblem::r_factor`]), when the Gram matrix is too ill-conditioned to be trusted (its
-//! condition number is the square of Ψ's).
+//! condition number is the square of Ψ's). Without the data, R can come from a
+//! [`QrAccumulator`] fed the same blocks of rows as a [`GramAccumulator`]
+//! ([`LinearProblem::from_qr`], [`LinearProblem::with_r_factor`]); a problem marked
+//! [`LinearProblem::stable`] asks the solvers to solve from R instead of the Gram matrix.
 
 mod design;
 mod gram;
+mod qr;
 
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use faer::{Mat, MatRef};
 use ndarray::ArrayView2;
@@ -32,6 +36,7 @@ use crate::error::{CoreError, Result};
 use crate::library::Features;
 pub use design::Design;
 pub use gram::{GramAccumulator, PARALLEL_CHUNK_ROWS};
+pub use qr::{QrAccumulator, QrFactor};
 
 /// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows, raw and centred, and the column means.
 #[derive(Debug, Clone)]
@@ -186,14 +191,20 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
 }
 
 /// A sparse-regression problem: the normal equations, which terms are the constant, and — when
-/// built from data — the [`Design`] for accurate fallbacks.
+/// built from data or from a [`QrAccumulator`] — the R factor of `[Ψ | Y]` for accurate solves.
 #[derive(Debug, Clone)]
 pub struct LinearProblem<'a> {
     normal: NormalEquations,
     constant: Vec<bool>,
     design: Option<Design<'a>>,
-    /// R of `[Ψ | Y]`, computed by the first fallback that needs it.
+    /// R of `[Ψ | Y]`: given ([`LinearProblem::from_qr`], [`LinearProblem::with_r_factor`]) or
+    /// computed from the design by the first solve that needs it.
     r_factor: OnceLock<Mat<f64>>,
+    /// Solve from R rather than the Gram matrix ([`LinearProblem::stable`]).
+    stable: bool,
+    /// The factor of this problem's first rows, to extend rather than start from row 0
+    /// ([`LinearProblem::with_shared_qr`]).
+    shared_qr: Option<Arc<Mutex<QrAccumulator>>>,
 }
 
 impl<'a> LinearProblem<'a> {
@@ -252,6 +263,8 @@ impl<'a> LinearProblem<'a> {
             constant: features.terms().iter().map(|t| t.is_constant()).collect(),
             design: Some(Design::new(features, x, y)),
             r_factor: OnceLock::new(),
+            stable: false,
+            shared_qr: None,
         })
     }
 
@@ -273,7 +286,80 @@ impl<'a> LinearProblem<'a> {
             constant,
             design: None,
             r_factor: OnceLock::new(),
+            stable: false,
+            shared_qr: None,
         })
+    }
+
+    /// A problem known through the factor R of `[Ψ | Y]` and the normal equations of a
+    /// [`QrAccumulator`], without the data: every support solves from `R[:, S]`, as accurately
+    /// as a QR of the data would. The accumulator's constant term is the constant.
+    ///
+    /// # Errors
+    /// [`CoreError::Numerical`] when the factor or the sums are not finite (overflow in Ψ).
+    pub fn from_qr(factor: QrFactor) -> Result<Self> {
+        let constant = factor.constant_terms();
+        let (r, normal) = factor.into_parts();
+        Self::from_normal(normal, constant)?.with_r_factor(r)
+    }
+
+    /// The problem with the factor R of its `[Ψ | Y]` given — e.g. a [`QrAccumulator`] extended
+    /// fold by fold over an expanding window — instead of computed from the data.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `r` is not (n + k) × (n + k); [`CoreError::Numerical`] when it
+    /// or the normal equations are not finite.
+    pub fn with_r_factor(self, r: Mat<f64>) -> Result<Self> {
+        let width = self.n_terms() + self.n_targets();
+        if (r.nrows(), r.ncols()) != (width, width) {
+            return Err(CoreError::Shape(format!(
+                "an R factor of {} × {} for {} terms and {} targets",
+                r.nrows(),
+                r.ncols(),
+                self.n_terms(),
+                self.n_targets()
+            )));
+        }
+        let finite = (0..width).all(|j| r.col(j).iter().all(|v| v.is_finite()));
+        if !finite || !self.normal.is_finite() {
+            return Err(CoreError::Numerical(
+                "the factor of the library's columns overflows f64; scale the data (e.g. mm to \
+                 m) or use a lower degree"
+                    .into(),
+            ));
+        }
+        Ok(Self {
+            r_factor: OnceLock::from(r),
+            ..self
+        })
+    }
+
+    /// The problem marked (`stable = true`) for solving every support from the R factor of
+    /// `[Ψ | Y]` ([`LinearProblem::r_factor`]) instead of the Gram matrix, whose condition
+    /// number is the square of Ψ's; `false` leaves the solvers' choice (Gram, with R as the
+    /// fallback when the condition estimate says the Gram cannot be trusted). Without an R
+    /// (a problem of normal equations alone) the mark changes nothing.
+    #[must_use]
+    pub fn stable(self, stable: bool) -> Self {
+        Self { stable, ..self }
+    }
+
+    /// The problem computing its R factor, when a solve first needs it, by extending `shared`
+    /// — a [`QrAccumulator`] of this problem's first rows, shared with the problems on shorter
+    /// prefixes of the same rows — instead of a TSQR from row 0 (see [`Design::extend`]).
+    /// Expanding-window folds solved in order of their rows so pay one TSQR pass in all. Only
+    /// a problem built from data uses it.
+    #[must_use]
+    pub fn with_shared_qr(self, shared: Arc<Mutex<QrAccumulator>>) -> Self {
+        Self {
+            shared_qr: Some(shared),
+            ..self
+        }
+    }
+
+    /// Whether the solvers are asked to solve from R ([`LinearProblem::stable`]).
+    pub fn is_stable(&self) -> bool {
+        self.stable
     }
 
     /// The normal equations.
@@ -292,7 +378,8 @@ impl<'a> LinearProblem<'a> {
     }
 
     /// The triangular factor R of `[Ψ | Y] = Q·R` ((n + k) × (n + k), upper triangular; see
-    /// [`Design::r_factor`]), when the problem was built from data; `None` otherwise.
+    /// [`Design::r_factor`]), when the problem was built from data or given its R; `None`
+    /// otherwise.
     ///
     /// Least squares for target t on any set S of terms is `min ‖R[:n, S]·φ − R[:n, n + t]‖`,
     /// an n-row problem equivalent to the m-row one on Ψ[:, S] but without Gram's squared
@@ -300,8 +387,16 @@ impl<'a> LinearProblem<'a> {
     /// it is computed on the first call, once per problem, and shared by every later call —
     /// every target, support and solver on this problem, from any thread.
     pub fn r_factor(&self) -> Option<MatRef<'_, f64>> {
+        if let Some(r) = self.r_factor.get() {
+            return Some(r.as_ref());
+        }
         let design = self.design.as_ref()?;
-        Some(self.r_factor.get_or_init(|| design.r_factor()).as_ref())
+        let r = self.r_factor.get_or_init(|| match &self.shared_qr {
+            // A poisoned lock still holds a whole accumulator: `extend` checks its rows.
+            Some(shared) => design.extend(&mut shared.lock().unwrap_or_else(|e| e.into_inner())),
+            None => design.r_factor(),
+        });
+        Some(r.as_ref())
     }
 
     /// Number of terms.
