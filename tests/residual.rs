@@ -80,6 +80,7 @@ fn residual_model_file_round_trips_exactly() {
     let options = FitOptions {
         residual: true,
         pairs,
+        ..FitOptions::default()
     };
     let lib = Polynomial::new(2).unwrap();
     let model = SparseModel::fit_with(&data, &lib, &Ols::new(), &options).unwrap();

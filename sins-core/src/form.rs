@@ -110,6 +110,10 @@ pub struct FitOptions {
     pub residual: bool,
     /// How targets pair with inputs: for the residual form and for the uncorrected baseline.
     pub pairs: Pairs,
+    /// Solve from the triangular factor R of `[Ψ | Y]` instead of the Gram matrix
+    /// ([`crate::LinearProblem::stable`]); without it the solvers still fall back to R where
+    /// the Gram matrix cannot be trusted.
+    pub stable: bool,
 }
 
 impl FitOptions {
@@ -118,6 +122,7 @@ impl FitOptions {
         Self {
             residual: true,
             pairs: Pairs::ByPosition,
+            stable: false,
         }
     }
 

@@ -569,7 +569,7 @@ pub fn holdout_path_with(
     let unwrapped = unwrap_angles(data, train.clone())?;
     let data = unwrapped.data.as_ref();
     let (train_x, train_y) = rows(data, train.clone());
-    let problem = LinearProblem::new(&features, train_x, train_y)?;
+    let problem = LinearProblem::new(&features, train_x, train_y)?.stable(options.stable);
     let values = grid.values(&problem, family)?;
     let solutions = solve_grid(&problem, family, &values)?;
     let mae = validation_mae(&features, data, validation.clone(), &solutions)?;

@@ -162,6 +162,12 @@ pub struct FormArgs {
     /// baseline.
     #[arg(long, value_delimiter = ',', value_name = "target=input,…")]
     pub pairs: Option<Vec<String>>,
+    /// Solve every support from the triangular factor R of [Ψ | Y] (accumulated block by block,
+    /// TSQR) instead of the Gram matrix, whose condition number is the square of Ψ's: for
+    /// ill-conditioned libraries (high degree on offset inputs). Without it the solvers still
+    /// switch to R where the Gram's condition estimate says it cannot be trusted.
+    #[arg(long)]
+    pub stable: bool,
 }
 
 impl FormArgs {
@@ -195,6 +201,7 @@ impl FormArgs {
         Ok(FitOptions {
             residual: self.residual,
             pairs,
+            stable: self.stable,
         })
     }
 

@@ -121,7 +121,7 @@ impl SparseModel {
         let targets = residual.as_ref().map_or(y, |e| e.view());
         let prepare_seconds = prepare.elapsed().as_secs_f64();
         let start = Instant::now();
-        let problem = LinearProblem::new(&features, x, targets)?;
+        let problem = LinearProblem::new(&features, x, targets)?.stable(options.stable);
         let solution = solver.solve(&problem)?;
         let seconds = start.elapsed().as_secs_f64();
         // Whatever a solver does, a model holds finite coefficients or is not made.

@@ -34,6 +34,11 @@
 //!      is included by stacking `√α·E` under it;
 //!    - otherwise to a **symmetric-eigen pseudo-inverse** of `A`.
 //!
+//!    A problem marked [`LinearProblem::stable`](sins_core::LinearProblem::stable) that has an R
+//!    skips steps 2 and 3 and solves every support by that QR path; it reports
+//!    [`Diagnostic::IllConditioned`] only when the QR's condition estimate is below the tolerance
+//!    (where the default would have fallen back too).
+//!
 //!    Both give a least-squares solution when `Ψ_S` is rank deficient (duplicate or all-zero
 //!    columns, fewer rows than terms): QR the basic solution (components beyond the numerical
 //!    rank are 0), eigen the minimum-norm one in the equilibrated space. The fallback is reported
@@ -234,7 +239,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
                 e[r] * (g[(support[r], support[c])] + ridge) * e[c]
             })
         };
-        let mut a = scaled_gram();
+        let a = scaled_gram();
         let rhs: Vec<f64> = support
             .iter()
             .zip(&e)
@@ -248,29 +253,20 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
                  the library columns?); scale the inputs or use a lower degree"
             )));
         }
+        // A stable problem solves from R whenever it has one: no Cholesky.
+        let stable = system.problem().is_stable() && system.r_factor().is_some();
         // Inside a support that passed, rcond₂ is at least that one's (interlacing): no estimate,
         // and no ‖A‖₁ for it (taken before the factorisation overwrites A).
         let inside = self.inside_well_conditioned(support, alpha);
-        let a_norm = (!inside).then(|| condition::one_norm(a.as_ref()));
-        let factored = cholesky::factor_in_place(a.as_mut());
-        let trusted = match a_norm {
-            _ if !factored => false,
-            None => true,
-            Some(norm) => self.passes_estimate(support, alpha, &a, norm),
-        };
-        if trusted {
-            let mut z = rhs.clone();
-            cholesky::solve_in_place(&a, &mut z);
-            let coef: Vec<f64> = z.iter().zip(&e).map(|(zi, ei)| zi * ei).collect();
-            if coef.iter().all(|v| v.is_finite()) {
-                return Ok(SupportFit {
-                    coef,
-                    diagnostic: None,
-                });
-            }
+        let a_norm = (stable || !inside).then(|| condition::one_norm(a.as_ref()));
+        if !stable && let Some(coef) = self.cholesky(support, alpha, a, a_norm, &rhs, &e) {
+            return Ok(SupportFit {
+                coef,
+                diagnostic: None,
+            });
         }
 
-        // Fallback. `a` was overwritten by the factorisation: each path rebuilds what it needs.
+        // Fallback (or the stable path). Each path rebuilds what it needs.
         let a_norm = a_norm.unwrap_or_else(|| condition::one_norm(scaled_gram().as_ref()));
         let (z, rcond, fallback) = match system.r_factor() {
             Some(r) => {
@@ -303,14 +299,39 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
                  coefficients"
             )));
         }
-        Ok(SupportFit {
-            coef,
-            diagnostic: Some(Diagnostic::IllConditioned {
-                target,
-                reciprocal_condition: rcond,
-                fallback: fallback.to_owned(),
-            }),
-        })
+        // The stable path reports only what the fallback would have: a Gram it cannot trust.
+        let diagnostic = (!stable || rcond < RCOND_TOLERANCE).then(|| Diagnostic::IllConditioned {
+            target,
+            reciprocal_condition: rcond,
+            fallback: fallback.to_owned(),
+        });
+        Ok(SupportFit { coef, diagnostic })
+    }
+
+    /// Cholesky on the equilibrated system `a` (consumed) of `support`, when it is trusted:
+    /// positive pivots, and the condition estimate passes (`a_norm` is `None` inside a support
+    /// that passed already). The coefficients are `E·z`.
+    fn cholesky(
+        &mut self,
+        support: &[usize],
+        alpha: f64,
+        mut a: Mat<f64>,
+        a_norm: Option<f64>,
+        rhs: &[f64],
+        e: &[f64],
+    ) -> Option<Vec<f64>> {
+        let trusted = cholesky::factor_in_place(a.as_mut())
+            && match a_norm {
+                None => true,
+                Some(norm) => self.passes_estimate(support, alpha, &a, norm),
+            };
+        if !trusted {
+            return None;
+        }
+        let mut z = rhs.to_vec();
+        cholesky::solve_in_place(&a, &mut z);
+        let coef: Vec<f64> = z.iter().zip(e).map(|(zi, ei)| zi * ei).collect();
+        coef.iter().all(|v| v.is_finite()).then_some(coef)
     }
 }
 
