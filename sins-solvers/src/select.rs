@@ -23,13 +23,14 @@
 
 use std::borrow::Cow;
 use std::ops::Range;
+use std::sync::{Arc, Mutex};
 
 use ndarray::{ArrayView2, s};
 use serde::{Deserialize, Serialize};
 use sins_core::angles::{Unwrapped, unwrap_angles};
 use sins_core::{
-    Dataset, Diagnostic, Features, FitOptions, GramAccumulator, Library, LinearProblem, Result,
-    Solution, Solver, SparseModel, TargetSolution, split,
+    Dataset, Diagnostic, Features, FitOptions, GramAccumulator, Library, LinearProblem,
+    QrAccumulator, Result, Solution, Solver, SparseModel, TargetSolution, split,
 };
 
 use crate::path::{
@@ -185,7 +186,9 @@ pub fn cross_validate_with(
         .collect::<Result<Vec<_>>>()?;
     let all = unwrap_angles(data, 0..data.n_rows())?;
     // The folds' problems first, in their order (their training rows grow), then all rows'.
-    let mut normals = ExpandingSums::new(&features, data, &unwrapped, &all);
+    let fold_rows = folds.iter().map(|(train, _)| train.end).max().unwrap_or(0);
+    let mut normals =
+        ExpandingSums::new(&features, data, &unwrapped, &all, fold_rows, options.stable);
     let problems = folds
         .iter()
         .zip(&unwrapped)
@@ -231,9 +234,16 @@ pub fn cross_validate_with(
 /// angle unwrap moves a value (so every fold sees the same rows), one [`GramAccumulator`] is
 /// extended from each fold's end to the next instead of summing every fold from row 0 — the
 /// five default folds and the grid's pass over all rows cost one pass instead of 3.5. Otherwise
-/// each problem is summed on its own.
+/// each problem is summed on its own. The folds also share one [`QrAccumulator`]
+/// ([`LinearProblem::with_shared_qr`]): a fold whose solves need the R factor (`--stable`, or
+/// the fallback of an ill-conditioned Gram) extends the last one computed, so the folds' R
+/// factors cost one TSQR pass in all, not one from row 0 each. The grid's problem on all rows
+/// (solved before the folds) computes its own, so the shared one only grows.
 struct ExpandingSums {
-    shared: Option<GramAccumulator>,
+    shared: Option<(GramAccumulator, Arc<Mutex<QrAccumulator>>)>,
+    /// Rows of the longest fold: longer problems do not share the R factor.
+    fold_rows: usize,
+    stable: bool,
 }
 
 impl ExpandingSums {
@@ -242,11 +252,20 @@ impl ExpandingSums {
         data: &Dataset,
         folds: &[Unwrapped<'_>],
         all: &Unwrapped<'_>,
+        fold_rows: usize,
+        stable: bool,
     ) -> Self {
         let unmoved = |u: &Unwrapped<'_>| matches!(u.data, Cow::Borrowed(_));
-        let shared = (folds.iter().all(unmoved) && unmoved(all))
-            .then(|| GramAccumulator::for_features(features, data.n_targets()));
-        Self { shared }
+        let k = data.n_targets();
+        let shared = (folds.iter().all(unmoved) && unmoved(all)).then(|| {
+            let qr = Arc::new(Mutex::new(QrAccumulator::for_features(features, k)));
+            (GramAccumulator::for_features(features, k), qr)
+        });
+        Self {
+            shared,
+            fold_rows,
+            stable,
+        }
     }
 
     /// The problem on `x` and `y`, the first rows of the data: the shared sums extended to
@@ -257,14 +276,20 @@ impl ExpandingSums {
         x: ArrayView2<'a, f64>,
         y: ArrayView2<'a, f64>,
     ) -> Result<LinearProblem<'a>> {
-        match &mut self.shared {
-            Some(sums) if sums.n_rows() <= x.nrows() => {
+        let problem = match &mut self.shared {
+            Some((sums, qr)) if sums.n_rows() <= x.nrows() => {
                 let from = sums.n_rows();
                 sums.push(features, x.slice(s![from.., ..]), y.slice(s![from.., ..]))?;
-                LinearProblem::with_normal(features, x, y, sums.finish()?)
+                let problem = LinearProblem::with_normal(features, x, y, sums.finish()?)?;
+                if x.nrows() <= self.fold_rows {
+                    problem.with_shared_qr(Arc::clone(qr))
+                } else {
+                    problem
+                }
             }
-            _ => LinearProblem::new(features, x, y),
-        }
+            _ => LinearProblem::new(features, x, y)?,
+        };
+        Ok(problem.stable(self.stable))
     }
 }
 
@@ -552,26 +577,37 @@ mod tests {
             .map(|(t, _)| unwrap_angles(&data, t.clone()).unwrap())
             .collect();
         let all = unwrap_angles(&data, 0..m).unwrap();
-        let mut sums = ExpandingSums::new(&features, &data, &unwrapped, &all);
-        assert!(sums.shared.is_some());
-        for end in folds.iter().map(|(t, _)| t.end).chain([m]) {
-            let (x, y) = rows(&data, 0..end);
-            let extended = sums.problem(&features, x, y).unwrap();
-            let fresh = LinearProblem::new(&features, x, y).unwrap();
-            let (a, b) = (extended.normal(), fresh.normal());
-            assert_eq!(a.n_rows(), end);
-            for i in 0..a.n_terms() {
-                for j in 0..a.n_terms() {
-                    let scale = (b.centered_gram()[(i, i)] * b.centered_gram()[(j, j)])
-                        .sqrt()
-                        .max(1.0);
-                    let d = (a.centered_gram()[(i, j)] - b.centered_gram()[(i, j)]).abs();
-                    assert!(
-                        d <= 1e-12 * scale,
-                        "rows {end}, ({i}, {j}): {d:e} of {scale:e}"
-                    );
-                    let raw = (a.gram()[(i, j)] - b.gram()[(i, j)]).abs();
-                    assert!(raw <= 1e-12 * b.gram()[(i, j)].abs().max(1.0));
+        for stable in [false, true] {
+            let mut sums = ExpandingSums::new(&features, &data, &unwrapped, &all, m, stable);
+            assert!(sums.shared.is_some());
+            for end in folds.iter().map(|(t, _)| t.end).chain([m]) {
+                let (x, y) = rows(&data, 0..end);
+                let extended = sums.problem(&features, x, y).unwrap();
+                let fresh = LinearProblem::new(&features, x, y).unwrap();
+                assert_eq!(extended.is_stable(), stable);
+                let (a, b) = (extended.normal(), fresh.normal());
+                assert_eq!(a.n_rows(), end);
+                for i in 0..a.n_terms() {
+                    for j in 0..a.n_terms() {
+                        let scale = (b.centered_gram()[(i, i)] * b.centered_gram()[(j, j)])
+                            .sqrt()
+                            .max(1.0);
+                        let d = (a.centered_gram()[(i, j)] - b.centered_gram()[(i, j)]).abs();
+                        assert!(
+                            d <= 1e-12 * scale,
+                            "rows {end}, ({i}, {j}): {d:e} of {scale:e}"
+                        );
+                        let raw = (a.gram()[(i, j)] - b.gram()[(i, j)]).abs();
+                        assert!(raw <= 1e-12 * b.gram()[(i, j)].abs().max(1.0));
+                    }
+                }
+                // The extended R factor is the fresh one (from the data, row 0 on) to rounding.
+                let (ra, rb) = (extended.r_factor().unwrap(), fresh.r_factor().unwrap());
+                for j in 0..ra.ncols() {
+                    let norm = rb.col(j).norm_l2();
+                    for i in 0..ra.nrows() {
+                        assert!((ra[(i, j)] - rb[(i, j)]).abs() <= 1e-12 * norm, "R {i},{j}");
+                    }
                 }
             }
         }
