@@ -10,15 +10,19 @@
 //!   of the first (the pairwise update alone, no rows);
 //! - `gram_accumulator/finish`: the normal equations from the sums alone;
 //! - `gram_parallel/{serial,parallel}/{70,10M}`: `push` against `par_push` (chunks of
-//!   `PARALLEL_CHUNK_ROWS` on rayon's pool) at the 70 % split and at 10⁷ synthetic rows.
+//!   `PARALLEL_CHUNK_ROWS` on rayon's pool) at the 70 % split and at 10⁷ synthetic rows;
+//! - `qr_accumulator/push_70`: the cost of `--stable` against `gram_accumulator/push_70`: one
+//!   `QrAccumulator` push of the 70 % split and `finish` (the TSQR of `[Ψ | Y]`, its normal
+//!   equations and its R in term order).
 //!
-//! Run: `cargo bench --bench gram -- --warm-up-time 1 --measurement-time 3`.
+//! Run: `cargo bench --bench gram -- --warm-up-time 1 --measurement-time 3` (the Gram and QR
+//! passes alone: append `push_70`).
 
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ndarray::{Array2, ArrayView2, ShapeBuilder, s};
-use sins_core::{Features, GramAccumulator, NormalEquations};
+use sins_core::{Features, GramAccumulator, NormalEquations, QrAccumulator};
 use sins_library::Polynomial;
 
 const ROWS: usize = sins::experiment::PAPER_SAMPLES;
@@ -106,6 +110,17 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("finish", |b| {
         b.iter(|| black_box(black_box(&first).finish().expect("rows")))
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("qr_accumulator");
+    group.bench_function("push_70", |b| {
+        b.iter(|| {
+            let mut acc = QrAccumulator::for_features(&features, yt.ncols());
+            acc.push(&features, black_box(xt), black_box(yt))
+                .expect("valid rows");
+            black_box(acc.finish().expect("rows"))
+        })
     });
     group.finish();
 
