@@ -18,21 +18,25 @@
 //! Where the data are at hand, the problem also keeps a [`Design`], from which a solver can
 //! materialise chosen columns of Ψ, or the triangular factor R of `[Ψ | Y]`
 //! ([`LinearProblem::r_factor`]), when the Gram matrix is too ill-conditioned to be trusted (its
-//! condition number is the square of Ψ's).
+//! condition number is the square of Ψ's). Without the data, R can come from a
+//! [`QrAccumulator`] fed the same blocks of rows as a [`GramAccumulator`]
+//! ([`LinearProblem::from_qr`], [`LinearProblem::with_r_factor`]); a problem marked
+//! [`LinearProblem::stable`] asks the solvers to solve from R instead of the Gram matrix.
 
+mod design;
 mod gram;
+mod qr;
 
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock};
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::qr::no_pivoting::factor as qr;
-use faer::{Mat, MatRef, Par};
-use ndarray::{ArrayView2, s};
+use faer::{Mat, MatRef};
+use ndarray::ArrayView2;
 
 use crate::error::{CoreError, Result};
 use crate::library::Features;
-use gram::copy_into;
+pub use design::Design;
 pub use gram::{GramAccumulator, PARALLEL_CHUNK_ROWS};
+pub use qr::{QrAccumulator, QrFactor};
 
 /// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows, raw and centred, and the column means.
 #[derive(Debug, Clone)]
@@ -186,110 +190,21 @@ fn check_rows(x_rows: usize, y_rows: usize) -> Result<()> {
     Ok(())
 }
 
-/// The data behind a problem, so a solver can materialise columns of Ψ when it needs them.
-#[derive(Debug, Clone, Copy)]
-pub struct Design<'a> {
-    features: &'a Features,
-    x: ArrayView2<'a, f64>,
-    y: ArrayView2<'a, f64>,
-}
-
-impl<'a> Design<'a> {
-    /// The chosen columns of Ψ(X), m × cols.len(), column-major.
-    ///
-    /// # Panics
-    /// If a column index is out of range.
-    pub fn columns(&self, cols: &[usize]) -> Mat<f64> {
-        let mut out = Mat::<f64>::zeros(self.x.nrows(), cols.len());
-        let mut evaluator = self.features.evaluator(self.x);
-        for (k, &j) in cols.iter().enumerate() {
-            evaluator.column_into(0..self.x.nrows(), j, out.col_as_slice_mut(k));
-        }
-        out
-    }
-
-    /// The targets Y, m × k.
-    pub fn targets(&self) -> ArrayView2<'a, f64> {
-        self.y
-    }
-
-    /// The upper-triangular factor R of a QR factorisation `[Ψ | Y] = Q·R`, (n + k) × (n + k),
-    /// by one blocked pass over the rows without materialising Ψ (see
-    /// [`LinearProblem::r_factor`], which computes it once and keeps it).
-    ///
-    /// TSQR: chunks of rows are stacked under the R of the rows before them and factored by
-    /// faer's blocked Householder QR, `Par::Seq`; each step is backward stable, so R is the
-    /// factor of `[Ψ | Y]` plus a perturbation of rounding size in each column, and a least
-    /// squares problem on any subset of its columns keeps the accuracy of QR on Ψ itself.
-    /// A chunk holds eight times as many rows as R has columns (at least 4096), so the stacked R
-    /// adds about 10 % to the 2m(n + k)² flops of a single QR while the working set stays
-    /// 72·(n + k)² bytes instead of 8·m·(n + k).
-    pub fn r_factor(&self) -> Mat<f64> {
-        let (n, k) = (self.features.n_terms(), self.y.ncols());
-        let width = n + k;
-        let chunk = (8 * width).max(4096);
-        let m = self.x.nrows();
-        let mut stack = Mat::<f64>::zeros(width + chunk.min(m), width);
-        let block_size = qr::recommended_block_size::<f64>(stack.nrows(), width);
-        let mut householder = Mat::<f64>::zeros(block_size, width);
-        let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
-            stack.nrows(),
-            width,
-            block_size,
-            Par::Seq,
-            Default::default(),
-        ));
-        let mut evaluator = self.features.evaluator(self.x);
-        let mut start = 0;
-        while start < m {
-            let end = (start + chunk).min(m);
-            let rows = end - start;
-            {
-                // Rows `width..` of the stack take the chunk's [Ψ | Y]; rows `..width` hold R.
-                for j in 0..n {
-                    let col = &mut stack.col_as_slice_mut(j)[width..width + rows];
-                    evaluator.column_into(start..end, j, col);
-                }
-                for t in 0..k {
-                    let dst = &mut stack.col_as_slice_mut(n + t)[width..width + rows];
-                    copy_into(dst, self.y.slice(s![start..end, t]));
-                }
-            }
-            let mut active = stack.as_mut().subrows_mut(0, width + rows);
-            qr::qr_in_place(
-                active.as_mut(),
-                householder.as_mut(),
-                Par::Seq,
-                MemStack::new(&mut mem),
-                Default::default(),
-            );
-            // Keep R (the upper triangle); clear the Householder vectors below it.
-            for j in 0..width {
-                active
-                    .as_mut()
-                    .col_mut(j)
-                    .subrows_mut(j + 1, width - j - 1)
-                    .fill(0.0);
-            }
-            start = end;
-        }
-        Mat::from_fn(
-            width,
-            width,
-            |i, j| if i <= j { stack[(i, j)] } else { 0.0 },
-        )
-    }
-}
-
 /// A sparse-regression problem: the normal equations, which terms are the constant, and — when
-/// built from data — the [`Design`] for accurate fallbacks.
+/// built from data or from a [`QrAccumulator`] — the R factor of `[Ψ | Y]` for accurate solves.
 #[derive(Debug, Clone)]
 pub struct LinearProblem<'a> {
     normal: NormalEquations,
     constant: Vec<bool>,
     design: Option<Design<'a>>,
-    /// R of `[Ψ | Y]`, computed by the first fallback that needs it.
+    /// R of `[Ψ | Y]`: given ([`LinearProblem::from_qr`], [`LinearProblem::with_r_factor`]) or
+    /// computed from the design by the first solve that needs it.
     r_factor: OnceLock<Mat<f64>>,
+    /// Solve from R rather than the Gram matrix ([`LinearProblem::stable`]).
+    stable: bool,
+    /// The factor of this problem's first rows, to extend rather than start from row 0
+    /// ([`LinearProblem::with_shared_qr`]).
+    shared_qr: Option<Arc<Mutex<QrAccumulator>>>,
 }
 
 impl<'a> LinearProblem<'a> {
@@ -346,8 +261,10 @@ impl<'a> LinearProblem<'a> {
         Ok(Self {
             normal,
             constant: features.terms().iter().map(|t| t.is_constant()).collect(),
-            design: Some(Design { features, x, y }),
+            design: Some(Design::new(features, x, y)),
             r_factor: OnceLock::new(),
+            stable: false,
+            shared_qr: None,
         })
     }
 
@@ -369,7 +286,80 @@ impl<'a> LinearProblem<'a> {
             constant,
             design: None,
             r_factor: OnceLock::new(),
+            stable: false,
+            shared_qr: None,
         })
+    }
+
+    /// A problem known through the factor R of `[Ψ | Y]` and the normal equations of a
+    /// [`QrAccumulator`], without the data: every support solves from `R[:, S]`, as accurately
+    /// as a QR of the data would. The accumulator's constant term is the constant.
+    ///
+    /// # Errors
+    /// [`CoreError::Numerical`] when the factor or the sums are not finite (overflow in Ψ).
+    pub fn from_qr(factor: QrFactor) -> Result<Self> {
+        let constant = factor.constant_terms();
+        let (r, normal) = factor.into_parts();
+        Self::from_normal(normal, constant)?.with_r_factor(r)
+    }
+
+    /// The problem with the factor R of its `[Ψ | Y]` given — e.g. a [`QrAccumulator`] extended
+    /// fold by fold over an expanding window — instead of computed from the data.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when `r` is not (n + k) × (n + k); [`CoreError::Numerical`] when it
+    /// or the normal equations are not finite.
+    pub fn with_r_factor(self, r: Mat<f64>) -> Result<Self> {
+        let width = self.n_terms() + self.n_targets();
+        if (r.nrows(), r.ncols()) != (width, width) {
+            return Err(CoreError::Shape(format!(
+                "an R factor of {} × {} for {} terms and {} targets",
+                r.nrows(),
+                r.ncols(),
+                self.n_terms(),
+                self.n_targets()
+            )));
+        }
+        let finite = (0..width).all(|j| r.col(j).iter().all(|v| v.is_finite()));
+        if !finite || !self.normal.is_finite() {
+            return Err(CoreError::Numerical(
+                "the factor of the library's columns overflows f64; scale the data (e.g. mm to \
+                 m) or use a lower degree"
+                    .into(),
+            ));
+        }
+        Ok(Self {
+            r_factor: OnceLock::from(r),
+            ..self
+        })
+    }
+
+    /// The problem marked (`stable = true`) for solving every support from the R factor of
+    /// `[Ψ | Y]` ([`LinearProblem::r_factor`]) instead of the Gram matrix, whose condition
+    /// number is the square of Ψ's; `false` leaves the solvers' choice (Gram, with R as the
+    /// fallback when the condition estimate says the Gram cannot be trusted). Without an R
+    /// (a problem of normal equations alone) the mark changes nothing.
+    #[must_use]
+    pub fn stable(self, stable: bool) -> Self {
+        Self { stable, ..self }
+    }
+
+    /// The problem computing its R factor, when a solve first needs it, by extending `shared`
+    /// — a [`QrAccumulator`] of this problem's first rows, shared with the problems on shorter
+    /// prefixes of the same rows — instead of a TSQR from row 0 (see [`Design::extend`]).
+    /// Expanding-window folds solved in order of their rows so pay one TSQR pass in all. Only
+    /// a problem built from data uses it.
+    #[must_use]
+    pub fn with_shared_qr(self, shared: Arc<Mutex<QrAccumulator>>) -> Self {
+        Self {
+            shared_qr: Some(shared),
+            ..self
+        }
+    }
+
+    /// Whether the solvers are asked to solve from R ([`LinearProblem::stable`]).
+    pub fn is_stable(&self) -> bool {
+        self.stable
     }
 
     /// The normal equations.
@@ -388,7 +378,8 @@ impl<'a> LinearProblem<'a> {
     }
 
     /// The triangular factor R of `[Ψ | Y] = Q·R` ((n + k) × (n + k), upper triangular; see
-    /// [`Design::r_factor`]), when the problem was built from data; `None` otherwise.
+    /// [`Design::r_factor`]), when the problem was built from data or given its R; `None`
+    /// otherwise.
     ///
     /// Least squares for target t on any set S of terms is `min ‖R[:n, S]·φ − R[:n, n + t]‖`,
     /// an n-row problem equivalent to the m-row one on Ψ[:, S] but without Gram's squared
@@ -396,8 +387,16 @@ impl<'a> LinearProblem<'a> {
     /// it is computed on the first call, once per problem, and shared by every later call —
     /// every target, support and solver on this problem, from any thread.
     pub fn r_factor(&self) -> Option<MatRef<'_, f64>> {
+        if let Some(r) = self.r_factor.get() {
+            return Some(r.as_ref());
+        }
         let design = self.design.as_ref()?;
-        Some(self.r_factor.get_or_init(|| design.r_factor()).as_ref())
+        let r = self.r_factor.get_or_init(|| match &self.shared_qr {
+            // A poisoned lock still holds a whole accumulator: `extend` checks its rows.
+            Some(shared) => design.extend(&mut shared.lock().unwrap_or_else(|e| e.into_inner())),
+            None => design.r_factor(),
+        });
+        Some(r.as_ref())
     }
 
     /// Number of terms.
