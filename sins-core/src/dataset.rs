@@ -264,18 +264,7 @@ impl Dataset {
     ) -> Result<Self> {
         let path = path.as_ref();
         let columns = |file: &Path, m: &Array2<f64>, names: &str, n: usize| {
-            if m.ncols() == n {
-                Ok(())
-            } else {
-                Err(CoreError::Npy {
-                    path: file.to_path_buf(),
-                    message: format!(
-                        "its matrix has {} columns but {n} are named ({names}); name one column \
-                         per matrix column, in order",
-                        m.ncols()
-                    ),
-                })
-            }
+            npy_columns(file, m.ncols(), names, n)
         };
         let x = crate::npy::read_matrix(path)?;
         let (x, y) = match targets_file {
@@ -395,6 +384,24 @@ pub(crate) fn check_names(names: &[String], ncols: usize, what: &str) -> Result<
         }
     }
     Ok(())
+}
+
+/// Checks that the `.npy` matrix of `file`, of `found` columns, has the `n` columns named for it
+/// (`names` says which they are, for the message).
+///
+/// # Errors
+/// [`CoreError::Npy`] naming the file and both counts.
+pub(crate) fn npy_columns(file: &Path, found: usize, names: &str, n: usize) -> Result<()> {
+    if found == n {
+        return Ok(());
+    }
+    Err(CoreError::Npy {
+        path: file.to_path_buf(),
+        message: format!(
+            "its matrix has {found} columns but {n} are named ({names}); name one column per \
+             matrix column, in order"
+        ),
+    })
 }
 
 /// Checks every value of `m` is finite, naming the first offender.

@@ -127,12 +127,22 @@ impl FitOptions {
     /// # Errors
     /// As [`Pairs::resolve`].
     pub fn residual_pairing(&self, data: &Dataset) -> Result<Option<Pairing>> {
+        self.residual_pairing_of(data.input_names(), data.target_names())
+    }
+
+    /// [`FitOptions::residual_pairing`] for data with the columns `inputs` and `targets`.
+    ///
+    /// # Errors
+    /// As [`Pairs::resolve`].
+    pub fn residual_pairing_of(
+        &self,
+        inputs: &[String],
+        targets: &[String],
+    ) -> Result<Option<Pairing>> {
         if !self.residual {
             return Ok(None);
         }
-        self.pairs
-            .resolve(data.input_names(), data.target_names())
-            .map(Some)
+        self.pairs.resolve(inputs, targets).map(Some)
     }
 
     /// The pairing of the uncorrected baseline on `data` (see [`Pairs::baseline`]).
@@ -141,9 +151,21 @@ impl FitOptions {
     /// As [`Pairs::resolve`]; by position, more targets than inputs is an error only in the
     /// residual form.
     pub fn baseline_pairing(&self, data: &Dataset) -> Result<Option<Pairing>> {
-        match self.residual_pairing(data)? {
+        self.baseline_pairing_of(data.input_names(), data.target_names())
+    }
+
+    /// [`FitOptions::baseline_pairing`] for data with the columns `inputs` and `targets`.
+    ///
+    /// # Errors
+    /// As [`FitOptions::baseline_pairing`].
+    pub fn baseline_pairing_of(
+        &self,
+        inputs: &[String],
+        targets: &[String],
+    ) -> Result<Option<Pairing>> {
+        match self.residual_pairing_of(inputs, targets)? {
             Some(p) => Ok(Some(p)),
-            None => self.pairs.baseline(data.input_names(), data.target_names()),
+            None => self.pairs.baseline(inputs, targets),
         }
     }
 

@@ -42,6 +42,7 @@ mod problem;
 mod report;
 mod solver;
 pub mod split;
+pub mod stream;
 mod table;
 mod term;
 
@@ -60,5 +61,5 @@ pub use model::{FORMAT, FORMAT_VERSION, FitReport, RESIDUAL_FORMAT_VERSION, Spar
 pub use problem::{Design, GramAccumulator, LinearProblem, NormalEquations, PARALLEL_CHUNK_ROWS};
 pub use report::render_tables;
 pub use solver::{Diagnostic, SCALE_RATIO_LIMIT, Solution, Solver, TargetSolution, check_target};
-pub use table::{Table, to_csv_string};
+pub use table::{Table, to_csv_string, write_csv_rows};
 pub use term::{MAX_POWER, Term};

@@ -101,9 +101,20 @@ impl<'a> Values<'a> {
     /// Copies column `j` of the (rows × cols) matrix this array is, or the whole array when it
     /// is one-dimensional, into `out`.
     fn copy_column(&self, j: usize, out: ndarray::ArrayViewMut1<'_, f64>) {
+        self.copy_rows(j, 0..self.shape()[0], out);
+    }
+
+    /// Copies rows `rows` of column `j` (as [`Values::copy_column`]) into `out`.
+    fn copy_rows(
+        &self,
+        j: usize,
+        rows: std::ops::Range<usize>,
+        out: ndarray::ArrayViewMut1<'_, f64>,
+    ) {
         fn copy<T: Copy + Into<f64>>(
             v: &ArrayViewD<'_, T>,
             j: usize,
+            rows: std::ops::Range<usize>,
             mut out: ndarray::ArrayViewMut1<'_, f64>,
         ) {
             let column = if v.ndim() == 1 {
@@ -111,11 +122,12 @@ impl<'a> Values<'a> {
             } else {
                 v.index_axis(Axis(1), j)
             };
+            let column = column.slice_axis(Axis(0), rows.into());
             out.zip_mut_with(&column, |o, &x| *o = x.into());
         }
         match self {
-            Self::F64(v) => copy(v, j, out),
-            Self::F32(v) => copy(v, j, out),
+            Self::F64(v) => copy(v, j, rows, out),
+            Self::F32(v) => copy(v, j, rows, out),
         }
     }
 }
@@ -164,6 +176,145 @@ pub fn read_matrix(path: impl AsRef<Path>) -> Result<Array2<f64>> {
 }
 
 fn matrix(values: &Values<'_>, npy: &dyn Fn(String) -> CoreError) -> Result<Array2<f64>> {
+    let (rows, cols) = dims(values, npy)?;
+    let mut out = Array2::<f64>::zeros((rows, cols).f());
+    for (j, column) in out.columns_mut().into_iter().enumerate() {
+        values.copy_column(j, column);
+    }
+    Ok(out)
+}
+
+/// A `.npy` matrix read a run of rows at a time, in bounded memory: the file is mapped, each run
+/// copied into its own column-major matrix, and the pages of the runs read are handed back to
+/// the system (so the process's resident memory does not grow with the file).
+pub struct NpyRows {
+    path: std::path::PathBuf,
+    map: memmap2::Mmap,
+    rows: usize,
+    cols: usize,
+    /// Bytes per value: 8 (float64) or 4 (float32).
+    item: usize,
+    /// Whether rows are contiguous (C order).
+    row_major: bool,
+}
+
+impl std::fmt::Debug for NpyRows {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NpyRows")
+            .field("path", &self.path)
+            .field("rows", &self.rows)
+            .field("cols", &self.cols)
+            .finish()
+    }
+}
+
+impl NpyRows {
+    /// Maps `path` and checks its header, as [`read_matrix`] does, without reading its values.
+    ///
+    /// # Errors
+    /// As [`read_matrix`].
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let io = |source| CoreError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = File::open(path).map_err(io)?;
+        // SAFETY: as for `read_matrix`: the mapping is only read, a run of rows at a time, into
+        // our own matrices.
+        let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
+        let mut out = Self {
+            path: path.to_path_buf(),
+            map,
+            rows: 0,
+            cols: 0,
+            item: 8,
+            row_major: true,
+        };
+        let (rows, cols, item, row_major) = out.with_values(|v, npy| {
+            let (rows, cols) = dims(v, npy)?;
+            Ok(match v {
+                Values::F64(v) => (rows, cols, 8, v.is_standard_layout()),
+                Values::F32(v) => (rows, cols, 4, v.is_standard_layout()),
+            })
+        })?;
+        (out.rows, out.cols, out.item, out.row_major) = (rows, cols, item, row_major);
+        Ok(out)
+    }
+
+    /// The number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.rows
+    }
+
+    /// The number of columns.
+    pub fn n_cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Rows `rows` (clamped to the matrix) of every column, a column-major matrix; the pages
+    /// they were read from are released.
+    ///
+    /// # Errors
+    /// [`CoreError::Npy`] when the file changed since it was opened.
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> Result<Array2<f64>> {
+        let (start, end) = (rows.start.min(self.rows), rows.end.min(self.rows));
+        let out = self.with_values(|values, _| {
+            let mut out = Array2::<f64>::zeros((end - start, self.cols).f());
+            for (j, column) in out.columns_mut().into_iter().enumerate() {
+                values.copy_rows(j, start..end, column);
+            }
+            Ok(out)
+        })?;
+        self.release(start..end);
+        Ok(out)
+    }
+
+    fn with_values<T>(
+        &self,
+        f: impl FnOnce(&Values<'_>, &dyn Fn(String) -> CoreError) -> Result<T>,
+    ) -> Result<T> {
+        let npy = |message| CoreError::Npy {
+            path: self.path.clone(),
+            message,
+        };
+        f(&Values::view(&self.map, &npy)?, &npy)
+    }
+
+    /// Hands the pages of rows `rows` back to the system: a row-major file's rows are one
+    /// byte range; a column-major one's are spread over the columns, released when the last
+    /// row is read. Best effort: a failure only leaves the pages resident.
+    fn release(&self, rows: std::ops::Range<usize>) {
+        let len = self.map.len();
+        let data = len.saturating_sub(self.rows * self.cols * self.item);
+        let (offset, bytes) = if self.row_major {
+            let row = self.cols * self.item;
+            (data + rows.start * row, rows.len() * row)
+        } else if rows.end == self.rows {
+            (0, len)
+        } else {
+            return;
+        };
+        // Whole pages only: the advice applies to the pages the range touches.
+        let page = 4096;
+        let first = offset.div_ceil(page) * page;
+        let last = ((offset + bytes) / page) * page;
+        if last > first {
+            // SAFETY: the mapping is private and read-only; dropped pages are read back from the
+            // file if touched again, so no value seen through it changes.
+            let _ = unsafe {
+                self.map.unchecked_advise_range(
+                    memmap2::UncheckedAdvice::DontNeed,
+                    first,
+                    last - first,
+                )
+            };
+        }
+    }
+}
+
+/// The (rows, columns) of a matrix or vector, refusing other shapes and empty arrays.
+fn dims(values: &Values<'_>, npy: &dyn Fn(String) -> CoreError) -> Result<(usize, usize)> {
     let (rows, cols) = match *values.shape() {
         [rows] => (rows, 1),
         [rows, cols] => (rows, cols),
@@ -178,11 +329,7 @@ fn matrix(values: &Values<'_>, npy: &dyn Fn(String) -> CoreError) -> Result<Arra
             "its array has shape ({rows}, {cols}) and holds no data"
         )));
     }
-    let mut out = Array2::<f64>::zeros((rows, cols).f());
-    for (j, column) in out.columns_mut().into_iter().enumerate() {
-        values.copy_column(j, column);
-    }
-    Ok(out)
+    Ok((rows, cols))
 }
 
 /// A `.npz` archive of columns: one one-dimensional array per column, named by its key.

@@ -165,6 +165,23 @@ impl Table {
     }
 }
 
+/// Writes the rows of `data` as CSV records to `wtr`, as [`to_csv_string`] writes them (so a
+/// table written a chunk of rows at a time is the same text as written at once).
+///
+/// # Errors
+/// What `wtr` fails with.
+pub fn write_csv_rows<W: std::io::Write>(
+    wtr: &mut csv::Writer<W>,
+    data: ndarray::ArrayView2<'_, f64>,
+) -> csv::Result<()> {
+    for row in data.rows() {
+        // Debug is Rust's shortest exact form with an exponent where it is shorter (`1e300`,
+        // not 301 digits); it reads back to the same f64.
+        wtr.write_record(row.iter().map(|v| format!("{v:?}")))?;
+    }
+    Ok(())
+}
+
 /// Formats a matrix as CSV text with the given header, one row per line, each number printed
 /// with the shortest representation that reads back to the same `f64`.
 ///
@@ -184,12 +201,7 @@ pub fn to_csv_string(headers: &[String], data: ndarray::ArrayView2<'_, f64>) -> 
         message: e.to_string(),
     };
     wtr.write_record(headers).map_err(fail)?;
-    for row in data.rows() {
-        // Debug is Rust's shortest exact form with an exponent where it is shorter (`1e300`,
-        // not 301 digits); it reads back to the same f64.
-        wtr.write_record(row.iter().map(|v| format!("{v:?}")))
-            .map_err(fail)?;
-    }
+    write_csv_rows(&mut wtr, data).map_err(fail)?;
     let bytes = wtr.into_inner().map_err(|e| CoreError::Csv {
         path: PathBuf::from("<output>"),
         message: e.to_string(),

@@ -71,6 +71,11 @@ pub struct DataArgs {
     /// name: pitch, ry) are checked for gimbal lock.
     #[arg(long, value_delimiter = ',', value_name = "COLS|none")]
     pub angles: Option<Vec<String>>,
+    /// Read the data in chunks of rows instead of whole, in memory bounded by the chunk size
+    /// (64 Ki rows) whatever the file's size; the model is the same. Automatic for data files
+    /// of 256 MiB and more. A `.npz` archive is still read whole (its members are compressed).
+    #[arg(long)]
+    pub stream: bool,
 }
 
 impl DataArgs {
@@ -83,20 +88,27 @@ impl DataArgs {
             &trimmed(&self.inputs),
             &trimmed(&self.targets),
         )
-        .map_err(|e| match e {
-            CoreError::InvalidParameter {
-                name: "targets_file",
-                expected,
-                ..
-            } => CliError::Invalid(format!("--targets-data: {expected}")),
-            e => e.into(),
-        })?;
-        data.with_angles(&angles).map_err(|e| match e {
-            CoreError::UnknownAngleColumn { column, available } => CliError::Invalid(format!(
-                "--angles {column}: not one of the --inputs or --targets ({available})"
-            )),
-            e => e.into(),
-        })
+        .map_err(data_error)?;
+        data.with_angles(&angles).map_err(data_error)
+    }
+
+    /// Whether to read the data in chunks: `--stream`, or data files of
+    /// [`sins_core::stream::AUTO_STREAM_BYTES`] and more.
+    pub fn streams(&self) -> bool {
+        self.stream || super::stream::is_large(&self.data, self.targets_data.as_deref())
+    }
+
+    /// Opens the file for reading in chunks, its columns checked (as [`DataArgs::load`] checks
+    /// them).
+    pub fn open_stream(&self) -> Result<sins_core::stream::DataStream, CliError> {
+        sins_core::stream::DataStream::open(
+            &self.data,
+            self.targets_data.as_deref(),
+            &trimmed(&self.inputs),
+            &trimmed(&self.targets),
+            &self.angle_columns()?,
+        )
+        .map_err(data_error)
     }
 
     /// The `--angles` declaration: by name when absent.
@@ -142,6 +154,21 @@ impl DataArgs {
                 .map(|t| NamedPath::new("--targets-data", t)),
         );
         files
+    }
+}
+
+/// A data file's error in the CLI's words: the options named as flags.
+fn data_error(e: CoreError) -> CliError {
+    match e {
+        CoreError::InvalidParameter {
+            name: "targets_file",
+            expected,
+            ..
+        } => CliError::Invalid(format!("--targets-data: {expected}")),
+        CoreError::UnknownAngleColumn { column, available } => CliError::Invalid(format!(
+            "--angles {column}: not one of the --inputs or --targets ({available})"
+        )),
+        e => e.into(),
     }
 }
 
@@ -201,9 +228,20 @@ impl FormArgs {
     /// Resolves `options`' pairs against the data's columns (the residual form's and the
     /// baseline's), so a bad pair is reported under the option that made it before any work.
     pub fn check(&self, options: &FitOptions, data: &Dataset) -> Result<(), CliError> {
+        self.check_columns(options, data.input_names(), data.target_names())
+    }
+
+    /// [`FormArgs::check`] against the data's column names (a streamed file's, before its rows
+    /// are read).
+    pub fn check_columns(
+        &self,
+        options: &FitOptions,
+        inputs: &[String],
+        targets: &[String],
+    ) -> Result<(), CliError> {
         options
-            .residual_pairing(data)
-            .and_then(|_| options.baseline_pairing(data))
+            .residual_pairing_of(inputs, targets)
+            .and_then(|_| options.baseline_pairing_of(inputs, targets))
             .map(|_| ())
             .map_err(|e| match e {
                 CoreError::BadPairs { problem } if self.pairs.is_some() => {

@@ -4,13 +4,15 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sins_core::numbers::fixed;
-use sins_core::{CoreError, SparseModel, split};
+use sins_core::stream::{self, TrainRows};
+use sins_core::{CoreError, FitOptions, Library, Solver, SparseModel, split};
 
 use super::CliError;
 use super::common::{
     DataArgs, FormArgs, ModelArgs, check_paths, print_angle_diagnostics, print_diagnostics,
     say_beside, with_rows_advice,
 };
+use super::stream::{Progress, warn_without_rows};
 
 /// Fit the sparse static model Y = Ψ(X)·Φ and save it as JSON.
 #[derive(Args, Debug)]
@@ -53,23 +55,20 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         .solver(Some((&args.data.inputs, &args.data.targets)))?;
     let options = args.form.options(false)?;
     check_paths(&args.data.inputs(), &[("--out", Some(&args.out))])?;
-    let data = args.data.load()?;
-    args.form.check(&options, &data)?;
-    let n = split::n_train(args.train_fraction, data.n_rows())?;
-    if n == 0 {
-        return Err(CoreError::invalid(
-            "--train-fraction",
-            args.train_fraction,
-            format!(
-                "⌊P·m⌋ = 0 of the {} rows; use a larger fraction",
-                data.n_rows()
-            ),
-        )
-        .into());
-    }
-    let train = data.rows(0..n)?;
-    let model = SparseModel::fit_with(&train, library.as_ref(), solver.as_ref(), &options)
-        .map_err(with_rows_advice("a larger --train-fraction"))?;
+    let (model, n, m) = if args.data.streams() {
+        streamed(args, library.as_ref(), solver.as_ref(), &options)?
+    } else {
+        let data = args.data.load()?;
+        args.form.check(&options, &data)?;
+        let n = split::n_train(args.train_fraction, data.n_rows())?;
+        if n == 0 {
+            return Err(no_training_rows(args.train_fraction, data.n_rows()));
+        }
+        let train = data.rows(0..n)?;
+        let model = SparseModel::fit_with(&train, library.as_ref(), solver.as_ref(), &options)
+            .map_err(with_rows_advice("a larger --train-fraction"))?;
+        (model, n, data.n_rows())
+    };
     model.save(&args.out)?;
     let show = |text: &str| say_beside(&args.out, text);
     show(&model.to_string())?;
@@ -85,7 +84,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
             ""
         },
         n,
-        data.n_rows(),
+        m,
         fixed(report.seconds * 1e3, 3),
         model.terms().len(),
         report.nonzeros,
@@ -93,4 +92,48 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     ))?;
     show(&format!("model written to {}\n", args.out.display()))?;
     Ok(())
+}
+
+/// The error for a --train-fraction that leaves no training rows of `m`.
+fn no_training_rows(p: f64, m: usize) -> CliError {
+    CoreError::invalid(
+        "--train-fraction",
+        p,
+        format!("⌊P·m⌋ = 0 of the {m} rows; use a larger fraction"),
+    )
+    .into()
+}
+
+/// The fit of the first rows of a file read in chunks: the model, its training rows and the
+/// file's rows.
+fn streamed(
+    args: &FitArgs,
+    library: &dyn Library,
+    solver: &dyn Solver,
+    options: &FitOptions,
+) -> Result<(SparseModel, usize, usize), CliError> {
+    let stream = args.data.open_stream()?;
+    args.form
+        .check_columns(options, stream.input_names(), stream.target_names())?;
+    let mut progress = Progress::new("training rows", None);
+    let fitted = stream::fit(
+        &stream,
+        TrainRows::Fraction(args.train_fraction),
+        library,
+        solver,
+        options,
+        &mut [],
+        &mut progress.callback(),
+    )
+    .map_err(|e| match e {
+        CoreError::TooFewRows { n_rows: 0, .. } => CliError::Invalid(format!(
+            "--train-fraction {}: ⌊P·m⌋ = 0 rows; use a larger fraction",
+            args.train_fraction
+        )),
+        e => with_rows_advice("a larger --train-fraction")(e),
+    })?;
+    drop(progress);
+    warn_without_rows(&fitted.model);
+    let n = fitted.model.fit_report().n_rows;
+    Ok((fitted.model, n, fitted.file_rows.unwrap_or(n)))
 }

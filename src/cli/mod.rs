@@ -30,4 +30,5 @@ pub mod predict;
 pub mod reproduce;
 pub mod select;
 pub mod simulate;
+pub mod stream;
 pub mod target;

@@ -8,6 +8,7 @@ use sins_core::{SparseModel, to_csv_string};
 
 use super::CliError;
 use super::common::{check_paths, say_beside};
+use super::stream;
 
 /// Apply a saved model: read its inputs by name, write one column per target.
 #[derive(Args, Debug)]
@@ -25,6 +26,11 @@ pub struct PredictArgs {
     /// output).
     #[arg(long, value_name = "corrected.csv")]
     out: PathBuf,
+    /// Read the data in chunks of rows and write each chunk's predictions as they are made, in
+    /// memory bounded by the chunk size; the output is the same. Automatic for data files of
+    /// 256 MiB and more. A `.npz` archive is still read whole.
+    #[arg(long)]
+    stream: bool,
 }
 
 /// Runs `sins predict`.
@@ -37,14 +43,19 @@ pub fn run(args: &PredictArgs) -> Result<(), CliError> {
         &[("--out", Some(&args.out))],
     )?;
     let model = SparseModel::load(&args.model)?;
-    let predicted = model.predict_file(&args.data)?;
-    sins_core::io::write_output(
-        &args.out,
-        to_csv_string(model.targets(), predicted.view())?.as_bytes(),
-    )?;
+    let rows = if args.stream || stream::is_large(&args.data, None) {
+        stream::predict(&model, &args.data, &args.out)?
+    } else {
+        let predicted = model.predict_file(&args.data)?;
+        sins_core::io::write_output(
+            &args.out,
+            to_csv_string(model.targets(), predicted.view())?.as_bytes(),
+        )?;
+        predicted.nrows()
+    };
     let summary = format!(
         "{} rows corrected ({}) written to {}\n",
-        predicted.nrows(),
+        rows,
         model.targets().join(", "),
         args.out.display()
     );

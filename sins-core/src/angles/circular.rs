@@ -48,14 +48,36 @@ pub fn unwrap_about(x: f64, centre: f64) -> f64 {
 /// assert!(sins_core::angles::angle_difference(m, 180.0).abs() < 1e-12);
 /// ```
 pub fn circular_mean(degrees: impl IntoIterator<Item = f64>) -> Option<f64> {
-    let (mut s, mut c, mut n) = (0.0, 0.0, 0usize);
+    let mut sum = CircularSum::default();
     for d in degrees {
-        let (sin, cos) = sin_cos_degrees(d);
-        s += sin;
-        c += cos;
-        n += 1;
+        sum.add(d);
     }
-    (n > 0 && s.hypot(c) >= 1e-12 * n as f64).then(|| wrap(s.atan2(c).to_degrees()))
+    sum.mean()
+}
+
+/// The running sums of [`circular_mean`]: angles added one at a time, in order, give the mean
+/// `circular_mean` gives of them all, bit for bit (a streamed fit adds its chunks' rows).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CircularSum {
+    sin: f64,
+    cos: f64,
+    n: usize,
+}
+
+impl CircularSum {
+    /// Adds one angle, degrees.
+    pub fn add(&mut self, degrees: f64) {
+        let (sin, cos) = sin_cos_degrees(degrees);
+        self.sin += sin;
+        self.cos += cos;
+        self.n += 1;
+    }
+
+    /// The circular mean of the angles added, as [`circular_mean`].
+    pub fn mean(&self) -> Option<f64> {
+        let (s, c, n) = (self.sin, self.cos, self.n);
+        (n > 0 && s.hypot(c) >= 1e-12 * n as f64).then(|| wrap(s.atan2(c).to_degrees()))
+    }
 }
 
 /// `|wrap(a − b)|` when `angle`, else `|a − b|`: the absolute error of one value.

@@ -98,46 +98,95 @@ pub(super) fn column_diagnostics(
     centre: f64,
     values: ArrayView1<'_, f64>,
 ) -> Vec<AngleDiagnostic> {
-    let mut out = Vec::new();
-    let n_rows = values.len();
-    let shifted = values
-        .iter()
-        .filter(|&&x| unwrap_about(x, centre) != x)
-        .count();
-    if shifted > 0 {
-        let (low, high) = values
-            .iter()
-            .map(|&x| unwrap_about(x, centre))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
-                (lo.min(u), hi.max(u))
-            });
-        out.push(AngleDiagnostic::CrossesWrap {
-            column: name.to_owned(),
-            centre,
-            shifted,
-            n_rows,
-            low,
-            high,
-        });
-    }
-    if is_pitch_name(name) {
-        let distance = |x: f64| (wrap(x).abs() - 90.0).abs();
-        let near = values
-            .iter()
-            .filter(|&&x| distance(x) <= GIMBAL_LOCK_MARGIN)
-            .count();
-        let closest = values
-            .iter()
-            .copied()
-            .min_by(|a, b| distance(*a).total_cmp(&distance(*b)));
-        if let (true, Some(closest)) = (near > 0, closest) {
-            out.push(AngleDiagnostic::NearGimbalLock {
-                column: name.to_owned(),
-                closest: wrap(closest),
-                near,
-                n_rows,
-            });
+    let mut sums = ColumnSums::new(name, Some(centre));
+    sums.push(values);
+    sums.finish()
+}
+
+/// What [`AngleDiagnostic`]s are made of for one angle column, summed over rows pushed a run at
+/// a time (a streamed fit pushes its chunks): the values unwrapped about the centre, when it is
+/// known, and the pitch values near gimbal lock. Pushing the rows in order in any number of
+/// runs gives the same diagnostics as pushing them at once.
+#[derive(Debug, Clone)]
+pub struct ColumnSums {
+    name: String,
+    /// The centre, and the values it moves with the smallest and largest unwrapped value.
+    crossing: Option<(f64, usize, f64, f64)>,
+    /// Whether the column is a pitch, checked for gimbal lock.
+    pitch: bool,
+    near: usize,
+    /// The value closest to ±90° so far (the first of equals), with its distance.
+    closest: Option<(f64, f64)>,
+    n_rows: usize,
+}
+
+impl ColumnSums {
+    /// Empty sums for the angle column `name`; `centre` is the circular mean its values are
+    /// unwrapped about, or `None` to check only the gimbal lock (a crossing is then not seen).
+    pub fn new(name: &str, centre: Option<f64>) -> Self {
+        Self {
+            name: name.to_owned(),
+            crossing: centre.map(|c| (c, 0, f64::INFINITY, f64::NEG_INFINITY)),
+            pitch: is_pitch_name(name),
+            near: 0,
+            closest: None,
+            n_rows: 0,
         }
     }
-    out
+
+    /// Adds the column's next values.
+    pub fn push(&mut self, values: ArrayView1<'_, f64>) {
+        self.n_rows += values.len();
+        if let Some((centre, shifted, low, high)) = &mut self.crossing {
+            for &x in values {
+                let u = unwrap_about(x, *centre);
+                if u != x {
+                    *shifted += 1;
+                }
+                (*low, *high) = (low.min(u), high.max(u));
+            }
+        }
+        if self.pitch {
+            let distance = |x: f64| (wrap(x).abs() - 90.0).abs();
+            for &x in values {
+                let d = distance(x);
+                if d <= GIMBAL_LOCK_MARGIN {
+                    self.near += 1;
+                }
+                if self
+                    .closest
+                    .is_none_or(|(_, best)| d.total_cmp(&best).is_lt())
+                {
+                    self.closest = Some((x, d));
+                }
+            }
+        }
+    }
+
+    /// The diagnostics of the values pushed: a crossing when the centre moved some, gimbal
+    /// lock when a pitch came near it.
+    pub fn finish(&self) -> Vec<AngleDiagnostic> {
+        let mut out = Vec::new();
+        if let Some((centre, shifted, low, high)) = self.crossing
+            && shifted > 0
+        {
+            out.push(AngleDiagnostic::CrossesWrap {
+                column: self.name.clone(),
+                centre,
+                shifted,
+                n_rows: self.n_rows,
+                low,
+                high,
+            });
+        }
+        if let (true, Some((closest, _))) = (self.near > 0, self.closest) {
+            out.push(AngleDiagnostic::NearGimbalLock {
+                column: self.name.clone(),
+                closest: wrap(closest),
+                near: self.near,
+                n_rows: self.n_rows,
+            });
+        }
+        out
+    }
 }

@@ -24,11 +24,14 @@ use crate::error::{CoreError, Result};
 mod circular;
 mod diagnostic;
 
+mod sums;
+
 pub use circular::{
-    abs_error, angle_difference, circular_mean, sin_cos_degrees, unwrap_about, wrap,
+    CircularSum, abs_error, angle_difference, circular_mean, sin_cos_degrees, unwrap_about, wrap,
 };
-pub use diagnostic::AngleDiagnostic;
 use diagnostic::column_diagnostics;
+pub use diagnostic::{AngleDiagnostic, ColumnSums};
+pub use sums::AngleSums;
 
 /// The name parts that mark an angle column.
 const ANGLE_PARTS: [&str; 6] = ["roll", "pitch", "yaw", "rx", "ry", "rz"];

@@ -49,6 +49,22 @@ pub struct FitReport {
     pub angle_diagnostics: Vec<AngleDiagnostic>,
 }
 
+/// Everything a fit knows besides its solution, for [`SparseModel::from_solution`].
+#[derive(Debug)]
+pub(crate) struct Fitted {
+    pub(crate) inputs: Vec<String>,
+    pub(crate) targets: Vec<String>,
+    pub(crate) features: Features,
+    /// Seconds of the normal equations and the solve.
+    pub(crate) seconds: f64,
+    /// Seconds of unwrapping and forming the residual.
+    pub(crate) prepare_seconds: f64,
+    pub(crate) n_rows: usize,
+    pub(crate) angles: AngleTransform,
+    pub(crate) angle_diagnostics: Vec<AngleDiagnostic>,
+    pub(crate) pairing: Option<Pairing>,
+}
+
 /// A sparse static model: for each target, a sparse combination of library terms of the inputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SparseModel {
@@ -124,6 +140,34 @@ impl SparseModel {
         let problem = LinearProblem::new(&features, x, targets)?;
         let solution = solver.solve(&problem)?;
         let seconds = start.elapsed().as_secs_f64();
+        drop(problem);
+        Self::from_solution(
+            Fitted {
+                inputs: data.input_names().to_vec(),
+                targets: data.target_names().to_vec(),
+                features,
+                seconds,
+                prepare_seconds,
+                n_rows: data.n_rows(),
+                angles: unwrapped.transform,
+                angle_diagnostics: unwrapped.diagnostics,
+                pairing,
+            },
+            solution,
+            library,
+            solver,
+        )
+    }
+
+    /// The model of a solved fit: checks that the coefficients are finite and assembles the
+    /// model and its report. The in-memory fit ([`SparseModel::fit_with`]) and the streamed
+    /// one ([`crate::stream`]) both end here, so their models and reports are alike.
+    pub(crate) fn from_solution(
+        fitted: Fitted,
+        solution: crate::Solution,
+        library: &dyn Library,
+        solver: &dyn Solver,
+    ) -> Result<Self> {
         // Whatever a solver does, a model holds finite coefficients or is not made.
         if let Some(t) = (0..solution.coefficients.ncols()).find(|&t| {
             solution
@@ -136,20 +180,19 @@ impl SparseModel {
                 "{} gave non-finite coefficients for target \"{}\"; the data are too \
                  ill-scaled for it (try `normalize`, another solver, or scaled inputs)",
                 solver.name(),
-                data.target_names()[t]
+                fitted.targets[t]
             )));
         }
-        drop(problem);
         let fit = FitReport {
-            seconds,
-            prepare_seconds,
+            seconds: fitted.seconds,
+            prepare_seconds: fitted.prepare_seconds,
             iterations: solution.iterations.iter().copied().max().unwrap_or(0),
             iterations_per_target: solution.iterations.clone(),
             nonzeros: solution.nonzeros(),
             converged: solution.converged.clone(),
-            n_rows: data.n_rows(),
+            n_rows: fitted.n_rows,
             diagnostics: solution.diagnostics,
-            angle_diagnostics: unwrapped.diagnostics,
+            angle_diagnostics: fitted.angle_diagnostics,
         };
         let mut solver_json = serde_json::json!({ "name": solver.name() });
         if let (Some(obj), serde_json::Value::Object(cfg)) =
@@ -158,17 +201,17 @@ impl SparseModel {
             obj.extend(cfg);
         }
         Ok(Self {
-            inputs: data.input_names().to_vec(),
-            targets: data.target_names().to_vec(),
-            features,
+            inputs: fitted.inputs,
+            targets: fitted.targets,
+            features: fitted.features,
             coefficients: solution.coefficients,
             support: solution.support,
             library: library.describe(),
             library_config: Some(library.config()),
             solver: solver_json,
             fit,
-            angles: unwrapped.transform,
-            pairing,
+            angles: fitted.angles,
+            pairing: fitted.pairing,
         })
     }
 

@@ -1,0 +1,249 @@
+//! The streamed fit: the normal equations of the training rows summed chunk by chunk, then the
+//! solver, giving the model [`SparseModel::fit_with`] gives on the same rows in memory.
+
+use std::ops::Range;
+use std::time::Instant;
+
+use ndarray::{ArrayView2, CowArray, Ix2};
+
+use super::source::{DataStream, Rows};
+use crate::angles::{AngleSums, AngleTransform};
+use crate::error::{CoreError, Result};
+use crate::form::{FitOptions, Pairing};
+use crate::library::{Features, Library};
+use crate::model::{Fitted, SparseModel};
+use crate::problem::{GramAccumulator, LinearProblem};
+use crate::solver::Solver;
+
+/// Which rows of the file a streamed fit trains on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrainRows {
+    /// The first ⌊P·m⌋ of the file's m rows (a time-ordered split), P in (0, 1]. Below 1 the
+    /// rows are counted first, by one pass that only finds where the records end.
+    Fraction(f64),
+    /// These rows (a range past the end stops at the last row).
+    Range(Range<usize>),
+}
+
+/// An accumulator fed the training rows of a streamed fit a chunk at a time, in file order,
+/// beside the Gram sums ([`GramAccumulator`]): whatever else a fit wants from the same pass
+/// (the triangular factor of a QR accumulator, for a stable solve).
+pub trait ChunkSink {
+    /// Adds the next rows: `x` the inputs (unwrapped about the training rows' angle centres),
+    /// `y` what the solver fits (the targets, or their residual in the residual form).
+    ///
+    /// # Errors
+    /// Whatever the accumulator refuses.
+    fn push(
+        &mut self,
+        features: &Features,
+        x: ArrayView2<'_, f64>,
+        y: ArrayView2<'_, f64>,
+    ) -> Result<()>;
+
+    /// Forgets every row pushed: the pass starts again (with other angle centres).
+    fn reset(&mut self);
+}
+
+/// The result of [`fit`].
+#[derive(Debug)]
+pub struct StreamedFit {
+    /// The model, as [`SparseModel::fit_with`] makes it.
+    pub model: SparseModel,
+    /// The file's rows, when they were counted (a fraction below 1); `None` otherwise.
+    pub file_rows: Option<usize>,
+    /// Passes over the training rows: 1, or 2 when an angle column's values had to be
+    /// unwrapped about a centre known only after the first.
+    pub passes: usize,
+    /// Wall seconds of the whole fit, reading included.
+    pub wall_seconds: f64,
+}
+
+/// Fits `library` and `solver` to the training rows `rows` of `stream`, read in chunks, in the
+/// form `options` asks for; `sinks` are fed the same chunks as the Gram sums; `progress` is
+/// called after each chunk with the rows read in the pass.
+///
+/// The model equals [`SparseModel::fit_with`]'s on the same rows read into memory (the same
+/// sums in the same order; the angle centres bit for bit): the rows are summed raw while the
+/// angle columns' circular sums and ranges are taken, and only when the centres found move
+/// some value (the angles cross ±180°) is the pass made again with the values unwrapped.
+/// `fit.seconds` counts the normal equations and the solve, `fit.prepare_seconds` the
+/// unwrapping and the residual; neither counts reading the file.
+///
+/// Without the rows in memory the solver cannot fall back on a QR of Ψ when the Gram matrix is
+/// ill-conditioned: it solves by an eigen pseudo-inverse instead and says so in the
+/// diagnostics ([`crate::Diagnostic::IllConditioned`]).
+///
+/// # Errors
+/// As [`SparseModel::fit_with`], and the file's errors (a bad cell, with its line and column).
+pub fn fit(
+    stream: &DataStream,
+    rows: TrainRows,
+    library: &dyn Library,
+    solver: &dyn Solver,
+    options: &FitOptions,
+    sinks: &mut [&mut dyn ChunkSink],
+    progress: &mut dyn FnMut(usize),
+) -> Result<StreamedFit> {
+    let wall = Instant::now();
+    let (inputs, targets) = (stream.input_names(), stream.target_names());
+    let pairing = options.residual_pairing_of(inputs, targets)?;
+    let features = Features::from_library(library, inputs.len())?;
+    let (range, file_rows) = match rows {
+        TrainRows::Fraction(p) if p < 1.0 => {
+            let m = stream.count_rows()?;
+            let n = crate::split::n_train(p, m)?;
+            (0..n, Some(m))
+        }
+        TrainRows::Fraction(p) => {
+            crate::split::check_train_fraction(p)?;
+            (0..usize::MAX, None)
+        }
+        TrainRows::Range(r) => (r, None),
+    };
+    if range.len() < features.n_terms() {
+        return Err(CoreError::TooFewRows {
+            n_rows: range.len(),
+            n_terms: features.n_terms(),
+        });
+    }
+    let new_gram = || GramAccumulator::for_features(&features, targets.len());
+    let mut gram = new_gram();
+    let mut pass = Pass {
+        stream,
+        features: &features,
+        pairing: pairing.as_ref(),
+        centres: None,
+        seconds: 0.0,
+        prepare_seconds: 0.0,
+    };
+    let mut angles = pass.run(range.clone(), &mut gram, sinks, progress)?;
+    let mut passes = 1;
+    let transform = angles.transform();
+    if !angles.unwraps_nothing(&transform) {
+        gram = new_gram();
+        for sink in sinks.iter_mut() {
+            sink.reset();
+        }
+        pass.centres = Some(transform.clone());
+        pass.seconds = 0.0;
+        pass.prepare_seconds = 0.0;
+        angles = pass.run(range, &mut gram, sinks, progress)?;
+        passes = 2;
+    }
+    let n_rows = gram.n_rows();
+    if n_rows < features.n_terms() {
+        return Err(CoreError::TooFewRows {
+            n_rows,
+            n_terms: features.n_terms(),
+        });
+    }
+    let start = Instant::now();
+    let normal = gram.finish()?;
+    if !normal.is_finite() {
+        return Err(CoreError::Numerical(
+            "the sums of products of the library's columns overflow f64; scale the data (e.g. \
+             mm to m) or use a lower degree"
+                .into(),
+        ));
+    }
+    let constant = features.terms().iter().map(|t| t.is_constant()).collect();
+    let problem = LinearProblem::from_normal(normal, constant)?;
+    let solution = solver.solve(&problem)?;
+    let seconds = pass.seconds + start.elapsed().as_secs_f64();
+    let prepare_seconds = pass.prepare_seconds;
+    let model = SparseModel::from_solution(
+        Fitted {
+            inputs: inputs.to_vec(),
+            targets: targets.to_vec(),
+            features,
+            seconds,
+            prepare_seconds,
+            n_rows,
+            angles: if angles.is_empty() {
+                AngleTransform::default()
+            } else {
+                transform
+            },
+            angle_diagnostics: angles.diagnostics(),
+            pairing,
+        },
+        solution,
+        library,
+        solver,
+    )?;
+    Ok(StreamedFit {
+        model,
+        file_rows,
+        passes,
+        wall_seconds: wall.elapsed().as_secs_f64(),
+    })
+}
+
+/// One pass over the training rows.
+struct Pass<'a> {
+    stream: &'a DataStream,
+    features: &'a Features,
+    pairing: Option<&'a Pairing>,
+    /// The centres to unwrap about; `None` for the first pass, which sums the rows raw.
+    centres: Option<AngleTransform>,
+    /// Seconds in the accumulators.
+    seconds: f64,
+    /// Seconds unwrapping and forming the residual.
+    prepare_seconds: f64,
+}
+
+impl Pass<'_> {
+    /// Pushes the rows `range` into `gram` and `sinks`; returns their angle sums.
+    fn run(
+        &mut self,
+        range: Range<usize>,
+        gram: &mut GramAccumulator,
+        sinks: &mut [&mut dyn ChunkSink],
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<AngleSums> {
+        let stream = self.stream;
+        let mut angles = AngleSums::new(
+            stream.input_names(),
+            stream.input_angles(),
+            stream.target_names(),
+            stream.target_angles(),
+            self.centres.as_ref(),
+        );
+        stream.for_each(range, 0, progress, &mut |rows: &Rows| {
+            angles.push(rows.inputs(), rows.targets());
+            let prepare = Instant::now();
+            let (x, y) = self.prepare(rows)?;
+            let start = Instant::now();
+            self.prepare_seconds += (start - prepare).as_secs_f64();
+            gram.push(self.features, x.view(), y.view())?;
+            for sink in sinks.iter_mut() {
+                sink.push(self.features, x.view(), y.view())?;
+            }
+            self.seconds += start.elapsed().as_secs_f64();
+            Ok(())
+        })?;
+        Ok(angles)
+    }
+
+    /// The chunk as the solver sees it: angles unwrapped (in a second pass), and in the residual
+    /// form the targets' errors, as [`SparseModel::fit_with`] forms them.
+    fn prepare<'r>(
+        &self,
+        rows: &'r Rows,
+    ) -> Result<(CowArray<'r, f64, Ix2>, CowArray<'r, f64, Ix2>)> {
+        let stream = self.stream;
+        let (mut x, mut y) = (
+            CowArray::from(rows.inputs()),
+            CowArray::from(rows.targets()),
+        );
+        if let Some(t) = &self.centres {
+            x = t.unwrap_inputs(rows.inputs(), stream.input_names());
+            y = t.unwrap_targets(rows.targets(), stream.target_names());
+        }
+        if let Some(p) = self.pairing {
+            y = CowArray::from(p.residual(x.view(), y.view(), stream.target_angles())?);
+        }
+        Ok((x, y))
+    }
+}

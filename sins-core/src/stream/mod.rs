@@ -1,0 +1,28 @@
+//! Data files read in chunks of rows, never whole, so that a fit or a prediction on a file of
+//! any size runs in memory bounded by the chunk size.
+//!
+//! A [`DataStream`] is a CSV or `.npy` file (or a `.npz` archive, read whole: its members are
+//! compressed) opened with its columns checked; [`DataStream::for_each`] reads a range of its
+//! rows a chunk at a time, on a reader thread (CSV chunks parsed in parallel on rayon's pool),
+//! and hands the chunks, in file order, to the caller. [`fit`] builds the normal equations of
+//! the training rows from those chunks and gives the same model as
+//! [`SparseModel::fit_with`](crate::SparseModel::fit_with) on the rows read into memory.
+//!
+//! Streaming is meant for files from [`AUTO_STREAM_BYTES`] on; smaller ones are as well read
+//! whole.
+
+mod fit;
+mod source;
+
+pub use fit::{ChunkSink, StreamedFit, TrainRows, fit};
+pub use source::{DataStream, Rows};
+
+/// Data files from this size on (bytes, the inputs' and targets' files together) are read in
+/// chunks by the command line unless told otherwise: 256 MiB, about 10⁶ rows of 12 columns of
+/// CSV, where reading whole starts to cost more memory than the fit.
+pub const AUTO_STREAM_BYTES: u64 = 256 << 20;
+
+/// Rows per chunk: a multiple of the Gram accumulator's block (512 rows), so a streamed pass
+/// cuts the rows into the same blocks as one in memory, and large enough (≈ 6 MB of 12 columns)
+/// that each chunk's parse keeps a core busy.
+pub const CHUNK_ROWS: usize = 64 * 1024;
