@@ -2,6 +2,7 @@
 //! shown while it is, and the streamed prediction.
 
 use std::io::IsTerminal;
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -110,10 +111,12 @@ pub fn predict(model: &SparseModel, data: &Path, out: &Path) -> Result<usize, Cl
             let predicted =
                 model.predict_located(chunk.inputs(), &|row| chunk.locate(data, row))?;
             rows += predicted.nrows();
-            write_csv_rows(&mut wtr, predicted.view()).map_err(|e| CoreError::Csv {
-                path: out.to_path_buf(),
-                message: e.to_string(),
-            })
+            write_csv_rows(&mut wtr, predicted.view())
+                .map(|()| ControlFlow::Continue(()))
+                .map_err(|e| CoreError::Csv {
+                    path: out.to_path_buf(),
+                    message: e.to_string(),
+                })
         })?;
         wtr.flush().map_err(|e| {
             CliError::Core(CoreError::Io {

@@ -1,10 +1,11 @@
 //! The streamed fit: the normal equations of the training rows summed chunk by chunk, then the
 //! solver, giving the model [`SparseModel::fit_with`] gives on the same rows in memory.
 
-use std::ops::Range;
+use std::ops::{ControlFlow, Range};
+use std::sync::mpsc;
 use std::time::Instant;
 
-use ndarray::{ArrayView2, CowArray, Ix2};
+use ndarray::{ArrayView2, CowArray, Ix2, s};
 
 use super::source::{DataStream, Rows};
 use crate::angles::{AngleSums, AngleTransform};
@@ -89,24 +90,6 @@ pub fn fit(
     let (inputs, targets) = (stream.input_names(), stream.target_names());
     let pairing = options.residual_pairing_of(inputs, targets)?;
     let features = Features::from_library(library, inputs.len())?;
-    let (range, file_rows) = match rows {
-        TrainRows::Fraction(p) if p < 1.0 => {
-            let m = stream.count_rows()?;
-            let n = crate::split::n_train(p, m)?;
-            (0..n, Some(m))
-        }
-        TrainRows::Fraction(p) => {
-            crate::split::check_train_fraction(p)?;
-            (0..usize::MAX, None)
-        }
-        TrainRows::Range(r) => (r, None),
-    };
-    if range.len() < features.n_terms() {
-        return Err(CoreError::TooFewRows {
-            n_rows: range.len(),
-            n_terms: features.n_terms(),
-        });
-    }
     let new_gram = || GramAccumulator::for_features(&features, targets.len());
     let mut gram = new_gram();
     let mut pass = Pass {
@@ -117,27 +100,66 @@ pub fn fit(
         seconds: 0.0,
         prepare_seconds: 0.0,
     };
-    let mut angles = pass.run(range.clone(), &mut gram, sinks, progress)?;
-    let mut passes = 1;
-    let transform = angles.transform();
-    if !angles.unwraps_nothing(&transform) {
+    let (range, fraction) = match rows {
+        TrainRows::Fraction(p) => (0..usize::MAX, crate::split::check_train_fraction(p)?),
+        TrainRows::Range(r) => (r, 1.0),
+    };
+    let min_rows = |n: usize| {
+        if n < features.n_terms() {
+            Err(CoreError::TooFewRows {
+                n_rows: n,
+                n_terms: features.n_terms(),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    min_rows(range.len())?;
+    // Below a fraction of 1 the rows are counted on a thread of their own while the first pass
+    // runs; the pass sums its chunks on trust until the count tells where the training rows end.
+    let (first, file_rows) = std::thread::scope(|scope| {
+        let (send, count) = mpsc::channel();
+        if fraction < 1.0 {
+            scope.spawn(move || send.send(stream.count_rows()));
+        }
+        let end = End {
+            known: (fraction == 1.0).then_some(range.end),
+            count,
+            fraction,
+            file_rows: None,
+        };
+        pass.run(range.start, end, &mut gram, sinks, progress)
+    })?;
+    let end = first.end;
+    min_rows(end - range.start)?;
+    let (mut angles, mut overshot, mut passes) = (first.angles, first.overshot, 1);
+    // Again with the end known when the count came too late; again unwrapped when the centres
+    // move some value (the raw sums, and so the centres, are the same in every pass).
+    loop {
+        let transform = angles.transform();
+        if !overshot && (pass.centres.is_some() || angles.unwraps_nothing(&transform)) {
+            break;
+        }
+        if !overshot {
+            pass.centres = Some(transform);
+        }
         gram = new_gram();
         for sink in sinks.iter_mut() {
             sink.reset();
         }
-        pass.centres = Some(transform.clone());
-        pass.seconds = 0.0;
-        pass.prepare_seconds = 0.0;
-        angles = pass.run(range, &mut gram, sinks, progress)?;
-        passes = 2;
+        (pass.seconds, pass.prepare_seconds) = (0.0, 0.0);
+        let (_, never) = mpsc::channel();
+        let known = End {
+            known: Some(end),
+            count: never,
+            fraction,
+            file_rows,
+        };
+        let again = pass.run(range.start, known, &mut gram, sinks, progress)?.0;
+        (angles, overshot, passes) = (again.angles, again.overshot, passes + 1);
     }
+    let transform = angles.transform();
     let n_rows = gram.n_rows();
-    if n_rows < features.n_terms() {
-        return Err(CoreError::TooFewRows {
-            n_rows,
-            n_terms: features.n_terms(),
-        });
-    }
     let start = Instant::now();
     let normal = gram.finish()?;
     if !normal.is_finite() {
@@ -180,6 +202,45 @@ pub fn fit(
     })
 }
 
+/// Where a pass's training rows end.
+struct End {
+    /// The end, when known.
+    known: Option<usize>,
+    /// The file's row count, when a thread is counting them.
+    count: mpsc::Receiver<Result<usize>>,
+    /// The training fraction the count is cut at.
+    fraction: f64,
+    /// The file's rows, once counted.
+    file_rows: Option<usize>,
+}
+
+impl End {
+    /// The end if the count has come (waiting for it when `wait`).
+    fn poll(&mut self, wait: bool) -> Result<Option<usize>> {
+        if self.known.is_none() {
+            let counted = if wait {
+                self.count.recv().ok()
+            } else {
+                self.count.try_recv().ok()
+            };
+            if let Some(m) = counted.transpose()? {
+                self.file_rows = Some(m);
+                self.known = Some(crate::split::n_train(self.fraction, m)?);
+            }
+        }
+        Ok(self.known)
+    }
+}
+
+/// What one pass found.
+struct Passed {
+    angles: AngleSums,
+    /// Where the training rows end.
+    end: usize,
+    /// Whether rows past the end were summed (the count came too late): the sums are void.
+    overshot: bool,
+}
+
 /// One pass over the training rows.
 struct Pass<'a> {
     stream: &'a DataStream,
@@ -194,14 +255,16 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
-    /// Pushes the rows `range` into `gram` and `sinks`; returns their angle sums.
+    /// Pushes the rows from `start` to `end` into `gram` and `sinks`; returns their angle sums,
+    /// the end and the file's rows.
     fn run(
         &mut self,
-        range: Range<usize>,
+        start: usize,
+        mut end: End,
         gram: &mut GramAccumulator,
         sinks: &mut [&mut dyn ChunkSink],
         progress: &mut dyn FnMut(usize),
-    ) -> Result<AngleSums> {
+    ) -> Result<(Passed, Option<usize>)> {
         let stream = self.stream;
         let mut angles = AngleSums::new(
             stream.input_names(),
@@ -210,10 +273,22 @@ impl Pass<'_> {
             stream.target_angles(),
             self.centres.as_ref(),
         );
+        let mut summed = start;
+        let range = start..end.known.unwrap_or(usize::MAX);
         stream.for_each(range, 0, progress, &mut |rows: &Rows| {
-            angles.push(rows.inputs(), rows.targets());
+            let stop = end.poll(false)?.unwrap_or(usize::MAX);
+            let first = rows.first_row();
+            if first >= stop {
+                return Ok(ControlFlow::Break(()));
+            }
+            let n = rows.len().min(stop - first);
+            let (x, y) = (
+                rows.inputs().slice_move(s![..n, ..]),
+                rows.targets().slice_move(s![..n, ..]),
+            );
+            angles.push(x, y);
             let prepare = Instant::now();
-            let (x, y) = self.prepare(rows)?;
+            let (x, y) = self.prepare(x, y)?;
             let start = Instant::now();
             self.prepare_seconds += (start - prepare).as_secs_f64();
             gram.push(self.features, x.view(), y.view())?;
@@ -221,25 +296,34 @@ impl Pass<'_> {
                 sink.push(self.features, x.view(), y.view())?;
             }
             self.seconds += start.elapsed().as_secs_f64();
-            Ok(())
+            summed = first + n;
+            Ok(ControlFlow::Continue(()))
         })?;
-        Ok(angles)
+        // The end asked for, or counted (waiting for the count); no further than the rows read.
+        let asked = end.poll(true)?.unwrap_or(summed);
+        let passed = Passed {
+            angles,
+            end: asked.min(summed),
+            overshot: summed > asked,
+        };
+        Ok((passed, end.file_rows))
     }
 
-    /// The chunk as the solver sees it: angles unwrapped (in a second pass), and in the residual
-    /// form the targets' errors, as [`SparseModel::fit_with`] forms them.
+    /// A chunk's rows as the solver sees them: angles unwrapped (in a second pass), and in the
+    /// residual form the targets' errors, as [`SparseModel::fit_with`] forms them.
     fn prepare<'r>(
         &self,
-        rows: &'r Rows,
+        x: ArrayView2<'r, f64>,
+        y: ArrayView2<'r, f64>,
     ) -> Result<(CowArray<'r, f64, Ix2>, CowArray<'r, f64, Ix2>)> {
         let stream = self.stream;
-        let (mut x, mut y) = (
-            CowArray::from(rows.inputs()),
-            CowArray::from(rows.targets()),
-        );
+        let (mut x, mut y) = (CowArray::from(x), CowArray::from(y));
         if let Some(t) = &self.centres {
-            x = t.unwrap_inputs(rows.inputs(), stream.input_names());
-            y = t.unwrap_targets(rows.targets(), stream.target_names());
+            x = CowArray::from(t.unwrap_inputs(x.view(), stream.input_names()).into_owned());
+            y = CowArray::from(
+                t.unwrap_targets(y.view(), stream.target_names())
+                    .into_owned(),
+            );
         }
         if let Some(p) = self.pairing {
             y = CowArray::from(p.residual(x.view(), y.view(), stream.target_angles())?);

@@ -1,6 +1,6 @@
 //! [`DataStream`]: a data file's rows, a chunk at a time.
 
-use std::ops::Range;
+use std::ops::{ControlFlow, Range};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
@@ -175,8 +175,9 @@ impl DataStream {
 
     /// Reads the rows `rows` (a range past the end stops at the last row) in chunks of
     /// `rows_per_chunk` (0 for [`CHUNK_ROWS`]), and calls `each` on every chunk in file order,
-    /// then `progress` with the rows read so far. The chunks are read and parsed on another
-    /// thread while `each` works on the previous one; at most three chunks are held at once.
+    /// then `progress` with the rows read so far, until the rows end or `each` breaks. The
+    /// chunks are read and parsed on another thread while `each` works on the previous one; a
+    /// few chunks at most are held at once.
     ///
     /// # Errors
     /// The first error of the file (a bad cell, with its line and column) or of `each`;
@@ -186,7 +187,7 @@ impl DataStream {
         rows: Range<usize>,
         rows_per_chunk: usize,
         progress: &mut dyn FnMut(usize),
-        each: &mut dyn FnMut(&Rows) -> Result<()>,
+        each: &mut dyn FnMut(&Rows) -> Result<ControlFlow<()>>,
     ) -> Result<()> {
         let per_chunk = if rows_per_chunk == 0 {
             CHUNK_ROWS
@@ -202,9 +203,12 @@ impl DataStream {
             let mut read = 0;
             for chunk in receive {
                 let chunk = chunk?;
-                each(&chunk)?;
+                let flow = each(&chunk)?;
                 read += chunk.len();
                 progress(read);
+                if flow.is_break() {
+                    break;
+                }
             }
             Ok(())
         })
