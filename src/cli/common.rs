@@ -78,6 +78,11 @@ pub struct DataArgs {
     /// members are compressed).
     #[arg(long)]
     pub stream: bool,
+    /// Read the data whole even from 256 MiB on (memory for every row: several times the
+    /// file's size), e.g. so that a fit on an ill-conditioned library can fall back on a QR of
+    /// Ψ, which needs the rows.
+    #[arg(long, conflicts_with = "stream")]
+    pub no_stream: bool,
 }
 
 impl DataArgs {
@@ -109,7 +114,9 @@ impl DataArgs {
     /// Whether to read the data in chunks: `--stream`, or data files of
     /// [`sins_core::stream::AUTO_STREAM_BYTES`] and more.
     pub fn streams(&self) -> bool {
-        self.stream || super::stream::is_large(&self.data, self.targets_data.as_deref())
+        self.stream
+            || (!self.no_stream
+                && super::stream::is_large(&self.data, self.targets_data.as_deref()))
     }
 
     /// Opens the file for reading in chunks, its columns checked (as [`DataArgs::load`] checks

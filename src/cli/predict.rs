@@ -31,6 +31,9 @@ pub struct PredictArgs {
     /// 256 MiB and more. A `.npz` archive is still read whole.
     #[arg(long)]
     stream: bool,
+    /// Read the data whole even from 256 MiB on.
+    #[arg(long, conflicts_with = "stream")]
+    no_stream: bool,
 }
 
 /// Runs `sins predict`.
@@ -43,7 +46,7 @@ pub fn run(args: &PredictArgs) -> Result<(), CliError> {
         &[("--out", Some(&args.out))],
     )?;
     let model = SparseModel::load(&args.model)?;
-    let rows = if args.stream || stream::is_large(&args.data, None) {
+    let rows = if args.stream || (!args.no_stream && stream::is_large(&args.data, None)) {
         stream::predict(&model, &args.data, &args.out)?
     } else {
         let predicted = model.predict_file(&args.data)?;
