@@ -469,6 +469,18 @@ mod tests {
             m.mapv(|v| f64::from(v as f32))
         );
         assert_eq!(read_matrix(&vector).unwrap(), array![[1.0], [2.0]]);
+        // Read a run of rows at a time: the same values, and the same matrix in the end.
+        for path in [&c_order, &f_order, &single, &vector] {
+            let whole = read_matrix(path).unwrap();
+            let rows = NpyRows::open(path).unwrap();
+            assert_eq!((rows.n_rows(), rows.n_cols()), whole.dim());
+            for (start, end) in [(0, 1), (1, 3), (2, 9), (5, 9)] {
+                let part = rows.rows(start..end).unwrap();
+                let end = end.min(whole.nrows());
+                let start = start.min(end);
+                assert_eq!(part, whole.slice(ndarray::s![start..end, ..]));
+            }
+        }
     }
 
     #[test]

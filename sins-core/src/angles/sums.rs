@@ -146,3 +146,75 @@ impl AngleSums {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Dataset;
+    use crate::angles::{AngleColumns, unwrap_angles, wrap};
+    use ndarray::{Array2, Axis, s};
+
+    fn names(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// The sums of `x` and `y` pushed in runs of `run` rows.
+    fn sums(d: &Dataset, run: usize, centres: Option<&AngleTransform>) -> AngleSums {
+        let mut sums = AngleSums::new(
+            d.input_names(),
+            d.input_angles(),
+            d.target_names(),
+            d.target_angles(),
+            centres,
+        );
+        for start in (0..d.n_rows()).step_by(run) {
+            let end = (start + run).min(d.n_rows());
+            sums.push(
+                d.inputs().slice(s![start..end, ..]),
+                d.targets().slice(s![start..end, ..]),
+            );
+        }
+        sums
+    }
+
+    #[test]
+    fn sums_in_runs_give_the_centres_and_diagnostics_of_all_rows() {
+        let m = 1000;
+        // A roll circling 180° (it crosses), a pitch near gimbal lock, a plain column.
+        let x = Array2::from_shape_fn((m, 3), |(i, j)| match j {
+            0 => wrap(178.0 + 5.0 * (i as f64 * 0.1).sin()),
+            1 => 88.0 - (i % 7) as f64,
+            _ => i as f64,
+        });
+        let y = x.column(0).to_owned().insert_axis(Axis(1));
+        let d = Dataset::new(
+            x,
+            y,
+            names(&["x_roll", "x_pitch", "x_tx"]),
+            names(&["y_roll"]),
+        )
+        .unwrap()
+        .with_angles(&AngleColumns::ByName)
+        .unwrap();
+        let whole = unwrap_angles(&d, 0..m).unwrap();
+        let raw = sums(&d, 333, None);
+        assert_eq!(raw.transform(), whole.transform);
+        assert!(!raw.unwraps_nothing(&raw.transform()));
+        let again = sums(&d, 333, Some(&whole.transform));
+        assert_eq!(again.diagnostics(), whole.diagnostics);
+        // Values that do not cross: nothing moves, and the raw pass's gimbal lock is the same.
+        let x = Array2::from_shape_fn((m, 2), |(i, j)| match j {
+            0 => 5.0 * (i as f64 * 0.1).sin(),
+            _ => -88.0 + (i % 7) as f64,
+        });
+        let y = x.column(0).to_owned().insert_axis(Axis(1));
+        let calm = Dataset::new(x, y, names(&["x_roll", "x_pitch"]), names(&["y_roll"]))
+            .unwrap()
+            .with_angles(&AngleColumns::ByName)
+            .unwrap();
+        let whole = unwrap_angles(&calm, 0..m).unwrap();
+        let raw = sums(&calm, 100, None);
+        assert!(raw.unwraps_nothing(&raw.transform()));
+        assert_eq!(raw.diagnostics(), whole.diagnostics);
+    }
+}
