@@ -4,6 +4,8 @@
 //! - [`pose`]: [`Pose`] with the one convention of the workspace, `p_cam = R·p_obj + t`, and
 //!   conversions between rotation matrix, Rodrigues vector, unit quaternion and roll/pitch/yaw
 //!   in degrees (Z-Y-X, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`), with gimbal lock reported.
+//! - [`aruco`]: OpenCV's DICT_4X4_100, bit-identical, decoding by its error-correction rule, and
+//!   marker images pixel-identical to its `generateImageMarker`; [`image`]: [`GrayImage`].
 //! - [`camera`]: [`Camera`], a pinhole with OpenCV's Brown–Conrady distortion, pixel-centre
 //!   coordinates, projection with analytic Jacobians, undistortion, JSON.
 //! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
@@ -17,18 +19,22 @@
 //! Units: mm and degrees at file and CLI boundaries, radians inside the geometry.
 #![warn(missing_docs)]
 
+pub mod aruco;
 pub mod camera;
 pub mod detectability;
 pub mod error;
 pub mod experiment;
+pub mod image;
 pub mod pnp;
 pub mod pose;
 pub mod target;
 pub mod visibility;
 
+pub use aruco::{Bits4x4, DICT_4X4_100, Dictionary};
 pub use camera::{Camera, ParamProjector, Projection};
 pub use detectability::{DetectionRule, Gate, SeenMarker, judge_markers, seen_markers};
 pub use error::{Result, VisionError};
+pub use image::GrayImage;
 pub use pnp::{PnpError, PnpParams, PnpResult, PnpSolver, solve_pnp};
 pub use pose::Pose;
 pub use target::{Face, Marker, Target, TargetBuilder};
