@@ -37,6 +37,8 @@ enum Command {
     Compare(cli::compare::CompareArgs),
     /// The paper's camera target: export it, and check its visibility guarantee.
     Target(cli::target::TargetArgs),
+    /// Write one ArUco marker (DICT_4X4_100) as a PNG, pixel-identical to OpenCV's.
+    Marker(cli::marker::MarkerArgs),
     /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
     Pnp(cli::pnp::PnpArgs),
 }
@@ -62,6 +64,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::Target(a) => cli::target::run(a),
         Command::Pnp(a) => cli::pnp::run(a),
+        Command::Marker(a) => cli::marker::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -24,6 +24,8 @@ pub mod compare;
 pub mod cv;
 pub mod experiment;
 pub mod fit;
+pub mod image_file;
+pub mod marker;
 pub mod path;
 pub mod pnp;
 pub mod predict;
