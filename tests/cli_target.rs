@@ -215,3 +215,48 @@ fn bad_parameters_are_refused_naming_the_option_with_nothing_written() {
     ];
     fails_with(2, &args, &json, &["--focal-lengths", "--camera"]);
 }
+
+#[test]
+fn svg_sheets_one_per_face_every_id_once() {
+    let f = Fixture::new();
+    let dir = f.path("sheets/new");
+    let o = sins(&["target", "--svg", s(&dir)]);
+    ok(&o);
+    assert!(stdout(&o).contains("wrote 5 face sheets"), "{}", stdout(&o));
+    let names = [
+        "face-0-pos-z.svg",
+        "face-1-pos-x.svg",
+        "face-2-pos-y.svg",
+        "face-3-neg-x.svg",
+        "face-4-neg-y.svg",
+    ];
+    let mut ids = Vec::new();
+    for name in names {
+        let svg = std::fs::read_to_string(dir.join(name)).expect("the sheet exists");
+        assert!(svg.starts_with("<?xml"), "{name}");
+        assert!(svg.contains(r#"viewBox="0 0 "#), "{name}");
+        assert!(svg.trim_end().ends_with("</svg>"), "{name}");
+        for part in svg.split(r#"class="marker-id" data-id=""#).skip(1) {
+            ids.push(part.split('"').next().unwrap().parse::<u32>().unwrap());
+        }
+    }
+    ids.sort_unstable();
+    assert_eq!(ids, (0..40).collect::<Vec<u32>>());
+    // The side faces are 234 or 250 mm wide and 250 mm high, plus 25 mm margins.
+    let side = std::fs::read_to_string(dir.join("face-1-pos-x.svg")).unwrap();
+    assert!(side.contains(r#"width="284mm" height="300mm""#));
+}
+
+#[test]
+fn svg_into_a_file_is_refused() {
+    let f = Fixture::new();
+    let file = f.write("taken", "not a directory");
+    let o = sins(&["target", "--svg", s(&file)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = common::stderr(&o);
+    assert!(
+        err.contains("--svg") && err.contains("cannot create"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "not a directory");
+}

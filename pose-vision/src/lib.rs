@@ -10,6 +10,7 @@
 //!   coordinates, projection with analytic Jacobians, undistortion, JSON.
 //! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
 //!   gates ([`DetectionRule`]).
+//! - [`sheet`]: print-ready SVG sheets of the target's faces at true scale in mm.
 //! - [`target`]: the paper's camera target (5 faces × 8 DICT_4X4_100 markers, 4 of them on 60°
 //!   facets) built by code, and [`TargetBuilder`] for other designs.
 //! - [`visibility`]: the sweep that checks the paper's claim that every direction within 90° of
@@ -27,6 +28,7 @@ pub mod experiment;
 pub mod image;
 pub mod pnp;
 pub mod pose;
+pub mod sheet;
 pub mod target;
 pub mod visibility;
 

@@ -81,6 +81,18 @@ impl Face {
             Face::NegZ => [x, -y, -z],
         }
     }
+
+    /// The face's name by its outward normal, as in the JSON export: `"+z"`, `"-x"`, ….
+    pub fn label(self) -> &'static str {
+        match self {
+            Face::PosZ => "+z",
+            Face::PosX => "+x",
+            Face::PosY => "+y",
+            Face::NegX => "-x",
+            Face::NegY => "-y",
+            Face::NegZ => "-z",
+        }
+    }
 }
 
 /// One ArUco marker on the target.
@@ -139,6 +151,12 @@ impl Target {
     /// Half the body size: the body is the box `|p_i| ≤ half_i` around the origin.
     pub fn half_extents(&self) -> Vector3<f64> {
         Vector3::from(self.body_mm) * 0.5
+    }
+
+    /// Half the body's extent along a unit direction (`|a|·half_extents`): for a face's `u`
+    /// or `v`, half the face's width or height.
+    pub fn half_extent_along(&self, a: &Vector3<f64>) -> f64 {
+        half_along(&self.body_mm, a)
     }
 
     /// The target's axis (unit, `+z`): the normal of the face opposite the flange.
@@ -596,6 +614,9 @@ mod tests {
         assert_eq!(ms.len(), 40);
         assert_eq!(ms[9]["id"], 9);
         assert_eq!(ms[9]["face"], "+x");
+        for (m, face) in ms.iter().step_by(8).zip(Face::PAPER) {
+            assert_eq!(m["face"], face.label());
+        }
         assert_eq!(ms[9]["corners"].as_array().unwrap().len(), 4);
         assert_eq!(ms[9]["corners"][0].as_array().unwrap().len(), 3);
         assert_eq!(ms[9]["normal"].as_array().unwrap().len(), 3);

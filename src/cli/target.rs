@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
+use pose_vision::sheet::face_sheets;
 use pose_vision::{
-    Camera, DetectionRule, Target, VisibilityParams, VisionError, analyse_visibility,
+    Camera, DICT_4X4_100, DetectionRule, Target, VisibilityParams, VisionError, analyse_visibility,
 };
 
 use super::CliError;
@@ -29,6 +30,7 @@ Examples:
   sins target --visibility --focal-lengths 400,1500 --distances 1000,1500,3000 --json vis.json
   sins target --visibility --camera camera.json --max-view-angle-deg 60 --min-cell-px 2
   sins target --export target.json
+  sins target --svg sheets/
 
 Without --camera the sweep runs the scenario's camera (640x480, fx = fy = 400 px, principal
 point at the centre, no distortion) at each of --focal-lengths. Camera JSON: {\"fx\", \"fy\",
@@ -43,7 +45,13 @@ not hidden by the body.
 Directions run over the hemisphere around the target's axis (the normal of the face opposite
 the flange), 0..90 degrees from the axis inclusive, at every distance, the camera looking at the
 target's centre. The claim holds in a cell when every direction shows markers on at least two
-planes whose normals are more than 5 degrees apart.")]
+planes whose normals are more than 5 degrees apart.
+
+--svg DIR writes one print-ready sheet per face (face-0-pos-z.svg ... face-4-neg-y.svg; the
+directory is created if missing): the face seen from outside at true scale (width, height and
+viewBox in mm: print at 100 %, the scale bar must measure its length), every marker cell by
+cell with its id below it, the face label, and for the tilted markers their facet unfolded
+onto the face about its fold line, the facet's edge on the face, drawn dashed.")]
 pub struct TargetArgs {
     /// Sweep the viewing directions and report, per distance and camera, where the claim holds.
     #[arg(long)]
@@ -101,6 +109,10 @@ pub struct TargetArgs {
     /// Write the target's markers (id, corners, normal, in mm) as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub export: Option<PathBuf>,
+    /// Write print-ready SVG sheets of the target's faces, at true scale in mm, into this
+    /// directory (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub svg: Option<PathBuf>,
 }
 
 /// Runs `sins target`.
@@ -109,10 +121,10 @@ pub struct TargetArgs {
 /// Invalid parameters (naming the option), an unreadable or invalid camera file, or an output
 /// file that cannot be written — each with a message naming the problem.
 pub fn run(args: &TargetArgs) -> Result<(), CliError> {
-    if !args.visibility && args.export.is_none() {
+    if !args.visibility && args.export.is_none() && args.svg.is_none() {
         return Err(CliError::Invalid(
-            "nothing to do: pass --visibility to check the visibility claim and/or --export FILE \
-             to write the target (see sins target --help)"
+            "nothing to do: pass --visibility to check the visibility claim, --export FILE \
+             to write the target and/or --svg DIR to write its sheets (see sins target --help)"
                 .into(),
         ));
     }
@@ -121,17 +133,39 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
         .iter()
         .map(|c| NamedPath::new("--camera", c))
         .collect();
-    check_paths(
-        &inputs,
-        &[
-            ("--export", args.export.as_deref()),
-            ("--json", args.json.as_deref()),
-        ],
-    )?;
     let target = Target::paper();
+    let sheets = match &args.svg {
+        Some(dir) => face_sheets(&target, &DICT_4X4_100)?
+            .into_iter()
+            .map(|sheet| (dir.join(&sheet.file_name), sheet.svg))
+            .collect(),
+        None => Vec::new(),
+    };
+    let mut outputs = vec![
+        ("--export", args.export.as_deref()),
+        ("--json", args.json.as_deref()),
+    ];
+    outputs.extend(
+        sheets
+            .iter()
+            .map(|(path, _)| ("--svg", Some(path.as_path()))),
+    );
+    check_paths(&inputs, &outputs)?;
+    if let Some(dir) = &args.svg {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::Invalid(format!(
+                "--svg {}: cannot create the directory ({e}); give a directory that can be \
+                 created or written",
+                dir.display()
+            ))
+        })?;
+    }
     let mut files = Outputs::default();
     if let Some(path) = &args.export {
         files.add(path, target.to_json()?);
+    }
+    for (path, svg) in &sheets {
+        files.add(path, svg.as_bytes());
     }
     let report = if args.visibility {
         let (cameras, which) = cameras(args)?;
@@ -160,6 +194,18 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
             "wrote {} markers of the camera target to {}\n",
             target.markers().len(),
             path.display()
+        ))?;
+    }
+    if let Some(dir) = &args.svg {
+        let names: Vec<String> = sheets
+            .iter()
+            .filter_map(|(p, _)| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect();
+        say(&format!(
+            "wrote {} face sheets (SVG, true scale in mm) to {}: {}\n",
+            sheets.len(),
+            dir.display(),
+            names.join(", ")
         ))?;
     }
     if let Some(report) = report {
