@@ -310,7 +310,7 @@ fn bad_model_files_are_refused() {
 
 #[test]
 fn every_subcommand_has_help_with_an_example() {
-    for cmd in ["fit", "predict", "cv", "reproduce"] {
+    for cmd in ["fit", "predict", "cv", "reproduce", "marker", "target"] {
         let o = sins(&[cmd, "--help"]);
         assert!(o.status.success());
         assert!(
