@@ -118,6 +118,7 @@ fn streamed_fits_equal_fits_in_memory() {
         &[FIT, &["--train-fraction", "0.7"]].concat(),
         &[FIT, &["--train-fraction", "1"]].concat(),
         &[FIT, &["--train-fraction", "0.7", "--residual"]].concat(),
+        &[FIT, &["--train-fraction", "0.7", "--stable"]].concat(),
         &[
             FIT,
             &["--solver", "lasso", "--alpha", "0.01", "--normalize"],

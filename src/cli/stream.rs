@@ -152,8 +152,8 @@ pub fn warn_without_rows(model: &SparseModel) {
             "warning: the Gram matrix of {} is too ill-conditioned to trust, and a fit that \
              streams its data has no rows left for the QR solve a fit in memory falls back on; \
              it solved by an eigen pseudo-inverse, which loses digits. Give --stable (a QR \
-             accumulated chunk by chunk) when it is available, read the data into memory \
-             (--no-stream), or scale the inputs / lower the degree",
+             accumulated chunk by chunk), read the data into memory (--no-stream), or scale \
+             the inputs / lower the degree",
             targets.join(", ")
         );
     }

@@ -111,6 +111,12 @@ impl QrAccumulator {
             .expect("the constant is a term")
     }
 
+    /// Forgets every row pushed, keeping the columns.
+    pub(crate) fn clear(&mut self) {
+        self.r.fill(0.0);
+        self.n_rows = 0;
+    }
+
     /// Adds the rows of `x` (inputs) and `y` (targets), Ψ(X) evaluated through `features` a
     /// chunk of rows at a time (never materialised whole). Zero rows change nothing.
     ///

@@ -13,7 +13,7 @@ use crate::error::{CoreError, Result};
 use crate::form::{FitOptions, Pairing};
 use crate::library::{Features, Library};
 use crate::model::{Fitted, SparseModel};
-use crate::problem::{GramAccumulator, LinearProblem};
+use crate::problem::{GramAccumulator, LinearProblem, QrAccumulator};
 use crate::solver::Solver;
 
 /// Which rows of the file a streamed fit trains on.
@@ -46,6 +46,21 @@ pub trait ChunkSink {
     fn reset(&mut self);
 }
 
+impl ChunkSink for QrAccumulator {
+    fn push(
+        &mut self,
+        features: &Features,
+        x: ArrayView2<'_, f64>,
+        y: ArrayView2<'_, f64>,
+    ) -> Result<()> {
+        QrAccumulator::push(self, features, x, y)
+    }
+
+    fn reset(&mut self) {
+        self.clear();
+    }
+}
+
 /// The result of [`fit`].
 #[derive(Debug)]
 pub struct StreamedFit {
@@ -71,9 +86,11 @@ pub struct StreamedFit {
 /// `fit.seconds` counts the normal equations and the solve, `fit.prepare_seconds` the
 /// unwrapping and the residual; neither counts reading the file.
 ///
-/// Without the rows in memory the solver cannot fall back on a QR of Ψ when the Gram matrix is
-/// ill-conditioned: it solves by an eigen pseudo-inverse instead and says so in the
-/// diagnostics ([`crate::Diagnostic::IllConditioned`]).
+/// With [`FitOptions::stable`] the pass also accumulates the triangular factor R of `[Ψ | Y]`
+/// chunk by chunk (a [`QrAccumulator`], a TSQR), and the solver solves from it. Without it the
+/// rows are not kept, so when the Gram matrix is ill-conditioned the solver cannot fall back
+/// on a QR of Ψ: it solves by an eigen pseudo-inverse instead and says so in the diagnostics
+/// ([`crate::Diagnostic::IllConditioned`]).
 ///
 /// # Errors
 /// As [`SparseModel::fit_with`], and the file's errors (a bad cell, with its line and column).
@@ -92,6 +109,9 @@ pub fn fit(
     let features = Features::from_library(library, inputs.len())?;
     let new_gram = || GramAccumulator::for_features(&features, targets.len());
     let mut gram = new_gram();
+    let mut qr = options
+        .stable
+        .then(|| QrAccumulator::for_features(&features, targets.len()));
     let mut pass = Pass {
         stream,
         features: &features,
@@ -128,7 +148,7 @@ pub fn fit(
             fraction,
             file_rows: None,
         };
-        pass.run(range.start, end, &mut gram, sinks, progress)
+        pass.run(range.start, end, &mut gram, qr.as_mut(), sinks, progress)
     })?;
     let end = first.end;
     min_rows(end - range.start)?;
@@ -147,6 +167,9 @@ pub fn fit(
         for sink in sinks.iter_mut() {
             sink.reset();
         }
+        if let Some(qr) = qr.as_mut() {
+            qr.reset();
+        }
         (pass.seconds, pass.prepare_seconds) = (0.0, 0.0);
         let (_, never) = mpsc::channel();
         let known = End {
@@ -155,7 +178,9 @@ pub fn fit(
             fraction,
             file_rows,
         };
-        let again = pass.run(range.start, known, &mut gram, sinks, progress)?.0;
+        let again = pass
+            .run(range.start, known, &mut gram, qr.as_mut(), sinks, progress)?
+            .0;
         (angles, overshot, passes) = (again.angles, again.overshot, passes + 1);
     }
     let transform = angles.transform();
@@ -170,7 +195,11 @@ pub fn fit(
         ));
     }
     let constant = features.terms().iter().map(|t| t.is_constant()).collect();
-    let problem = LinearProblem::from_normal(normal, constant)?;
+    let mut problem = LinearProblem::from_normal(normal, constant)?;
+    if let Some(qr) = &qr {
+        let (r, _) = qr.finish()?.into_parts();
+        problem = problem.with_r_factor(r)?.stable(true);
+    }
     let solution = solver.solve(&problem)?;
     let seconds = pass.seconds + start.elapsed().as_secs_f64();
     let prepare_seconds = pass.prepare_seconds;
@@ -255,13 +284,14 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
-    /// Pushes the rows from `start` to `end` into `gram` and `sinks`; returns their angle sums,
-    /// the end and the file's rows.
+    /// Pushes the rows from `start` to `end` into `gram`, `qr` and `sinks`; returns their angle
+    /// sums, the end and the file's rows.
     fn run(
         &mut self,
         start: usize,
         mut end: End,
         gram: &mut GramAccumulator,
+        mut qr: Option<&mut QrAccumulator>,
         sinks: &mut [&mut dyn ChunkSink],
         progress: &mut dyn FnMut(usize),
     ) -> Result<(Passed, Option<usize>)> {
@@ -292,6 +322,9 @@ impl Pass<'_> {
             let start = Instant::now();
             self.prepare_seconds += (start - prepare).as_secs_f64();
             gram.push(self.features, x.view(), y.view())?;
+            if let Some(qr) = qr.as_deref_mut() {
+                qr.push(self.features, x.view(), y.view())?;
+            }
             for sink in sinks.iter_mut() {
                 sink.push(self.features, x.view(), y.view())?;
             }
