@@ -416,18 +416,8 @@ impl SparseModel {
             crate::DataFormat::Npz => crate::npy::NpzColumns::open(path)?.columns(&self.inputs)?,
             crate::DataFormat::Npy => {
                 let x = crate::npy::read_matrix(path)?;
-                if x.ncols() != self.inputs.len() {
-                    return Err(CoreError::Npy {
-                        path: path.to_path_buf(),
-                        message: format!(
-                            "its matrix has {} columns but the model has {} inputs ({}); give \
-                             them in that order",
-                            x.ncols(),
-                            self.inputs.len(),
-                            self.inputs.join(", ")
-                        ),
-                    });
-                }
+                let names = format!("the model's inputs: {}", self.inputs.join(", "));
+                crate::dataset::npy_columns(path, x.ncols(), &names, self.inputs.len())?;
                 x
             }
             _ => return self.predict_table(&Table::read(path)?),
