@@ -8,6 +8,8 @@
 //! - `csv_stream/{1,2}_threads`: `CsvSource::chunks` over a 200 000-row file (≈ 51 MB), chunks
 //!   of 16 384 rows, on a rayon pool of 1 and of 2 threads;
 //! - `csv_stream/count_rows`: the row count pass alone;
+//! - `csv_parse/one_core`: `CsvSource::chunks` on a pool of 1 thread over a file of the 12 pose
+//!   columns only (200 000 rows, ≈ 45 MB), every column read: the per-core parse rate;
 //! - `csv_table/read_columns`: `Table::read` + `Table::columns` on a 63 551-row file (the
 //!   paper's size, ≈ 16 MB), as `sins fit` reads its data;
 //! - `csv_table/string_records`: the path `Table` took before, for reference: the `csv` crate's
@@ -45,6 +47,23 @@ fn write_file(path: &Path, rows: usize, seed: u64) -> u64 {
             write!(out, ",{v}").expect("written");
         }
         writeln!(out, ",").expect("written");
+    }
+    out.flush().expect("written");
+    std::fs::metadata(path).expect("written").len()
+}
+
+/// Writes `rows` rows of the 12 pose columns alone to `path`; returns its size.
+fn write_numeric(path: &Path, rows: usize, seed: u64) -> u64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path).expect("writable"));
+    writeln!(out, "{}", POSE_COLUMNS.join(",")).expect("written");
+    let scales = [200.0, 60.0, 2000.0, 1.0, 10.0, 10.0];
+    for _ in 0..rows {
+        for k in 0..12 {
+            let v: f64 = scales[k % 6] * (rng.random::<f64>() - 0.3);
+            let sep = if k == 11 { '\n' } else { ',' };
+            write!(out, "{v}{sep}").expect("written");
+        }
     }
     out.flush().expect("written");
     std::fs::metadata(path).expect("written").len()
@@ -104,6 +123,20 @@ fn bench(c: &mut Criterion) {
     }
     group.bench_function("count_rows", |b| {
         b.iter(|| black_box(source.count_rows().expect("readable")))
+    });
+    group.finish();
+
+    let numeric = dir.path().join("numeric.csv");
+    let numeric_len = write_numeric(&numeric, 200_000, 3);
+    let source = CsvSource::open(&numeric).expect("valid file");
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
+    let mut group = c.benchmark_group("csv_parse");
+    group.throughput(Throughput::Bytes(numeric_len));
+    group.bench_function("one_core", |b| {
+        b.iter(|| one.install(|| black_box(stream(&source, &names))))
     });
     group.finish();
 
