@@ -118,7 +118,10 @@ impl Blocks {
             return Ok(None);
         }
         // The chunk takes the buffer; the bytes read past it (less than a block) start the next.
-        let rest = self.buf[self.pos..].to_vec();
+        // Room for the next chunk as large as this one, so reading it does not grow (and copy)
+        // the buffer again and again.
+        let mut rest = Vec::with_capacity(self.buf.len() + self.block as usize);
+        rest.extend_from_slice(&self.buf[self.pos..]);
         self.buf.truncate(self.pos);
         let bytes = std::mem::replace(&mut self.buf, rest);
         self.pos = 0;

@@ -29,6 +29,7 @@
 mod blocks;
 mod cell;
 mod header;
+mod plain;
 mod record;
 mod rows;
 #[cfg(test)]

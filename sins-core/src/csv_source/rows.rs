@@ -1,5 +1,6 @@
 //! Whole records parsed into rows of a matrix: each record checked (field count, UTF-8), the
-//! used columns' cells parsed, the others skipped unread.
+//! used columns' cells parsed, the others skipped unread. Plain records take the one-pass path
+//! of [`plain`](super::plain); the others, and every record that path refuses, the general one.
 
 use std::path::{Path, PathBuf};
 
@@ -7,11 +8,9 @@ use ndarray::ArrayViewMut2;
 
 use super::cell::{parse_cell, quoted, trim};
 use super::header::csv_error;
+use super::plain::{UNUSED, plain_record};
 use super::record::{Frame, Framer};
 use crate::error::{CoreError, Result};
-
-/// Marks a file column that no output column takes.
-const UNUSED: usize = usize::MAX;
 
 /// How the records of one file become rows: which file column goes to which output column.
 #[derive(Debug, Clone)]
@@ -19,6 +18,8 @@ pub(crate) struct RowParser {
     source: PathBuf,
     /// For each file column, its output column or [`UNUSED`].
     output_of: Vec<usize>,
+    /// The first file column from which on no column is used.
+    tail: usize,
     /// The output columns' names, for messages.
     names: Vec<String>,
 }
@@ -31,9 +32,14 @@ impl RowParser {
         for (j, &i) in indices.iter().enumerate() {
             output_of[i] = j;
         }
+        let tail = output_of
+            .iter()
+            .rposition(|&j| j != UNUSED)
+            .map_or(0, |i| i + 1);
         Self {
             source: source.to_path_buf(),
             output_of,
+            tail,
             names: names.to_vec(),
         }
     }
@@ -59,6 +65,18 @@ impl RowParser {
         let mut framer = Framer::new();
         let mut pos = 0;
         for row in 0..out.nrows() {
+            if let Some((next, breaks)) =
+                plain_record(bytes, pos, &self.output_of, self.tail, |j, v| {
+                    out[(row, j)] = v
+                })
+            {
+                if let Some(lines) = lines.as_mut() {
+                    lines.push(line);
+                }
+                pos = next;
+                line += breaks;
+                continue;
+            }
             let Frame::Record(record) = framer.next(bytes, pos, line, true) else {
                 return Err(csv_error(
                     &self.source,

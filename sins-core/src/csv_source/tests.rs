@@ -388,3 +388,29 @@ fn a_consumer_may_stop_early() {
         .unwrap();
     assert_eq!(bits(&rows_of(first.data())), bits(&g.values[..1]));
 }
+
+/// Long plain runs, then a quoted record late in the file (split across blocks), CRLF lines
+/// and blank lines: the bulk framing and the fast parse hand over to csv-core and back.
+#[test]
+fn a_late_quote_and_crlf_lines_between_plain_runs() {
+    let mut text = String::from("a,b,c\n");
+    let mut expected = Vec::new();
+    for i in 0..300 {
+        let (a, c) = (i as f64 * 0.25, -(i as f64) / 3.0);
+        match i {
+            250 => text.push_str(&format!("\"{a}\",\"x,\ny\",{c:?}\n")),
+            260..=270 => text.push_str(&format!("{a},t,{c:?}\r\n\r\n")),
+            _ => text.push_str(&format!("{a},t,{c:?}\n")),
+        }
+        expected.push(vec![c, a]);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), &text);
+    let names = ["c".to_string(), "a".to_string()];
+    for block in [7, 64, 1 << 20] {
+        let source = CsvSource::open(&path).unwrap().with_block(block);
+        let (rows, lines) = read_all(&source, &names, 0..usize::MAX, 97).unwrap();
+        assert_eq!(bits(&rows), bits(&expected), "block {block}");
+        assert_eq!(lines, lines_of(&text, 300), "block {block}");
+    }
+}
