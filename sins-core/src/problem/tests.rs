@@ -1,4 +1,3 @@
-
 use super::gram::BLOCK_ROWS;
 use super::*;
 use crate::term::Term;

@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::term::Term;
 use crate::{GramAccumulator, LinearProblem};
