@@ -93,19 +93,7 @@ pub fn evaluate_splits_with(
     options: &FitOptions,
 ) -> Result<CvReport> {
     let pairing = baseline_pairing(data, options)?;
-    if fractions.is_empty() {
-        return Err(CoreError::invalid(
-            "train_fractions",
-            "(none)",
-            "give at least one fraction, e.g. 0.3,0.5,0.7",
-        ));
-    }
-    // Validate every fraction before any work starts; the standard deviation of the error
-    // needs two validation rows.
-    let ranges = fractions
-        .iter()
-        .map(|&p| train_validation("train_fractions", p, data.n_rows(), 2))
-        .collect::<Result<Vec<_>>>()?;
+    let ranges = split_ranges(fractions, data.n_rows())?;
     let mut splits = Vec::with_capacity(fractions.len());
     for (&p, (train, validation)) in fractions.iter().zip(ranges) {
         let model = SparseModel::fit_with(&data.rows(train.clone())?, library, solver, options)?;
@@ -122,6 +110,29 @@ pub fn evaluate_splits_with(
     })
 }
 
+/// The (training, validation) rows of every fraction of `m` rows, each checked before any
+/// work starts.
+///
+/// # Errors
+/// No fraction; a fraction outside (0, 1), or leaving no training rows or fewer than the two
+/// validation rows the standard deviation of the error needs.
+pub(crate) fn split_ranges(
+    fractions: &[f64],
+    m: usize,
+) -> Result<Vec<(Range<usize>, Range<usize>)>> {
+    if fractions.is_empty() {
+        return Err(CoreError::invalid(
+            "train_fractions",
+            "(none)",
+            "give at least one fraction, e.g. 0.3,0.5,0.7",
+        ));
+    }
+    fractions
+        .iter()
+        .map(|&p| train_validation("train_fractions", p, m, 2))
+        .collect()
+}
+
 /// The pairing of every target with the input that estimates it (the uncorrected baseline),
 /// as `options` asks: by position unless pairs are given.
 ///
@@ -129,14 +140,28 @@ pub fn evaluate_splits_with(
 /// [`CoreError::Shape`] when the targets cannot be paired by position (fewer inputs than
 /// targets); [`CoreError::BadPairs`] for pairs that do not fit the data.
 pub fn baseline_pairing(data: &Dataset, options: &FitOptions) -> Result<Pairing> {
-    options.baseline_pairing(data)?.ok_or_else(|| {
-        CoreError::Shape(format!(
-            "the baseline takes each target's paired input as its estimate, by position unless \
-             pairs are given: {} inputs cannot pair {} targets",
-            data.n_inputs(),
-            data.n_targets()
-        ))
-    })
+    baseline_pairing_of(data.input_names(), data.target_names(), options)
+}
+
+/// [`baseline_pairing`] for data with the columns `inputs` and `targets`.
+///
+/// # Errors
+/// As [`baseline_pairing`].
+pub fn baseline_pairing_of(
+    inputs: &[String],
+    targets: &[String],
+    options: &FitOptions,
+) -> Result<Pairing> {
+    options
+        .baseline_pairing_of(inputs, targets)?
+        .ok_or_else(|| {
+            CoreError::Shape(format!(
+                "the baseline takes each target's paired input as its estimate, by position \
+                 unless pairs are given: {} inputs cannot pair {} targets",
+                inputs.len(),
+                targets.len()
+            ))
+        })
 }
 
 /// Validates `model`, fitted on the rows `train` of `data` (fraction `train_fraction`), on the
@@ -166,23 +191,43 @@ pub fn validate_model(
     let uncorrected = baseline.estimate(val.inputs())?;
     let baseline = ErrorStats::compute_with(val.targets(), uncorrected.view(), angles)?;
     let corrected = ErrorStats::compute_with(val.targets(), predicted.view(), angles)?;
+    Ok(split_evaluation(
+        train_fraction,
+        train.len(),
+        validation.len(),
+        model,
+        baseline,
+        corrected,
+    ))
+}
+
+/// The evaluation of `model`, trained on `n_train` rows (fraction `train_fraction`), whose
+/// errors on `n_validation` rows are `corrected`, against the uncorrected `baseline`'s.
+pub(crate) fn split_evaluation(
+    train_fraction: f64,
+    n_train: usize,
+    n_validation: usize,
+    model: &SparseModel,
+    baseline: ErrorStats,
+    corrected: ErrorStats,
+) -> SplitEvaluation {
     let mut diagnostics = model.fit_report().diagnostics.clone();
     diagnostics.extend(worse_than_uncorrected(
         &corrected.mae,
         &baseline.mae,
         !model.form().is_direct(),
     ));
-    Ok(SplitEvaluation {
+    SplitEvaluation {
         train_fraction,
-        n_train: train.len(),
-        n_validation: validation.len(),
+        n_train,
+        n_validation,
         baseline,
         corrected,
         nonzeros: model.fit_report().nonzeros.clone(),
         fit_seconds: model.fit_report().seconds,
         diagnostics,
         angle_diagnostics: model.fit_report().angle_diagnostics.clone(),
-    })
+    }
 }
 
 /// A [`Diagnostic::WorseThanUncorrected`] for every target whose held-out `mae` exceeds the

@@ -51,12 +51,12 @@ pub use custom::{Binding, CustomFn, CustomRegistry, is_function_name};
 pub use dataset::{DataFormat, Dataset, to_column_major};
 pub use error::{CoreError, Result};
 pub use evaluation::{
-    CvReport, SplitEvaluation, baseline_pairing, evaluate_splits, evaluate_splits_with,
-    validate_model, worse_than_uncorrected,
+    CvReport, SplitEvaluation, baseline_pairing, baseline_pairing_of, evaluate_splits,
+    evaluate_splits_with, validate_model, worse_than_uncorrected,
 };
 pub use form::{FitOptions, ModelForm, Pairing, Pairs};
 pub use library::{BlockEvaluator, Features, Library};
-pub use metrics::ErrorStats;
+pub use metrics::{ErrorStats, ErrorSums};
 pub use model::{FORMAT, FORMAT_VERSION, FitReport, RESIDUAL_FORMAT_VERSION, SparseModel};
 pub use problem::{
     Design, GramAccumulator, LinearProblem, NormalEquations, PARALLEL_CHUNK_ROWS, QrAccumulator,

@@ -41,10 +41,56 @@ impl ErrorStats {
         estimate: ArrayView2<'_, f64>,
         angles: &[bool],
     ) -> Result<Self> {
-        if angles.len() != truth.ncols() {
+        let mut sums = ErrorSums::new(angles.to_vec());
+        sums.push(truth, estimate)?;
+        sums.finish()
+    }
+}
+
+/// [`ErrorStats`] summed over rows that arrive in runs (the chunks of a streamed file), in
+/// order: the mean, RMS and largest error are the sums [`ErrorStats::compute_with`] forms on
+/// the same rows, in the same order, bit for bit; the standard deviation merges each run's
+/// two-pass moments by Chan's update (equal to rounding, and exactly equal for one run).
+#[derive(Debug, Clone)]
+pub struct ErrorSums {
+    angles: Vec<bool>,
+    rows: usize,
+    sum: Vec<f64>,
+    sum_sq: Vec<f64>,
+    max: Vec<f64>,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl ErrorSums {
+    /// Empty sums for one column per flag of `angles` (`true`: an angle in degrees, compared
+    /// wrapped).
+    pub fn new(angles: Vec<bool>) -> Self {
+        let k = angles.len();
+        Self {
+            angles,
+            rows: 0,
+            sum: vec![0.0; k],
+            sum_sq: vec![0.0; k],
+            max: vec![0.0; k],
+            mean: vec![0.0; k],
+            m2: vec![0.0; k],
+        }
+    }
+
+    /// Adds the errors of the next rows, `estimate − truth`, column by column.
+    ///
+    /// # Errors
+    /// [`CoreError::Shape`] when the shapes differ from each other or from the angle flags.
+    pub fn push(
+        &mut self,
+        truth: ArrayView2<'_, f64>,
+        estimate: ArrayView2<'_, f64>,
+    ) -> Result<()> {
+        if self.angles.len() != truth.ncols() {
             return Err(CoreError::Shape(format!(
                 "{} angle flags for {} columns",
-                angles.len(),
+                self.angles.len(),
                 truth.ncols()
             )));
         }
@@ -55,35 +101,55 @@ impl ErrorStats {
                 estimate.dim()
             )));
         }
-        let m = truth.nrows();
-        if m == 0 {
-            return Err(CoreError::Empty("the evaluation set".into()));
+        let c = truth.nrows();
+        if c == 0 {
+            return Ok(());
         }
-        let k = truth.ncols();
-        let mut s = Self {
-            mae: Vec::with_capacity(k),
-            std: Vec::with_capacity(k),
-            rmse: Vec::with_capacity(k),
-            max: Vec::with_capacity(k),
-        };
+        let before = self.rows;
+        self.rows += c;
         let columns = truth.columns().into_iter().zip(estimate.columns());
-        for ((t, e), &angle) in columns.zip(angles) {
+        for (j, ((t, e), &angle)) in columns.zip(&self.angles).enumerate() {
             let abs: Vec<f64> = t
                 .iter()
                 .zip(e.iter())
                 .map(|(a, b)| abs_error(*b, *a, angle))
                 .collect();
-            let mean = abs.iter().sum::<f64>() / m as f64;
-            // Two-pass variance: accurate when the errors are large and nearly equal.
-            let ss: f64 = abs.iter().map(|a| (a - mean).powi(2)).sum();
-            let var = if m > 1 { ss / (m - 1) as f64 } else { 0.0 };
-            s.mae.push(mean);
-            s.std.push(var.sqrt());
-            s.rmse
-                .push((abs.iter().map(|a| a * a).sum::<f64>() / m as f64).sqrt());
-            s.max.push(abs.iter().copied().fold(0.0, f64::max));
+            // Added one by one to the running sums: the order of a single pass over all rows.
+            let mut run = 0.0;
+            for &a in &abs {
+                self.sum[j] += a;
+                self.sum_sq[j] += a * a;
+                self.max[j] = self.max[j].max(a);
+                run += a;
+            }
+            // Two-pass moments of the run: accurate when the errors are large and nearly
+            // equal; then Chan's update onto the earlier runs'.
+            let run_mean = run / c as f64;
+            let run_m2: f64 = abs.iter().map(|a| (a - run_mean).powi(2)).sum();
+            let delta = run_mean - self.mean[j];
+            let (n_a, n) = (before as f64, self.rows as f64);
+            self.mean[j] += delta * (c as f64 / n);
+            self.m2[j] += run_m2 + delta * delta * (n_a * c as f64 / n);
         }
-        Ok(s)
+        Ok(())
+    }
+
+    /// The statistics of every row pushed.
+    ///
+    /// # Errors
+    /// [`CoreError::Empty`] for zero rows.
+    pub fn finish(&self) -> Result<ErrorStats> {
+        let m = self.rows;
+        if m == 0 {
+            return Err(CoreError::Empty("the evaluation set".into()));
+        }
+        let var = |m2: f64| if m > 1 { m2 / (m - 1) as f64 } else { 0.0 };
+        Ok(ErrorStats {
+            mae: self.sum.iter().map(|s| s / m as f64).collect(),
+            std: self.m2.iter().map(|&v| var(v).sqrt()).collect(),
+            rmse: self.sum_sq.iter().map(|s| (s / m as f64).sqrt()).collect(),
+            max: self.max.clone(),
+        })
     }
 }
 

@@ -27,5 +27,7 @@ pub use stlsq::{Stlsq, StlsqParams, Thresholds};
 pub mod lasso;
 pub mod path;
 pub mod select;
+pub mod stream;
+mod validation;
 
 pub use lasso::{ClarabelOptions, Lasso, LassoMethod, LassoParams};

@@ -25,10 +25,9 @@
 
 use std::ops::Range;
 
-use faer::{Accum, Mat, Par};
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
-use sins_core::angles::{AngleDiagnostic, unwrap_angles, wrap};
+use sins_core::angles::{AngleDiagnostic, unwrap_angles};
 use sins_core::{
     CoreError, Dataset, Diagnostic, ErrorStats, Features, FitOptions, Library, LinearProblem,
     Pairing, Result, Solution, Solver, split,
@@ -39,6 +38,7 @@ use crate::linalg;
 use crate::normalize::ScaledProblem;
 use crate::ols::OlsParams;
 use crate::stlsq::StlsqParams;
+pub use crate::validation::{ValidationSums, validation_mae};
 
 /// The solver family a path sweeps, with every setting but the swept parameter.
 #[derive(Debug, Clone)]
@@ -233,142 +233,6 @@ pub fn solve_grid(
             .map(|&v| family.solver(v)?.solve(problem))
             .collect(),
     }
-}
-
-/// Rows per block of the validation pass: the block of Ψ and its predictions for every distinct
-/// coefficient column (up to 50 points × 6 targets) stay in L2 cache.
-const VALIDATION_BLOCK_ROWS: usize = 256;
-
-/// Mean absolute validation error of every solution on the rows `validation` of `data`, per
-/// target: `[point][target]`. Errors on angle targets ([`Dataset::target_angles`]) are wrapped
-/// differences; the inputs are used as they are in `data` (unwrap them first, with
-/// [`sins_core::angles::unwrap_angles`] on the training rows, as the fit did).
-///
-/// One blocked pass over the validation rows: each block of Ψ is evaluated once and multiplied,
-/// in one matrix product, by the coefficients of every point and target at once. A target whose
-/// coefficients did not change from the previous point (common at both ends of a path) shares
-/// that point's column and error.
-///
-/// # Errors
-/// [`CoreError::Shape`] when the rows or the solutions do not fit `features` or `data`;
-/// [`CoreError::NonFinitePrediction`] naming the data row, target and term when a prediction
-/// overflows (an error that is not finite would otherwise rank the grid points by NaN).
-pub fn validation_mae(
-    features: &Features,
-    data: &Dataset,
-    validation: Range<usize>,
-    solutions: &[Solution],
-) -> Result<Vec<Vec<f64>>> {
-    if validation.is_empty() || validation.end > data.n_rows() {
-        return Err(CoreError::Shape(format!(
-            "validation rows {}..{} are empty or outside the {} rows of the data",
-            validation.start,
-            validation.end,
-            data.n_rows()
-        )));
-    }
-    let first = validation.start;
-    let (x, y) = rows(data, validation);
-    features.check_inputs(x)?;
-    let (m, n, k) = (x.nrows(), features.n_terms(), y.ncols());
-    if let Some(bad) = solutions.iter().find(|s| s.coefficients.dim() != (n, k)) {
-        return Err(CoreError::Shape(format!(
-            "coefficients are {:?}, expected {n} terms × {k} targets",
-            bad.coefficients.dim()
-        )));
-    }
-    // The distinct coefficient columns: `slot[point][target]` indexes `columns` (point, target).
-    let mut columns: Vec<(usize, usize)> = Vec::new();
-    let mut slot: Vec<Vec<usize>> = Vec::with_capacity(solutions.len());
-    for (i, s) in solutions.iter().enumerate() {
-        let point = (0..k)
-            .map(|t| match slot.last() {
-                Some(prev)
-                    if solutions[i - 1].coefficients.column(t) == s.coefficients.column(t) =>
-                {
-                    prev[t]
-                }
-                _ => {
-                    columns.push((i, t));
-                    columns.len() - 1
-                }
-            })
-            .collect();
-        slot.push(point);
-    }
-    let coef = Mat::<f64>::from_fn(n, columns.len(), |j, c| {
-        let (i, t) = columns[c];
-        solutions[i].coefficients[(j, t)]
-    });
-    let targets: Vec<Vec<f64>> = (0..k).map(|t| y.column(t).to_vec()).collect();
-    let rows_per_block = VALIDATION_BLOCK_ROWS.min(m);
-    let mut psi = Mat::<f64>::zeros(rows_per_block, n);
-    let mut pred = Mat::<f64>::zeros(rows_per_block, columns.len());
-    let mut sums = vec![0.0; columns.len()];
-    let mut start = 0;
-    while start < m {
-        let rows = rows_per_block.min(m - start);
-        let xb = x.slice(ndarray::s![start..start + rows, ..]);
-        for (j, term) in features.terms().iter().enumerate() {
-            term.eval_into(xb, &mut psi.col_as_slice_mut(j)[..rows]);
-        }
-        faer::linalg::matmul::matmul(
-            pred.as_mut().subrows_mut(0, rows),
-            Accum::Replace,
-            psi.as_ref().subrows(0, rows),
-            coef.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        for (c, &(_, t)) in columns.iter().enumerate() {
-            let (p, v) = (
-                &pred.col_as_slice(c)[..rows],
-                &targets[t][start..start + rows],
-            );
-            sums[c] += if data.target_angles()[t] {
-                abs_diff_sum(p, v, |d| wrap(d).abs())
-            } else {
-                abs_diff_sum(p, v, f64::abs)
-            };
-        }
-        start += rows;
-    }
-    if let Some(c) = sums.iter().position(|v| !v.is_finite()) {
-        let (point, t) = columns[c];
-        let coef = solutions[point].coefficients.column(t);
-        let (row, value, cause) = features
-            .first_non_finite(x, coef, data.input_names())
-            .unwrap_or((0, f64::NAN, "the sum of its terms overflows".into()));
-        return Err(CoreError::NonFinitePrediction {
-            location: format!("data row {} (a validation row)", first + row + 1),
-            target: data.target_names()[t].clone(),
-            value,
-            cause,
-        });
-    }
-    Ok(slot
-        .iter()
-        .map(|point| point.iter().map(|&c| sums[c] / m as f64).collect())
-        .collect())
-}
-
-/// Σ size(a_i − b_i) with eight independent partial sums, so the loop vectorises (for
-/// `size = f64::abs`).
-fn abs_diff_sum(a: &[f64], b: &[f64], size: impl Fn(f64) -> f64) -> f64 {
-    let mut acc = [0.0; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(p, v)| size(p - v))
-        .sum();
-    for (pa, pb) in ca.zip(cb) {
-        for l in 0..8 {
-            acc[l] += size(pa[l] - pb[l]);
-        }
-    }
-    acc.iter().sum::<f64>() + tail
 }
 
 /// One point of a path.
@@ -579,22 +443,28 @@ pub fn holdout_path_with(
         targets: data.target_names().to_vec(),
         train_rows: train,
         validation_rows: validation,
-        points: values
-            .iter()
-            .zip(&solutions)
-            .zip(mae)
-            .map(|((&value, s), validation_mae)| PathPoint {
-                value,
-                nonzeros: s.nonzeros(),
-                validation_mae,
-                converged: s.converged.clone(),
-                diagnostics: s.diagnostics.clone(),
-            })
-            .collect(),
+        points: points(&values, &solutions, mae),
         angle_diagnostics: unwrapped.diagnostics,
         residual: options.residual,
         uncorrected_mae: uncorrected,
     })
+}
+
+/// The points of a path: the grid `values`, their `solutions` and validation `mae`
+/// (`[point][target]`), in grid order.
+pub(crate) fn points(values: &[f64], solutions: &[Solution], mae: Vec<Vec<f64>>) -> Vec<PathPoint> {
+    values
+        .iter()
+        .zip(solutions)
+        .zip(mae)
+        .map(|((&value, s), validation_mae)| PathPoint {
+            value,
+            nonzeros: s.nonzeros(),
+            validation_mae,
+            converged: s.converged.clone(),
+            diagnostics: s.diagnostics.clone(),
+        })
+        .collect()
 }
 
 /// Views of the inputs and targets of `range` (no copy).

@@ -510,6 +510,21 @@ pub fn refit_with(
     choices: &[Choice],
     options: &FitOptions,
 ) -> Result<SparseModel> {
+    let solver = refit_solver(family, choices, options)?;
+    SparseModel::fit_with(data, library, &solver, options)
+}
+
+/// The solver of [`refit_with`]: each target at its chosen level, or with no correction where
+/// a residual target keeps the uncorrected estimate (for a refit that streams its rows,
+/// [`sins_core::stream::fit`]).
+///
+/// # Errors
+/// A chosen value the family rejects.
+pub fn refit_solver(
+    family: &PathFamily,
+    choices: &[Choice],
+    options: &FitOptions,
+) -> Result<PerTarget> {
     let solvers = choices
         .iter()
         .map(|c| {
@@ -520,12 +535,7 @@ pub fn refit_with(
             }
         })
         .collect::<Result<Vec<_>>>()?;
-    SparseModel::fit_with(
-        data,
-        library,
-        &PerTarget::new(family_name(family), solvers),
-        options,
-    )
+    Ok(PerTarget::new(family_name(family), solvers))
 }
 
 /// The solver of a residual target that keeps the uncorrected estimate: every coefficient of

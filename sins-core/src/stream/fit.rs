@@ -1,19 +1,19 @@
 //! The streamed fit: the normal equations of the training rows summed chunk by chunk, then the
 //! solver, giving the model [`SparseModel::fit_with`] gives on the same rows in memory.
 
-use std::ops::{ControlFlow, Range};
+use std::ops::Range;
 use std::sync::mpsc;
 use std::time::Instant;
 
-use ndarray::{ArrayView2, CowArray, Ix2, s};
+use ndarray::ArrayView2;
 
-use super::source::{DataStream, Rows};
-use crate::angles::{AngleSums, AngleTransform};
+use super::pass::{End, Order, Pass, Sums};
+use super::source::DataStream;
 use crate::error::{CoreError, Result};
 use crate::form::{FitOptions, Pairing};
 use crate::library::{Features, Library};
 use crate::model::{Fitted, SparseModel};
-use crate::problem::{GramAccumulator, LinearProblem, QrAccumulator};
+use crate::problem::QrAccumulator;
 use crate::solver::Solver;
 
 /// Which rows of the file a streamed fit trains on.
@@ -107,37 +107,22 @@ pub fn fit(
     let (inputs, targets) = (stream.input_names(), stream.target_names());
     let pairing = options.residual_pairing_of(inputs, targets)?;
     let features = Features::from_library(library, inputs.len())?;
-    let new_gram = || GramAccumulator::for_features(&features, targets.len());
-    let mut gram = new_gram();
-    let mut qr = options
-        .stable
-        .then(|| QrAccumulator::for_features(&features, targets.len()));
-    let mut pass = Pass {
+    let mut sums = Sums::new(stream, &features, options.stable, None);
+    let pass = Pass {
         stream,
         features: &features,
         pairing: pairing.as_ref(),
-        centres: None,
-        seconds: 0.0,
-        prepare_seconds: 0.0,
+        order: Order::UnwrapFirst,
     };
     let (range, fraction) = match rows {
         TrainRows::Fraction(p) => (0..usize::MAX, crate::split::check_train_fraction(p)?),
         TrainRows::Range(r) => (r, 1.0),
     };
-    let min_rows = |n: usize| {
-        if n < features.n_terms() {
-            Err(CoreError::TooFewRows {
-                n_rows: n,
-                n_terms: features.n_terms(),
-            })
-        } else {
-            Ok(())
-        }
-    };
+    let min_rows = |n: usize| check_rows(&features, n);
     min_rows(range.len())?;
     // Below a fraction of 1 the rows are counted on a thread of their own while the first pass
     // runs; the pass sums its chunks on trust until the count tells where the training rows end.
-    let (first, file_rows) = std::thread::scope(|scope| {
+    let first = std::thread::scope(|scope| {
         let (send, count) = mpsc::channel();
         if fraction < 1.0 {
             scope.spawn(move || send.send(stream.count_rows()));
@@ -148,81 +133,30 @@ pub fn fit(
             fraction,
             file_rows: None,
         };
-        pass.run(range.start, end, &mut gram, qr.as_mut(), sinks, progress)
+        pass.run(range.start, end, &mut sums, &[], sinks, progress)
     })?;
-    let end = first.end;
+    let (end, file_rows) = (first.end, first.file_rows);
     min_rows(end - range.start)?;
-    let (mut angles, mut overshot, mut passes) = (first.angles, first.overshot, 1);
+    let (mut overshot, mut passes) = (first.overshot, 1);
     // Again with the end known when the count came too late; again unwrapped when the centres
     // move some value (the raw sums, and so the centres, are the same in every pass).
-    loop {
-        let transform = angles.transform();
-        if !overshot && (pass.centres.is_some() || angles.unwraps_nothing(&transform)) {
-            break;
-        }
-        if !overshot {
-            pass.centres = Some(transform);
-        }
-        gram = new_gram();
+    while overshot || !sums.are_unwrapped() {
+        let centres = sums.unwrapped.clone().unwrap_or_else(|| sums.transform());
+        sums.restart(stream, &features, centres);
         for sink in sinks.iter_mut() {
             sink.reset();
         }
-        if let Some(qr) = qr.as_mut() {
-            qr.reset();
-        }
-        (pass.seconds, pass.prepare_seconds) = (0.0, 0.0);
-        let (_, never) = mpsc::channel();
-        let known = End {
-            known: Some(end),
-            count: never,
-            fraction,
-            file_rows,
-        };
-        let again = pass
-            .run(range.start, known, &mut gram, qr.as_mut(), sinks, progress)?
-            .0;
-        (angles, overshot, passes) = (again.angles, again.overshot, passes + 1);
+        let again = pass.run(
+            range.start,
+            End::at(end, file_rows),
+            &mut sums,
+            &[],
+            sinks,
+            progress,
+        )?;
+        (overshot, passes) = (again.overshot, passes + 1);
     }
-    let transform = angles.transform();
-    let n_rows = gram.n_rows();
-    let start = Instant::now();
-    let normal = gram.finish()?;
-    if !normal.is_finite() {
-        return Err(CoreError::Numerical(
-            "the sums of products of the library's columns overflow f64; scale the data (e.g. \
-             mm to m) or use a lower degree"
-                .into(),
-        ));
-    }
-    let constant = features.terms().iter().map(|t| t.is_constant()).collect();
-    let mut problem = LinearProblem::from_normal(normal, constant)?;
-    if let Some(qr) = &qr {
-        let (r, _) = qr.finish()?.into_parts();
-        problem = problem.with_r_factor(r)?.stable(true);
-    }
-    let solution = solver.solve(&problem)?;
-    let seconds = pass.seconds + start.elapsed().as_secs_f64();
-    let prepare_seconds = pass.prepare_seconds;
-    let model = SparseModel::from_solution(
-        Fitted {
-            inputs: inputs.to_vec(),
-            targets: targets.to_vec(),
-            features,
-            seconds,
-            prepare_seconds,
-            n_rows,
-            angles: if angles.is_empty() {
-                AngleTransform::default()
-            } else {
-                transform
-            },
-            angle_diagnostics: angles.diagnostics(),
-            pairing,
-        },
-        solution,
-        library,
-        solver,
-    )?;
+    let model = model_of(stream, &features, &sums, pairing, library, solver)?;
     Ok(StreamedFit {
         model,
         file_rows,
@@ -231,136 +165,45 @@ pub fn fit(
     })
 }
 
-/// Where a pass's training rows end.
-struct End {
-    /// The end, when known.
-    known: Option<usize>,
-    /// The file's row count, when a thread is counting them.
-    count: mpsc::Receiver<Result<usize>>,
-    /// The training fraction the count is cut at.
-    fraction: f64,
-    /// The file's rows, once counted.
-    file_rows: Option<usize>,
-}
-
-impl End {
-    /// The end if the count has come (waiting for it when `wait`).
-    fn poll(&mut self, wait: bool) -> Result<Option<usize>> {
-        if self.known.is_none() {
-            let counted = if wait {
-                self.count.recv().ok()
-            } else {
-                self.count.try_recv().ok()
-            };
-            if let Some(m) = counted.transpose()? {
-                self.file_rows = Some(m);
-                self.known = Some(crate::split::n_train(self.fraction, m)?);
-            }
-        }
-        Ok(self.known)
+/// [`CoreError::TooFewRows`] when `n` rows cannot fit the terms of `features`.
+pub(super) fn check_rows(features: &Features, n: usize) -> Result<()> {
+    if n < features.n_terms() {
+        Err(CoreError::TooFewRows {
+            n_rows: n,
+            n_terms: features.n_terms(),
+        })
+    } else {
+        Ok(())
     }
 }
 
-/// What one pass found.
-struct Passed {
-    angles: AngleSums,
-    /// Where the training rows end.
-    end: usize,
-    /// Whether rows past the end were summed (the count came too late): the sums are void.
-    overshot: bool,
-}
-
-/// One pass over the training rows.
-struct Pass<'a> {
-    stream: &'a DataStream,
-    features: &'a Features,
-    pairing: Option<&'a Pairing>,
-    /// The centres to unwrap about; `None` for the first pass, which sums the rows raw.
-    centres: Option<AngleTransform>,
-    /// Seconds in the accumulators.
-    seconds: f64,
-    /// Seconds unwrapping and forming the residual.
-    prepare_seconds: f64,
-}
-
-impl Pass<'_> {
-    /// Pushes the rows from `start` to `end` into `gram`, `qr` and `sinks`; returns their angle
-    /// sums, the end and the file's rows.
-    fn run(
-        &mut self,
-        start: usize,
-        mut end: End,
-        gram: &mut GramAccumulator,
-        mut qr: Option<&mut QrAccumulator>,
-        sinks: &mut [&mut dyn ChunkSink],
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<(Passed, Option<usize>)> {
-        let stream = self.stream;
-        let mut angles = AngleSums::new(
-            stream.input_names(),
-            stream.input_angles(),
-            stream.target_names(),
-            stream.target_angles(),
-            self.centres.as_ref(),
-        );
-        let mut summed = start;
-        let range = start..end.known.unwrap_or(usize::MAX);
-        stream.for_each(range, 0, progress, &mut |rows: &Rows| {
-            let stop = end.poll(false)?.unwrap_or(usize::MAX);
-            let first = rows.first_row();
-            if first >= stop {
-                return Ok(ControlFlow::Break(()));
-            }
-            let n = rows.len().min(stop - first);
-            let (x, y) = (
-                rows.inputs().slice_move(s![..n, ..]),
-                rows.targets().slice_move(s![..n, ..]),
-            );
-            angles.push(x, y);
-            let prepare = Instant::now();
-            let (x, y) = self.prepare(x, y)?;
-            let start = Instant::now();
-            self.prepare_seconds += (start - prepare).as_secs_f64();
-            gram.push(self.features, x.view(), y.view())?;
-            if let Some(qr) = qr.as_deref_mut() {
-                qr.push(self.features, x.view(), y.view())?;
-            }
-            for sink in sinks.iter_mut() {
-                sink.push(self.features, x.view(), y.view())?;
-            }
-            self.seconds += start.elapsed().as_secs_f64();
-            summed = first + n;
-            Ok(ControlFlow::Continue(()))
-        })?;
-        // The end asked for, or counted (waiting for the count); no further than the rows read.
-        let asked = end.poll(true)?.unwrap_or(summed);
-        let passed = Passed {
-            angles,
-            end: asked.min(summed),
-            overshot: summed > asked,
-        };
-        Ok((passed, end.file_rows))
-    }
-
-    /// A chunk's rows as the solver sees them: angles unwrapped (in a second pass), and in the
-    /// residual form the targets' errors, as [`SparseModel::fit_with`] forms them.
-    fn prepare<'r>(
-        &self,
-        x: ArrayView2<'r, f64>,
-        y: ArrayView2<'r, f64>,
-    ) -> Result<(CowArray<'r, f64, Ix2>, CowArray<'r, f64, Ix2>)> {
-        let stream = self.stream;
-        let (mut x, mut y) = (CowArray::from(x), CowArray::from(y));
-        if let Some(t) = &self.centres {
-            x = CowArray::from(t.unwrap_inputs(x.view(), stream.input_names()).into_owned());
-            y = CowArray::from(
-                t.unwrap_targets(y.view(), stream.target_names())
-                    .into_owned(),
-            );
-        }
-        if let Some(p) = self.pairing {
-            y = CowArray::from(p.residual(x.view(), y.view(), stream.target_angles())?);
-        }
-        Ok((x, y))
-    }
+/// The model `solver` fits to the sums of `stream`'s rows (unwrapped, see
+/// [`Sums::are_unwrapped`]), as [`SparseModel::fit_with`] makes it from the same rows.
+pub(super) fn model_of(
+    stream: &DataStream,
+    features: &Features,
+    sums: &Sums,
+    pairing: Option<Pairing>,
+    library: &dyn Library,
+    solver: &dyn Solver,
+) -> Result<SparseModel> {
+    let start = Instant::now();
+    let problem = sums.problem(features)?;
+    let solution = solver.solve(&problem)?;
+    SparseModel::from_solution(
+        Fitted {
+            inputs: stream.input_names().to_vec(),
+            targets: stream.target_names().to_vec(),
+            features: features.clone(),
+            seconds: sums.seconds() + start.elapsed().as_secs_f64(),
+            prepare_seconds: sums.prepare_seconds(),
+            n_rows: sums.n_rows(),
+            angles: sums.transform(),
+            angle_diagnostics: sums.angle_diagnostics(),
+            pairing,
+        },
+        solution,
+        library,
+        solver,
+    )
 }

@@ -11,10 +11,16 @@
 //! Streaming is meant for files from [`AUTO_STREAM_BYTES`] on; smaller ones are as well read
 //! whole.
 
+mod evaluate;
 mod fit;
+mod pass;
+mod prefix;
 mod source;
 
+pub use evaluate::{Stage, evaluate_splits};
 pub use fit::{ChunkSink, StreamedFit, TrainRows, fit};
+pub use pass::{Order, Sums};
+pub use prefix::prefix_sums;
 pub use source::{DataStream, Rows};
 
 /// Data files from this size on (bytes, the inputs' and targets' files together) are read in
