@@ -72,10 +72,12 @@ pub struct DataArgs {
     #[arg(long, value_delimiter = ',', value_name = "COLS|none")]
     pub angles: Option<Vec<String>>,
     /// Read the data in chunks of rows instead of whole, in memory bounded by the chunk size
-    /// (64 Ki rows) whatever the file's size; the model is the same. `sins fit` streams data
-    /// files of 256 MiB and more without being told; cv, path, select and compare read their
-    /// data whole and refuse --stream for now. A `.npz` archive is read whole either way (its
-    /// members are compressed).
+    /// (64 Ki rows) whatever the file's size; the results are the same. fit, predict, cv, path
+    /// and select stream data files of 256 MiB and more without being told (cv, path and
+    /// select make a pass to count the rows, one for the training sums and one for the
+    /// validation errors; select one more to refit); compare reads its data whole and refuses
+    /// --stream for now. A `.npz` archive is read whole either way (its members are
+    /// compressed).
     #[arg(long)]
     pub stream: bool,
     /// Read the data whole even from 256 MiB on (memory for every row: several times the
@@ -89,14 +91,13 @@ impl DataArgs {
     /// Reads the file, takes the named columns and marks the angle columns.
     ///
     /// # Errors
-    /// `--stream` given (the commands that read their data whole do not stream yet), and the
-    /// data's own errors.
+    /// `--stream` given (the one command that reads its data whole, compare, does not stream
+    /// yet), and the data's own errors.
     pub fn load(&self) -> Result<Dataset, CliError> {
         if self.stream {
             return Err(CliError::Invalid(
-                "--stream: this command reads its data whole; streaming is implemented for \
-                 `sins fit` and `sins predict`, not yet for cv, path, select or compare: leave \
-                 --stream out"
+                "--stream: `sins compare` reads its data whole (streaming is implemented for \
+                 fit, predict, cv, path and select, not yet for compare): leave --stream out"
                     .into(),
             ));
         }

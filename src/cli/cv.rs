@@ -4,13 +4,15 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use sins_core::io::NamedPath;
-use sins_core::{CvReport, Dataset, evaluate_splits_with, render_tables};
+use sins_core::stream;
+use sins_core::{CvReport, Dataset, FitOptions, evaluate_splits_with, render_tables};
 
 use super::CliError;
 use super::common::{
     DataArgs, FormArgs, ModelArgs, Outputs, check_paths, print_angle_summary,
     print_diagnostic_summary, say, to_json, with_rows_advice,
 };
+use super::stream::Passes;
 
 /// Train on the first part of the rows, validate on the rest, for several fractions.
 #[derive(Args, Debug)]
@@ -71,16 +73,7 @@ impl EvaluationArgs {
         load: impl FnOnce() -> Result<Dataset, CliError>,
         extra_outputs: impl FnOnce(&Dataset, &CvReport, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
-        // Checked before the data are read; the per-target counts and --keep once their
-        // columns are known.
-        self.model.solver(None)?;
-        let options = form.options(true)?;
-        for &p in &self.train_fractions {
-            sins_core::split::check_holdout_fraction("--train-fractions", p)?;
-        }
-        let mut outputs = vec![("--json", self.json.as_deref())];
-        outputs.extend_from_slice(also_written);
-        check_paths(inputs, &outputs)?;
+        let options = self.checked(form, inputs, also_written)?;
         let data = load()?;
         let solver = self
             .model
@@ -96,12 +89,59 @@ impl EvaluationArgs {
             solver.as_ref(),
             &options,
         )
-        .map_err(with_rows_advice("larger --train-fractions"))?;
+        .map_err(with_rows_advice(ROWS_ADVICE))?;
         let mut files = Outputs::default();
+        extra_outputs(&data, &report, &mut files)?;
+        self.report(report, files)
+    }
+
+    /// [`EvaluationArgs::run`] on the file of `data` read in chunks, never whole
+    /// ([`stream::evaluate_splits`]).
+    pub fn run_streamed(&self, form: &FormArgs, data: &DataArgs) -> Result<CvReport, CliError> {
+        let options = self.checked(form, &data.inputs(), &[])?;
+        let stream = data.open_stream()?;
+        let (inputs, targets) = (stream.input_names(), stream.target_names());
+        form.check_columns(&options, inputs, targets)?;
+        let solver = self.model.solver(Some((inputs, targets)))?;
+        let library = self.model.library(inputs, &data.angle_columns()?)?;
+        let mut passes = Passes::default();
+        let report = stream::evaluate_splits(
+            &stream,
+            &self.train_fractions,
+            library.as_ref(),
+            solver.as_ref(),
+            &options,
+            &mut passes.callback(),
+        )
+        .map_err(with_rows_advice(ROWS_ADVICE))?;
+        drop(passes);
+        self.report(report, Outputs::default())
+    }
+
+    /// The options of the form, every parameter checked and the outputs checked distinct, before
+    /// the data are read (the per-target counts and --keep once their columns are known).
+    fn checked(
+        &self,
+        form: &FormArgs,
+        inputs: &[NamedPath<'_>],
+        also_written: &[(&'static str, Option<&Path>)],
+    ) -> Result<FitOptions, CliError> {
+        self.model.solver(None)?;
+        let options = form.options(true)?;
+        for &p in &self.train_fractions {
+            sins_core::split::check_holdout_fraction("--train-fractions", p)?;
+        }
+        let mut outputs = vec![("--json", self.json.as_deref())];
+        outputs.extend_from_slice(also_written);
+        check_paths(inputs, &outputs)?;
+        Ok(options)
+    }
+
+    /// Writes the JSON with `files`, then prints the tables and what the splits reported.
+    fn report(&self, report: CvReport, mut files: Outputs) -> Result<CvReport, CliError> {
         if let Some(path) = &self.json {
             files.add(path, to_json(&report)?);
         }
-        extra_outputs(&data, &report, &mut files)?;
         files.write()?;
         say(&render_tables(&report))?;
         print_diagnostic_summary(
@@ -123,14 +163,21 @@ impl EvaluationArgs {
     }
 }
 
-/// Runs `sins cv`.
+/// How to get more training rows, for a split too short for the library.
+const ROWS_ADVICE: &str = "larger --train-fractions";
+
+/// Runs `sins cv`: in memory, or streamed when the data are large or `--stream` is given.
 pub fn run(args: &CvArgs) -> Result<(), CliError> {
-    args.evaluation.run(
-        &args.form,
-        &args.data.inputs(),
-        &[],
-        || args.data.load(),
-        |_, _, _| Ok(()),
-    )?;
+    if args.data.streams() {
+        args.evaluation.run_streamed(&args.form, &args.data)?;
+    } else {
+        args.evaluation.run(
+            &args.form,
+            &args.data.inputs(),
+            &[],
+            || args.data.load(),
+            |_, _, _| Ok(()),
+        )?;
+    }
     Ok(())
 }

@@ -16,6 +16,7 @@ use super::common::{
     ColumnArgs, DataArgs, FormArgs, IntArg, LIBRARY_HELP, MAX_ITER_LIMIT, check_paths, count,
     library_of, print_angle_diagnostics, print_diagnostic_summary, say, with_rows_advice,
 };
+use super::stream::Passes;
 
 /// The solver family a sweep runs.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -207,17 +208,35 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
     let (family, grid) = args.sweep.family_and_grid(&args.data.inputs)?;
     let options = args.form.options(true)?;
     check_paths(&args.data.inputs(), &[("--json", args.json.as_deref())])?;
-    let data = args.data.load()?;
-    args.form.check(&options, &data)?;
-    let report = holdout_path_with(
-        &data,
-        library.as_ref(),
-        &family,
-        &grid,
-        args.train_fraction,
-        &options,
-    )
-    .map_err(with_rows_advice("a larger --train-fraction"))?;
+    let advice = with_rows_advice("a larger --train-fraction");
+    let report = if args.data.streams() {
+        let stream = args.data.open_stream()?;
+        args.form
+            .check_columns(&options, stream.input_names(), stream.target_names())?;
+        let mut passes = Passes::default();
+        sins_solvers::stream::holdout_path(
+            &stream,
+            library.as_ref(),
+            &family,
+            &grid,
+            args.train_fraction,
+            &options,
+            &mut passes.callback(),
+        )
+        .map_err(advice)?
+    } else {
+        let data = args.data.load()?;
+        args.form.check(&options, &data)?;
+        holdout_path_with(
+            &data,
+            library.as_ref(),
+            &family,
+            &grid,
+            args.train_fraction,
+            &options,
+        )
+        .map_err(advice)?
+    };
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report.to_json())
             .map_err(|e| CliError::Invalid(format!("cannot encode the path: {e}")))?;

@@ -6,7 +6,10 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use sins_core::numbers::fixed;
-use sins_solvers::select::{Choice, CvPath, Rule, cross_validate_with, refit_with, select};
+use sins_core::stream::TrainRows;
+use sins_solvers::select::{
+    Choice, CvPath, Rule, cross_validate_with, refit_solver, refit_with, select,
+};
 
 use super::CliError;
 use super::common::{
@@ -14,6 +17,7 @@ use super::common::{
     print_diagnostic_summary, print_diagnostics, say_beside, to_json, with_rows_advice,
 };
 use super::path::{NO_BASELINE, SweepArgs};
+use super::stream::{Passes, Progress, warn_without_rows};
 
 /// The selection rule.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,22 +113,59 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         &args.data.inputs(),
         &[("--out", Some(&args.out)), ("--json", args.json.as_deref())],
     )?;
-    let data = args.data.load()?;
-    args.form.check(&options, &data)?;
     let advice = with_rows_advice("fewer --folds or a smaller --gap");
-    let cv = cross_validate_with(
-        &data,
-        library.as_ref(),
-        &family,
-        &grid,
-        folds,
-        gap,
-        &options,
-    )
-    .map_err(&advice)?;
-    let choices = select(&cv, rule);
-    let model =
-        refit_with(&data, library.as_ref(), &family, &choices, &options).map_err(&advice)?;
+    let (cv, choices, model, n_rows) = if args.data.streams() {
+        let stream = args.data.open_stream()?;
+        args.form
+            .check_columns(&options, stream.input_names(), stream.target_names())?;
+        let mut passes = Passes::default();
+        let cv = sins_solvers::stream::cross_validate(
+            &stream,
+            library.as_ref(),
+            &family,
+            &grid,
+            folds,
+            gap,
+            &options,
+            &mut passes.callback(),
+        )
+        .map_err(&advice)?;
+        drop(passes);
+        let choices = select(&cv, rule);
+        let solver = refit_solver(&family, &choices, &options)?;
+        let mut progress = Progress::new("rows to refit", None);
+        let fitted = sins_core::stream::fit(
+            &stream,
+            TrainRows::Fraction(1.0),
+            library.as_ref(),
+            &solver,
+            &options,
+            &mut [],
+            &mut progress.callback(),
+        )
+        .map_err(&advice)?;
+        drop(progress);
+        warn_without_rows(&fitted.model);
+        let n_rows = fitted.model.fit_report().n_rows;
+        (cv, choices, fitted.model, n_rows)
+    } else {
+        let data = args.data.load()?;
+        args.form.check(&options, &data)?;
+        let cv = cross_validate_with(
+            &data,
+            library.as_ref(),
+            &family,
+            &grid,
+            folds,
+            gap,
+            &options,
+        )
+        .map_err(&advice)?;
+        let choices = select(&cv, rule);
+        let model =
+            refit_with(&data, library.as_ref(), &family, &choices, &options).map_err(&advice)?;
+        (cv, choices, model, data.n_rows())
+    };
     // Both outputs are encoded, then written together: a failure leaves neither.
     let mut files = Outputs::default();
     files.add(&args.out, model.to_json()?);
@@ -164,7 +205,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     print_angle_diagnostics(&model.fit_report().angle_diagnostics);
     show(&format!(
         "refitted on all {} rows; model written to {}\n",
-        data.n_rows(),
+        n_rows,
         args.out.display()
     ))?;
     Ok(())

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sins_core::angles::AngleColumns;
 use sins_core::io::OutputFile;
-use sins_core::stream::{AUTO_STREAM_BYTES, DataStream};
+use sins_core::stream::{AUTO_STREAM_BYTES, DataStream, Stage};
 use sins_core::{CoreError, SparseModel, write_csv_rows};
 
 use super::CliError;
@@ -75,6 +75,37 @@ impl Progress {
     /// A callback for [`DataStream::for_each`].
     pub fn callback(&mut self) -> impl FnMut(usize) + '_ {
         move |rows| self.update(rows)
+    }
+}
+
+/// The progress of a streamed command's passes over its file ([`Stage`]): a [`Progress`] per
+/// pass, named by its stage, each shown once it has taken a second.
+#[derive(Default)]
+pub struct Passes {
+    current: Option<(Stage, Progress)>,
+}
+
+impl Passes {
+    /// Records that `rows` rows have been read in the pass `stage`.
+    pub fn update(&mut self, stage: Stage, rows: usize) {
+        if self.current.as_ref().is_none_or(|(s, _)| *s != stage) {
+            let what = match stage {
+                Stage::Counting => "rows (counting them)",
+                Stage::Training => "training rows",
+                Stage::Validation => "validation rows",
+            };
+            // The previous bar is cleared first (dropped), then the next one starts.
+            self.current = None;
+            self.current = Some((stage, Progress::new(what, None)));
+        }
+        if let Some((_, progress)) = &mut self.current {
+            progress.update(rows);
+        }
+    }
+
+    /// A callback for the streamed evaluations ([`sins_core::stream::evaluate_splits`]).
+    pub fn callback(&mut self) -> impl FnMut(Stage, usize) + '_ {
+        move |stage, rows| self.update(stage, rows)
     }
 }
 
