@@ -1,7 +1,8 @@
-//! Streaming input: `--stream` gives the model, and the predictions, of reading the file whole,
-//! on CSV and NumPy files of several chunks (the chunks are 64 Ki rows), in the direct and the
-//! residual form, with angles that cross ±180° (a second pass); a bad value deep in a streamed
-//! file is reported by file, line and column and writes nothing.
+//! Streaming input: `--stream` gives the model, the predictions, and the reports of cv, path
+//! and select, of reading the file whole, on CSV and NumPy files of several chunks (the chunks
+//! are 64 Ki rows), in the direct and the residual form, with angles that cross ±180° (a second
+//! pass); a bad value deep in a streamed file is reported by file, line and column and writes
+//! nothing.
 
 mod common;
 
@@ -282,13 +283,153 @@ fn a_bad_value_deep_in_a_streamed_file_names_its_line_and_writes_nothing() {
 }
 
 #[test]
-fn commands_that_read_whole_refuse_stream() {
+fn compare_refuses_stream() {
     let f = Fixture::new();
     let csv = write_csv(&f, "d.csv", &values(false), None);
-    let out = f.path("cv.json");
+    let out = f.path("compare.json");
     fails(
-        &args("cv", s(&csv), &["--stream", "--json", s(&out)]),
+        &args("compare", s(&csv), &["--stream", "--json", s(&out)]),
         &out,
-        &["--stream", "sins fit"],
+        &["--stream", "sins compare", "leave --stream out"],
     );
+}
+
+/// Asserts two JSON reports are the same but for numbers within 1e-9 relative (and timings).
+fn same_report(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys = |o: &serde_json::Map<String, Value>| o.keys().cloned().collect::<Vec<_>>();
+            assert_eq!(keys(x), keys(y), "the fields of {at}");
+            for (k, v) in x.iter().filter(|(k, _)| !k.contains("seconds")) {
+                same_report(v, &y[k], &format!("{at}.{k}"));
+            }
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "the length of {at}");
+            for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                same_report(u, v, &format!("{at}[{i}]"));
+            }
+        }
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap_or(0.0), y.as_f64().unwrap_or(0.0));
+            // A standard error over folds is the spread of nearly equal MAEs: it cancels
+            // their digits (~3 here), so their rounding shows 1000 times larger in it.
+            let tol = if at.ends_with("standard_error") {
+                1e-6
+            } else {
+                1e-9
+            };
+            assert!(
+                (x - y).abs() <= tol * x.abs().max(y.abs()),
+                "{at}: {x} in memory, {y} streamed"
+            );
+        }
+        _ => assert_eq!(a, b, "{at}"),
+    }
+}
+
+/// Runs `command` on `data` in memory and streamed, with `extra`, and checks their JSON
+/// (`--json`) and, for select, their models (`--out`) agree, and that they say the same.
+fn evaluations_alike(f: &Fixture, command: &str, data: &Path, extra: &[&str]) {
+    let run = |name: &str, stream: &[&str]| {
+        let (json, model) = (
+            f.path(&format!("{name}.json")),
+            f.path(&format!("{name}-m.json")),
+        );
+        let mut a = args(command, s(data), &["--json", s(&json)]);
+        if command == "select" {
+            a.extend_from_slice(&["--out", s(&model)]);
+        }
+        a.extend_from_slice(extra);
+        a.extend_from_slice(stream);
+        let o = sins(&a);
+        ok(&o);
+        (json, model, o)
+    };
+    let (j1, m1, o1) = run("whole", &[]);
+    let (j2, m2, o2) = run("streamed", &["--stream"]);
+    let what = format!("{command} {}", extra.join(" "));
+    same_report(&read_json(&j1), &read_json(&j2), &what);
+    if command == "select" {
+        // The chosen levels too are equal to rounding, not bit for bit.
+        same_report(&model(&m1), &model(&m2), &what);
+    }
+    assert_eq!(stderr(&o1), stderr(&o2), "{what}");
+}
+
+#[test]
+fn streamed_cv_path_and_select_equal_them_in_memory() {
+    let f = Fixture::new();
+    for crossing in [false, true] {
+        let csv = write_csv(&f, "d.csv", &values(crossing), None);
+        let alike = |command: &str, extra: &[&str]| evaluations_alike(&f, command, &csv, extra);
+        // Three splits, one in each of the file's three chunks; residual; a QR factor.
+        alike("cv", &[]);
+        alike("cv", &["--residual", "--train-fractions", "0.2,0.9"]);
+        alike("cv", &["--stable", "--degree", "3"]);
+        // A holdout path, STLSQ and LASSO, direct and residual.
+        alike("path", &["--n-points", "12"]);
+        alike(
+            "path",
+            &["--solver", "lasso", "--residual", "--n-points", "12"],
+        );
+        // Rolling-origin folds, with a gap, the 1-SE rule, the residual form and a QR factor.
+        alike("select", &["--solver", "lasso", "--n-points", "10"]);
+        alike(
+            "select",
+            &[
+                "--grid",
+                "0.1,0.01,0.001,1e-5",
+                "--gap",
+                "100",
+                "--rule",
+                "1se",
+            ],
+        );
+        alike(
+            "select",
+            &[
+                "--residual",
+                "--solver",
+                "lasso",
+                "--folds",
+                "3",
+                "--n-points",
+                "10",
+            ],
+        );
+        // STLSQ's default grid ends at the smallest |φ_OLS| of all rows, a coefficient known
+        // only to the library's conditioning (1e-8 relative here, QR of Ψ against a TSQR): a
+        // given grid compares the selection itself.
+        alike(
+            "select",
+            &["--stable", "--folds", "4", "--grid", "0.01,0.001,1e-4"],
+        );
+    }
+}
+
+#[test]
+fn a_bad_value_deep_in_a_streamed_evaluation_names_its_line_and_writes_nothing() {
+    let f = Fixture::new();
+    let v = values(false);
+    // Row 100 000 is a training row of every fold and split but the first (30 %); row 140 000
+    // is a validation row only, met in the second pass.
+    for bad in [100_000, 140_000] {
+        let csv = write_csv(&f, "bad.csv", &v, Some(bad));
+        let line = (bad + 2).to_string();
+        let needles = ["bad.csv", line.as_str(), "x_roll"];
+        let (json, model) = (f.path("out.json"), f.path("model.json"));
+        for command in ["cv", "path", "select"] {
+            let mut a = args(command, s(&csv), &["--json", s(&json)]);
+            if command == "select" {
+                a.extend_from_slice(&["--out", s(&model)]);
+            }
+            let whole = fails(&a, &json, &needles);
+            a.push("--stream");
+            let streamed = fails(&a, &json, &needles);
+            assert!(!model.exists(), "{command}: no model written");
+            assert_eq!(stderr(&whole), stderr(&streamed), "{command}, row {bad}");
+        }
+    }
 }
