@@ -172,6 +172,30 @@ mod tests {
     }
 
     #[test]
+    fn sums_over_runs_equal_the_statistics_of_all_rows() {
+        let truth = ndarray::Array2::from_shape_fn((1000, 2), |(i, j)| {
+            (i as f64 * 0.37 + j as f64).sin() * 170.0
+        });
+        let est = truth.mapv(|v| v + 1e3 + (v * 7.0).cos());
+        let whole = ErrorStats::compute_with(truth.view(), est.view(), &[false, true]).unwrap();
+        let mut sums = ErrorSums::new(vec![false, true]);
+        for (a, b) in [(0, 1), (1, 300), (300, 301), (301, 1000)] {
+            let rows = ndarray::s![a..b, ..];
+            sums.push(truth.slice(rows), est.slice(rows)).unwrap();
+        }
+        let runs = sums.finish().unwrap();
+        // The sums are taken row by row in order: the same bits; the spread to rounding.
+        assert_eq!(
+            (&runs.mae, &runs.rmse, &runs.max),
+            (&whole.mae, &whole.rmse, &whole.max)
+        );
+        for (a, b) in runs.std.iter().zip(&whole.std) {
+            assert!((a - b).abs() <= 1e-12 * b, "{a} {b}");
+        }
+        assert!(ErrorSums::new(vec![false]).finish().is_err());
+    }
+
+    #[test]
     fn angle_columns_are_compared_wrapped() {
         let truth = array![[-179.0, -179.0], [10.0, 10.0], [180.0, 180.0]];
         let est = array![[179.0, 179.0], [20.0, 20.0], [-170.0, -170.0]];
