@@ -64,5 +64,5 @@ pub use problem::{
 };
 pub use report::render_tables;
 pub use solver::{Diagnostic, SCALE_RATIO_LIMIT, Solution, Solver, TargetSolution, check_target};
-pub use table::{Table, to_csv_string, write_csv_rows};
+pub use table::{Table, to_csv_string, write_csv_header, write_csv_rows};
 pub use term::{MAX_POWER, Term};

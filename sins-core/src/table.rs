@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use crate::csv_source::{Frame, Framer, Header, RowParser};
 use crate::error::{CoreError, Result};
 
-/// Rows parsed by one task: small enough that both cores stay busy to the end, large enough
+/// Rows parsed, or formatted, by one task: small enough that both cores stay busy to the end, large enough
 /// that a task costs far more than its scheduling.
 const ROWS_PER_TASK: usize = 4096;
 
@@ -165,12 +165,52 @@ impl Table {
     }
 }
 
-/// Writes the rows of `data` as CSV records to `wtr`, as [`to_csv_string`] writes them (so a
+/// Writes the rows of `data` as CSV records to `out`, as [`to_csv_string`] writes them (so a
 /// table written a chunk of rows at a time is the same text as written at once).
 ///
+/// Formatting costs far more than writing (a float's shortest exact form is ~100 ns), so blocks
+/// of rows are formatted in parallel, each by a CSV writer of its own into a buffer of its own,
+/// and the buffers written in order: the bytes one writer formatting every row would write.
+///
 /// # Errors
-/// What `wtr` fails with.
+/// What `out` fails with.
 pub fn write_csv_rows<W: std::io::Write>(
+    out: &mut W,
+    data: ndarray::ArrayView2<'_, f64>,
+) -> csv::Result<()> {
+    let starts: Vec<usize> = (0..data.nrows()).step_by(ROWS_PER_TASK).collect();
+    let blocks = starts
+        .into_par_iter()
+        .map(|start| {
+            let end = (start + ROWS_PER_TASK).min(data.nrows());
+            let mut block = csv::Writer::from_writer(Vec::new());
+            format_rows(&mut block, data.slice(ndarray::s![start..end, ..]))?;
+            block
+                .into_inner()
+                .map_err(|e| csv::Error::from(e.into_error()))
+        })
+        .collect::<csv::Result<Vec<Vec<u8>>>>()?;
+    for block in blocks {
+        out.write_all(&block)?;
+    }
+    Ok(())
+}
+
+/// Writes `names` as a CSV header record to `out` (quoted where a name needs it).
+///
+/// # Errors
+/// What `out` fails with.
+pub fn write_csv_header<W: std::io::Write>(out: &mut W, names: &[String]) -> csv::Result<()> {
+    let mut header = csv::Writer::from_writer(Vec::new());
+    header.write_record(names)?;
+    let bytes = header
+        .into_inner()
+        .map_err(|e| csv::Error::from(e.into_error()))?;
+    Ok(out.write_all(&bytes)?)
+}
+
+/// Formats the rows of `data` as CSV records into `wtr`, one after the other.
+fn format_rows<W: std::io::Write>(
     wtr: &mut csv::Writer<W>,
     data: ndarray::ArrayView2<'_, f64>,
 ) -> csv::Result<()> {
@@ -195,17 +235,13 @@ pub fn to_csv_string(headers: &[String], data: ndarray::ArrayView2<'_, f64>) -> 
             data.ncols()
         )));
     }
-    let mut wtr = csv::Writer::from_writer(Vec::new());
     let fail = |e: csv::Error| CoreError::Csv {
         path: PathBuf::from("<output>"),
         message: e.to_string(),
     };
-    wtr.write_record(headers).map_err(fail)?;
-    write_csv_rows(&mut wtr, data).map_err(fail)?;
-    let bytes = wtr.into_inner().map_err(|e| CoreError::Csv {
-        path: PathBuf::from("<output>"),
-        message: e.to_string(),
-    })?;
+    let mut bytes = Vec::new();
+    write_csv_header(&mut bytes, headers).map_err(fail)?;
+    write_csv_rows(&mut bytes, data).map_err(fail)?;
     String::from_utf8(bytes).map_err(|e| CoreError::Csv {
         path: PathBuf::from("<output>"),
         message: e.to_string(),

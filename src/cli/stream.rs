@@ -1,7 +1,7 @@
 //! Streaming input on the command line: when a data file is read in chunks, the progress bar
 //! shown while it is, and the streamed prediction.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sins_core::angles::AngleColumns;
 use sins_core::io::OutputFile;
 use sins_core::stream::{AUTO_STREAM_BYTES, DataStream, Stage};
-use sins_core::{CoreError, SparseModel, write_csv_rows};
+use sins_core::{CoreError, SparseModel, write_csv_header, write_csv_rows};
 
 use super::CliError;
 
@@ -126,30 +126,25 @@ impl Drop for Progress {
 /// (with its line), and a failure to write.
 pub fn predict(model: &SparseModel, data: &Path, out: &Path) -> Result<usize, CliError> {
     let stream = DataStream::open(data, None, model.inputs(), &[], &AngleColumns::None)?;
-    let fail = |e: csv::Error| {
-        CliError::Core(CoreError::Csv {
-            path: out.to_path_buf(),
-            message: e.to_string(),
-        })
+    let fail = |e: csv::Error| CoreError::Csv {
+        path: out.to_path_buf(),
+        message: e.to_string(),
     };
     let mut file = OutputFile::create(out)?;
     let mut progress = Progress::new("rows to predict", None);
     let mut rows = 0;
     {
-        let mut wtr = csv::Writer::from_writer(&mut file);
-        wtr.write_record(model.targets()).map_err(fail)?;
+        let mut writer = std::io::BufWriter::new(&mut file);
+        write_csv_header(&mut writer, model.targets()).map_err(fail)?;
         stream.for_each(0..usize::MAX, 0, &mut progress.callback(), &mut |chunk| {
             let predicted =
                 model.predict_located(chunk.inputs(), &|row| chunk.locate(data, row))?;
             rows += predicted.nrows();
-            write_csv_rows(&mut wtr, predicted.view())
+            write_csv_rows(&mut writer, predicted.view())
                 .map(|()| ControlFlow::Continue(()))
-                .map_err(|e| CoreError::Csv {
-                    path: out.to_path_buf(),
-                    message: e.to_string(),
-                })
+                .map_err(fail)
         })?;
-        wtr.flush().map_err(|e| {
+        writer.flush().map_err(|e| {
             CliError::Core(CoreError::Io {
                 path: out.to_path_buf(),
                 source: e,

@@ -27,7 +27,7 @@ pub enum TrainRows {
 }
 
 /// An accumulator fed the training rows of a streamed fit a chunk at a time, in file order,
-/// beside the Gram sums ([`GramAccumulator`]): whatever else a fit wants from the same pass
+/// beside the Gram sums ([`GramAccumulator`](crate::GramAccumulator)): whatever else a fit wants from the same pass
 /// (the triangular factor of a QR accumulator, for a stable solve).
 pub trait ChunkSink {
     /// Adds the next rows: `x` the inputs (unwrapped about the training rows' angle centres),
