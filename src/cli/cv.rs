@@ -90,7 +90,7 @@ impl EvaluationArgs {
             &options,
         )
         .map_err(with_rows_advice(ROWS_ADVICE))?;
-        let mut files = Outputs::default();
+        let mut files = self.json_file(&report)?;
         extra_outputs(&data, &report, &mut files)?;
         self.report(report, files)
     }
@@ -115,7 +115,8 @@ impl EvaluationArgs {
         )
         .map_err(with_rows_advice(ROWS_ADVICE))?;
         drop(passes);
-        self.report(report, Outputs::default())
+        let files = self.json_file(&report)?;
+        self.report(report, files)
     }
 
     /// The options of the form, every parameter checked and the outputs checked distinct, before
@@ -137,11 +138,18 @@ impl EvaluationArgs {
         Ok(options)
     }
 
-    /// Writes the JSON with `files`, then prints the tables and what the splits reported.
-    fn report(&self, report: CvReport, mut files: Outputs) -> Result<CvReport, CliError> {
+    /// The files to write: the JSON of `report` first, when asked for (before any file
+    /// another output adds, so that they are written in that order).
+    fn json_file(&self, report: &CvReport) -> Result<Outputs, CliError> {
+        let mut files = Outputs::default();
         if let Some(path) = &self.json {
-            files.add(path, to_json(&report)?);
+            files.add(path, to_json(report)?);
         }
+        Ok(files)
+    }
+
+    /// Writes `files`, then prints the tables and what the splits reported.
+    fn report(&self, report: CvReport, files: Outputs) -> Result<CvReport, CliError> {
         files.write()?;
         say(&render_tables(&report))?;
         print_diagnostic_summary(
