@@ -410,6 +410,38 @@ fn streamed_cv_path_and_select_equal_them_in_memory() {
 }
 
 #[test]
+fn numpy_files_stream_cv_path_and_select_alike() {
+    let f = Fixture::new();
+    let v = values(true);
+    let npy = f.path("d.npy");
+    v.write_npy(File::create(&npy).unwrap()).unwrap();
+    let (x, y) = (f.path("x.npy"), f.path("y.npy"));
+    v.slice(s![.., ..2])
+        .to_owned()
+        .write_npy(File::create(&x).unwrap())
+        .unwrap();
+    v.slice(s![.., 2..])
+        .to_owned()
+        .write_npy(File::create(&y).unwrap())
+        .unwrap();
+    evaluations_alike(&f, "cv", &npy, &["--residual"]);
+    evaluations_alike(&f, "path", &x, &["--targets-data", s(&y)]);
+    evaluations_alike(
+        &f,
+        "select",
+        &x,
+        &[
+            "--targets-data",
+            s(&y),
+            "--solver",
+            "lasso",
+            "--n-points",
+            "8",
+        ],
+    );
+}
+
+#[test]
 fn a_bad_value_deep_in_a_streamed_evaluation_names_its_line_and_writes_nothing() {
     let f = Fixture::new();
     let v = values(false);
