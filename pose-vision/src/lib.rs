@@ -8,6 +8,8 @@
 //!   marker images pixel-identical to its `generateImageMarker`; [`image`]: [`GrayImage`].
 //! - [`camera`]: [`Camera`], a pinhole with OpenCV's Brown–Conrady distortion, pixel-centre
 //!   coordinates, projection with analytic Jacobians, undistortion, JSON.
+//! - [`detect`]: an ArUco detector with OpenCV's pipeline and defaults, sub-pixel corners
+//!   ([`Detector`]).
 //! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
 //!   gates ([`DetectionRule`]).
 //! - [`render`]: the grayscale image of the target at a pose through the camera model, by
@@ -24,6 +26,7 @@
 
 pub mod aruco;
 pub mod camera;
+pub mod detect;
 pub mod detectability;
 pub mod error;
 pub mod experiment;
@@ -37,6 +40,7 @@ pub mod visibility;
 
 pub use aruco::{Bits4x4, DICT_4X4_100, Dictionary};
 pub use camera::{Camera, ParamProjector, Projection};
+pub use detect::{DetectedMarker, Detector, DetectorParams};
 pub use detectability::{DetectionRule, Gate, SeenMarker, judge_markers, seen_markers};
 pub use error::{Result, VisionError};
 pub use image::GrayImage;

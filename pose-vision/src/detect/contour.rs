@@ -1,0 +1,145 @@
+//! Border following (Suzuki & Abe 1985) on a binary image with a zero frame, as OpenCV's
+//! `findContours(…, RETR_LIST, CHAIN_APPROX_NONE)` does it: every border between an
+//! 8-connected component of 1-pixels and a 0-region, as the list of its pixels.
+//!
+//! Only Suzuki–Abe's start condition of outer borders is used — a 1-pixel whose left neighbour
+//! is 0 and that no border has passed yet — so every component's outer border is traced once
+//! and most hole borders too (a hole's right-hand side starts one); that is all a marker
+//! detector needs, since a marker's black frame is found by its outer border. Pixels on a
+//! traced border become 2, which stops them from starting another trace.
+
+/// Neighbour offsets in the framed image, counter-clockwise on screen (y down) from east.
+fn offsets(stride: usize) -> [isize; 8] {
+    let s = stride as isize;
+    [1, 1 - s, -s, -1 - s, -1, s - 1, s, s + 1]
+}
+
+/// Calls `found` with each border's pixels (indices into `image`), in raster order of their
+/// start pixels. `image` is `(w + 2) × (h + 2)`, its frame 0, pixels 0 or 1; traced border
+/// pixels are left at 2. `contour` is the caller's reusable buffer.
+pub(crate) fn for_each_border(
+    image: &mut [u8],
+    w: usize,
+    h: usize,
+    contour: &mut Vec<u32>,
+    mut found: impl FnMut(&[u32]),
+) {
+    let stride = w + 2;
+    let dirs = offsets(stride);
+    for y in 1..=h {
+        let row = y * stride;
+        let mut x = 1;
+        while x <= w {
+            // Skip eight background pixels at a time: most of a thresholded frame is 0.
+            if x + 8 <= w + 1 {
+                let chunk: [u8; 8] = image[row + x..row + x + 8].try_into().unwrap_or_default();
+                if u64::from_ne_bytes(chunk) == 0 {
+                    x += 8;
+                    continue;
+                }
+            }
+            let i = row + x;
+            if image[i] == 1 && image[i - 1] == 0 {
+                trace(image, i, &dirs, contour);
+                found(contour);
+            }
+            x += 1;
+        }
+    }
+}
+
+/// Suzuki–Abe's step 3 from `start`, whose west neighbour is 0: the border's pixels into
+/// `contour`, each marked 2.
+fn trace(image: &mut [u8], start: usize, dirs: &[isize; 8], contour: &mut Vec<u32>) {
+    contour.clear();
+    let at = |p: usize, d: usize| p.wrapping_add_signed(dirs[d % 8]);
+    // 3.1: clockwise around the start from its west neighbour, the first 1-pixel.
+    let Some(d1) = (0..8)
+        .map(|k| (12 - k) % 8)
+        .find(|&d| image[at(start, d)] != 0)
+    else {
+        image[start] = 2;
+        contour.push(start as u32);
+        return;
+    };
+    let first = at(start, d1);
+    // 3.2–3.5: from the previous pixel, counter-clockwise around the current one.
+    let (mut current, mut back) = (start, d1);
+    loop {
+        let mut d = back;
+        let next = loop {
+            d = (d + 1) % 8;
+            let n = at(current, d);
+            if image[n] != 0 {
+                break n;
+            }
+        };
+        image[current] = 2;
+        contour.push(current as u32);
+        if next == start && current == first {
+            return;
+        }
+        // The direction from `next` back to `current`.
+        back = (d + 4) % 8;
+        current = next;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn framed(rows: &[&str]) -> (Vec<u8>, usize, usize) {
+        let (w, h) = (rows[0].len(), rows.len());
+        let mut img = vec![0u8; (w + 2) * (h + 2)];
+        for (y, r) in rows.iter().enumerate() {
+            for (x, c) in r.bytes().enumerate() {
+                img[(y + 1) * (w + 2) + x + 1] = u8::from(c == b'#');
+            }
+        }
+        (img, w, h)
+    }
+
+    fn borders(rows: &[&str]) -> Vec<Vec<(usize, usize)>> {
+        let (mut img, w, h) = framed(rows);
+        let mut out = Vec::new();
+        let mut buf = Vec::new();
+        for_each_border(&mut img, w, h, &mut buf, |c| {
+            out.push(
+                c.iter()
+                    .map(|&i| (i as usize % (w + 2) - 1, i as usize / (w + 2) - 1))
+                    .collect(),
+            );
+        });
+        out
+    }
+
+    #[test]
+    fn a_filled_square_has_one_border_of_its_edge_pixels() {
+        let b = borders(&["......", ".####.", ".####.", ".####.", ".####.", "......"]);
+        assert_eq!(b.len(), 1);
+        assert_eq!(b[0].len(), 12);
+        assert_eq!(b[0][0], (1, 1));
+        assert!(!b[0].contains(&(2, 2)));
+    }
+
+    #[test]
+    fn isolated_pixels_lines_and_rings_end() {
+        let b = borders(&["#.#", "...", "###"]);
+        assert_eq!(b.len(), 3);
+        assert_eq!(b[0], [(0, 0)]);
+        // A one-pixel line is traced there and back.
+        assert_eq!(b[2], [(0, 2), (1, 2), (2, 2), (1, 2)]);
+        let ring = borders(&["#####", "#...#", "#...#", "#####"]);
+        // The outer border, then the hole's from its right-hand side (already passed: none).
+        assert_eq!(ring.len(), 1);
+        assert_eq!(ring[0].len(), 14);
+    }
+
+    #[test]
+    fn touching_the_image_edge_is_fine() {
+        let b = borders(&["###", "###"]);
+        assert_eq!(b.len(), 1);
+        assert_eq!(b[0].len(), 6);
+    }
+}

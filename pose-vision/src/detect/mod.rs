@@ -1,0 +1,424 @@
+//! An ArUco marker detector with OpenCV's pipeline and default parameters
+//! (`cv::aruco::ArucoDetector` with `DetectorParameters()`), plus sub-pixel corners.
+//!
+//! 1. [`threshold`]: adaptive mean threshold at window sizes 3, 13, 23 (constant 7), all from
+//!    one integral image.
+//! 2. [`contour`]: border following on each thresholded image.
+//! 3. [`quad`]: OpenCV's geometric gates and corner order; near-duplicates across thresholds
+//!    are grouped, the largest of a group read first.
+//! 4. [`decode`]: the cells through the perspective, Otsu's threshold, the border check and
+//!    [`Dictionary::identify`]; the corners rotated so that corner 0 is the marker's top-left.
+//! 5. [`refine`]: corners from lines fitted to sub-pixel edge points of the four sides.
+//!
+//! Corners are in pixel-centre coordinates (the centre of pixel (0, 0) is (0, 0)), TL, TR, BR,
+//! BL of the marker — OpenCV's convention.
+//!
+//! ```
+//! use pose_vision::aruco::{DICT_4X4_100, marker_image};
+//! use pose_vision::detect::{Detector, DetectorParams};
+//! // Marker 7, 60 px, inside a 20 px white margin.
+//! let image = marker_image(&DICT_4X4_100, 7, 60, 1).unwrap().with_margin(20, 255);
+//! let mut detector = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
+//! let found = detector.detect(&image);
+//! assert_eq!(found.len(), 1);
+//! assert_eq!(found[0].id, 7);
+//! // The black square's top-left corner is the left edge of pixel 20: x = 19.5.
+//! assert!((found[0].corners[0] - nalgebra::Vector2::new(19.5, 19.5)).norm() < 0.1);
+//! ```
+
+mod contour;
+mod decode;
+mod quad;
+mod refine;
+mod threshold;
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+use crate::aruco::Dictionary;
+use crate::error::{Result, VisionError};
+use crate::image::GrayImage;
+use decode::Reading;
+use quad::{Candidate, Gates};
+use threshold::Thresholder;
+
+/// OpenCV's `DetectorParameters` that this detector uses, with OpenCV 5.1's defaults, and the
+/// switch of the sub-pixel refinement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorParams {
+    /// Smallest adaptive-threshold window, pixels (≥ 3; even sizes are made odd by adding 1).
+    pub adaptive_thresh_win_size_min: usize,
+    /// Largest adaptive-threshold window, pixels (≤ 255).
+    pub adaptive_thresh_win_size_max: usize,
+    /// Step between window sizes, pixels (≥ 1).
+    pub adaptive_thresh_win_size_step: usize,
+    /// A pixel is dark when it is this far below its window's mean (OpenCV takes its floor).
+    pub adaptive_thresh_constant: f64,
+    /// Shortest border, as a fraction of the image's larger side.
+    pub min_marker_perimeter_rate: f64,
+    /// Longest border, as a fraction of the image's larger side.
+    pub max_marker_perimeter_rate: f64,
+    /// Douglas–Peucker tolerance as a fraction of the border's length.
+    pub polygonal_approx_accuracy_rate: f64,
+    /// Shortest side of a candidate as a fraction of its border's length.
+    pub min_corner_distance_rate: f64,
+    /// Closest a corner may be to the image's edge, pixels.
+    pub min_distance_to_border: usize,
+    /// Candidates whose corners are closer (root mean square, best of the four cyclic
+    /// matchings) than this fraction of the shorter border are the same marker.
+    pub min_marker_distance_rate: f64,
+    /// Pixels per cell of the image the cells are read in (1 to 64).
+    pub perspective_remove_pixel_per_cell: usize,
+    /// Fraction of a cell ignored at each of its sides when reading it (0 to 0.5).
+    pub perspective_remove_ignored_margin_per_cell: f64,
+    /// Most white cells in the black border, as a fraction of the marker's 16 data cells.
+    pub max_erroneous_bits_in_border_rate: f64,
+    /// Least standard deviation of the read image, gray levels: below it the candidate is
+    /// uniform and refused.
+    pub min_otsu_std_dev: f64,
+    /// OpenCV's `errorCorrectionRate` (0 to 1; see [`Dictionary::identify`]).
+    pub error_correction_rate: f64,
+    /// Sub-pixel corners ([`refine`]); `false` gives OpenCV's `CORNER_REFINE_NONE` corners.
+    pub refine_corners: bool,
+}
+
+impl Default for DetectorParams {
+    fn default() -> Self {
+        Self {
+            adaptive_thresh_win_size_min: 3,
+            adaptive_thresh_win_size_max: 23,
+            adaptive_thresh_win_size_step: 10,
+            adaptive_thresh_constant: 7.0,
+            min_marker_perimeter_rate: 0.03,
+            max_marker_perimeter_rate: 4.0,
+            polygonal_approx_accuracy_rate: 0.03,
+            min_corner_distance_rate: 0.05,
+            min_distance_to_border: 3,
+            min_marker_distance_rate: 0.125,
+            perspective_remove_pixel_per_cell: 4,
+            perspective_remove_ignored_margin_per_cell: 0.13,
+            max_erroneous_bits_in_border_rate: 0.35,
+            min_otsu_std_dev: 5.0,
+            error_correction_rate: 0.6,
+            refine_corners: true,
+        }
+    }
+}
+
+impl DetectorParams {
+    /// Checks every parameter's range.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] naming the first parameter out of range.
+    pub fn validate(&self) -> Result<()> {
+        let (min, max) = (
+            self.adaptive_thresh_win_size_min,
+            self.adaptive_thresh_win_size_max,
+        );
+        if min < 3 {
+            return Err(VisionError::invalid(
+                "adaptive_thresh_win_size_min",
+                min,
+                "at least 3 pixels",
+            ));
+        }
+        if !(min..=255).contains(&max) {
+            return Err(VisionError::invalid(
+                "adaptive_thresh_win_size_max",
+                max,
+                format!("from adaptive_thresh_win_size_min ({min}) to 255 pixels"),
+            ));
+        }
+        if self.adaptive_thresh_win_size_step == 0 {
+            return Err(VisionError::invalid(
+                "adaptive_thresh_win_size_step",
+                0,
+                "at least 1 pixel",
+            ));
+        }
+        let ranges: [(&str, f64, f64, f64); 10] = [
+            (
+                "adaptive_thresh_constant",
+                self.adaptive_thresh_constant,
+                -255.0,
+                255.0,
+            ),
+            (
+                "min_marker_perimeter_rate",
+                self.min_marker_perimeter_rate,
+                0.0,
+                4.0,
+            ),
+            (
+                "max_marker_perimeter_rate",
+                self.max_marker_perimeter_rate,
+                0.0,
+                4.0,
+            ),
+            (
+                "polygonal_approx_accuracy_rate",
+                self.polygonal_approx_accuracy_rate,
+                0.0,
+                1.0,
+            ),
+            (
+                "min_corner_distance_rate",
+                self.min_corner_distance_rate,
+                0.0,
+                1.0,
+            ),
+            (
+                "min_marker_distance_rate",
+                self.min_marker_distance_rate,
+                0.0,
+                1.0,
+            ),
+            (
+                "perspective_remove_ignored_margin_per_cell",
+                self.perspective_remove_ignored_margin_per_cell,
+                0.0,
+                0.49,
+            ),
+            (
+                "max_erroneous_bits_in_border_rate",
+                self.max_erroneous_bits_in_border_rate,
+                0.0,
+                1.25,
+            ),
+            ("min_otsu_std_dev", self.min_otsu_std_dev, 0.0, 255.0),
+            (
+                "error_correction_rate",
+                self.error_correction_rate,
+                0.0,
+                1.0,
+            ),
+        ];
+        for (name, v, lo, hi) in ranges {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(VisionError::invalid(
+                    name,
+                    v,
+                    format!("a number from {lo} to {hi}"),
+                ));
+            }
+        }
+        if self.max_marker_perimeter_rate <= self.min_marker_perimeter_rate {
+            return Err(VisionError::invalid(
+                "max_marker_perimeter_rate",
+                self.max_marker_perimeter_rate,
+                format!(
+                    "above min_marker_perimeter_rate ({})",
+                    self.min_marker_perimeter_rate
+                ),
+            ));
+        }
+        if !(1..=64).contains(&self.perspective_remove_pixel_per_cell) {
+            return Err(VisionError::invalid(
+                "perspective_remove_pixel_per_cell",
+                self.perspective_remove_pixel_per_cell,
+                "1 to 64 pixels",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The odd window sizes of the adaptive threshold, OpenCV's: `min + k·step` up to `max`,
+    /// each even one made odd by adding 1.
+    pub fn window_sizes(&self) -> impl Iterator<Item = usize> + '_ {
+        (self.adaptive_thresh_win_size_min..=self.adaptive_thresh_win_size_max)
+            .step_by(self.adaptive_thresh_win_size_step.max(1))
+            .map(|w| w | 1)
+    }
+}
+
+/// A marker found in an image.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DetectedMarker {
+    /// Its id in the detector's dictionary.
+    pub id: u32,
+    /// TL, TR, BR, BL of the marker (clockwise on screen), pixel-centre coordinates.
+    pub corners: [Vector2<f64>; 4],
+}
+
+/// Buffers reused from one image to the next, so that a video costs no allocation per frame.
+#[derive(Debug, Default)]
+struct Scratch {
+    thresholder: Thresholder,
+    binary: Vec<u8>,
+    contour: Vec<u32>,
+    points: Vec<[i32; 2]>,
+    candidates: Vec<Candidate>,
+    group: Vec<usize>,
+    canonical: Vec<u8>,
+    edge_points: Vec<Vector2<f64>>,
+}
+
+/// The detector: a dictionary, validated parameters and reusable buffers.
+#[derive(Debug)]
+pub struct Detector {
+    dictionary: Dictionary,
+    params: DetectorParams,
+    scratch: Scratch,
+}
+
+impl Detector {
+    /// A detector of `dictionary`'s markers.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for a parameter out of range
+    /// ([`DetectorParams::validate`]).
+    pub fn new(dictionary: &Dictionary, params: DetectorParams) -> Result<Self> {
+        params.validate()?;
+        Ok(Self {
+            dictionary: *dictionary,
+            params,
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &DetectorParams {
+        &self.params
+    }
+
+    /// The markers in `image`, in id order (a marker seen twice is reported twice). Any image
+    /// is accepted; one too small for a marker gives none.
+    pub fn detect(&mut self, image: &GrayImage) -> Vec<DetectedMarker> {
+        let (w, h) = (image.width(), image.height());
+        if w == 0 || h == 0 {
+            return Vec::new();
+        }
+        self.find_candidates(image);
+        let mut found = self.identify(image);
+        found.sort_by_key(|m| m.id);
+        found
+    }
+
+    /// Every candidate quadrilateral of every threshold into `scratch.candidates`.
+    fn find_candidates(&mut self, image: &GrayImage) {
+        let p = &self.params;
+        let (w, h) = (image.width(), image.height());
+        let side = w.max(h) as f64;
+        let gates = Gates {
+            min_perimeter: (p.min_marker_perimeter_rate * side) as usize,
+            max_perimeter: (p.max_marker_perimeter_rate * side) as usize,
+            approx_rate: p.polygonal_approx_accuracy_rate,
+            min_corner_distance_rate: p.min_corner_distance_rate,
+            min_distance_to_border: p.min_distance_to_border as f64,
+            width: w,
+            height: h,
+        };
+        let Scratch {
+            thresholder,
+            binary,
+            contour,
+            points,
+            candidates,
+            ..
+        } = &mut self.scratch;
+        candidates.clear();
+        let largest = p.window_sizes().max().unwrap_or(3);
+        thresholder.prepare(image, largest / 2);
+        binary.clear();
+        binary.resize((w + 2) * (h + 2), 0);
+        // OpenCV's integer constant: ⌊C⌋ for THRESH_BINARY_INV.
+        let idelta = p.adaptive_thresh_constant.floor() as i32;
+        for window in p.window_sizes() {
+            thresholder.threshold(image, window, idelta, binary);
+            contour::for_each_border(binary, w, h, contour, |border| {
+                candidates.extend(quad::candidate(border, w + 2, &gates, points));
+            });
+        }
+    }
+
+    /// Groups near-duplicate candidates and reads each group, largest first, until one is a
+    /// marker.
+    fn identify(&mut self, image: &GrayImage) -> Vec<DetectedMarker> {
+        let p = &self.params;
+        let Scratch {
+            candidates,
+            group,
+            canonical,
+            edge_points,
+            ..
+        } = &mut self.scratch;
+        let cell = p.perspective_remove_pixel_per_cell;
+        let reading = Reading {
+            pixels_per_cell: cell,
+            margin: (p.perspective_remove_ignored_margin_per_cell * cell as f64) as usize,
+            min_std_dev: p.min_otsu_std_dev,
+            max_border_errors: (16.0 * p.max_erroneous_bits_in_border_rate) as usize,
+        };
+        // Largest first, so that each group's first member is its largest.
+        candidates.sort_by(|a, b| b.perimeter.cmp(&a.perimeter));
+        let n = candidates.len();
+        // Groups are the transitive closure of "too close", as OpenCV's: a union–find whose
+        // roots are the groups' largest candidates (the smaller index always becomes the root).
+        group.clear();
+        group.extend(0..n);
+        for j in 1..n {
+            for i in 0..j {
+                if too_close(&candidates[i], &candidates[j], p.min_marker_distance_rate) {
+                    let (ri, rj) = (root(group, i), root(group, j));
+                    group[ri.max(rj)] = ri.min(rj);
+                }
+            }
+        }
+        let mut found = Vec::new();
+        let mut done = vec![false; n];
+        for j in 0..n {
+            let leader = root(group, j);
+            if done[leader] {
+                continue;
+            }
+            let c = &candidates[j];
+            let Some(bits) = decode::read_bits(image, &c.corners, &reading, canonical) else {
+                continue;
+            };
+            let Some(m) = self.dictionary.identify(bits, p.error_correction_rate) else {
+                continue;
+            };
+            done[leader] = true;
+            // OpenCV's std::rotate by 4 − rotation: corner 0 becomes the marker's top-left.
+            let r = m.rotation as usize;
+            let mut corners: [Vector2<f64>; 4] =
+                std::array::from_fn(|k| c.corners[(k + 4 - r) % 4]);
+            if p.refine_corners {
+                corners = refine::refine(image, &corners, edge_points);
+            }
+            found.push(DetectedMarker { id: m.id, corners });
+        }
+        found
+    }
+}
+
+/// The root of `i` in the union–find `parent`, halving the paths on the way.
+fn root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// OpenCV's test of two candidates being one marker: the mean squared distance of their
+/// corners, over the four cyclic matchings, below `(rate · shorter border)²`.
+fn too_close(a: &Candidate, b: &Candidate, rate: f64) -> bool {
+    let limit = rate * a.perimeter.min(b.perimeter) as f64;
+    // Cheap refusal first: if corner 0 of `a` is farther than 2·limit from every corner of
+    // `b`, every matching's mean squared distance is above limit².
+    if b.corners
+        .iter()
+        .all(|c| (a.corners[0] - c).norm_squared() > 4.0 * limit * limit)
+    {
+        return false;
+    }
+    (0..4).any(|shift| {
+        let d2: f64 = (0..4)
+            .map(|k| (a.corners[(k + shift) % 4] - b.corners[k]).norm_squared())
+            .sum::<f64>()
+            / 4.0;
+        d2 < limit * limit
+    })
+}

@@ -1,0 +1,231 @@
+//! From a border to a marker candidate: OpenCV's geometric gates (perimeter, a convex
+//! four-vertex Douglas–Peucker approximation, corner spacing, distance to the image border)
+//! and its corner order.
+
+use nalgebra::Vector2;
+
+/// A convex quadrilateral found in a thresholded image.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Candidate {
+    /// Corners clockwise on screen (y down), as OpenCV orders them before decoding.
+    pub corners: [Vector2<f64>; 4],
+    /// Pixels of the border it came from (OpenCV's "perimeter").
+    pub perimeter: usize,
+}
+
+/// The thresholds of the gates, in pixels, for one image size.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Gates {
+    /// Fewest and most border pixels.
+    pub min_perimeter: usize,
+    /// Most border pixels.
+    pub max_perimeter: usize,
+    /// Douglas–Peucker tolerance per border pixel.
+    pub approx_rate: f64,
+    /// Shortest side per border pixel.
+    pub min_corner_distance_rate: f64,
+    /// Closest a corner may be to the image edge, pixels.
+    pub min_distance_to_border: f64,
+    /// Image width.
+    pub width: usize,
+    /// Image height.
+    pub height: usize,
+}
+
+/// The candidate a border makes, or `None` when a gate refuses it. `points` is the caller's
+/// buffer for the border's pixel coordinates.
+pub(crate) fn candidate(
+    border: &[u32],
+    stride: usize,
+    gates: &Gates,
+    points: &mut Vec<[i32; 2]>,
+) -> Option<Candidate> {
+    let n = border.len();
+    if n < gates.min_perimeter || n > gates.max_perimeter {
+        return None;
+    }
+    points.clear();
+    points.extend(border.iter().map(|&i| {
+        let i = i as usize;
+        [(i % stride) as i32 - 1, (i / stride) as i32 - 1]
+    }));
+    let eps = n as f64 * gates.approx_rate;
+    let quad = approximate_quad(points, eps)?;
+    let corners = quad.map(|p| Vector2::new(f64::from(p[0]), f64::from(p[1])));
+    if !is_convex(&corners) {
+        return None;
+    }
+    let min_side = n as f64 * gates.min_corner_distance_rate;
+    let shortest = (0..4)
+        .map(|k| (corners[k] - corners[(k + 1) % 4]).norm_squared())
+        .fold(f64::INFINITY, f64::min);
+    if shortest < min_side * min_side {
+        return None;
+    }
+    let d = gates.min_distance_to_border;
+    let (xmax, ymax) = (gates.width as f64 - 1.0 - d, gates.height as f64 - 1.0 - d);
+    if corners
+        .iter()
+        .any(|c| c.x < d || c.y < d || c.x > xmax || c.y > ymax)
+    {
+        return None;
+    }
+    Some(Candidate {
+        corners: clockwise(corners),
+        perimeter: n,
+    })
+}
+
+/// OpenCV's corner order: if the turn 0 → 1 → 2 is counter-clockwise on screen, corners 1
+/// and 3 swap, so every candidate runs clockwise (y down).
+fn clockwise(mut c: [Vector2<f64>; 4]) -> [Vector2<f64>; 4] {
+    let (d1, d2) = (c[1] - c[0], c[2] - c[0]);
+    if d1.x * d2.y - d1.y * d2.x < 0.0 {
+        c.swap(1, 3);
+    }
+    c
+}
+
+/// Whether the quadrilateral turns the same way, strictly, at every corner.
+fn is_convex(c: &[Vector2<f64>; 4]) -> bool {
+    let turn = |k: usize| {
+        let (a, b, p) = (c[k], c[(k + 1) % 4], c[(k + 2) % 4]);
+        let (u, v) = (b - a, p - b);
+        u.x * v.y - u.y * v.x
+    };
+    let t = [turn(0), turn(1), turn(2), turn(3)];
+    t.iter().all(|&x| x > 0.0) || t.iter().all(|&x| x < 0.0)
+}
+
+/// Douglas–Peucker on the closed curve `points` with tolerance `eps`, when it gives exactly
+/// four vertices. The curve is first split at two far-apart points (the farthest from the
+/// first point, and the farthest from that one), which are vertices of any quadrilateral-like
+/// border; the split stops as soon as a fifth vertex appears.
+fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
+    let n = points.len();
+    let dist2 = |a: [i32; 2], b: [i32; 2]| {
+        let (dx, dy) = (i64::from(a[0] - b[0]), i64::from(a[1] - b[1]));
+        dx * dx + dy * dy
+    };
+    let farthest = |from: usize| {
+        (0..n)
+            .max_by_key(|&i| dist2(points[i], points[from]))
+            .unwrap_or(from)
+    };
+    let a = farthest(0);
+    let b = farthest(a);
+    if a == b {
+        return None;
+    }
+    let mut vertices = Vec::with_capacity(5);
+    vertices.push(a);
+    split(points, a, b, eps, &mut vertices)?;
+    vertices.push(b);
+    split(points, b, a, eps, &mut vertices)?;
+    let v: [usize; 4] = vertices.try_into().ok()?;
+    Some(v.map(|i| points[i]))
+}
+
+/// The vertices Douglas–Peucker keeps strictly between `from` and `to` (cyclically), in order,
+/// appended to `out`; `None` once `out` would exceed four.
+fn split(
+    points: &[[i32; 2]],
+    from: usize,
+    to: usize,
+    eps: f64,
+    out: &mut Vec<usize>,
+) -> Option<()> {
+    let n = points.len();
+    let len = (to + n - from) % n;
+    if len < 2 {
+        return Some(());
+    }
+    let (p, q) = (points[from], points[to]);
+    let (dx, dy) = (f64::from(q[0] - p[0]), f64::from(q[1] - p[1]));
+    let norm = (dx * dx + dy * dy).sqrt();
+    let (mut best, mut best_d) = (from, 0.0);
+    for k in 1..len {
+        let i = (from + k) % n;
+        let (rx, ry) = (
+            f64::from(points[i][0] - p[0]),
+            f64::from(points[i][1] - p[1]),
+        );
+        // Distance to the chord's line, or to its end when the chord has no length.
+        let d = if norm > 0.0 {
+            (dx * ry - dy * rx).abs() / norm
+        } else {
+            (rx * rx + ry * ry).sqrt()
+        };
+        if d > best_d {
+            (best, best_d) = (i, d);
+        }
+    }
+    if best_d <= eps {
+        return Some(());
+    }
+    split(points, from, best, eps, out)?;
+    if out.len() >= 4 {
+        return None;
+    }
+    out.push(best);
+    split(points, best, to, eps, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pixels of the outline of an axis-aligned square, clockwise on screen from (x0, y0).
+    fn square(x0: i32, y0: i32, side: i32) -> Vec<[i32; 2]> {
+        let mut p = Vec::new();
+        p.extend((0..side).map(|k| [x0 + k, y0]));
+        p.extend((0..side).map(|k| [x0 + side, y0 + k]));
+        p.extend((0..side).map(|k| [x0 + side - k, y0 + side]));
+        p.extend((0..side).map(|k| [x0, y0 + side - k]));
+        p
+    }
+
+    #[test]
+    fn a_square_outline_gives_its_four_corners() {
+        let pts = square(10, 20, 30);
+        let q = approximate_quad(&pts, pts.len() as f64 * 0.03).unwrap();
+        let mut q = q.to_vec();
+        q.sort_unstable();
+        assert_eq!(q, [[10, 20], [10, 50], [40, 20], [40, 50]]);
+    }
+
+    #[test]
+    fn a_triangle_and_a_circle_are_not_quadrilaterals() {
+        let mut tri = Vec::new();
+        tri.extend((0..40).map(|k| [k, 0]));
+        tri.extend((0..40).map(|k| [40 - k, k]));
+        tri.extend((0..40).map(|k| [0, 40 - k]));
+        assert!(approximate_quad(&tri, tri.len() as f64 * 0.03).is_none());
+        let circle: Vec<[i32; 2]> = (0..200)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 200.0;
+                [
+                    (50.0 * a.cos()).round() as i32,
+                    (50.0 * a.sin()).round() as i32,
+                ]
+            })
+            .collect();
+        assert!(approximate_quad(&circle, circle.len() as f64 * 0.03).is_none());
+    }
+
+    #[test]
+    fn corners_come_out_clockwise_on_screen() {
+        let v = |x: f64, y: f64| Vector2::new(x, y);
+        let ccw = [v(0.0, 0.0), v(0.0, 10.0), v(10.0, 10.0), v(10.0, 0.0)];
+        let c = clockwise(ccw);
+        assert_eq!(c, [v(0.0, 0.0), v(10.0, 0.0), v(10.0, 10.0), v(0.0, 10.0)]);
+        assert_eq!(clockwise(c), c);
+        assert!(is_convex(&c));
+        assert!(!is_convex(&[
+            v(0.0, 0.0),
+            v(10.0, 10.0),
+            v(10.0, 0.0),
+            v(0.0, 10.0)
+        ]));
+    }
+}

@@ -1,0 +1,137 @@
+//! OpenCV's `adaptiveThreshold(…, ADAPTIVE_THRESH_MEAN_C, THRESH_BINARY_INV, window, C)` into a
+//! binary image, from one integral image shared by every window size.
+//!
+//! OpenCV's mean is `boxFilter` with `BORDER_REPLICATE`, rounded to `u8`; a pixel is
+//! foreground (dark) when `src − mean ≤ −⌊C⌋`. The integral image is built once per frame over
+//! the frame extended by replicated pixels, so every window is four look-ups per pixel and no
+//! border case. Sums are taken modulo 2³² (wrapping): a window's sum is below 2³² even when the
+//! whole frame's is not, so its wrapped differences are exact.
+
+use crate::image::GrayImage;
+
+/// The integral image of one frame and the buffers of its thresholded images.
+#[derive(Debug, Default)]
+pub(crate) struct Thresholder {
+    /// `(W + 1) × (H + 1)` sums of the frame extended by `pad` pixels each side.
+    integral: Vec<u32>,
+    /// Row prefix sums, one extended row.
+    row: Vec<u32>,
+    /// Replicated pixels each side.
+    pad: usize,
+}
+
+impl Thresholder {
+    /// Builds the integral image of `image` for windows up to `2·pad + 1` pixels.
+    pub(crate) fn prepare(&mut self, image: &GrayImage, pad: usize) {
+        let (w, h) = (image.width(), image.height());
+        let (ew, eh) = (w + 2 * pad, h + 2 * pad);
+        let stride = ew + 1;
+        self.pad = pad;
+        self.integral.clear();
+        self.integral.resize(stride * (eh + 1), 0);
+        self.row.clear();
+        self.row.resize(stride, 0);
+        let px = image.pixels();
+        for ey in 0..eh {
+            let sy = ey.saturating_sub(pad).min(h - 1);
+            let src = &px[sy * w..(sy + 1) * w];
+            let mut acc = 0u32;
+            // Replicated left edge, the row, replicated right edge.
+            let left = std::iter::repeat_n(src[0], pad);
+            let right = std::iter::repeat_n(src[w - 1], pad);
+            for (slot, v) in self.row[1..]
+                .iter_mut()
+                .zip(left.chain(src.iter().copied()).chain(right))
+            {
+                acc = acc.wrapping_add(u32::from(v));
+                *slot = acc;
+            }
+            let (above, below) = self.integral.split_at_mut((ey + 1) * stride);
+            let above = &above[ey * stride..];
+            for ((out, a), r) in below[..stride].iter_mut().zip(above).zip(&self.row) {
+                *out = a.wrapping_add(*r);
+            }
+        }
+    }
+
+    /// Thresholds `image` (the one [`prepare`](Self::prepare)d) with an odd `window` ≤
+    /// `2·pad + 1` and OpenCV's integer constant `idelta` into `out`, a `(w + 2) × (h + 2)`
+    /// image with a zero frame: 1 where the pixel is dark for its neighbourhood, else 0.
+    pub(crate) fn threshold(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
+        let (w, h) = (image.width(), image.height());
+        let stride = w + 2 * self.pad + 1;
+        let r = window / 2;
+        let area = (window * window) as i32;
+        let (left, right) = (self.pad - r, self.pad + r + 1);
+        let ow = w + 2;
+        for y in 0..h {
+            let top = &self.integral[(y + self.pad - r) * stride..];
+            let bottom = &self.integral[(y + self.pad + r + 1) * stride..];
+            let (a, b) = (&top[left..left + w], &top[right..right + w]);
+            let (c, d) = (&bottom[left..left + w], &bottom[right..right + w]);
+            let src = &image.pixels()[y * w..(y + 1) * w];
+            let dst = &mut out[(y + 1) * ow + 1..(y + 1) * ow + 1 + w];
+            for x in 0..w {
+                let sum = d[x]
+                    .wrapping_sub(c[x])
+                    .wrapping_sub(b[x])
+                    .wrapping_add(a[x]) as i32;
+                // round(sum / area) ≥ src + idelta ⇔ 2·sum ≥ (2·(src + idelta) − 1)·area: the
+                // area is odd, so the two sides are never equal and rounding ties cannot occur.
+                let k = 2 * (i32::from(src[x]) + idelta) - 1;
+                dst[x] = u8::from(2 * sum >= k * area);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// OpenCV's rule computed directly: replicated borders, rounded mean.
+    fn naive(image: &GrayImage, window: usize, idelta: i32) -> Vec<u8> {
+        let (w, h) = (image.width() as i64, image.height() as i64);
+        let r = (window / 2) as i64;
+        let mut out = vec![0u8; ((w + 2) * (h + 2)) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = 0i64;
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let sx = (x + dx).clamp(0, w - 1) as usize;
+                        let sy = (y + dy).clamp(0, h - 1) as usize;
+                        sum += i64::from(image.get(sx, sy).unwrap());
+                    }
+                }
+                let mean = (sum as f64 / (window * window) as f64).round() as i64;
+                let src = i64::from(image.get(x as usize, y as usize).unwrap());
+                out[((y + 1) * (w + 2) + x + 1) as usize] =
+                    u8::from(src - mean <= -i64::from(idelta));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn matches_the_direct_rule_with_replicated_borders() {
+        let mut state = 12345u32;
+        let image = GrayImage::from_fn(17, 9, |_, _| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (state >> 24) as u8
+        });
+        let mut t = Thresholder::default();
+        t.prepare(&image, 11);
+        for window in [3, 13, 23] {
+            for idelta in [7, 0, -3] {
+                let mut out = vec![0u8; 19 * 11];
+                t.threshold(&image, window, idelta, &mut out);
+                assert_eq!(
+                    out,
+                    naive(&image, window, idelta),
+                    "window {window}, C {idelta}"
+                );
+            }
+        }
+    }
+}
