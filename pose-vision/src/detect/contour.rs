@@ -30,22 +30,29 @@ pub(crate) fn for_each_border(
         let row = y * stride;
         let mut x = 1;
         while x <= w {
-            // Skip eight background pixels at a time: most of a thresholded frame is 0.
-            if x + 8 <= w + 1 {
-                let chunk: [u8; 8] = image[row + x..row + x + 8].try_into().unwrap_or_default();
-                if u64::from_ne_bytes(chunk) == 0 {
-                    x += 8;
-                    continue;
+            // Skip 32 background pixels at a time, as four 64-bit words: most of a
+            // thresholded frame is 0.
+            let end = (x + 32).min(w + 1);
+            if end == x + 32 && is_zero(&image[row + x..row + end]) {
+                x = end;
+                continue;
+            }
+            for i in row + x..row + end {
+                if image[i] == 1 && image[i - 1] == 0 {
+                    trace(image, i, &dirs, contour);
+                    found(contour);
                 }
             }
-            let i = row + x;
-            if image[i] == 1 && image[i - 1] == 0 {
-                trace(image, i, &dirs, contour);
-                found(contour);
-            }
-            x += 1;
+            x = end;
         }
     }
+}
+
+/// Whether 32 bytes are all 0, by 64-bit words.
+fn is_zero(bytes: &[u8]) -> bool {
+    bytes.chunks_exact(8).fold(0u64, |acc, c| {
+        acc | u64::from_ne_bytes(c.try_into().unwrap_or([1; 8]))
+    }) == 0
 }
 
 /// Suzuki–Abe's step 3 from `start`, whose west neighbour is 0: the border's pixels into

@@ -58,10 +58,11 @@ impl SquareToQuad {
     /// The image point of square point (u, v).
     pub(crate) fn apply(&self, u: f64, v: f64) -> (f64, f64) {
         let m = &self.m;
-        let w = m[6] * u + m[7] * v + 1.0;
+        // One division: the reciprocal of the projective denominator.
+        let r = 1.0 / (m[6] * u + m[7] * v + 1.0);
         (
-            (m[0] * u + m[1] * v + m[2]) / w,
-            (m[3] * u + m[4] * v + m[5]) / w,
+            (m[0] * u + m[1] * v + m[2]) * r,
+            (m[3] * u + m[4] * v + m[5]) * r,
         )
     }
 }
@@ -79,13 +80,16 @@ pub(crate) fn read_bits(
     let side = GRID * cell;
     let map = SquareToQuad::new(corners)?;
     let (w, h) = (image.width() as f64, image.height() as f64);
+    // After `+ 0.5`, pixel k covers [k, k + 1).
     let scale = 1.0 / (side - 1) as f64;
     canonical.clear();
     for j in 0..side {
         for i in 0..side {
             let (x, y) = map.apply(i as f64 * scale, j as f64 * scale);
-            let (x, y) = (x.round(), y.round());
-            // Black outside the image, as warpPerspective's constant border.
+            // Nearest pixel, black outside the image, as warpPerspective's constant border.
+            // `+ 0.5` then truncation rounds every value ≥ −0.5 (the inside ones) without
+            // the libm call `round` costs on baseline x86-64.
+            let (x, y) = (x + 0.5, y + 0.5);
             let inside = x >= 0.0 && y >= 0.0 && x < w && y < h;
             canonical.push(if inside {
                 image.pixels()[y as usize * image.width() + x as usize]

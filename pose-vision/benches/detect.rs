@@ -1,0 +1,50 @@
+//! Detection time on one 640 × 480 frame of the paper's target, one core.
+//!
+//! The frame is rendered once (f = 800 px, mild barrel distortion, the target about 1 m away
+//! facing the camera); only `Detector::detect` is timed, with its buffers warm as in a video.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Vector3;
+use pose_vision::aruco::DICT_4X4_100;
+use pose_vision::detect::{Detector, DetectorParams};
+use pose_vision::render::{RenderParams, render};
+use pose_vision::{Camera, Pose, Target};
+
+fn bench(c: &mut Criterion) {
+    let camera = Camera::new(
+        800.0,
+        800.0,
+        322.0,
+        238.0,
+        640,
+        480,
+        [-0.05, 0.02, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
+    let pose = Pose::from_rpy_deg(170.0, 12.0, 20.0, &Vector3::new(30.0, -20.0, 900.0));
+    let frame = render(
+        &Target::paper(),
+        &DICT_4X4_100,
+        &camera,
+        &pose,
+        &RenderParams::default(),
+    )
+    .unwrap();
+    let mut detector = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
+    let found = detector.detect(&frame.image).len();
+    assert!((6..=16).contains(&found), "{found} markers");
+    c.bench_function(&format!("detect/640x480_{found}_markers"), |b| {
+        b.iter(|| detector.detect(std::hint::black_box(&frame.image)))
+    });
+    let unrefined = DetectorParams {
+        refine_corners: false,
+        ..DetectorParams::default()
+    };
+    let mut detector = Detector::new(&DICT_4X4_100, unrefined).unwrap();
+    c.bench_function("detect/640x480_unrefined", |b| {
+        b.iter(|| detector.detect(std::hint::black_box(&frame.image)))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
