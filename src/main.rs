@@ -39,6 +39,8 @@ enum Command {
     Target(cli::target::TargetArgs),
     /// Write one ArUco marker (DICT_4X4_100) as a PNG, pixel-identical to OpenCV's.
     Marker(cli::marker::MarkerArgs),
+    /// Find the ArUco markers (DICT_4X4_100) in an 8-bit grayscale PNG or PGM image.
+    Detect(cli::detect::DetectArgs),
     /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
     Pnp(cli::pnp::PnpArgs),
 }
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Target(a) => cli::target::run(a),
         Command::Pnp(a) => cli::pnp::run(a),
         Command::Marker(a) => cli::marker::run(a),
+        Command::Detect(a) => cli::detect::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -22,6 +22,7 @@ pub enum CliError {
 pub mod common;
 pub mod compare;
 pub mod cv;
+pub mod detect;
 pub mod experiment;
 pub mod fit;
 pub mod image_file;

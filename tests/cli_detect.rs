@@ -1,0 +1,207 @@
+//! `sins detect` on real files: a `sins marker` PNG and a rendered frame are detected with
+//! their ids and corners; every bad input is refused with what is wrong, and nothing written.
+
+mod common;
+use common::{Fixture, fails, ok, read_json, s, sins, stdout};
+
+use nalgebra::Vector3;
+use pose_vision::aruco::DICT_4X4_100;
+use pose_vision::render::{RenderParams, render};
+use pose_vision::{Camera, Pose, Target};
+
+/// An 8-bit or 16-bit grayscale or RGB PNG of `w × h` zero pixels.
+fn png_file(path: &std::path::Path, w: u32, h: u32, color: png::ColorType, depth: png::BitDepth) {
+    let mut bytes = Vec::new();
+    let mut e = png::Encoder::new(&mut bytes, w, h);
+    e.set_color(color);
+    e.set_depth(depth);
+    let samples = match color {
+        png::ColorType::Rgb => 3,
+        _ => 1,
+    } * if depth == png::BitDepth::Sixteen {
+        2
+    } else {
+        1
+    };
+    let mut writer = e.write_header().unwrap();
+    writer
+        .write_image_data(&vec![0; (w * h) as usize * samples])
+        .unwrap();
+    writer.finish().unwrap();
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// The corners of marker `k` of the JSON output.
+fn corners(json: &serde_json::Value, k: usize) -> Vec<[f64; 2]> {
+    json["markers"][k]["corners"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| [c[0].as_f64().unwrap(), c[1].as_f64().unwrap()])
+        .collect()
+}
+
+#[test]
+fn a_marker_png_is_found_with_its_corners() {
+    let f = Fixture::new();
+    let png = f.path("m.png");
+    ok(&sins(&[
+        "marker",
+        "--id",
+        "42",
+        "--pixels",
+        "120",
+        "--quiet-zone",
+        "1",
+        "--out",
+        s(&png),
+    ]));
+    let out = f.path("m.json");
+    let o = sins(&["detect", s(&png), "--json", s(&out)]);
+    ok(&o);
+    assert!(stdout(&o).contains("ids 42"), "{}", stdout(&o));
+    let json = read_json(&out);
+    assert_eq!(json["image"]["width"], 160);
+    assert_eq!(json["markers"].as_array().unwrap().len(), 1);
+    assert_eq!(json["markers"][0]["id"], 42);
+    assert!(json["seconds"].as_f64().unwrap() >= 0.0);
+    // The black square covers pixels 20 to 139: its edges are at 19.5 and 139.5.
+    let expected = [[19.5, 19.5], [139.5, 19.5], [139.5, 139.5], [19.5, 139.5]];
+    for (c, e) in corners(&json, 0).iter().zip(expected) {
+        assert!(
+            (c[0] - e[0]).abs() < 0.05 && (c[1] - e[1]).abs() < 0.05,
+            "{c:?} vs {e:?}"
+        );
+    }
+    // Without --json: the summary and the corners on stdout.
+    let o = sins(&["detect", s(&png)]);
+    ok(&o);
+    assert!(
+        stdout(&o).contains("42: (19.500, 19.500)"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn a_rendered_frame_as_pgm_gives_the_rendered_markers() {
+    let f = Fixture::new();
+    let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let pose = Pose::from_rpy_deg(180.0, 0.0, 0.0, &Vector3::new(0.0, 0.0, 1000.0));
+    let params = RenderParams::default();
+    let r = render(&Target::paper(), &DICT_4X4_100, &camera, &pose, &params).unwrap();
+    let mut bytes = b"P5\n# rendered\n640 480\n255\n".to_vec();
+    bytes.extend_from_slice(r.image.pixels());
+    let pgm = f.path("frame.pgm");
+    std::fs::write(&pgm, bytes).unwrap();
+    let out = f.path("frame.json");
+    ok(&sins(&["detect", s(&pgm), "--json", s(&out)]));
+    let json = read_json(&out);
+    let ids: Vec<u64> = json["markers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["id"].as_u64().unwrap())
+        .collect();
+    // The four planar markers facing the camera are all found, each with its true corners.
+    for m in r.markers.iter().filter(|m| m.id < 4) {
+        let k = ids
+            .iter()
+            .position(|&i| i == u64::from(m.id))
+            .expect("found");
+        for (c, t) in corners(&json, k).iter().zip(&m.corners) {
+            assert!((c[0] - t.x).hypot(c[1] - t.y) < 0.15, "{c:?} vs {t:?}");
+        }
+    }
+}
+
+#[test]
+fn bad_images_are_refused_with_the_reason_and_nothing_written() {
+    let f = Fixture::new();
+    let out = f.path("out.json");
+    let cases: Vec<(std::path::PathBuf, &[&str])> = vec![
+        (f.path("missing.png"), &["cannot open"]),
+        (
+            f.write("text.png", "hello"),
+            &["neither a PNG nor a binary PGM", "8-bit grayscale"],
+        ),
+        (
+            f.write("ascii.pgm", "P2 2 2 255 0 0 0 0"),
+            &["ASCII PGM", "P5"],
+        ),
+        (f.write("zero.pgm", "P5 0 4 255\n"), &["0 x 4", "no pixels"]),
+        (
+            f.write("huge.pgm", "P5 100000 100000 255\n"),
+            &["above the limit", "scale it down"],
+        ),
+        (
+            f.write("short.pgm", "P5 4 4 255\nabc"),
+            &["truncated PGM", "16 bytes"],
+        ),
+        (f.write("deep.pgm", "P5 1 1 65535\nab"), &["16-bit PGM"]),
+        (f.write("header.pgm", "P5 4"), &["malformed PGM header"]),
+    ];
+    for (path, needles) in &cases {
+        fails(&["detect", s(path), "--json", s(&out)], &out, needles);
+    }
+    let colour = f.path("rgb.png");
+    png_file(&colour, 8, 8, png::ColorType::Rgb, png::BitDepth::Eight);
+    fails(
+        &["detect", s(&colour), "--json", s(&out)],
+        &out,
+        &["colour PNG", "8-bit grayscale"],
+    );
+    let deep = f.path("g16.png");
+    png_file(
+        &deep,
+        8,
+        8,
+        png::ColorType::Grayscale,
+        png::BitDepth::Sixteen,
+    );
+    fails(
+        &["detect", s(&deep), "--json", s(&out)],
+        &out,
+        &["16-bit grayscale PNG"],
+    );
+    let truncated = f.path("cut.png");
+    png_file(
+        &truncated,
+        64,
+        64,
+        png::ColorType::Grayscale,
+        png::BitDepth::Eight,
+    );
+    let bytes = std::fs::read(&truncated).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    fails(
+        &["detect", s(&truncated), "--json", s(&out)],
+        &out,
+        &["truncated or corrupt"],
+    );
+    // The input is not overwritten by the output.
+    let png = f.path("m.png");
+    ok(&sins(&[
+        "marker",
+        "--id",
+        "1",
+        "--pixels",
+        "60",
+        "--out",
+        s(&png),
+    ]));
+    let before = std::fs::read(&png).unwrap();
+    let o = sins(&["detect", s(&png), "--json", s(&png)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read(&png).unwrap(), before);
+}
+
+#[test]
+fn an_image_without_markers_gives_an_empty_list() {
+    let f = Fixture::new();
+    let pgm = f.write("flat.pgm", &format!("P5 3 3 255\n{}", "\u{7f}".repeat(9)));
+    let out = f.path("flat.json");
+    ok(&sins(&["detect", s(&pgm), "--json", s(&out)]));
+    let json = read_json(&out);
+    assert_eq!(json["markers"].as_array().unwrap().len(), 0);
+}
