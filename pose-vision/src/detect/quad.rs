@@ -4,6 +4,9 @@
 
 use nalgebra::Vector2;
 
+/// Shortest side of a candidate in contour pixels, whatever the image size (our gate).
+pub(crate) const MIN_SIDE_PX: f64 = 5.0;
+
 /// A convex quadrilateral found in a thresholded image.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Candidate {
@@ -55,7 +58,10 @@ pub(crate) fn candidate(
     if !is_convex(&corners) {
         return None;
     }
-    let min_side = n as f64 * gates.min_corner_distance_rate;
+    // OpenCV's gate, and ours: at least a pixel per cell (the contour's corners are pixel
+    // centres, so a 6-pixel square has sides of 5). On small images OpenCV's perimeter gate
+    // lets through quadrilaterals of a pixel or two a side, whose "cells" are read from noise.
+    let min_side = (n as f64 * gates.min_corner_distance_rate).max(MIN_SIDE_PX);
     let shortest = (0..4)
         .map(|k| (corners[k] - corners[(k + 1) % 4]).norm_squared())
         .fold(f64::INFINITY, f64::min);
