@@ -416,8 +416,8 @@ fn every_marker_opencv_finds_is_found_with_its_corners() {
             let get = |v: &[DetectedMarker]| v.iter().find(|m| m.id == *id).cloned();
             let a = get(&raw).unwrap_or_else(|| panic!("OpenCV's marker {id} missed"));
             let b = get(&found).unwrap();
-            for k in 0..4 {
-                let c = Vector2::new(corners[k][0], corners[k][1]);
+            for (k, &[x, y]) in corners.iter().enumerate() {
+                let c = Vector2::new(x, y);
                 // The same contour corners as OpenCV's, up to a pixel of polygon fitting.
                 diff = diff.max((a.corners[k] - c).norm());
                 if let Some(t) = r.markers.iter().find(|m| m.id == *id) {

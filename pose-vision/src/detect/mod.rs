@@ -1,14 +1,14 @@
 //! An ArUco marker detector with OpenCV's pipeline and default parameters
 //! (`cv::aruco::ArucoDetector` with `DetectorParameters()`), plus sub-pixel corners.
 //!
-//! 1. [`threshold`]: adaptive mean threshold at window sizes 3, 13, 23 (constant 7), all from
+//! 1. `threshold`: adaptive mean threshold at window sizes 3, 13, 23 (constant 7), all from
 //!    one integral image.
-//! 2. [`contour`]: border following on each thresholded image.
-//! 3. [`quad`]: OpenCV's geometric gates and corner order; near-duplicates across thresholds
+//! 2. `contour`: border following on each thresholded image.
+//! 3. `quad`: OpenCV's geometric gates and corner order; near-duplicates across thresholds
 //!    are grouped, the largest of a group read first.
-//! 4. [`decode`]: the cells through the perspective, Otsu's threshold, the border check and
+//! 4. `decode`: the cells through the perspective, Otsu's threshold, the border check and
 //!    [`Dictionary::identify`]; the corners rotated so that corner 0 is the marker's top-left.
-//! 5. [`refine`]: corners from lines fitted to sub-pixel edge points of the four sides.
+//! 5. `refine`: corners from lines fitted to sub-pixel edge points of the four sides.
 //!
 //! Corners are in pixel-centre coordinates (the centre of pixel (0, 0) is (0, 0)), TL, TR, BR,
 //! BL of the marker — OpenCV's convention.
@@ -79,7 +79,7 @@ pub struct DetectorParams {
     pub min_otsu_std_dev: f64,
     /// OpenCV's `errorCorrectionRate` (0 to 1; see [`Dictionary::identify`]).
     pub error_correction_rate: f64,
-    /// Sub-pixel corners ([`refine`]); `false` gives OpenCV's `CORNER_REFINE_NONE` corners.
+    /// Sub-pixel corners (module `refine`); `false` gives OpenCV's `CORNER_REFINE_NONE` corners.
     pub refine_corners: bool,
 }
 
@@ -320,8 +320,12 @@ impl Detector {
         candidates.clear();
         let largest = p.window_sizes().max().unwrap_or(3);
         thresholder.prepare(image, largest / 2);
-        binary.clear();
-        binary.resize((w + 2) * (h + 2), 0);
+        // The zero frame is never written and every threshold rewrites the whole inside, so
+        // the buffer is only cleared when the image size changes.
+        if binary.len() != (w + 2) * (h + 2) {
+            binary.clear();
+            binary.resize((w + 2) * (h + 2), 0);
+        }
         // OpenCV's integer constant: ⌊C⌋ for THRESH_BINARY_INV.
         let idelta = p.adaptive_thresh_constant.floor() as i32;
         for window in p.window_sizes() {
@@ -351,7 +355,7 @@ impl Detector {
             max_border_errors: (16.0 * p.max_erroneous_bits_in_border_rate) as usize,
         };
         // Largest first, so that each group's first member is its largest.
-        candidates.sort_by(|a, b| b.perimeter.cmp(&a.perimeter));
+        candidates.sort_by_key(|c| std::cmp::Reverse(c.perimeter));
         let n = candidates.len();
         // Groups are the transitive closure of "too close", as OpenCV's: a union–find whose
         // roots are the groups' largest candidates (the smaller index always becomes the root).
@@ -367,12 +371,11 @@ impl Detector {
         }
         let mut found = Vec::new();
         let mut done = vec![false; n];
-        for j in 0..n {
+        for (j, c) in candidates.iter().enumerate() {
             let leader = root(group, j);
             if done[leader] {
                 continue;
             }
-            let c = &candidates[j];
             let Some(bits) = decode::read_bits(image, &c.corners, &reading, canonical) else {
                 continue;
             };
