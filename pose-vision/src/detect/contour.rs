@@ -14,15 +14,27 @@ fn offsets(stride: usize) -> [isize; 8] {
     [1, 1 - s, -s, -1 - s, -1, s - 1, s, s + 1]
 }
 
-/// Calls `found` with each border's pixels (indices into `image`), in raster order of their
-/// start pixels. `image` is `(w + 2) × (h + 2)`, its frame 0, pixels 0 or 1; traced border
+/// The same steps as (dx, dy).
+const STEPS: [[i32; 2]; 8] = [
+    [1, 0],
+    [1, -1],
+    [0, -1],
+    [-1, -1],
+    [-1, 0],
+    [-1, 1],
+    [0, 1],
+    [1, 1],
+];
+
+/// Calls `found` with each border's pixels (image coordinates, without the frame), in raster
+/// order of their start pixels. `image` is `(w + 2) × (h + 2)`, its frame 0, pixels 0 or 1; traced border
 /// pixels are left at 2. `contour` is the caller's reusable buffer.
 pub(crate) fn for_each_border(
     image: &mut [u8],
     w: usize,
     h: usize,
-    contour: &mut Vec<u32>,
-    mut found: impl FnMut(&[u32]),
+    contour: &mut Vec<[i32; 2]>,
+    mut found: impl FnMut(&[[i32; 2]]),
 ) {
     let stride = w + 2;
     let dirs = offsets(stride);
@@ -39,7 +51,7 @@ pub(crate) fn for_each_border(
             }
             for i in row + x..row + end {
                 if image[i] == 1 && image[i - 1] == 0 {
-                    trace(image, i, &dirs, contour);
+                    trace(image, i, stride, &dirs, contour);
                     found(contour);
                 }
             }
@@ -56,9 +68,17 @@ fn is_zero(bytes: &[u8]) -> bool {
 }
 
 /// Suzuki–Abe's step 3 from `start`, whose west neighbour is 0: the border's pixels into
-/// `contour`, each marked 2.
-fn trace(image: &mut [u8], start: usize, dirs: &[isize; 8], contour: &mut Vec<u32>) {
+/// `contour`, each marked 2. Coordinates follow the steps, so no pixel needs a division.
+fn trace(
+    image: &mut [u8],
+    start: usize,
+    stride: usize,
+    dirs: &[isize; 8],
+    contour: &mut Vec<[i32; 2]>,
+) {
     contour.clear();
+    // Image coordinates of the start (the frame is one pixel).
+    let mut xy = [(start % stride) as i32 - 1, (start / stride) as i32 - 1];
     let at = |p: usize, d: usize| p.wrapping_add_signed(dirs[d % 8]);
     // 3.1: clockwise around the start from its west neighbour, the first 1-pixel.
     let Some(d1) = (0..8)
@@ -66,7 +86,7 @@ fn trace(image: &mut [u8], start: usize, dirs: &[isize; 8], contour: &mut Vec<u3
         .find(|&d| image[at(start, d)] != 0)
     else {
         image[start] = 2;
-        contour.push(start as u32);
+        contour.push(xy);
         return;
     };
     let first = at(start, d1);
@@ -82,10 +102,12 @@ fn trace(image: &mut [u8], start: usize, dirs: &[isize; 8], contour: &mut Vec<u3
             }
         };
         image[current] = 2;
-        contour.push(current as u32);
+        contour.push(xy);
         if next == start && current == first {
             return;
         }
+        let step = STEPS[d];
+        xy = [xy[0] + step[0], xy[1] + step[1]];
         // The direction from `next` back to `current`.
         back = (d + 4) % 8;
         current = next;
@@ -112,11 +134,7 @@ mod tests {
         let mut out = Vec::new();
         let mut buf = Vec::new();
         for_each_border(&mut img, w, h, &mut buf, |c| {
-            out.push(
-                c.iter()
-                    .map(|&i| (i as usize % (w + 2) - 1, i as usize / (w + 2) - 1))
-                    .collect(),
-            );
+            out.push(c.iter().map(|&[x, y]| (x as usize, y as usize)).collect());
         });
         out
     }

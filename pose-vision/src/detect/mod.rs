@@ -246,8 +246,7 @@ pub struct DetectedMarker {
 struct Scratch {
     thresholder: Thresholder,
     binary: Vec<u8>,
-    contour: Vec<u32>,
-    points: Vec<[i32; 2]>,
+    contour: Vec<[i32; 2]>,
     candidates: Vec<Candidate>,
     group: Vec<usize>,
     canonical: Vec<u8>,
@@ -313,7 +312,6 @@ impl Detector {
             thresholder,
             binary,
             contour,
-            points,
             candidates,
             ..
         } = &mut self.scratch;
@@ -331,7 +329,7 @@ impl Detector {
         for window in p.window_sizes() {
             thresholder.threshold(image, window, idelta, binary);
             contour::for_each_border(binary, w, h, contour, |border| {
-                candidates.extend(quad::candidate(border, w + 2, &gates, points));
+                candidates.extend(quad::candidate(border, &gates));
             });
         }
     }

@@ -35,25 +35,14 @@ pub(crate) struct Gates {
     pub height: usize,
 }
 
-/// The candidate a border makes, or `None` when a gate refuses it. `points` is the caller's
-/// buffer for the border's pixel coordinates.
-pub(crate) fn candidate(
-    border: &[u32],
-    stride: usize,
-    gates: &Gates,
-    points: &mut Vec<[i32; 2]>,
-) -> Option<Candidate> {
+/// The candidate a border (its pixels' coordinates) makes, or `None` when a gate refuses it.
+pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate> {
     let n = border.len();
     if n < gates.min_perimeter || n > gates.max_perimeter {
         return None;
     }
-    points.clear();
-    points.extend(border.iter().map(|&i| {
-        let i = i as usize;
-        [(i % stride) as i32 - 1, (i / stride) as i32 - 1]
-    }));
     let eps = n as f64 * gates.approx_rate;
-    let quad = approximate_quad(points, eps)?;
+    let quad = approximate_quad(border, eps)?;
     let corners = quad.map(|p| Vector2::new(f64::from(p[0]), f64::from(p[1])));
     if !is_convex(&corners) {
         return None;

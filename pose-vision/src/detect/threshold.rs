@@ -27,8 +27,10 @@ impl Thresholder {
         let (ew, eh) = (w + 2 * pad, h + 2 * pad);
         let stride = ew + 1;
         self.pad = pad;
-        self.integral.clear();
+        // Every row but the first is rewritten whole (its column 0 from row 0's zero and the
+        // prefix's leading 0), so only row 0 is cleared, not the whole buffer.
         self.integral.resize(stride * (eh + 1), 0);
+        self.integral[..stride].fill(0);
         self.row.clear();
         self.row.resize(stride, 0);
         let px = image.pixels();
