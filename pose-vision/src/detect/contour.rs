@@ -49,15 +49,37 @@ pub(crate) fn for_each_border(
                 x = end;
                 continue;
             }
-            for i in row + x..row + end {
-                if image[i] == 1 && image[i - 1] == 0 {
-                    trace(image, i, stride, &dirs, contour);
-                    found(contour);
+            for at in (x..end).step_by(8) {
+                let start = row + at;
+                let n = (end - at).min(8);
+                let mut starts = start_mask(&image[start - 1..start + n]);
+                while starts != 0 {
+                    let i = start + (starts.trailing_zeros() / 8) as usize;
+                    starts &= starts - 1;
+                    // A trace of this word may have passed the pixel since the mask was made.
+                    if image[i] == 1 {
+                        trace(image, i, stride, &dirs, contour);
+                        found(contour);
+                    }
                 }
             }
             x = end;
         }
     }
+}
+
+/// Bit 0 of byte `k` of the result is set when `bytes[k + 1]` (up to 8 of them) is 1 and
+/// `bytes[k]` is 0: the start condition for eight pixels at once. Pixels are 0, 1 or 2, so
+/// bit 0 without bit 1 means 1, and either bit means not 0.
+fn start_mask(bytes: &[u8]) -> u64 {
+    const LSB: u64 = 0x0101_0101_0101_0101;
+    let mut word = [0u8; 8];
+    word[..bytes.len() - 1].copy_from_slice(&bytes[1..]);
+    let v = u64::from_le_bytes(word);
+    let ones = v & !(v >> 1) & LSB;
+    let nonzero = (v | (v >> 1)) & LSB;
+    let left_nonzero = (nonzero << 8) | u64::from(bytes[0] != 0);
+    ones & !left_nonzero
 }
 
 /// Whether 32 bytes are all 0, by 64-bit words.
@@ -159,6 +181,15 @@ mod tests {
         // The outer border, then the hole's from its right-hand side (already passed: none).
         assert_eq!(ring.len(), 1);
         assert_eq!(ring[0].len(), 14);
+    }
+
+    #[test]
+    fn the_start_mask_marks_ones_after_zeros() {
+        // Left neighbour, then 8 pixels.
+        let m = start_mask(&[0, 1, 1, 0, 1, 2, 0, 2, 1]);
+        assert_eq!(m, 1 | (1 << 24));
+        assert_eq!(start_mask(&[1, 1, 0]), 0);
+        assert_eq!(start_mask(&[2, 0, 1]), 1 << 8);
     }
 
     #[test]
