@@ -310,7 +310,15 @@ fn bad_model_files_are_refused() {
 
 #[test]
 fn every_subcommand_has_help_with_an_example() {
-    for cmd in ["fit", "predict", "cv", "reproduce", "marker", "target"] {
+    for cmd in [
+        "fit",
+        "predict",
+        "cv",
+        "reproduce",
+        "marker",
+        "detect",
+        "target",
+    ] {
         let o = sins(&[cmd, "--help"]);
         assert!(o.status.success());
         assert!(
