@@ -41,6 +41,8 @@ enum Command {
     Marker(cli::marker::MarkerArgs),
     /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
     Pnp(cli::pnp::PnpArgs),
+    /// The camera target's pose from images: detection, PnP and the SINS correction.
+    Pose(cli::pose::PoseArgs),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::Target(a) => cli::target::run(a),
         Command::Pnp(a) => cli::pnp::run(a),
+        Command::Pose(a) => cli::pose::run(a),
         Command::Marker(a) => cli::marker::run(a),
     };
     match result {

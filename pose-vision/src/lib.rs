@@ -10,6 +10,8 @@
 //!   coordinates, projection with analytic Jacobians, undistortion, JSON.
 //! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
 //!   gates ([`DetectionRule`]).
+//! - [`frame`]: one image to the target's pose: detection, markers matched to the target by id,
+//!   PnP ([`frame::FrameSolver`]).
 //! - [`render`]: the grayscale image of the target at a pose through the camera model, by
 //!   supersampled ray casting, with the true image position of every visible corner.
 //! - [`sheet`]: print-ready SVG sheets of the target's faces at true scale in mm.
@@ -27,6 +29,7 @@ pub mod camera;
 pub mod detectability;
 pub mod error;
 pub mod experiment;
+pub mod frame;
 pub mod image;
 pub mod pnp;
 pub mod pose;

@@ -28,6 +28,7 @@ pub mod image_file;
 pub mod marker;
 pub mod path;
 pub mod pnp;
+pub mod pose;
 pub mod predict;
 pub mod reproduce;
 pub mod select;

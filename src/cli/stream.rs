@@ -31,6 +31,7 @@ const SHOW_AFTER: Duration = Duration::from_secs(1);
 pub struct Progress {
     started: Instant,
     what: &'static str,
+    unit: &'static str,
     total: Option<u64>,
     terminal: bool,
     bar: Option<ProgressBar>,
@@ -39,9 +40,15 @@ pub struct Progress {
 impl Progress {
     /// The progress of reading `what` (e.g. "training rows"), `total` rows when known.
     pub fn new(what: &'static str, total: Option<usize>) -> Self {
+        Self::counting(what, "rows", total)
+    }
+
+    /// The progress of reading `what`, counted in `unit` (e.g. "images"), `total` when known.
+    pub fn counting(what: &'static str, unit: &'static str, total: Option<usize>) -> Self {
         Self {
             started: Instant::now(),
             what,
+            unit,
             total: total.map(|t| t as u64),
             terminal: std::io::stderr().is_terminal(),
             bar: None,
@@ -55,12 +62,13 @@ impl Progress {
         }
         if self.bar.is_none() && self.started.elapsed() >= SHOW_AFTER {
             let bar = ProgressBar::with_draw_target(self.total, ProgressDrawTarget::stderr());
+            let unit = self.unit;
             let template = if self.total.is_some() {
-                "{msg} {wide_bar} {human_pos}/{human_len} rows ({per_sec}, {eta} left)"
+                format!("{{msg}} {{wide_bar}} {{human_pos}}/{{human_len}} {unit} ({{per_sec}}, {{eta}} left)")
             } else {
-                "{msg} {spinner} {human_pos} rows ({per_sec})"
+                format!("{{msg}} {{spinner}} {{human_pos}} {unit} ({{per_sec}})")
             };
-            if let Ok(style) = ProgressStyle::with_template(template) {
+            if let Ok(style) = ProgressStyle::with_template(&template) {
                 bar.set_style(style);
             }
             bar.set_message(format!("reading {}", self.what));

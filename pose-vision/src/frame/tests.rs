@@ -1,0 +1,145 @@
+use nalgebra::Vector3;
+
+use super::*;
+use crate::aruco::DICT_4X4_100;
+use crate::detect::DetectorParams;
+use crate::pnp::PnpParams;
+use crate::pose::Pose;
+use crate::render::{RenderParams, render};
+
+fn camera() -> Camera {
+    Camera::new(
+        800.0,
+        800.0,
+        319.5,
+        239.5,
+        640,
+        480,
+        [-0.08, 0.05, 0.0005, -0.0003, 0.0],
+    )
+    .unwrap()
+}
+
+fn solver(min_markers: usize) -> FrameSolver {
+    FrameSolver::new(
+        Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap(),
+        Target::paper(),
+        camera(),
+        PnpParams::default().check().unwrap(),
+        min_markers,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_rendered_frame_gives_the_true_pose() {
+    // An oblique view that shows several faces and tilted facets.
+    let truth = Pose::from_rpy_deg(160.0, 25.0, 15.0, &Vector3::new(20.0, -15.0, 650.0));
+    let rendered = render(
+        &Target::paper(),
+        &DICT_4X4_100,
+        &camera(),
+        &truth,
+        &RenderParams::default(),
+    )
+    .unwrap();
+    assert!(rendered.markers.len() >= 6, "{}", rendered.markers.len());
+    let mut frame = solver(1);
+    let result = frame.solve(&rendered.image).unwrap();
+    let seen: Vec<u32> = result.detected.iter().map(|m| m.id).collect();
+    let visible: Vec<u32> = rendered.markers.iter().map(|m| m.id).collect();
+    assert!(
+        visible.iter().all(|id| seen.contains(id)),
+        "{seen:?} {visible:?}"
+    );
+    let mut errs = Vec::new();
+    for m in &rendered.markers {
+        let d = result.detected.iter().find(|d| d.id == m.id).unwrap();
+        for k in 0..4 {
+            errs.push((d.corners[k] - m.corners[k]).norm());
+        }
+    }
+    eprintln!(
+        "mean corner err {} max {}",
+        errs.iter().sum::<f64>() / errs.len() as f64,
+        errs.iter().cloned().fold(0.0, f64::max)
+    );
+    let pnp = result.pose.unwrap();
+    eprintln!(
+        "{} mm {} deg rmse {}",
+        (pnp.pose.translation - truth.translation).norm(),
+        pnp.pose.angular_distance_deg(&truth),
+        pnp.rmse_px
+    );
+    // Sub-pixel corners make a sub-millimetre pose at 0.65 m.
+    let position_mm = (pnp.pose.translation - truth.translation).norm();
+    let angle_deg = pnp.pose.angular_distance_deg(&truth);
+    assert!(position_mm < 0.5, "{position_mm} mm");
+    assert!(angle_deg < 0.05, "{angle_deg}°");
+    assert!(pnp.rmse_px < 0.2, "{} px", pnp.rmse_px);
+    assert!(result.correspondences.foreign.is_empty());
+}
+
+#[test]
+fn a_blank_image_has_no_pose_and_says_why() {
+    let mut frame = solver(2);
+    let result = frame.solve(&GrayImage::filled(640, 480, 128)).unwrap();
+    assert!(result.detected.is_empty());
+    let why = result.pose.unwrap_err();
+    assert!(
+        why.contains("0 of the target's markers found, 2 needed"),
+        "{why}"
+    );
+    assert_eq!(result.pnp_seconds, 0.0);
+}
+
+#[test]
+fn an_image_of_another_size_is_refused() {
+    let err = solver(1)
+        .solve(&GrayImage::filled(320, 240, 0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("320 × 240") && err.contains("640 × 480"),
+        "{err}"
+    );
+}
+
+#[test]
+fn zero_markers_needed_is_refused() {
+    let err = FrameSolver::new(
+        Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap(),
+        Target::paper(),
+        camera(),
+        PnpParams::default().check().unwrap(),
+        0,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("min_markers"), "{err}");
+}
+
+#[test]
+fn twice_seen_and_foreign_ids_are_not_used() {
+    let target = Target::paper();
+    let id = target.markers()[3].id;
+    let corners = [
+        nalgebra::Vector2::new(1.0, 1.0),
+        nalgebra::Vector2::new(9.0, 1.0),
+        nalgebra::Vector2::new(9.0, 9.0),
+        nalgebra::Vector2::new(1.0, 9.0),
+    ];
+    let foreign = (0..100).find(|i| target.marker(*i).is_none()).unwrap();
+    let seen = [
+        DetectedMarker { id, corners },
+        DetectedMarker {
+            id: foreign,
+            corners,
+        },
+        DetectedMarker { id, corners },
+    ];
+    let pairs = Correspondences::match_target(&target, &seen);
+    assert!(pairs.markers.is_empty() && pairs.object.is_empty());
+    assert_eq!(pairs.ambiguous, vec![id]);
+    assert_eq!(pairs.foreign, vec![foreign]);
+}
