@@ -52,25 +52,7 @@ fn a_rendered_frame_gives_the_true_pose() {
         visible.iter().all(|id| seen.contains(id)),
         "{seen:?} {visible:?}"
     );
-    let mut errs = Vec::new();
-    for m in &rendered.markers {
-        let d = result.detected.iter().find(|d| d.id == m.id).unwrap();
-        for k in 0..4 {
-            errs.push((d.corners[k] - m.corners[k]).norm());
-        }
-    }
-    eprintln!(
-        "mean corner err {} max {}",
-        errs.iter().sum::<f64>() / errs.len() as f64,
-        errs.iter().cloned().fold(0.0, f64::max)
-    );
     let pnp = result.pose.unwrap();
-    eprintln!(
-        "{} mm {} deg rmse {}",
-        (pnp.pose.translation - truth.translation).norm(),
-        pnp.pose.angular_distance_deg(&truth),
-        pnp.rmse_px
-    );
     // Sub-pixel corners make a sub-millimetre pose at 0.65 m.
     let position_mm = (pnp.pose.translation - truth.translation).norm();
     let angle_deg = pnp.pose.angular_distance_deg(&truth);
