@@ -2,6 +2,10 @@
 
 use crate::error::{Result, VisionError};
 
+/// The most pixels an image may have (2²⁶, e.g. 8192 × 8192): what the renderer draws and the
+/// CLI reads, so that no size given in a file or on the command line can exhaust memory.
+pub const MAX_PIXELS: usize = 1 << 26;
+
 /// An 8-bit grayscale image, row-major (`pixels[y * width + x]`), 0 = black, 255 = white.
 ///
 /// ```

@@ -11,7 +11,9 @@
 //! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
 //!   gates ([`DetectionRule`]).
 //! - [`render`]: the grayscale image of the target at a pose through the camera model, by
-//!   supersampled ray casting, with the true image position of every visible corner.
+//!   supersampled ray casting (wedges included), with the true image position of every visible
+//!   corner; gain, lighting gradient, blur, noise and textured backdrops; marker-free clutter
+//!   images for detector tests.
 //! - [`sheet`]: print-ready SVG sheets of the target's faces at true scale in mm.
 //! - [`target`]: the paper's camera target (5 faces × 8 DICT_4X4_100 markers, 4 of them on 60°
 //!   facets) built by code, and [`TargetBuilder`] for other designs.
