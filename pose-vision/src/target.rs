@@ -169,6 +169,40 @@ impl Target {
         self.markers.iter().flat_map(|m| m.corners).collect()
     }
 
+    /// This target with its markers moved to `corners` (TL, TR, BR, BL per marker, in marker
+    /// order): each marker's centre and normal follow its corners (the normal by the corner
+    /// order's rule in the module docs), everything else stays — a printed target's markers
+    /// as they were stuck on.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidTarget`] for a count other than one set per marker or corners
+    /// that do not span a plane.
+    pub fn with_marker_corners(&self, corners: &[[Vector3<f64>; 4]]) -> Result<Target> {
+        if corners.len() != self.markers.len() {
+            return Err(VisionError::InvalidTarget(format!(
+                "{} corner sets for {} markers",
+                corners.len(),
+                self.markers.len()
+            )));
+        }
+        let mut moved = self.clone();
+        for (m, c) in moved.markers.iter_mut().zip(corners) {
+            let [tl, tr, _, bl] = *c;
+            let normal = (tr - tl).cross(&(tl - bl));
+            let norm = normal.norm();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Err(VisionError::InvalidTarget(format!(
+                    "marker {}'s corners do not span a plane",
+                    m.id
+                )));
+            }
+            m.corners = *c;
+            m.centre = c.iter().sum::<Vector3<f64>>() / 4.0;
+            m.normal = normal / norm;
+        }
+        Ok(moved)
+    }
+
     /// JSON export: dictionary, body size, axis, marker size, tilt, and the markers with id,
     /// corners, centre, normal, face, plane id.
     ///

@@ -76,6 +76,7 @@ pub mod budget;
 pub mod errors;
 pub mod field_of_view;
 pub mod flip;
+pub mod imaging;
 pub mod iso9283;
 pub mod orientation;
 pub mod path;

@@ -124,6 +124,16 @@ impl PrintedTarget {
         &self.gates
     }
 
+    /// The target as printed: the scaled design with every marker where it was printed, for
+    /// the renderer.
+    ///
+    /// # Errors
+    /// [`crate::VisionError::InvalidTarget`] when a printed marker is no longer a square's
+    /// corners (not expected for the placement errors' ranges).
+    pub fn as_target(&self) -> Result<Target> {
+        self.gates.with_marker_corners(&self.corners)
+    }
+
     /// The true corners of marker `index` (target frame, mm).
     ///
     /// # Panics

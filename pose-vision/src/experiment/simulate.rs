@@ -33,6 +33,7 @@ use serde::Serialize;
 
 use super::errors::ErrorSources;
 use super::flip::mirrored_pose;
+use super::imaging::{ImagePath, Imaging};
 use super::iso9283::{TestBox, TestPoint};
 use super::printed::PrintedTarget;
 use super::rig::Rig;
@@ -71,6 +72,11 @@ const STREAMS: u64 = 3;
 
 /// The stream of the rig's draws, beyond every frame's.
 const RIG_STREAM: u64 = u64::MAX;
+
+/// The first of the image path's streams (one per frame, for its image's noise seed): far
+/// above every frame's stage streams (below `MAX_FRAMES · STREAMS`), so adding the image path
+/// changes no other draw.
+const IMAGE_STREAMS: u64 = 1 << 62;
 
 fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -208,6 +214,8 @@ pub struct Simulator {
     printed: PrintedTarget,
     solver: PnpSolver,
     rows: RowConvention,
+    /// Render and detect instead of projecting corners ([`Simulator::with_images`]).
+    imaging: Option<Imaging>,
 }
 
 impl Simulator {
@@ -266,7 +274,24 @@ impl Simulator {
             printed,
             solver,
             rows: RowConvention::new(reference),
+            imaging: None,
         })
+    }
+
+    /// This simulator with every frame's markers found in a rendered image of the printed
+    /// target by the detector ([`super::imaging`]), instead of projected true corners plus
+    /// the scenario's corner noise.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for a render or detector setting out of range.
+    pub fn with_images(mut self, path: ImagePath) -> Result<Self> {
+        self.imaging = Some(Imaging::new(path, &self.printed)?);
+        Ok(self)
+    }
+
+    /// Whether frames are rendered and detected ([`Simulator::with_images`]).
+    pub fn renders_images(&self) -> bool {
+        self.imaging.is_some()
     }
 
     /// The number of frames: the run's synchronised samples.
@@ -370,31 +395,13 @@ impl Simulator {
         let t = self.run.sample_time(index) + self.errors.time_offset_s;
         let image_sample = self.state(t)?;
         let target_in_camera = self.truth.target_in_camera(&image_sample.pose());
-        let seen = seen_markers(
-            self.printed.gates(),
-            &self.true_camera,
-            &target_in_camera,
-            &self.detection,
-        );
-        let mut rng = frame_rng(self.seed, index, Stream::Corners);
-        let markers: Vec<ImagedMarker> = seen
-            .iter()
-            .filter_map(|m| {
-                let sigma = self.errors.corner_noise.sigma(m.shortest_side_px);
-                let mut corners_px = [Vector2::zeros(); 4];
-                for (px, corner) in corners_px.iter_mut().zip(self.printed.corners(m.index)) {
-                    let noise =
-                        Vector2::new(rng.sample(StandardNormal), rng.sample(StandardNormal));
-                    *px = self.true_camera.project(&target_in_camera, corner).ok()? + noise * sigma;
-                }
-                Some(ImagedMarker {
-                    index: m.index,
-                    id: m.id,
-                    corners_px,
-                    side_px: m.shortest_side_px,
-                })
-            })
-            .collect();
+        let markers = match &self.imaging {
+            Some(imaging) => {
+                let noise_seed = rng(self.seed, IMAGE_STREAMS + index as u64).random();
+                imaging.markers(&self.true_camera, &target_in_camera, noise_seed)?
+            }
+            None => self.projected_markers(&target_in_camera, index),
+        };
         let normals = markers
             .iter()
             .map(|m| &self.target.markers()[m.index].normal);
@@ -405,6 +412,35 @@ impl Simulator {
             markers,
             planes,
         })
+    }
+
+    /// The markers the detector would find by its geometric rule, their true corners
+    /// projected through the true camera plus corner noise.
+    fn projected_markers(&self, target_in_camera: &Pose, index: usize) -> Vec<ImagedMarker> {
+        let seen = seen_markers(
+            self.printed.gates(),
+            &self.true_camera,
+            target_in_camera,
+            &self.detection,
+        );
+        let mut rng = frame_rng(self.seed, index, Stream::Corners);
+        seen.iter()
+            .filter_map(|m| {
+                let sigma = self.errors.corner_noise.sigma(m.shortest_side_px);
+                let mut corners_px = [Vector2::zeros(); 4];
+                for (px, corner) in corners_px.iter_mut().zip(self.printed.corners(m.index)) {
+                    let noise =
+                        Vector2::new(rng.sample(StandardNormal), rng.sample(StandardNormal));
+                    *px = self.true_camera.project(target_in_camera, corner).ok()? + noise * sigma;
+                }
+                Some(ImagedMarker {
+                    index: m.index,
+                    id: m.id,
+                    corners_px,
+                    side_px: m.shortest_side_px,
+                })
+            })
+            .collect()
     }
 
     /// Stage 3: the camera's estimate from a view of frame `index`.
@@ -534,6 +570,7 @@ impl Simulator {
         }
         Ok(Simulation {
             seed: self.seed,
+            rendered: self.renders_images(),
             frames,
         })
     }
@@ -554,6 +591,9 @@ pub fn simulate(scenario: &Scenario, samples: usize, seed: u64) -> Result<Simula
 pub struct Simulation {
     /// The seed it was made with.
     pub seed: u64,
+    /// Whether the markers were found in rendered images (the image path) rather than
+    /// projected.
+    pub rendered: bool,
     /// One frame per synchronised sample, in time order.
     pub frames: Vec<Frame>,
 }

@@ -1,0 +1,109 @@
+//! The image path of a simulated frame: the printed target rendered through the true camera
+//! ([`crate::render`]), then found by the detector ([`crate::detect`]) — instead of the true
+//! corners projected and jittered by a noise model.
+//!
+//! On this path the corner errors are whatever the pixels make of the geometry: sampling,
+//! blur, sensor noise, the detector's thresholds and its sub-pixel refinement, and markers the
+//! detector misses at grazing angles or small sizes. The scenario's `errors.corner_noise` does
+//! not apply; every other error source (calibration, registration, printing, timing, tracker)
+//! does, exactly as on the projected path.
+
+use nalgebra::Vector2;
+
+use super::printed::PrintedTarget;
+use super::simulate::ImagedMarker;
+use crate::aruco::DICT_4X4_100;
+use crate::camera::Camera;
+use crate::detect::{Detector, DetectorParams};
+use crate::error::Result;
+use crate::pose::Pose;
+use crate::render::{RenderParams, render};
+use crate::target::Target;
+
+/// How the frames' images are made and read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImagePath {
+    /// The renderer's settings; each frame's noise seed is drawn from the simulation's seed.
+    pub render: RenderParams,
+    /// The detector's settings.
+    pub detector: DetectorParams,
+}
+
+impl Default for ImagePath {
+    /// Our assumptions for a cheap industrial camera, not the paper's (it gives none): a
+    /// slight defocus (σ = 0.6 px) and sensor noise of σ = 2 gray levels on a clean backdrop.
+    fn default() -> Self {
+        Self {
+            render: RenderParams {
+                blur_sigma_px: 0.6,
+                noise_sigma: 2.0,
+                ..RenderParams::default()
+            },
+            detector: DetectorParams::default(),
+        }
+    }
+}
+
+impl ImagePath {
+    /// Checks both settings.
+    ///
+    /// # Errors
+    /// [`crate::VisionError::InvalidParameter`] naming the setting.
+    pub fn validate(&self) -> Result<()> {
+        self.render.check()?;
+        self.detector.validate()
+    }
+}
+
+/// A checked image path with the printed target it renders.
+#[derive(Debug, Clone)]
+pub(super) struct Imaging {
+    path: ImagePath,
+    printed: Target,
+}
+
+impl Imaging {
+    /// The image path of `printed`.
+    pub fn new(path: ImagePath, printed: &PrintedTarget) -> Result<Self> {
+        path.validate()?;
+        Ok(Self {
+            printed: printed.as_target()?,
+            path,
+        })
+    }
+
+    /// The markers the detector finds in the image `camera` takes of the printed target at
+    /// `pose`, in the printed target's marker order; `noise_seed` seeds the image's noise. A
+    /// marker seen twice (which one is real cannot be told) is dropped.
+    pub fn markers(&self, camera: &Camera, pose: &Pose, noise_seed: u64) -> Result<Vec<ImagedMarker>> {
+        let params = RenderParams {
+            seed: noise_seed,
+            ..self.path.render.clone()
+        };
+        let image = render(&self.printed, &DICT_4X4_100, camera, pose, &params)?.image;
+        let mut detector = Detector::new(&DICT_4X4_100, self.path.detector.clone())?;
+        let found = detector.detect(&image);
+        let mut markers: Vec<ImagedMarker> = found
+            .iter()
+            .filter(|m| found.iter().filter(|o| o.id == m.id).count() == 1)
+            .filter_map(|m| {
+                let index = self.printed.markers().iter().position(|t| t.id == m.id)?;
+                Some(ImagedMarker {
+                    index,
+                    id: m.id,
+                    corners_px: m.corners,
+                    side_px: shortest_side(&m.corners),
+                })
+            })
+            .collect();
+        markers.sort_by_key(|m| m.index);
+        Ok(markers)
+    }
+}
+
+fn shortest_side(c: &[Vector2<f64>; 4]) -> f64 {
+    (0..4)
+        .map(|k| (c[(k + 1) % 4] - c[k]).norm())
+        .fold(f64::INFINITY, f64::min)
+}
+
