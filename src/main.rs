@@ -41,6 +41,8 @@ enum Command {
     Marker(cli::marker::MarkerArgs),
     /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
     Pnp(cli::pnp::PnpArgs),
+    /// Render the camera target at a pose as a grayscale PNG, with the true marker corners.
+    Render(cli::render::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Target(a) => cli::target::run(a),
         Command::Pnp(a) => cli::pnp::run(a),
         Command::Marker(a) => cli::marker::run(a),
+        Command::Render(a) => cli::render::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

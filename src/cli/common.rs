@@ -707,6 +707,23 @@ pub fn with_rows_advice(advice: &'static str) -> impl Fn(CoreError) -> CliError 
     }
 }
 
+/// A vision error whose parameter (by the library's field name) is one of `flags`' fields,
+/// named by that field's option instead; other parameters are named as fields, other errors
+/// pass through.
+pub fn vision_flags(e: pose_vision::VisionError, flags: &[(&str, &'static str)]) -> CliError {
+    match e {
+        pose_vision::VisionError::InvalidParameter {
+            name,
+            value,
+            expected,
+        } => match flags.iter().find(|(field, _)| *field == name) {
+            Some((_, option)) => CoreError::invalid(option, value, expected).into(),
+            None => CliError::Invalid(format!("{name} = {value}: {expected}")),
+        },
+        e => e.into(),
+    }
+}
+
 /// The flag of each parameter the library crates name in their messages (in backticks, by
 /// field name: `` `n_points` ``), where it is not simply `--` and the name with dashes.
 const FLAG_OF_FIELD: &[(&str, &str)] = &[("ridge_alpha", "--alpha")];

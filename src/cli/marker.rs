@@ -9,7 +9,7 @@ use pose_vision::{GrayImage, VisionError};
 use sins_core::CoreError;
 
 use super::CliError;
-use super::common::{IntArg, Outputs, check_paths, count, say_beside};
+use super::common::{IntArg, Outputs, check_paths, count, say_beside, vision_flags};
 use super::image_file::gray_png;
 
 /// Largest quiet zone, in cells.
@@ -118,22 +118,14 @@ fn quiet_zone_px(cells: usize, side: usize, grid: usize) -> usize {
 
 /// The library's argument names as this command's options.
 fn named_option(e: VisionError) -> CliError {
-    match e {
-        VisionError::InvalidParameter {
-            name,
-            value,
-            expected,
-        } => {
-            let option = match name.as_str() {
-                "id" => "--id",
-                "side_px" => "--pixels",
-                "border_bits" => "--border-bits",
-                _ => return CliError::Invalid(format!("{name} = {value}: {expected}")),
-            };
-            CoreError::invalid(option, value, expected).into()
-        }
-        e => e.into(),
-    }
+    vision_flags(
+        e,
+        &[
+            ("id", "--id"),
+            ("side_px", "--pixels"),
+            ("border_bits", "--border-bits"),
+        ],
+    )
 }
 
 #[cfg(test)]

@@ -29,6 +29,7 @@ pub mod marker;
 pub mod path;
 pub mod pnp;
 pub mod predict;
+pub mod render;
 pub mod reproduce;
 pub mod select;
 pub mod simulate;

@@ -10,7 +10,8 @@
 //! so the image carries the lens distortion exactly as [`Camera::project`] does. Each ray
 //! shows the nearest of: a marker's black border and cells and its white quiet zone (front
 //! side only), the body box, the walls of the wedges the tilted markers sit on (body surface),
-//! or the backdrop — uniform, or a seeded texture fixed in the image ([`Backdrop`]).
+//! or the backdrop — uniform, a seeded texture fixed in the image, or an image
+//! ([`Backdrop`]).
 //!
 //! # Effects, in this order
 //! 1. geometry: the mean level of each pixel's rays, as a real number;
@@ -80,7 +81,8 @@ pub struct Rendered {
 ///
 /// # Errors
 /// [`VisionError::InvalidParameter`] for a parameter out of range ([`RenderParams::check`])
-/// or a camera of more than [`MAX_PIXELS`] pixels (named `camera`);
+/// or a camera of more than [`MAX_PIXELS`] pixels (named `camera`), a backdrop image not of
+/// the camera's size (named `backdrop`);
 /// [`VisionError::InvalidInput`] for a marker id not in `dictionary`.
 pub fn render(
     target: &Target,
@@ -96,6 +98,15 @@ pub fn render(
             "camera",
             format!("{w} × {h} px"),
             format!("at most {MAX_PIXELS} pixels (e.g. 8192 × 8192)"),
+        ));
+    }
+    if let Backdrop::Image(image) = &params.backdrop
+        && (image.width(), image.height()) != (w, h)
+    {
+        return Err(VisionError::invalid(
+            "backdrop",
+            format!("an image of {} × {} px", image.width(), image.height()),
+            format!("an image of the camera's size, {w} × {h} px"),
         ));
     }
     // The camera centre and ray directions in the target frame.
@@ -149,17 +160,22 @@ fn geometry(
 ) -> Vec<f64> {
     let n = params.supersampling;
     let (w, h) = (camera.width() as usize, camera.height() as usize);
-    let texture = match params.backdrop {
-        Backdrop::Uniform => None,
+    let base = f64::from(params.background);
+    let texture = match &params.backdrop {
         Backdrop::Texture { scale_px, contrast } => {
-            Some((ValueNoise::new(params.seed, scale_px), contrast))
+            Some((ValueNoise::new(params.seed, *scale_px), *contrast))
         }
+        _ => None,
     };
-    let backdrop = |uv: &Vector2<f64>| {
-        let base = f64::from(params.background);
-        texture.map_or(base, |(noise, contrast)| {
-            base + contrast * noise.signed(uv.x, uv.y)
-        })
+    let backdrop = |uv: &Vector2<f64>| match (&params.backdrop, texture) {
+        (_, Some((noise, contrast))) => base + contrast * noise.signed(uv.x, uv.y),
+        // The sample lies in the pixel nearest to it; samples stay inside the image.
+        (Backdrop::Image(image), _) => f64::from(
+            image
+                .get(uv.x.round() as usize, uv.y.round() as usize)
+                .unwrap_or(params.background),
+        ),
+        _ => base,
     };
     let level = |s: Surface| {
         f64::from(match s {

@@ -2,6 +2,7 @@
 //! checked against its range before any work.
 
 use crate::error::{Result, VisionError};
+use crate::image::GrayImage;
 
 /// Gray levels, sampling and image effects of a rendering. [`RenderParams::default`] is the
 /// clean image: no gain, gradient, blur or noise, a uniform backdrop.
@@ -74,7 +75,7 @@ impl Default for RenderParams {
 }
 
 /// What a ray that misses the target sees.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub enum Backdrop {
     /// The `background` level everywhere.
     #[default]
@@ -87,6 +88,9 @@ pub enum Backdrop {
         /// Largest departure from `background`, gray levels (0 to 255).
         contrast: f64,
     },
+    /// An image of the camera's size behind the target (a photograph of a scene), each ray
+    /// seeing the pixel its sample falls in.
+    Image(GrayImage),
 }
 
 /// Lighting that changes linearly across the image: each level is multiplied by
@@ -126,7 +130,8 @@ impl RenderParams {
             MAX_QUIET_ZONE_CELLS,
             "cells",
         )?;
-        if let Backdrop::Texture { scale_px, contrast } = self.backdrop {
+        if let Backdrop::Texture { scale_px, contrast } = &self.backdrop {
+            let (scale_px, contrast) = (*scale_px, *contrast);
             in_range("backdrop.scale_px", scale_px, 1.0, 1e4, "px")?;
             in_range("backdrop.contrast", contrast, 0.0, 255.0, "gray levels")?;
         }

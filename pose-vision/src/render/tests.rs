@@ -220,6 +220,15 @@ fn bad_parameters_are_named() {
         let e = run(&camera, params);
         assert!(e.contains(name) && e.contains(range), "{e}");
     }
+    let small = GrayImage::filled(10, 10, 0);
+    let e = run(
+        &camera,
+        RenderParams {
+            backdrop: Backdrop::Image(small),
+            ..d()
+        },
+    );
+    assert!(e.contains("backdrop") && e.contains("64 × 48"), "{e}");
     let huge = Camera::new(400.0, 400.0, 0.0, 0.0, 100_000, 100_000, [0.0; 5]).unwrap();
     let e = run(&huge, d());
     assert!(e.contains("camera") && e.contains("67108864 pixels"), "{e}");
@@ -318,6 +327,17 @@ fn a_textured_backdrop_is_clutter_around_the_background_level() {
         img,
         backdrop_only(160, 120, &RenderParams { seed: 10, ..params })
     );
+}
+
+#[test]
+fn an_image_backdrop_shows_behind_the_target() {
+    let photo = GrayImage::from_fn(40, 30, |x, y| (x * 5 + y) as u8);
+    let params = RenderParams {
+        supersampling: 3,
+        backdrop: Backdrop::Image(photo.clone()),
+        ..RenderParams::default()
+    };
+    assert_eq!(backdrop_only(40, 30, &params), photo);
 }
 
 #[test]
