@@ -211,3 +211,12 @@ fn bad_arguments_are_refused_and_nothing_is_written() {
     );
     assert!(!corners.exists());
 }
+
+#[test]
+fn help_has_examples_and_the_pose_convention() {
+    let o = sins(&["render", "--help"]);
+    ok(&o);
+    let text = stdout(&o);
+    assert!(text.contains("Examples:\n  sins render --pose"), "{text}");
+    assert!(text.contains("p_cam = R*p_target + t"), "{text}");
+}
