@@ -3,21 +3,7 @@
 //! quiet zone), and bad arguments are refused with the option named and nothing written.
 
 mod common;
-use common::{Fixture, fails, ok, s, sins, stdout};
-
-/// Width, height and pixels of an 8-bit grayscale PNG.
-fn read_gray_png(path: &std::path::Path) -> (u32, u32, Vec<u8>) {
-    let file = std::fs::File::open(path).expect("the PNG exists");
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
-        .read_info()
-        .expect("a PNG");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("one frame");
-    assert_eq!(info.color_type, png::ColorType::Grayscale);
-    assert_eq!(info.bit_depth, png::BitDepth::Eight);
-    buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
-}
+use common::{Fixture, fails, ok, read_gray_png, s, sins, stdout};
 
 /// FNV-1a 64, as the reference hashes were computed.
 fn fnv1a(bytes: &[u8]) -> u64 {
