@@ -43,6 +43,8 @@ enum Command {
     Pnp(cli::pnp::PnpArgs),
     /// The camera target's pose from images: detection, PnP and the SINS correction.
     Pose(cli::pose::PoseArgs),
+    /// Render the camera target at a pose as a grayscale PNG, with the true marker corners.
+    Render(cli::render::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Command::Pnp(a) => cli::pnp::run(a),
         Command::Pose(a) => cli::pose::run(a),
         Command::Marker(a) => cli::marker::run(a),
+        Command::Render(a) => cli::render::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -30,6 +30,7 @@ pub mod path;
 pub mod pnp;
 pub mod pose;
 pub mod predict;
+pub mod render;
 pub mod reproduce;
 pub mod select;
 pub mod simulate;
