@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use pose_vision::experiment::imaging::ImagePath;
 use pose_vision::experiment::{Scenario, Simulation, Simulator};
 use sins_core::io::NamedPath;
 
@@ -18,6 +19,9 @@ use sins::experiment::PAPER_SAMPLES;
 /// allocation that aborts.
 const MAX_SAMPLES: u64 = 10_000_000;
 
+/// Frames of an image-path run unless told: a few minutes of rendering on two cores.
+const DEFAULT_IMAGE_FRAMES: usize = 2000;
+
 /// The scenario, the number of samples and the seed of a simulated run.
 #[derive(Args, Debug, Clone)]
 pub struct SimulationArgs {
@@ -26,9 +30,10 @@ pub struct SimulationArgs {
     /// missing ones taken from `paper`; `sins simulate` writes the one it used beside the data).
     #[arg(long, default_value = "paper", value_name = "paper|ideal|FILE.json")]
     pub scenario: String,
-    /// Synchronised samples over the run's 105.9 min (2 to 10 000 000; the paper's 63 551).
-    #[arg(long, default_value_t = PAPER_SAMPLES as IntArg, allow_hyphen_values = true)]
-    pub samples: IntArg,
+    /// Synchronised samples over the run's 105.9 min (2 to 10 000 000) [default: the paper's
+    /// 63 551; with --images 2000].
+    #[arg(long, allow_hyphen_values = true)]
+    pub samples: Option<IntArg>,
     /// The same as --samples (its name in earlier versions of `sins reproduce`).
     #[arg(
         long,
@@ -37,6 +42,15 @@ pub struct SimulationArgs {
         hide = true
     )]
     pub rows: Option<IntArg>,
+    /// Render every frame's image of the printed target through the true camera and find its
+    /// markers with the detector, instead of projecting their true corners plus the scenario's
+    /// corner noise (our image assumptions: blur σ = 0.6 px, noise σ = 2 gray levels). The
+    /// projected path runs on the same frames too, for comparison.
+    #[arg(long)]
+    pub images: bool,
+    /// Frames to render with --images (the same as --samples there).
+    #[arg(long, requires = "images", conflicts_with_all = ["samples", "rows"], allow_hyphen_values = true)]
+    pub frames: Option<IntArg>,
     /// Seed of every random draw: the same seed gives the same data, bit for bit, on any
     /// number of threads.
     #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
@@ -55,9 +69,12 @@ impl SimulationArgs {
     /// # Errors
     /// An unreadable or invalid scenario file (naming the field), or a count out of range.
     pub fn scenario(&self) -> Result<(Scenario, String, u64), CliError> {
-        let samples = match self.rows {
-            Some(rows) => count("--rows", rows, 2..=MAX_SAMPLES)?,
-            None => count("--samples", self.samples, 2..=MAX_SAMPLES)?,
+        let samples = match (self.rows, self.frames, self.samples) {
+            (Some(rows), _, _) => count("--rows", rows, 2..=MAX_SAMPLES)?,
+            (_, Some(frames), _) => count("--frames", frames, 2..=MAX_SAMPLES)?,
+            (_, _, Some(samples)) => count("--samples", samples, 2..=MAX_SAMPLES)?,
+            _ if self.images => DEFAULT_IMAGE_FRAMES,
+            _ => PAPER_SAMPLES,
         };
         let seed = count("--seed", self.seed, 0..=u64::MAX)? as u64;
         let (mut scenario, name) = match self.scenario.as_str() {
@@ -76,24 +93,37 @@ impl SimulationArgs {
     /// As [`SimulationArgs::scenario`], and what the simulator refuses.
     pub fn simulate(&self) -> Result<Run, CliError> {
         let (scenario, name, seed) = self.scenario()?;
-        let simulator = Simulator::new(&scenario, seed)?;
-        let bar = progress_bar(simulator.len() as u64, "simulating frames");
+        let projected = Simulator::new(&scenario, seed)?;
         let clock = Instant::now();
-        let simulation = simulator.simulate_with_progress(|done, _| {
-            if let Some(b) = &bar {
-                b.set_position(done as u64);
-            }
-        })?;
-        if let Some(b) = bar {
-            b.finish_and_clear();
-        }
+        let (simulation, comparison) = if self.images {
+            let rendered = projected.clone().with_images(ImagePath::default())?;
+            let images = run_with_bar(&rendered, "rendering and detecting frames")?;
+            (images, Some(projected.simulate()?))
+        } else {
+            (run_with_bar(&projected, "simulating frames")?, None)
+        };
         Ok(Run {
             scenario,
             name,
             simulation,
+            comparison,
             seconds: clock.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// Every frame of `simulator`, with a progress bar on a terminal.
+fn run_with_bar(simulator: &Simulator, message: &'static str) -> Result<Simulation, CliError> {
+    let bar = progress_bar(simulator.len() as u64, message);
+    let simulation = simulator.simulate_with_progress(|done, _| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(simulation)
 }
 
 /// A simulated run and what made it.
@@ -105,6 +135,8 @@ pub struct Run {
     pub name: String,
     /// The frames.
     pub simulation: Simulation,
+    /// With --images: the same frames by the projected path, for comparison.
+    pub comparison: Option<Simulation>,
     /// Wall time of the simulation.
     pub seconds: f64,
 }
@@ -114,25 +146,66 @@ impl Run {
     pub fn summary(&self) -> String {
         let frames = self.simulation.frames.len();
         let estimated = self.simulation.rows().count();
-        let missing: Vec<String> = self
-            .simulation
-            .missing_counts()
-            .iter()
-            .map(|(kind, n)| format!("{n} {kind}"))
-            .collect();
-        format!(
-            "simulated the {} scenario, seed {}: {frames} frames in {:.2} s, {estimated} with a \
-             camera estimate{}\n",
+        let path = if self.simulation.rendered {
+            "markers found by the detector in rendered images"
+        } else {
+            "markers projected by the detectability rule, corners plus noise"
+        };
+        let mut out = format!(
+            "simulated the {} scenario, seed {}: {frames} frames in {:.2} s ({path}), {estimated} \
+             with a camera estimate{}\n",
             self.name,
             self.simulation.seed,
             self.seconds,
-            if missing.is_empty() {
-                String::new()
-            } else {
-                format!(" (missing: {})", missing.join(", "))
-            }
-        )
+            missing_list(&self.simulation)
+        );
+        if let Some(projected) = &self.comparison {
+            out += &path_comparison(&self.simulation, projected);
+        }
+        out
     }
+}
+
+/// ` (missing: 3 too few markers, …)`, or nothing.
+fn missing_list(simulation: &Simulation) -> String {
+    let missing: Vec<String> = simulation
+        .missing_counts()
+        .iter()
+        .map(|(kind, n)| format!("{n} {kind}"))
+        .collect();
+    if missing.is_empty() {
+        String::new()
+    } else {
+        format!(" (missing: {})", missing.join(", "))
+    }
+}
+
+/// How the image path's frames differ from the projected path's on the same samples: markers
+/// per frame, estimates, and LM's error against the truth per axis.
+fn path_comparison(images: &Simulation, projected: &Simulation) -> String {
+    let markers = |s: &Simulation| {
+        s.frames.iter().map(|f| f.visible_markers).sum::<usize>() as f64
+            / s.frames.len().max(1) as f64
+    };
+    let errors = |s: &Simulation| {
+        let e = s.errors();
+        format!(
+            "{:.3} {:.3} {:.3} mm, {:.4} {:.4} {:.4}°",
+            e.mae[0], e.mae[1], e.mae[2], e.mae[3], e.mae[4], e.mae[5]
+        )
+    };
+    format!(
+        "  markers per frame: {:.2} found in the images, {:.2} by the projection rule\n  \
+         frames with an estimate: {} from the images, {} projected{}\n  LM mean |error| \
+         (Tx Ty Tz, roll pitch yaw): images {}; projected {}\n",
+        markers(images),
+        markers(projected),
+        images.rows().count(),
+        projected.rows().count(),
+        missing_list(projected),
+        errors(images),
+        errors(projected)
+    )
 }
 
 /// A progress bar on stderr for `total` steps, or `None` when stderr is not a terminal (piped

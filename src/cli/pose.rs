@@ -152,7 +152,9 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     let camera = Camera::from_path(&args.camera)?;
     let model = args.model.as_deref().map(load_model).transpose()?;
     let detector = Detector::new(&DICT_4X4_100, DetectorParams::default())?;
-    let solver = PnpParams::default().check().map_err(pose_vision::VisionError::from)?;
+    let solver = PnpParams::default()
+        .check()
+        .map_err(pose_vision::VisionError::from)?;
     let mut frames = FrameSolver::new(detector, Target::paper(), camera, solver, min_markers)?;
     let mut progress = Progress::counting("images", "images", Some(images.len()));
     let mut records = Vec::with_capacity(images.len());
@@ -209,9 +211,8 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
 fn image_list(spec: &str) -> Result<Vec<PathBuf>, CliError> {
     let path = Path::new(spec);
     let mut images: Vec<PathBuf> = if path.is_dir() {
-        let entries = std::fs::read_dir(path).map_err(|e| {
-            CliError::Invalid(format!("cannot list the directory {spec}: {e}"))
-        })?;
+        let entries = std::fs::read_dir(path)
+            .map_err(|e| CliError::Invalid(format!("cannot list the directory {spec}: {e}")))?;
         entries
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.is_file() && has_image_extension(p))
@@ -222,7 +223,10 @@ fn image_list(spec: &str) -> Result<Vec<PathBuf>, CliError> {
         let matches = glob::glob(spec).map_err(|e| {
             CliError::Invalid(format!("IMAGE {spec} is not a valid glob pattern: {e}"))
         })?;
-        matches.filter_map(|m| m.ok()).filter(|p| p.is_file()).collect()
+        matches
+            .filter_map(|m| m.ok())
+            .filter(|p| p.is_file())
+            .collect()
     };
     if images.is_empty() {
         return Err(CliError::Invalid(format!(

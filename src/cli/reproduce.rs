@@ -25,6 +25,8 @@ const FIGURE_FRACTION: f64 = 0.7;
                                                   # scenario.json, figure4_position.{png,svg},
                                                   # figure5_orientation.{png,svg}
   sins reproduce --scenario ideal --samples 5000  # no error source: LM equals the truth
+  sins reproduce --images --frames 500            # markers found in rendered images, compared
+                                                  # with the projected path on the same frames
 
 The data are simulated (the paper's are not public): ISO 9283 trajectories, the paper's rig and
 camera target, and the error sources of a real rig, each a scenario parameter (see
@@ -265,6 +267,15 @@ fn report_markdown(
          method, is the first suspect.\n\n",
     );
     out.push_str("## The run\n\n");
+    out.push_str(if run.simulation.rendered {
+        "The markers of every frame were found by the detector in a rendered image of the \
+         printed target (the image path, `--images`); the projected path ran on the same frames \
+         for comparison.\n\n"
+    } else {
+        "The markers of every frame were chosen by the detectability rule and their true \
+         corners projected, plus corner noise (the projected path; `--images` renders and \
+         detects instead).\n\n"
+    });
     out.push_str(&run.summary());
     let motion = run.simulation.frames.len();
     out.push_str(&format!(
@@ -333,6 +344,13 @@ fn tables_json(
                 "estimated": run.simulation.rows().count(),
                 "missing": run.simulation.missing_counts(),
                 "seconds": run.seconds,
+                "path": if run.simulation.rendered { "images" } else { "projected" },
+                "lm_errors": run.simulation.errors(),
+                "projected": run.comparison.as_ref().map(|p| serde_json::json!({
+                    "estimated": p.rows().count(),
+                    "missing": p.missing_counts(),
+                    "lm_errors": p.errors(),
+                })),
             }),
         );
     }

@@ -64,7 +64,9 @@ impl Progress {
             let bar = ProgressBar::with_draw_target(self.total, ProgressDrawTarget::stderr());
             let unit = self.unit;
             let template = if self.total.is_some() {
-                format!("{{msg}} {{wide_bar}} {{human_pos}}/{{human_len}} {unit} ({{per_sec}}, {{eta}} left)")
+                format!(
+                    "{{msg}} {{wide_bar}} {{human_pos}}/{{human_len}} {unit} ({{per_sec}}, {{eta}} left)"
+                )
             } else {
                 format!("{{msg}} {{spinner}} {{human_pos}} {unit} ({{per_sec}})")
             };

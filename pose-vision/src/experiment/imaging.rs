@@ -75,7 +75,12 @@ impl Imaging {
     /// The markers the detector finds in the image `camera` takes of the printed target at
     /// `pose`, in the printed target's marker order; `noise_seed` seeds the image's noise. A
     /// marker seen twice (which one is real cannot be told) is dropped.
-    pub fn markers(&self, camera: &Camera, pose: &Pose, noise_seed: u64) -> Result<Vec<ImagedMarker>> {
+    pub fn markers(
+        &self,
+        camera: &Camera,
+        pose: &Pose,
+        noise_seed: u64,
+    ) -> Result<Vec<ImagedMarker>> {
         let params = RenderParams {
             seed: noise_seed,
             ..self.path.render.clone()
@@ -107,3 +112,61 @@ fn shortest_side(c: &[Vector2<f64>; 4]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+#[cfg(test)]
+mod tests {
+    use super::super::scenario::Scenario;
+    use super::super::simulate::Simulator;
+    use super::*;
+
+    /// A few frames of the ideal scenario (no error source but the pixels) through a longer
+    /// lens than the paper scenario's, so that the markers are large enough to read.
+    fn ideal(samples: usize, images: bool) -> Simulator {
+        let mut scenario = Scenario::ideal();
+        scenario.trajectory.samples = samples;
+        scenario.camera = Camera::new(1000.0, 1000.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+        let sim = Simulator::new(&scenario, 7).unwrap();
+        if images {
+            sim.with_images(ImagePath::default()).unwrap()
+        } else {
+            sim
+        }
+    }
+
+    #[test]
+    fn rendered_frames_give_the_projected_markers_and_pose() {
+        let (projected, rendered) = (ideal(60, false), ideal(60, true));
+        let (mut corners, mut poses) = (Vec::new(), 0);
+        for index in (0..60).step_by(6) {
+            let (p, r) = (
+                projected.view(index).unwrap(),
+                rendered.view(index).unwrap(),
+            );
+            for m in &r.markers {
+                if let Some(q) = p.markers.iter().find(|q| q.id == m.id) {
+                    corners.extend((0..4).map(|k| (m.corners_px[k] - q.corners_px[k]).norm()));
+                }
+            }
+            let (Ok(ep), Ok(er)) = (projected.estimate(&p, index), rendered.estimate(&r, index))
+            else {
+                continue;
+            };
+            // A view of one or two planes is ambiguous to PnP whatever the corners; several
+            // planes pin it.
+            if r.planes < 3 {
+                continue;
+            }
+            let mm = (ep.pnp.pose.translation - er.pnp.pose.translation).norm();
+            let deg = ep.pnp.pose.angular_distance_deg(&er.pnp.pose);
+            assert!(mm < 3.0 && deg < 0.5, "frame {index}: {mm} mm, {deg}°");
+            poses += 1;
+        }
+        // The detected corners are the projected true corners to a fraction of a pixel.
+        let mean = corners.iter().sum::<f64>() / corners.len() as f64;
+        assert!(
+            corners.len() >= 100 && mean < 0.3,
+            "{} corners, mean {mean} px",
+            corners.len()
+        );
+        assert!(poses >= 3, "{poses} multi-plane poses compared");
+    }
+}

@@ -114,7 +114,7 @@ pub fn render(
     let origin = -(rt * pose.translation);
     let mut scene = Scene::new(target, dictionary, params.quiet_zone_cells)?;
     scene.cull_for(&origin);
-    let mut levels = geometry(&scene, camera, &origin, &rt, params);
+    let mut levels = geometry(&scene, camera, &origin, &rt, params, true);
     effects::light(&mut levels, w, params.gain, params.offset, &params.gradient);
     effects::blur(&mut levels, w, params.blur_sigma_px);
     effects::add_noise(&mut levels, params.noise_sigma, params.seed);
@@ -150,13 +150,84 @@ pub fn render(
     Ok(Rendered { image, markers })
 }
 
-/// The mean level of each pixel's rays, row-major: step 1 of the module docs.
+/// The cone of directions from the camera centre that can meet the target, tested once per
+/// tile of pixels: a tile whose centre's ray lies well outside it needs no ray traced. It
+/// spares most of a frame's pixels (the target fills a small part of the paper's images)
+/// their lens inversion and scene tests.
+struct TargetCone {
+    /// Per tile, row-major, whether every ray of its pixels misses the target; empty when
+    /// the camera is within the target's sphere (nothing is spared).
+    missed: Vec<bool>,
+    tiles_across: usize,
+}
+
+impl TargetCone {
+    /// Side of a tile, px.
+    const TILE: usize = 8;
+    /// The margin around the cone, px at the smaller focal length: a tile's samples lie within
+    /// 0.71 · TILE px of its centre, and 6 px more cover the lens's local stretch of that
+    /// distance several times over.
+    const MARGIN_PX: f64 = 0.71 * Self::TILE as f64 + 6.0;
+
+    fn new(
+        scene: &Scene,
+        camera: &Camera,
+        origin: &Vector3<f64>,
+        rt: &nalgebra::Rotation3<f64>,
+    ) -> Self {
+        let (w, h) = (camera.width() as usize, camera.height() as usize);
+        let tiles_across = w.div_ceil(Self::TILE);
+        let none = Self {
+            missed: Vec::new(),
+            tiles_across,
+        };
+        let (radius, distance) = (scene.radius(), origin.norm());
+        if distance <= radius * 1.001 {
+            return none;
+        }
+        let half_angle =
+            (radius / distance).asin() + Self::MARGIN_PX / camera.fx().min(camera.fy());
+        if half_angle >= std::f64::consts::FRAC_PI_2 {
+            return none;
+        }
+        // The direction to the target's origin in the camera frame (rt maps camera to target).
+        let towards = rt.inverse() * (-origin / distance);
+        let cos_limit = half_angle.cos();
+        let centre = |t: usize, n: usize| {
+            ((t * Self::TILE) as f64 + (Self::TILE as f64 - 1.0) / 2.0).min(n as f64)
+        };
+        let missed = (0..h.div_ceil(Self::TILE))
+            .flat_map(|tj| (0..tiles_across).map(move |ti| (ti, tj)))
+            .map(|(ti, tj)| {
+                camera
+                    .undistort_pixel(&Vector2::new(centre(ti, w), centre(tj, h)))
+                    .is_ok_and(|xn| {
+                        Vector3::new(xn.x, xn.y, 1.0).normalize().dot(&towards) < cos_limit
+                    })
+            })
+            .collect();
+        Self {
+            missed,
+            tiles_across,
+        }
+    }
+
+    /// Whether no ray of pixel `(i, j)` can meet the target.
+    fn misses(&self, i: usize, j: usize) -> bool {
+        let tile = (j / Self::TILE) * self.tiles_across + i / Self::TILE;
+        self.missed.get(tile).copied().unwrap_or(false)
+    }
+}
+
+/// The mean level of each pixel's rays, row-major: step 1 of the module docs. With `cull`,
+/// pixels outside the [`TargetCone`] take the backdrop without tracing (the same levels).
 fn geometry(
     scene: &Scene,
     camera: &Camera,
     origin: &Vector3<f64>,
     rt: &nalgebra::Rotation3<f64>,
     params: &RenderParams,
+    cull: bool,
 ) -> Vec<f64> {
     let n = params.supersampling;
     let (w, h) = (camera.width() as usize, camera.height() as usize);
@@ -185,7 +256,20 @@ fn geometry(
         })
     };
     let offset = |k: usize| (k as f64 + 0.5) / n as f64 - 0.5;
+    let cone = TargetCone::new(scene, camera, origin, rt);
+    let cone = cull.then_some(cone);
     let pixel = |i: usize, j: usize| {
+        if cone.as_ref().is_some_and(|c| c.misses(i, j)) {
+            // Every ray of the pixel misses the target: the backdrop alone, sample by sample
+            // as below, so the image is the same as without the test.
+            let mut sum = 0.0;
+            for sj in 0..n {
+                for si in 0..n {
+                    sum += backdrop(&Vector2::new(i as f64 + offset(si), j as f64 + offset(sj)));
+                }
+            }
+            return sum / (n * n) as f64;
+        }
         let mut sum = 0.0;
         for sj in 0..n {
             for si in 0..n {

@@ -102,6 +102,16 @@ impl Scene {
         for p in walls.iter().flat_map(|w| &w.vertices) {
             bounds = bounds.sup(&p.abs());
         }
+        // A printed marker may stand a little off its face: its quiet zone counts too.
+        for m in &markers {
+            for (a, b) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                let (a, b) = (
+                    a * (1.0 + 2.0 * quiet) - quiet,
+                    b * (1.0 + 2.0 * quiet) - quiet,
+                );
+                bounds = bounds.sup(&(m.tl + m.right * a + m.down * b).abs());
+            }
+        }
         Ok(Self {
             markers,
             walls,
@@ -109,6 +119,11 @@ impl Scene {
             bounds: bounds.add_scalar(1e-6),
             quiet,
         })
+    }
+
+    /// The radius of a sphere about the target's origin that holds every surface.
+    pub fn radius(&self) -> f64 {
+        self.bounds.norm()
     }
 
     /// Drops the markers whose front cannot be seen from `origin`: no ray from there meets

@@ -427,3 +427,53 @@ fn a_wedge_side_wall_shows_as_body_against_the_backdrop() {
         Some(RenderParams::default().background)
     );
 }
+
+#[test]
+fn pixels_outside_the_target_cone_are_what_tracing_gives() {
+    // Strong barrel distortion, an oblique view, a textured backdrop: the cone test must not
+    // change a single level.
+    let camera = Camera::new(
+        420.0,
+        410.0,
+        300.0,
+        250.0,
+        320,
+        240,
+        [-0.3, 0.1, 0.001, -0.001, 0.0],
+    )
+    .unwrap();
+    let params = RenderParams {
+        supersampling: 2,
+        backdrop: Backdrop::Texture {
+            scale_px: 9.0,
+            contrast: 40.0,
+        },
+        ..RenderParams::default()
+    };
+    for (k, pose) in [
+        Pose::from_rpy_deg(160.0, 25.0, 15.0, &Vector3::new(150.0, -90.0, 900.0)),
+        Pose::from_rpy_deg(200.0, -30.0, 70.0, &Vector3::new(-260.0, 160.0, 700.0)),
+        from_above(2500.0),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let rt = pose.rotation.inverse();
+        let origin = -(rt * pose.translation);
+        let mut scene = Scene::new(&Target::paper(), &DICT_4X4_100, 1.0).unwrap();
+        scene.cull_for(&origin);
+        let culled = geometry(&scene, &camera, &origin, &rt, &params, true);
+        let traced = geometry(&scene, &camera, &origin, &rt, &params, false);
+        assert!(culled == traced, "view {k}");
+        // And the test does spare pixels: most of the far view is backdrop.
+        let cone = TargetCone::new(&scene, &camera, &origin, &rt);
+        let spared = (0..240)
+            .flat_map(|j| (0..320).map(move |i| (i, j)))
+            .filter(|&(i, j)| cone.misses(i, j))
+            .count();
+        assert!(spared > 0, "view {k}");
+        if k == 2 {
+            assert!(spared > 320 * 240 * 3 / 4, "{spared}");
+        }
+    }
+}
