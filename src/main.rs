@@ -43,6 +43,10 @@ enum Command {
     Detect(cli::detect::DetectArgs),
     /// Estimate poses from 2-D/3-D correspondences (closed-form start, Levenberg-Marquardt).
     Pnp(cli::pnp::PnpArgs),
+    /// The camera target's pose from images: detection, PnP and the SINS correction.
+    Pose(cli::pose::PoseArgs),
+    /// Render the camera target at a pose as a grayscale PNG, with the true marker corners.
+    Render(cli::render::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -66,8 +70,10 @@ fn main() -> ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::Target(a) => cli::target::run(a),
         Command::Pnp(a) => cli::pnp::run(a),
+        Command::Pose(a) => cli::pose::run(a),
         Command::Marker(a) => cli::marker::run(a),
         Command::Detect(a) => cli::detect::run(a),
+        Command::Render(a) => cli::render::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

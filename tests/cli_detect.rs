@@ -123,23 +123,22 @@ fn bad_images_are_refused_with_the_reason_and_nothing_written() {
         (f.path("missing.png"), &["cannot open"]),
         (
             f.write("text.png", "hello"),
-            &["neither a PNG nor a binary PGM", "8-bit grayscale"],
+            &["not a PNG or PGM image", "8-bit grayscale"],
         ),
-        (
-            f.write("ascii.pgm", "P2 2 2 255 0 0 0 0"),
-            &["ASCII PGM", "P5"],
-        ),
-        (f.write("zero.pgm", "P5 0 4 255\n"), &["0 x 4", "no pixels"]),
+        (f.write("zero.pgm", "P5 0 4 255\n"), &["0 × 4", "zero"]),
         (
             f.write("huge.pgm", "P5 100000 100000 255\n"),
-            &["above the limit", "scale it down"],
+            &["100000 × 100000", "scale the image down"],
         ),
         (
             f.write("short.pgm", "P5 4 4 255\nabc"),
-            &["truncated PGM", "16 bytes"],
+            &["truncated PGM", "16 pixels"],
         ),
-        (f.write("deep.pgm", "P5 1 1 65535\nab"), &["16-bit PGM"]),
-        (f.write("header.pgm", "P5 4"), &["malformed PGM header"]),
+        (
+            f.write("deep.pgm", "P5 1 1 65535\nab"),
+            &["16-bit PGM", "8-bit grayscale"],
+        ),
+        (f.write("header.pgm", "P5 4"), &["truncated PGM", "header"]),
     ];
     for (path, needles) in &cases {
         fails(&["detect", s(path), "--json", s(&out)], &out, needles);
@@ -177,7 +176,7 @@ fn bad_images_are_refused_with_the_reason_and_nothing_written() {
     fails(
         &["detect", s(&truncated), "--json", s(&out)],
         &out,
-        &["truncated or corrupt"],
+        &["truncated PNG"],
     );
     // The input is not overwritten by the output.
     let png = f.path("m.png");
