@@ -23,6 +23,25 @@ pub(crate) struct Thresholder {
 impl Thresholder {
     /// Builds the integral image of `image` for windows up to `2·pad + 1` pixels.
     pub(crate) fn prepare(&mut self, image: &GrayImage, pad: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.prepare_avx2(image, pad) };
+        }
+        self.prepare_rows(image, pad);
+    }
+
+    /// [`prepare_rows`](Self::prepare_rows) compiled for AVX2 (the rows' vertical sums eight
+    /// at a time; integer sums, so the same image).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn prepare_avx2(&mut self, image: &GrayImage, pad: usize) {
+        self.prepare_rows(image, pad);
+    }
+
+    /// The body of [`prepare`](Self::prepare), inlined into each instruction set's copy.
+    #[inline(always)]
+    fn prepare_rows(&mut self, image: &GrayImage, pad: usize) {
         let (w, h) = (image.width(), image.height());
         let (ew, eh) = (w + 2 * pad, h + 2 * pad);
         let stride = ew + 1;
@@ -66,6 +85,25 @@ impl Thresholder {
     /// `2·pad + 1` and OpenCV's integer constant `idelta` into `out`, a `(w + 2) × (h + 2)`
     /// image with a zero frame: 1 where the pixel is dark for its neighbourhood, else 0.
     pub(crate) fn threshold(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.threshold_avx2(image, window, idelta, out) };
+        }
+        self.threshold_rows(image, window, idelta, out);
+    }
+
+    /// [`threshold_rows`](Self::threshold_rows) compiled for AVX2: eight pixels per step
+    /// instead of SSE2's four (same instructions' results, so the same image).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn threshold_avx2(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
+        self.threshold_rows(image, window, idelta, out);
+    }
+
+    /// The body of [`threshold`](Self::threshold), inlined into each instruction set's copy.
+    #[inline(always)]
+    fn threshold_rows(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
         let (w, h) = (image.width(), image.height());
         let stride = w + 2 * self.pad + 1;
         let r = window / 2;
