@@ -136,25 +136,37 @@ fn split(
         return Some(());
     }
     let (p, q) = (points[from], points[to]);
-    let (dx, dy) = (f64::from(q[0] - p[0]), f64::from(q[1] - p[1]));
-    let norm = (dx * dx + dy * dy).sqrt();
-    let (mut best, mut best_d) = (from, 0.0);
+    let (dx, dy) = (i64::from(q[0] - p[0]), i64::from(q[1] - p[1]));
+    let norm2 = dx * dx + dy * dy;
+    // The farthest point from the chord's line by its exact integer cross product (the
+    // distance times the chord's length, a constant), or from its end when the chord has no
+    // length; one square root and division for the best point only.
+    let (mut best, mut best_m) = (from, 0i64);
     for k in 1..len {
-        let i = (from + k) % n;
-        let (rx, ry) = (
-            f64::from(points[i][0] - p[0]),
-            f64::from(points[i][1] - p[1]),
-        );
-        // Distance to the chord's line, or to its end when the chord has no length.
-        let d = if norm > 0.0 {
-            (dx * ry - dy * rx).abs() / norm
+        // Cyclically, without a division per point.
+        let i = if from + k >= n {
+            from + k - n
         } else {
-            (rx * rx + ry * ry).sqrt()
+            from + k
         };
-        if d > best_d {
-            (best, best_d) = (i, d);
+        let (rx, ry) = (
+            i64::from(points[i][0] - p[0]),
+            i64::from(points[i][1] - p[1]),
+        );
+        let m = if norm2 > 0 {
+            (dx * ry - dy * rx).abs()
+        } else {
+            rx * rx + ry * ry
+        };
+        if m > best_m {
+            (best, best_m) = (i, m);
         }
     }
+    let best_d = if norm2 > 0 {
+        best_m as f64 / (norm2 as f64).sqrt()
+    } else {
+        (best_m as f64).sqrt()
+    };
     if best_d <= eps {
         return Some(());
     }

@@ -138,11 +138,13 @@ fn edge_in_profile(
 
 /// Bilinear interpolation at `p` (pixel-centre coordinates), `None` outside the pixel centres.
 fn bilinear(image: &GrayImage, p: Vector2<f64>) -> Option<f64> {
-    let (x0, y0) = (p.x.floor(), p.y.floor());
-    if !(x0 >= 0.0 && y0 >= 0.0) {
+    // Below 0 (or NaN) is outside; at or above it truncation is the floor, without the libm
+    // call `floor` costs on baseline x86-64.
+    if !(p.x >= 0.0 && p.y >= 0.0) {
         return None;
     }
-    let (x, y) = (x0 as usize, y0 as usize);
+    let (x, y) = (p.x as usize, p.y as usize);
+    let (x0, y0) = (x as f64, y as f64);
     let w = image.width();
     if x + 1 >= w || y + 1 >= image.height() {
         return None;
