@@ -52,4 +52,7 @@ pub use image::GrayImage;
 pub use pnp::{PnpError, PnpParams, PnpResult, PnpSolver, solve_pnp};
 pub use pose::Pose;
 pub use target::{Face, Marker, Target, TargetBuilder};
-pub use visibility::{VisibilityParams, VisibilityReport, analyse as analyse_visibility};
+pub use visibility::{
+    MeasureParams, VisibilityParams, VisibilityReport, analyse as analyse_visibility,
+    analyse_measured as analyse_visibility_measured,
+};

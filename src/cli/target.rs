@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use pose_vision::sheet::face_sheets;
 use pose_vision::{
-    Camera, DICT_4X4_100, DetectionRule, Target, VisibilityParams, VisionError, analyse_visibility,
+    Camera, DICT_4X4_100, DetectionRule, MeasureParams, Target, VisibilityParams, VisionError,
+    analyse_visibility, analyse_visibility_measured,
 };
 
 use super::CliError;
@@ -22,6 +23,11 @@ fn default_camera() -> Result<Camera, CliError> {
     Ok(pose_vision::experiment::paper_camera())
 }
 
+/// The direction grid of `--measured` without `--step-deg`, degrees: 17 directions a cell
+/// (θ 0°, 45°, 90°) instead of the 5° grid's 1297, since every view is rendered (≈ 0.18 s a
+/// view on two loaded cores).
+const MEASURED_STEP_DEG: f64 = 45.0;
+
 /// Arguments of `sins target`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
@@ -29,6 +35,7 @@ Examples:
   sins target --visibility
   sins target --visibility --focal-lengths 400,1500 --distances 1000,1500,3000 --json vis.json
   sins target --visibility --camera camera.json --max-view-angle-deg 60 --min-cell-px 2
+  sins target --visibility --measured --focal-lengths 400,1500 --json measured.json
   sins target --export target.json
   sins target --svg sheets/
 
@@ -47,6 +54,13 @@ the flange), 0..90 degrees from the axis inclusive, at every distance, the camer
 target's centre. The claim holds in a cell when every direction shows markers on at least two
 planes whose normals are more than 5 degrees apart.
 
+--measured also renders every view (clean image, --supersampling 2: 2x2 rays a pixel) and runs
+our ArUco detector (OpenCV's defaults) on it, counting the target's markers it finds and the
+distinct planes among them, beside the rule's counts; then where the two disagree. Without
+--step-deg it sweeps a 45-degree grid (17 directions a cell, 306 renders for the default
+3 distances x 6 focal lengths, about a minute on two cores) rather than the rule's 5-degree
+grid (1297 a cell); --step-deg 15 (2610 renders) took 8 minutes on two loaded cores.
+
 --svg DIR writes one print-ready sheet per face (face-0-pos-z.svg ... face-4-neg-y.svg; the
 directory is created if missing): the face seen from outside at true scale (width, height and
 viewBox in mm: print at 100 %, the scale bar must measure its length), every marker cell by
@@ -59,14 +73,18 @@ pub struct TargetArgs {
     /// Write the visibility report as JSON to this file (needs --visibility).
     #[arg(long, value_name = "FILE", requires = "visibility")]
     pub json: Option<PathBuf>,
-    /// Grid step of the directions in degrees (angle from the axis and azimuth), 0.5 to 90.
-    #[arg(
-        long,
-        value_name = "DEG",
-        default_value_t = VisibilityParams::default().step_deg,
-        allow_hyphen_values = true
-    )]
-    pub step_deg: f64,
+    /// Also render every view and run the detector on it: the markers and planes it finds
+    /// beside the rule's, and where they disagree (needs --visibility; slower, see --step-deg).
+    #[arg(long, requires = "visibility")]
+    pub measured: bool,
+    /// Rays per pixel along each axis of the renderings of --measured, 1 to 16.
+    #[arg(long, value_name = "N", default_value_t = MeasureParams::default().render.supersampling,
+          requires = "measured")]
+    pub supersampling: usize,
+    /// Grid step of the directions in degrees (angle from the axis and azimuth), 0.5 to 90
+    /// [default: 5, or 45 with --measured, where each view is rendered].
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub step_deg: Option<f64>,
     /// Camera distances from the target centre in mm, comma separated.
     #[arg(
         long,
@@ -175,15 +193,42 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
                 min_cell_px: args.min_cell_px,
                 ..DetectionRule::default()
             },
-            step_deg: args.step_deg,
+            step_deg: args.step_deg.unwrap_or(if args.measured {
+                MEASURED_STEP_DEG
+            } else {
+                VisibilityParams::default().step_deg
+            }),
             distances_mm: numbers("--distances", &args.distances)?,
             ..VisibilityParams::default()
         };
-        let report = analyse_visibility(&target, &cameras, &params).map_err(named_option)?;
+        let started = std::time::Instant::now();
+        let report = if args.measured {
+            let measure = MeasureParams::default();
+            let measure = MeasureParams {
+                render: pose_vision::render::RenderParams {
+                    supersampling: args.supersampling,
+                    ..measure.render
+                },
+                ..measure
+            };
+            analyse_visibility_measured(&target, &cameras, &params, &measure)
+        } else {
+            analyse_visibility(&target, &cameras, &params)
+        }
+        .map_err(named_option)?;
         if let Some(path) = &args.json {
             files.add(path, to_json(&report)?);
         }
-        Some(format!("{which}\n{report}"))
+        let timing = if args.measured {
+            format!(
+                "measured: {} views rendered and detected in {:.1} s\n",
+                report.views,
+                started.elapsed().as_secs_f64()
+            )
+        } else {
+            String::new()
+        };
+        Some(format!("{which}\n{report}{timing}"))
     } else {
         None
     };
@@ -296,6 +341,7 @@ fn named_option(e: VisionError) -> CliError {
         "distances_mm" => "--distances",
         "rule.max_view_angle_deg" => "--max-view-angle-deg",
         "rule.min_cell_px" => "--min-cell-px",
+        "supersampling" => "--supersampling",
         _ => {
             return VisionError::InvalidParameter {
                 name,

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::geometry::distinct_planes;
+use super::measured::MeasuredCell;
 use super::params::VisibilityParams;
 use super::viewpoint::{Direction, ViewPoint};
 use crate::camera::Camera;
@@ -100,6 +101,11 @@ pub struct Cell {
     /// The worst directions — fewest planes, then fewest markers, the first in sweep order
     /// among equals — at most [`VisibilityParams::worst_listed`] of them.
     pub worst: Vec<ViewResult>,
+    /// The same directions rendered and run through the detector
+    /// ([`analyse_measured`](super::analyse_measured)); `None` (and absent from the JSON) for
+    /// the rule alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measured: Option<MeasuredCell>,
 }
 
 impl Cell {
@@ -112,13 +118,8 @@ impl Cell {
         distance_mm: f64,
     ) -> Option<Self> {
         let mut views = directions.iter().map(|dir| {
-            let at = ViewPoint {
-                angle_from_axis_deg: dir.angle_from_axis_deg,
-                azimuth_deg: dir.azimuth_deg,
-                distance_mm,
-            };
             (
-                evaluate_view(target, camera, params, at),
+                evaluate_view(target, camera, params, dir.at(distance_mm)),
                 dir.solid_angle_sr,
             )
         });
@@ -137,6 +138,7 @@ impl Cell {
             failing_angle_range_deg: None,
             missed_in_failing: GateCounts::new(),
             worst: Vec::with_capacity(params.worst_listed + 1),
+            measured: None,
         };
         for (view, weight) in std::iter::once((first, weight)).chain(views) {
             cell.add(view, weight, params.worst_listed);

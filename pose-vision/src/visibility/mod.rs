@@ -21,9 +21,17 @@
 //! One [`Cell`] per camera and distance: the fewest markers and planes over the directions,
 //! how many directions fail the claim, the worst of them, and which image gate missed the
 //! markers in the failing ones — the reason the text report gives, with its closed form.
+//!
+//! # Measured
+//! [`analyse_measured`] also renders every view ([`crate::render`], the clean image at 2 × 2
+//! supersampling by default) and runs the detector ([`crate::detect`]) on it, and sets the
+//! markers and distinct planes found beside the rule's counts ([`MeasuredCell`]), with where
+//! the two disagree ([`Agreement`]).
 
 mod cell;
 mod geometry;
+mod measured;
+mod measured_text;
 mod params;
 mod report;
 mod text;
@@ -31,6 +39,9 @@ mod viewpoint;
 
 pub use cell::{Cell, GateCounts, ViewResult, evaluate_view};
 pub use geometry::{SURFACE_EPS_MM, distinct_planes, segment_hits_box};
+pub use measured::{
+    Agreement, MeasureParams, MeasuredCell, MeasuredSummary, MeasuredView, analyse_measured,
+};
 pub use params::{MIN_STEP_DEG, VisibilityParams};
 pub use report::{CameraColumn, SweptView, VisibilityReport, analyse};
 pub use viewpoint::{ViewPoint, camera_looking_at_centre, sweep_directions, view_direction};

@@ -4,6 +4,7 @@
 use serde::Serialize;
 
 use super::cell::Cell;
+use super::measured::MeasuredSummary;
 use super::params::VisibilityParams;
 use super::viewpoint::{ViewPoint, sweep_directions};
 use crate::camera::Camera;
@@ -57,6 +58,10 @@ pub struct VisibilityReport {
     pub min_distinct_planes_at: SweptView,
     /// One column per camera, in the order given.
     pub cameras: Vec<CameraColumn>,
+    /// The views rendered and detected ([`analyse_measured`](super::analyse_measured)); `None`
+    /// (and absent from the JSON) for the rule alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measured: Option<MeasuredSummary>,
 }
 
 /// Sweeps the hemisphere around the target's axis with every camera at every distance.
@@ -126,6 +131,7 @@ pub fn analyse(
             at: by_planes.min_distinct_planes_at,
         },
         cameras: columns,
+        measured: None,
     })
 }
 

@@ -83,12 +83,15 @@ impl fmt::Display for VisibilityReport {
             };
             writeln!(f, "  {d} mm: {which}")?;
         }
+        if let Some(summary) = &self.measured {
+            super::measured_text::measured(f, self, summary)?;
+        }
         Ok(())
     }
 }
 
 /// A camera's column heading.
-fn label(camera: &Camera) -> String {
+pub(super) fn label(camera: &Camera) -> String {
     if camera.fx() == camera.fy() {
         format!("fx {}", camera.fx())
     } else {
@@ -97,7 +100,7 @@ fn label(camera: &Camera) -> String {
 }
 
 /// A table with one row per distance and one column per camera; `cell` renders a cell.
-fn table(
+pub(super) fn table(
     f: &mut fmt::Formatter<'_>,
     distances_mm: &[f64],
     columns: &[String],

@@ -94,6 +94,17 @@ pub struct Direction {
     pub solid_angle_sr: f64,
 }
 
+impl Direction {
+    /// The camera position in this direction at `distance_mm` from the target centre.
+    pub fn at(&self, distance_mm: f64) -> ViewPoint {
+        ViewPoint {
+            angle_from_axis_deg: self.angle_from_axis_deg,
+            azimuth_deg: self.azimuth_deg,
+            distance_mm,
+        }
+    }
+}
+
 /// The camera directions of the sweep, θ ascending then φ: θ from 0 to 90 inclusive (the rim
 /// is always there, whether or not `step_deg` divides 90), φ over [0, 360) — a single φ on the
 /// axis, where every azimuth is the same view turned in the image. `step_deg` must be > 0.
