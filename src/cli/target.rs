@@ -81,8 +81,8 @@ pub struct TargetArgs {
     #[arg(long, value_name = "N", default_value_t = MeasureParams::default().render.supersampling,
           requires = "measured")]
     pub supersampling: usize,
-    /// Grid step of the directions in degrees (angle from the axis and azimuth), 0.5 to 90
-    /// [default: 5, or 45 with --measured, where each view is rendered].
+    /// Grid step of the directions in degrees (angle from the axis and azimuth), 0.5 to 90;
+    /// 45 with --measured, where each view is rendered [default: 5].
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     pub step_deg: Option<f64>,
     /// Camera distances from the target centre in mm, comma separated.
