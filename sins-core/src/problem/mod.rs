@@ -53,9 +53,7 @@ pub struct NormalEquations {
 }
 
 impl NormalEquations {
-    /// One blocked pass over `x` and `y`: Ψ(X) is evaluated a block of rows at a time, in
-    /// chunks of [`PARALLEL_CHUNK_ROWS`] shared between rayon's threads and merged in row
-    /// order ([`GramAccumulator::par_push`]), so the sums do not depend on the thread count.
+    /// One blocked pass over `x` and `y`: Ψ(X) is evaluated a block of rows at a time.
     ///
     /// # Errors
     /// [`CoreError::Shape`] when `x` and `y` differ in rows or `x` has the wrong number of
@@ -68,7 +66,7 @@ impl NormalEquations {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
         let mut sums = GramAccumulator::for_features(features, y.ncols());
-        sums.par_push(features, x, y)?;
+        sums.push(features, x, y)?;
         sums.finish()
     }
 

@@ -31,10 +31,8 @@ pub(super) const BLOCK_ROWS: usize = 512;
 const _: () = assert!(BLOCK_ROWS.is_multiple_of(kernel::MAX_LANES));
 
 /// Rows per chunk of [`GramAccumulator::par_push`]: fixed, so the chunks — and the result —
-/// do not depend on the number of threads. Eight blocks: small enough that the paper's
-/// 31 139 training rows make eight chunks to share between the cores, large enough that a
-/// chunk's merge (O(width²)) is noise against its pass (O(rows·width²)).
-pub const PARALLEL_CHUNK_ROWS: usize = 8 * BLOCK_ROWS;
+/// do not depend on the number of threads.
+pub const PARALLEL_CHUNK_ROWS: usize = 32_768;
 
 /// Sums ΨᵀΨ, ΨᵀY and yᵀy, raw and centred, with the column means, over rows pushed a block at
 /// a time; [`GramAccumulator::finish`] turns them into [`NormalEquations`].
@@ -227,18 +225,15 @@ impl GramAccumulator {
         let m = x.nrows();
         let chunks: Vec<Self> = (0..m.div_ceil(PARALLEL_CHUNK_ROWS))
             .into_par_iter()
-            // One block scratch per worker, not per chunk: a fresh scratch costs its page faults.
-            .map_init(Vec::new, |scratch, c| {
+            .map(|c| {
                 let rows = c * PARALLEL_CHUNK_ROWS..((c + 1) * PARALLEL_CHUNK_ROWS).min(m);
                 let mut chunk = self.empty_like();
-                chunk.block = std::mem::take(scratch);
-                let pushed = chunk.push(
+                chunk.push(
                     features,
                     x.slice(s![rows.clone(), ..]),
                     y.slice(s![rows, ..]),
-                );
-                *scratch = std::mem::take(&mut chunk.block);
-                pushed.map(|()| chunk)
+                )?;
+                Ok(chunk)
             })
             .collect::<Result<_>>()?;
         chunks.iter().try_for_each(|chunk| self.merge(chunk))
