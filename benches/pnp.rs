@@ -106,7 +106,7 @@ fn bench(c: &mut Criterion) {
 
 /// Near head-on views of the top face showing exactly 5 markers (see the module docs).
 fn bench_near_head_on(c: &mut Criterion) {
-    let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(800.0, 640, 480).unwrap();
     let target = Target::paper();
     let visible = DetectionRule {
         min_cell_px: 1.0,

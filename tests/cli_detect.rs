@@ -86,7 +86,7 @@ fn a_marker_png_is_found_with_its_corners() {
 #[test]
 fn a_rendered_frame_as_pgm_gives_the_rendered_markers() {
     let f = Fixture::new();
-    let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(800.0, 640, 480).unwrap();
     let pose = Pose::from_rpy_deg(180.0, 0.0, 0.0, &Vector3::new(0.0, 0.0, 1000.0));
     let params = RenderParams::default();
     let r = render(&Target::paper(), &DICT_4X4_100, &camera, &pose, &params).unwrap();

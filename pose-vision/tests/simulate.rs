@@ -276,16 +276,7 @@ fn paper_focal_length_is_just_below_the_widest_that_keeps_the_target_in_view() {
     assert_eq!(paper_camera().fx(), PAPER_FOCAL_PX);
     // Independently: at the binding sample, a camera with that focal length puts the binding
     // corner exactly on the margin, and every corner inside it.
-    let cam = pose_vision::Camera::new(
-        limit.focal_px,
-        limit.focal_px,
-        319.5,
-        239.5,
-        640,
-        480,
-        [0.0; 5],
-    )
-    .unwrap();
+    let cam = pose_vision::Camera::ideal(limit.focal_px, 640, 480).unwrap();
     let sample = sim.run().sample_at(limit.time_s).unwrap();
     let pose = sim.nominal_rig().target_in_camera(&sample.pose());
     let margin = sim

@@ -1,18 +1,17 @@
 //! Options shared by `sins simulate` and `sins reproduce`: which scenario, how many samples,
 //! which seed — and the simulation run with a progress bar on a terminal.
 
-use std::io::IsTerminal;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use pose_vision::experiment::imaging::ImagePath;
 use pose_vision::experiment::{Scenario, Simulation, Simulator};
 use sins_core::io::NamedPath;
 
 use super::CliError;
 use super::common::{IntArg, count};
+use super::stream::Progress;
 use sins::experiment::PAPER_SAMPLES;
 
 /// The most samples a run may have: about 1.5 GB of frames, a stated limit rather than an
@@ -114,16 +113,8 @@ impl SimulationArgs {
 
 /// Every frame of `simulator`, with a progress bar on a terminal.
 fn run_with_bar(simulator: &Simulator, message: &'static str) -> Result<Simulation, CliError> {
-    let bar = progress_bar(simulator.len() as u64, message);
-    let simulation = simulator.simulate_with_progress(|done, _| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        }
-    })?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    Ok(simulation)
+    let mut progress = Progress::task(message.to_owned(), "frames", Some(simulator.len()));
+    Ok(simulator.simulate_with_progress(|done, _| progress.update(done))?)
 }
 
 /// A simulated run and what made it.
@@ -206,20 +197,4 @@ fn path_comparison(images: &Simulation, projected: &Simulation) -> String {
         errors(images),
         errors(projected)
     )
-}
-
-/// A progress bar on stderr for `total` steps, or `None` when stderr is not a terminal (piped
-/// output stays clean).
-pub fn progress_bar(total: u64, message: &'static str) -> Option<ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let bar = ProgressBar::new(total).with_message(message);
-    if let Ok(style) =
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({per_sec}, {eta} left)")
-    {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.enable_steady_tick(Duration::from_millis(200));
-    Some(bar)
 }

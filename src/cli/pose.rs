@@ -163,7 +163,7 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
         let solved = read_gray_image(path).and_then(|image| {
             let clock = Instant::now();
             let result = frames.solve(&image)?;
-            let record = frame_record(path, result, model.as_ref());
+            let record = frame_record(path, result, frames.target(), model.as_ref());
             seconds += clock.elapsed().as_secs_f64();
             Ok(record)
         });
@@ -265,15 +265,19 @@ fn load_model(path: &Path) -> Result<SparseModel, CliError> {
     Ok(model)
 }
 
-fn frame_record(path: &Path, result: FrameResult, model: Option<&SparseModel>) -> FrameOut {
+fn frame_record(
+    path: &Path,
+    result: FrameResult,
+    target: &Target,
+    model: Option<&SparseModel>,
+) -> FrameOut {
     let pairs = &result.correspondences;
     let mut record = FrameOut {
         image: path.display().to_string(),
-        used_ids: result
-            .detected
+        used_ids: pairs
+            .markers
             .iter()
-            .map(|m| m.id)
-            .filter(|id| !pairs.foreign.contains(id) && !pairs.ambiguous.contains(id))
+            .map(|&i| target.markers()[i].id)
             .collect(),
         foreign_ids: pairs.foreign.clone(),
         ambiguous_ids: pairs.ambiguous.clone(),

@@ -25,12 +25,12 @@ pub fn is_large(data: &Path, targets: Option<&Path>) -> bool {
 /// How long a read runs before its progress is shown.
 const SHOW_AFTER: Duration = Duration::from_secs(1);
 
-/// The progress of a streamed read: an indicatif bar of the rows read and the rate, drawn on
-/// stderr once the read has taken a second, and only when stderr is a terminal (never in
+/// The progress of a streamed read (or any long task): an indicatif bar of the rows read and
+/// the rate, drawn on stderr once the read has taken a second, and only when stderr is a terminal (never in
 /// pipes, files or tests).
 pub struct Progress {
     started: Instant,
-    what: &'static str,
+    message: String,
     unit: &'static str,
     total: Option<u64>,
     terminal: bool,
@@ -45,9 +45,15 @@ impl Progress {
 
     /// The progress of reading `what`, counted in `unit` (e.g. "images"), `total` when known.
     pub fn counting(what: &'static str, unit: &'static str, total: Option<usize>) -> Self {
+        Self::task(format!("reading {what}"), unit, total)
+    }
+
+    /// The progress of any long task, labelled `message` (e.g. "simulating frames"), counted
+    /// in `unit`, `total` when known.
+    pub fn task(message: String, unit: &'static str, total: Option<usize>) -> Self {
         Self {
             started: Instant::now(),
-            what,
+            message,
             unit,
             total: total.map(|t| t as u64),
             terminal: std::io::stderr().is_terminal(),
@@ -73,7 +79,7 @@ impl Progress {
             if let Ok(style) = ProgressStyle::with_template(&template) {
                 bar.set_style(style);
             }
-            bar.set_message(format!("reading {}", self.what));
+            bar.set_message(self.message.clone());
             bar.reset_elapsed();
             self.bar = Some(bar);
         }

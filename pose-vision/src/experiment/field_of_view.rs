@@ -49,17 +49,7 @@ pub const PAPER_IMAGE: (u32, u32) = (640, 480);
 /// removed by its calibration; what is left of it is an error source).
 pub fn paper_camera() -> Camera {
     let (w, h) = PAPER_IMAGE;
-    let centre = |side: u32| (f64::from(side) - 1.0) / 2.0;
-    Camera::new(
-        PAPER_FOCAL_PX,
-        PAPER_FOCAL_PX,
-        centre(w),
-        centre(h),
-        w,
-        h,
-        [0.0; 5],
-    )
-    .expect("the paper camera's constants are a valid camera")
+    Camera::ideal(PAPER_FOCAL_PX, w, h).expect("the paper camera's constants are a valid camera")
 }
 
 /// The widest focal length and where it binds.

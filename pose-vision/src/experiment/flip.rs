@@ -70,7 +70,7 @@ mod tests {
         }
         // In perspective the images differ by much less than a pixel per point at f = 440 px,
         // while a 50° rotation about the centre moves them by tens of pixels.
-        let cam = Camera::new(440.0, 440.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+        let cam = Camera::ideal(440.0, 640, 480).unwrap();
         let worst = plane_points()
             .iter()
             .map(|p| (cam.project(&pose, p).unwrap() - cam.project(&twin, p).unwrap()).norm())

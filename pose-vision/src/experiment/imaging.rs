@@ -16,6 +16,7 @@ use crate::aruco::DICT_4X4_100;
 use crate::camera::Camera;
 use crate::detect::{Detector, DetectorParams};
 use crate::error::Result;
+use crate::frame::Correspondences;
 use crate::pose::Pose;
 use crate::render::{RenderParams, render};
 use crate::target::Target;
@@ -87,18 +88,19 @@ impl Imaging {
         };
         let image = render(&self.printed, &DICT_4X4_100, camera, pose, &params)?.image;
         let mut detector = Detector::new(&DICT_4X4_100, self.path.detector.clone())?;
-        let found = detector.detect(&image);
-        let mut markers: Vec<ImagedMarker> = found
+        let pairs = Correspondences::match_target(&self.printed, &detector.detect(&image));
+        let mut markers: Vec<ImagedMarker> = pairs
+            .markers
             .iter()
-            .filter(|m| found.iter().filter(|o| o.id == m.id).count() == 1)
-            .filter_map(|m| {
-                let index = self.printed.markers().iter().position(|t| t.id == m.id)?;
-                Some(ImagedMarker {
+            .zip(pairs.image.chunks_exact(4))
+            .map(|(&index, corners)| {
+                let corners_px = [corners[0], corners[1], corners[2], corners[3]];
+                ImagedMarker {
                     index,
-                    id: m.id,
-                    corners_px: m.corners,
-                    side_px: shortest_side(&m.corners),
-                })
+                    id: self.printed.markers()[index].id,
+                    side_px: shortest_side(&corners_px),
+                    corners_px,
+                }
             })
             .collect();
         markers.sort_by_key(|m| m.index);
@@ -123,7 +125,7 @@ mod tests {
     fn ideal(samples: usize, images: bool) -> Simulator {
         let mut scenario = Scenario::ideal();
         scenario.trajectory.samples = samples;
-        scenario.camera = Camera::new(1000.0, 1000.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+        scenario.camera = Camera::ideal(1000.0, 640, 480).unwrap();
         let sim = Simulator::new(&scenario, 7).unwrap();
         if images {
             sim.with_images(ImagePath::default()).unwrap()

@@ -71,7 +71,7 @@ pub struct Rendered {
 /// use nalgebra::Vector3;
 /// use pose_vision::{Camera, DICT_4X4_100, Pose, Target};
 /// use pose_vision::render::{RenderParams, render};
-/// let camera = Camera::new(400.0, 400.0, 31.5, 23.5, 64, 48, [0.0; 5]).unwrap();
+/// let camera = Camera::ideal(400.0, 64, 48).unwrap();
 /// // Looking down the target's axis from 1.5 m: the camera's z against the target's +z.
 /// let pose = Pose::from_rpy_deg(180.0, 0.0, 0.0, &Vector3::new(0.0, 0.0, 1500.0));
 /// let params = RenderParams { supersampling: 2, blur_sigma_px: 0.7, ..RenderParams::default() };

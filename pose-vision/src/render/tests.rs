@@ -8,7 +8,7 @@ fn from_above(distance: f64) -> Pose {
 
 #[test]
 fn corners_are_the_camera_projection_and_edges_sit_there() {
-    let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(800.0, 640, 480).unwrap();
     let target = Target::paper();
     let pose = from_above(725.0);
     let params = RenderParams {
@@ -93,7 +93,7 @@ fn cells_land_where_the_distorted_projection_puts_them() {
 
 #[test]
 fn nothing_in_view_gives_the_background() {
-    let camera = Camera::new(400.0, 400.0, 31.5, 23.5, 64, 48, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(400.0, 64, 48).unwrap();
     // The target 1.5 m behind the camera.
     let pose = Pose::from_rpy_deg(0.0, 0.0, 0.0, &Vector3::new(0.0, 0.0, -1500.0));
     let params = RenderParams {
@@ -107,7 +107,7 @@ fn nothing_in_view_gives_the_background() {
 
 #[test]
 fn bad_parameters_are_named() {
-    let camera = Camera::new(400.0, 400.0, 31.5, 23.5, 64, 48, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(400.0, 64, 48).unwrap();
     let run = |camera: &Camera, params: RenderParams| {
         render(
             &Target::paper(),
@@ -342,7 +342,7 @@ fn an_image_backdrop_shows_behind_the_target() {
 
 #[test]
 fn blur_keeps_the_mean() {
-    let camera = Camera::new(200.0, 200.0, 79.5, 59.5, 160, 120, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(200.0, 160, 120).unwrap();
     let pose = Pose::from_rpy_deg(160.0, 20.0, 10.0, &Vector3::new(0.0, 0.0, 1500.0));
     let image = |blur_sigma_px| {
         let params = RenderParams {
@@ -364,7 +364,7 @@ fn blur_keeps_the_mean() {
 
 #[test]
 fn a_blurred_edge_crosses_half_way_at_the_true_edge() {
-    let camera = Camera::new(800.0, 800.0, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(800.0, 640, 480).unwrap();
     let params = RenderParams {
         supersampling: 8,
         blur_sigma_px: 1.5,
@@ -409,7 +409,7 @@ fn a_wedge_side_wall_shows_as_body_against_the_backdrop() {
     let rotation = nalgebra::Rotation3::from_matrix_unchecked(m);
     let eye = centroid + Vector3::new(0.0, 1000.0, 0.0);
     let pose = Pose::new(rotation, -(rotation * eye));
-    let camera = Camera::new(800.0, 800.0, 50.0, 50.0, 101, 101, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(800.0, 101, 101).unwrap();
     let uv = camera.project(&pose, &centroid).unwrap();
     assert!((uv - Vector2::new(50.0, 50.0)).norm() < 1e-9);
     let out = render(

@@ -207,7 +207,7 @@ mod tests {
     }
 
     fn camera(f: f64) -> Camera {
-        Camera::new(f, f, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap()
+        Camera::ideal(f, 640, 480).unwrap()
     }
 
     /// The paper's target seen along its axis by a 640×480 camera of focal length `f`.

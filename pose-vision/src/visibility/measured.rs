@@ -299,7 +299,7 @@ mod tests {
     use super::*;
 
     fn camera(f: f64) -> Camera {
-        Camera::new(f, f, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap()
+        Camera::ideal(f, 640, 480).unwrap()
     }
 
     #[test]

@@ -141,7 +141,7 @@ mod tests {
     use crate::detectability::Gate;
 
     fn camera(f: f64) -> Camera {
-        Camera::new(f, f, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap()
+        Camera::ideal(f, 640, 480).unwrap()
     }
 
     fn at(t: f64, p: f64, d: f64) -> ViewPoint {

@@ -321,7 +321,7 @@ mod tests {
     fn the_text_is_a_table_then_a_verdict_per_camera() {
         let cams: Vec<Camera> = [440.0, 1500.0]
             .iter()
-            .map(|&f| Camera::new(f, f, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap())
+            .map(|&f| Camera::ideal(f, 640, 480).unwrap())
             .collect();
         let params = VisibilityParams {
             step_deg: 10.0,

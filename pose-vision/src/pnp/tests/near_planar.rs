@@ -23,7 +23,7 @@ struct View {
 /// 2–3 m, fx = fy in 600–1000 px, with a noise level in 0.3–1 px.
 fn near_head_on(rng: &mut ChaCha8Rng) -> View {
     let fx = rng.random_range(600.0..1000.0);
-    let camera = Camera::new(fx, fx, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let camera = Camera::ideal(fx, 640, 480).unwrap();
     let off_deg = rng.random_range(0.0..5.0_f64);
     let around = rng.random_range(0.0..std::f64::consts::TAU);
     // Face 0 is the top (the axis, θ = 0); faces 1–4 the sides (θ = 90°, φ = 0, 90, 180, 270°).

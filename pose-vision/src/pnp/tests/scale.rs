@@ -102,7 +102,7 @@ fn magnitudes_beyond_the_supported_range_are_named_not_misdiagnosed() {
     );
 
     // A focal length so small that the normalised rays leave the range.
-    let tiny_focal = Camera::new(1e-99, 1e-99, 319.5, 239.5, 640, 480, [0.0; 5]).unwrap();
+    let tiny_focal = Camera::ideal(1e-99, 640, 480).unwrap();
     let err = solve_pnp(&tiny_focal, &object, &image).unwrap_err();
     assert!(
         matches!(
