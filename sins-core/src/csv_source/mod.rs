@@ -28,6 +28,7 @@
 
 mod blocks;
 mod cell;
+mod decimal;
 mod header;
 mod plain;
 mod record;

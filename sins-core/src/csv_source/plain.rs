@@ -1,14 +1,18 @@
 //! The fast path for a record of plain numbers: one pass over its bytes, each used cell parsed
 //! where it starts (the float parser finds its end, so no separate search for the comma), the
-//! other cells skipped byte by byte.
+//! other cells skipped byte by byte. A plain decimal is read by [`plain_decimal`], any other
+//! number by `fast-float2`.
 //!
 //! Anything out of the ordinary — a quote, a lone `\r`, a non-ASCII byte, whitespace around a
 //! number, an empty or non-finite cell, a blank line, too few or too many fields — makes the
 //! record fall back to the general path ([`Framer`](super::Framer) and
 //! [`parse_cell`](super::cell::parse_cell)), which reads it again from its first byte and
 //! gives the value or the error it always gave. The values taken here are those of the general
-//! path: a cell is taken only when the parser consumed all of it, and
-//! [`parse_cell`](super::cell::parse_cell) uses the same parser on the same bytes.
+//! path: a cell is taken only when the parser consumed all of it, and both parsers here give
+//! `str::parse`'s value bit for bit, as [`parse_cell`](super::cell::parse_cell) does (it uses
+//! `fast-float2` on the same bytes).
+
+use super::decimal::plain_decimal;
 
 /// Marks a file column that no output column takes.
 pub(crate) const UNUSED: usize = usize::MAX;
@@ -38,10 +42,10 @@ pub(crate) fn plain_record(
                 .position(|&b| matches!(b, b',' | b'\n' | b'\r' | b'"') || !b.is_ascii())
                 .unwrap_or(bytes.len() - pos);
         } else {
-            let (v, n) = fast_float2::parse_partial::<f64, _>(&bytes[pos..]).ok()?;
-            if !v.is_finite() {
-                return None;
-            }
+            let (v, n) = match plain_decimal(bytes, pos) {
+                Some(parsed) => parsed,
+                None => general_number(&bytes[pos..])?,
+            };
             store(j, v);
             pos += n;
         }
@@ -56,6 +60,15 @@ pub(crate) fn plain_record(
         }
     }
     skip_tail(bytes, pos, last + 1 - tail)
+}
+
+/// A number that [`plain_decimal`] declined, read by `fast-float2` as far as it goes: its value
+/// if finite, and its length.
+#[inline(never)]
+fn general_number(text: &[u8]) -> Option<(f64, usize)> {
+    fast_float2::parse_partial::<f64, _>(text)
+        .ok()
+        .filter(|(v, _)| v.is_finite())
 }
 
 /// Skips the last `fields` fields of a plain record at `bytes[pos..]`: its end found by one
