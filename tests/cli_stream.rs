@@ -94,6 +94,22 @@ fn same_model(a: &Path, b: &Path) {
     assert_eq!(a, b);
 }
 
+/// `v`'s columns as a `.npz` archive, one member per column, deflated or stored.
+fn write_npz(f: &Fixture, name: &str, v: &Array2<f64>, compressed: bool) -> PathBuf {
+    let npz = f.path(name);
+    let file = File::create(&npz).unwrap();
+    let mut archive = if compressed {
+        NpzWriter::new_compressed(file)
+    } else {
+        NpzWriter::new(file)
+    };
+    for (j, name) in ["x_tx", "x_roll", "y_tx", "y_roll"].iter().enumerate() {
+        archive.add_array(*name, &v.column(j).to_owned()).unwrap();
+    }
+    archive.finish().unwrap();
+    npz
+}
+
 /// Fits `data` whole and streamed with `extra`, and checks the models agree.
 fn fits_alike(f: &Fixture, data: &Path, whole: Option<&Path>, extra: &[&str]) {
     let (m1, m2) = (f.path("whole.json"), f.path("streamed.json"));
@@ -166,15 +182,14 @@ fn numpy_files_stream_to_the_same_model() {
         .to_owned()
         .write_npy(File::create(&y).unwrap())
         .unwrap();
-    let npz = f.path("d.npz");
-    let mut archive = NpzWriter::new(File::create(&npz).unwrap());
-    for (j, name) in ["x_tx", "x_roll", "y_tx", "y_roll"].iter().enumerate() {
-        archive.add_array(*name, &v.column(j).to_owned()).unwrap();
-    }
-    archive.finish().unwrap();
     let extra = [FIT, &["--train-fraction", "0.7"]].concat();
     fits_alike(&f, &npy, Some(&csv), &extra);
-    fits_alike(&f, &npz, Some(&csv), &extra);
+    // Stored and deflated members both stream, each column through its own reader.
+    for compressed in [false, true] {
+        let npz = write_npz(&f, &format!("d{compressed}.npz"), &v, compressed);
+        fits_alike(&f, &npz, Some(&csv), &extra);
+        fits_alike(&f, &npz, None, &extra);
+    }
     // Read whole, two .npy files give the CSV's model (tests/cli_npy.rs).
     fits_alike(
         &f,
@@ -425,6 +440,8 @@ fn numpy_files_stream_cv_path_and_select_alike() {
         .write_npy(File::create(&y).unwrap())
         .unwrap();
     evaluations_alike(&f, "cv", &npy, &["--residual"]);
+    let npz = write_npz(&f, "d.npz", &v, true);
+    evaluations_alike(&f, "cv", &npz, &["--residual"]);
     evaluations_alike(&f, "path", &x, &["--targets-data", s(&y)]);
     evaluations_alike(
         &f,

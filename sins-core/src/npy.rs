@@ -6,8 +6,9 @@
 //!
 //! A `.npy` file is memory-mapped rather than read once it is large ([`MAP_FROM_BYTES`]): the
 //! columns are copied straight from the mapping into the column-major matrix, so the file is
-//! never held twice. A `.npz` member is decompressed into memory, never more bytes than the
-//! member declares and at most [`MAX_MEMBER_BYTES`].
+//! never held twice. A `.npz` member read whole is decompressed into memory, never more bytes
+//! than the member declares and at most [`MAX_MEMBER_BYTES`]; [`NpzRows`] reads
+//! the members a run of rows at a time instead.
 
 use std::fs::File;
 use std::io::Read;
@@ -17,6 +18,7 @@ use ndarray::{Array2, ArrayViewD, Axis, ShapeBuilder};
 use ndarray_npy::{ViewNpyError, ViewNpyExt};
 
 use crate::error::{CoreError, Result};
+pub use crate::npz_rows::NpzRows;
 
 /// Files from this size on (bytes) are memory-mapped instead of read.
 pub const MAP_FROM_BYTES: u64 = 64 << 20;
@@ -83,10 +85,7 @@ impl<'a> Values<'a> {
         }
         match ArrayViewD::<f32>::view_npy(bytes) {
             Ok(v) => Ok(Self::F32(v)),
-            Err(ViewNpyError::WrongDescriptor(d)) => Err(source(format!(
-                "its values are of type {d}; only float64 and float32 arrays can be read \
-                 (convert with numpy's .astype('float64'))"
-            ))),
+            Err(ViewNpyError::WrongDescriptor(d)) => Err(source(wrong_type(&d.to_string()))),
             Err(e) => Err(source(describe(&e))),
         }
     }
@@ -384,16 +383,13 @@ impl NpzColumns {
             let column = self.column(name)?;
             let target = out.get_or_insert_with(|| Array2::zeros((column.len(), names.len()).f()));
             if column.len() != target.nrows() {
-                return Err(CoreError::Npy {
-                    path: self.path.clone(),
-                    message: format!(
-                        "column \"{name}\" has {} values but \"{}\" has {}; every column needs \
-                         one value per row",
-                        column.len(),
-                        names[0],
-                        target.nrows()
-                    ),
-                });
+                return Err(unequal_columns(
+                    &self.path,
+                    name,
+                    column.len(),
+                    &names[0],
+                    target.nrows(),
+                ));
             }
             target.column_mut(j).assign(&column);
         }
@@ -402,17 +398,10 @@ impl NpzColumns {
 
     fn column(&mut self, name: &str) -> Result<ndarray::Array1<f64>> {
         let Some(index) = self.keys.iter().position(|k| k == name) else {
-            return Err(CoreError::MissingColumn {
-                column: name.to_owned(),
-                source_name: self.path.display().to_string(),
-                available: self.keys.join(", "),
-            });
+            return Err(missing_key(&self.path, name, &self.keys));
         };
         let path = self.path.clone();
-        let npy = |message: String| CoreError::Npy {
-            path: path.clone(),
-            message: format!("member \"{name}\": {message}"),
-        };
+        let npy = |message: String| member_error(&path, name, message);
         let member = self
             .archive
             .by_index(index)
@@ -429,6 +418,48 @@ impl NpzColumns {
         }
         let m = matrix(&values, &npy)?;
         Ok(m.column(0).to_owned())
+    }
+}
+
+/// The message for values of NumPy type `descriptor`.
+pub(crate) fn wrong_type(descriptor: &str) -> String {
+    format!(
+        "its values are of type {descriptor}; only float64 and float32 arrays can be read \
+         (convert with numpy's .astype('float64'))"
+    )
+}
+
+/// A problem with the member `name` of the archive `path`.
+pub(crate) fn member_error(path: &Path, name: &str, message: String) -> CoreError {
+    CoreError::Npy {
+        path: path.to_path_buf(),
+        message: format!("member \"{name}\": {message}"),
+    }
+}
+
+/// `name` is not one of the archive's `keys`.
+pub(crate) fn missing_key(path: &Path, name: &str, keys: &[String]) -> CoreError {
+    CoreError::MissingColumn {
+        column: name.to_owned(),
+        source_name: path.display().to_string(),
+        available: keys.join(", "),
+    }
+}
+
+/// The column `name` has `n` values where the first one, `first`, has `first_n`.
+pub(crate) fn unequal_columns(
+    path: &Path,
+    name: &str,
+    n: usize,
+    first: &str,
+    first_n: usize,
+) -> CoreError {
+    CoreError::Npy {
+        path: path.to_path_buf(),
+        message: format!(
+            "column \"{name}\" has {n} values but \"{first}\" has {first_n}; every column needs \
+             one value per row"
+        ),
     }
 }
 

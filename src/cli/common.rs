@@ -76,8 +76,8 @@ pub struct DataArgs {
     /// and select stream data files of 256 MiB and more without being told (cv, path and
     /// select make a pass to count the rows, one for the training sums and one for the
     /// validation errors; select one more to refit); compare reads its data whole and refuses
-    /// --stream for now. A `.npz` archive is read whole either way (its members are
-    /// compressed).
+    /// --stream for now. A `.npz` archive streams too, each column's member read (stored) or
+    /// decompressed (deflated) a chunk at a time.
     #[arg(long)]
     pub stream: bool,
     /// Read the data whole even from 256 MiB on (memory for every row: several times the

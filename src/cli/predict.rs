@@ -28,7 +28,7 @@ pub struct PredictArgs {
     out: PathBuf,
     /// Read the data in chunks of rows and write each chunk's predictions as they are made, in
     /// memory bounded by the chunk size; the output is the same. Automatic for data files of
-    /// 256 MiB and more. A `.npz` archive is still read whole.
+    /// 256 MiB and more.
     #[arg(long)]
     stream: bool,
     /// Read the data whole even from 256 MiB on.

@@ -11,7 +11,7 @@ use crate::angles::AngleColumns;
 use crate::csv_source::{Chunk, CsvSource};
 use crate::dataset::{DataFormat, check_finite, check_names, npy_columns};
 use crate::error::{CoreError, Result};
-use crate::npy::NpyRows;
+use crate::npy::{NpyRows, NpzRows};
 
 /// Where the rows come from.
 #[derive(Debug)]
@@ -24,8 +24,8 @@ enum Origin {
         y: Option<NpyRows>,
         y_path: Option<PathBuf>,
     },
-    /// A `.npz` archive, read whole: inputs and targets.
-    Memory(Array2<f64>, Array2<f64>),
+    /// A `.npz` archive of columns: the inputs then the targets.
+    Npz(NpzRows),
 }
 
 /// A data file opened for reading in chunks, with its input and target columns checked.
@@ -99,23 +99,7 @@ impl DataStream {
                 ));
             }
             (DataFormat::Npz, None) => {
-                let mut archive = crate::npy::NpzColumns::open(path)?;
-                let x = archive.columns(inputs)?;
-                let y = if targets.is_empty() {
-                    Array2::zeros((x.nrows(), 0).f())
-                } else {
-                    archive.columns(targets)?
-                };
-                if x.nrows() != y.nrows() {
-                    return Err(CoreError::Shape(format!(
-                        "inputs have {} rows but targets have {}",
-                        x.nrows(),
-                        y.nrows()
-                    )));
-                }
-                check_finite(x.view(), inputs, "inputs")?;
-                check_finite(y.view(), targets, "targets")?;
-                Origin::Memory(x, y)
+                Origin::Npz(NpzRows::open(path, &[inputs, targets].concat())?)
             }
             (DataFormat::Csv, None) => {
                 let source = CsvSource::open(path)?;
@@ -169,7 +153,7 @@ impl DataStream {
         match &self.origin {
             Origin::Csv(source) => source.count_rows(),
             Origin::Npy { x, .. } => Ok(x.n_rows()),
-            Origin::Memory(x, _) => Ok(x.nrows()),
+            Origin::Npz(archive) => Ok(archive.n_rows()),
         }
     }
 
@@ -258,25 +242,18 @@ impl DataStream {
                     start = stop;
                 }
             }
-            Origin::Memory(x, y) => {
-                let end = rows.end.min(x.nrows());
-                let mut start = rows.start.min(end);
-                while start < end {
-                    let stop = (start + per_chunk).min(end);
-                    let mut m = Array2::zeros((stop - start, n_inputs + self.targets.len()).f());
-                    m.slice_mut(s![.., ..n_inputs])
-                        .assign(&x.slice(s![start..stop, ..]));
-                    m.slice_mut(s![.., n_inputs..])
-                        .assign(&y.slice(s![start..stop, ..]));
-                    let chunk = Rows {
-                        first_row: start,
-                        n_inputs,
-                        values: Values::Matrix(m),
-                    };
-                    if !send(Ok(chunk)) {
-                        return;
-                    }
-                    start = stop;
+            Origin::Npz(archive) => {
+                let mut stopped = false;
+                let read = archive.for_each_run(rows, per_chunk, &mut |first_row, m| {
+                    let chunk = self.checked(m, first_row, None);
+                    let failed = chunk.is_err();
+                    stopped = !send(chunk) || failed;
+                    !stopped
+                });
+                if let Err(e) = read
+                    && !stopped
+                {
+                    send(Err(e));
                 }
             }
         }
@@ -299,6 +276,13 @@ impl DataStream {
             both.slice_mut(s![.., n_inputs..]).assign(&t);
             m = both;
         }
+        self.checked(m, rows.start, y_path)
+    }
+
+    /// The rows `m` (inputs then targets) of a NumPy source, from row `first_row` on, checked
+    /// finite; `y_path` the file of the targets when it is not the data file.
+    fn checked(&self, m: Array2<f64>, first_row: usize, y_path: Option<&Path>) -> Result<Rows> {
+        let n_inputs = self.inputs.len();
         let located = |e: CoreError, file: &Path| match e {
             CoreError::NonFinite {
                 column, value, row, ..
@@ -307,7 +291,7 @@ impl DataStream {
                 message: format!(
                     "row {} of column \"{column}\" is {value}; every value must be a finite \
                      number",
-                    rows.start + row + 1
+                    first_row + row + 1
                 ),
             },
             e => e,
@@ -317,7 +301,7 @@ impl DataStream {
         check_finite(m.slice(s![.., n_inputs..]), &self.targets, "targets")
             .map_err(|e| located(e, y_path.unwrap_or(&self.path)))?;
         Ok(Rows {
-            first_row: rows.start,
+            first_row,
             n_inputs,
             values: Values::Matrix(m),
         })
