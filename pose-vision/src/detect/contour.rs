@@ -5,8 +5,28 @@
 //! Only Suzuki–Abe's start condition of outer borders is used — a 1-pixel whose left neighbour
 //! is 0 and that no border has passed yet — so every component's outer border is traced once
 //! and most hole borders too (a hole's right-hand side starts one); that is all a marker
-//! detector needs, since a marker's black frame is found by its outer border. Pixels on a
-//! traced border become 2, which stops them from starting another trace.
+//! detector needs, since a marker's black frame is found by its outer border.
+//!
+//! The image holds up to four binary images, one per bit (a [`Layer`]: the thresholds of four
+//! window sizes), and each is followed on its own: a pixel of layer `k` is bit `k`, and a
+//! border of layer `k` passing a pixel sets bit `k + 4`, which stops it from starting another
+//! trace of that layer. One scan of the image finds the starts of every layer.
+
+/// One binary image of the layered image: its pixel bit and its "border passed" bit.
+#[derive(Debug, Clone, Copy)]
+struct Layer {
+    pixel: u8,
+    passed: u8,
+}
+
+impl Layer {
+    fn new(k: u32) -> Self {
+        Self {
+            pixel: 1 << k,
+            passed: 1 << (k + 4),
+        }
+    }
+}
 
 /// Neighbour offsets in the framed image, counter-clockwise on screen (y down) from east.
 fn offsets(stride: usize) -> [isize; 8] {
@@ -26,76 +46,75 @@ const STEPS: [[i32; 2]; 8] = [
     [1, 1],
 ];
 
-/// Calls `found` with each border's pixels (image coordinates, without the frame), in raster
-/// order of their start pixels. `image` is `(w + 2) × (h + 2)`, its frame 0, pixels 0 or 1; traced border
-/// pixels are left at 2. `contour` is the caller's reusable buffer.
-pub(crate) fn for_each_border(
-    image: &mut [u8],
-    w: usize,
-    h: usize,
-    contour: &mut Vec<[i32; 2]>,
-    mut found: impl FnMut(&[[i32; 2]]),
-) {
-    let stride = w + 2;
-    let dirs = offsets(stride);
-    for y in 1..=h {
-        let row = y * stride;
-        let mut x = 1;
-        while x <= w {
-            // Skip 32 background pixels at a time, as four 64-bit words: most of a
-            // thresholded frame is 0.
-            let end = (x + 32).min(w + 1);
-            if end == x + 32 && is_zero(&image[row + x..row + end]) {
-                x = end;
-                continue;
-            }
-            for at in (x..end).step_by(8) {
-                let start = row + at;
-                let n = (end - at).min(8);
-                let mut starts = start_mask(&image[start - 1..start + n]);
+/// The border follower's reusable buffers.
+#[derive(Debug, Default)]
+pub(crate) struct BorderFollower {
+    /// The current border's pixels.
+    contour: Vec<[i32; 2]>,
+    /// One row's start bits, a byte per pixel (padded to whole words).
+    starts: Vec<u8>,
+}
+
+impl BorderFollower {
+    /// Calls `found(k, border)` with each border of layers `0..layers` (bits 0 to
+    /// `layers − 1`; at most 4), as its pixels (image coordinates, without the frame): each
+    /// layer's borders in raster order of their start pixels. `image` is `(w + 2) × (h + 2)`,
+    /// its frame 0, the bits above `layers` 0 on entry; traced borders are left with their
+    /// bits `k + 4` set.
+    pub(crate) fn for_each_border(
+        &mut self,
+        image: &mut [u8],
+        w: usize,
+        h: usize,
+        layers: u32,
+        mut found: impl FnMut(usize, &[[i32; 2]]),
+    ) {
+        debug_assert!(layers <= 4);
+        let stride = w + 2;
+        let dirs = offsets(stride);
+        let pixel_bits = (1u8 << layers) - 1;
+        // The padding past `w` is never written, so it must start at 0.
+        self.starts.clear();
+        self.starts.resize(w.div_ceil(8) * 8, 0);
+        for y in 1..=h {
+            let row = y * stride;
+            row_starts(&image[row..row + stride], pixel_bits, &mut self.starts[..w]);
+            for (c, chunk) in self.starts.chunks_exact(8).enumerate() {
+                let mut starts = u64::from_le_bytes(chunk.try_into().unwrap_or([0; 8]));
                 while starts != 0 {
-                    let i = start + (starts.trailing_zeros() / 8) as usize;
+                    let bit = starts.trailing_zeros();
                     starts &= starts - 1;
-                    // A trace of this word may have passed the pixel since the mask was made.
-                    if image[i] == 1 {
-                        trace(image, i, stride, &dirs, contour);
-                        found(contour);
+                    let i = row + 1 + 8 * c + (bit / 8) as usize;
+                    let layer = Layer::new(bit % 8);
+                    // A trace of this row may have passed the pixel since its starts were
+                    // found (a pixel's left neighbour never changes layers, so that is all).
+                    if image[i] & layer.passed == 0 {
+                        trace(image, i, stride, &dirs, layer, &mut self.contour);
+                        found((bit % 8) as usize, &self.contour);
                     }
                 }
             }
-            x = end;
         }
     }
 }
 
-/// Bit 0 of byte `k` of the result is set when `bytes[k + 1]` (up to 8 of them) is 1 and
-/// `bytes[k]` is 0: the start condition for eight pixels at once. Pixels are 0, 1 or 2, so
-/// bit 0 without bit 1 means 1, and either bit means not 0.
-fn start_mask(bytes: &[u8]) -> u64 {
-    const LSB: u64 = 0x0101_0101_0101_0101;
-    let mut word = [0u8; 8];
-    word[..bytes.len() - 1].copy_from_slice(&bytes[1..]);
-    let v = u64::from_le_bytes(word);
-    let ones = v & !(v >> 1) & LSB;
-    let nonzero = (v | (v >> 1)) & LSB;
-    let left_nonzero = (nonzero << 8) | u64::from(bytes[0] != 0);
-    ones & !left_nonzero
+/// Suzuki–Abe's start condition of every layer in `pixel_bits` for each pixel of a framed
+/// `row` (`w + 2` bytes) into `out` (`w` bytes): the layer's pixel bit set, its passed bit
+/// clear, the left neighbour's pixel bit clear. Byte-wise, so it vectorises.
+fn row_starts(row: &[u8], pixel_bits: u8, out: &mut [u8]) {
+    for ((o, &here), &left) in out.iter_mut().zip(&row[1..]).zip(row) {
+        *o = here & !left & !(here >> 4) & pixel_bits;
+    }
 }
 
-/// Whether 32 bytes are all 0, by 64-bit words.
-fn is_zero(bytes: &[u8]) -> bool {
-    bytes.chunks_exact(8).fold(0u64, |acc, c| {
-        acc | u64::from_ne_bytes(c.try_into().unwrap_or([1; 8]))
-    }) == 0
-}
-
-/// Suzuki–Abe's step 3 from `start`, whose west neighbour is 0: the border's pixels into
-/// `contour`, each marked 2. Coordinates follow the steps, so no pixel needs a division.
+/// Suzuki–Abe's step 3 in `layer` from `start`, whose west neighbour is 0: the border's pixels
+/// into `contour`, each marked passed. Coordinates follow the steps, so no pixel needs a division.
 fn trace(
     image: &mut [u8],
     start: usize,
     stride: usize,
     dirs: &[isize; 8],
+    layer: Layer,
     contour: &mut Vec<[i32; 2]>,
 ) {
     contour.clear();
@@ -105,9 +124,9 @@ fn trace(
     // 3.1: clockwise around the start from its west neighbour, the first 1-pixel.
     let Some(d1) = (0..8)
         .map(|k| (12 - k) % 8)
-        .find(|&d| image[at(start, d)] != 0)
+        .find(|&d| image[at(start, d)] & layer.pixel != 0)
     else {
-        image[start] = 2;
+        image[start] |= layer.passed;
         contour.push(xy);
         return;
     };
@@ -119,11 +138,11 @@ fn trace(
         let next = loop {
             d = (d + 1) % 8;
             let n = at(current, d);
-            if image[n] != 0 {
+            if image[n] & layer.pixel != 0 {
                 break n;
             }
         };
-        image[current] = 2;
+        image[current] |= layer.passed;
         contour.push(xy);
         if next == start && current == first {
             return;
@@ -151,14 +170,23 @@ mod tests {
         (img, w, h)
     }
 
-    fn borders(rows: &[&str]) -> Vec<Vec<(usize, usize)>> {
-        let (mut img, w, h) = framed(rows);
-        let mut out = Vec::new();
-        let mut buf = Vec::new();
-        for_each_border(&mut img, w, h, &mut buf, |c| {
-            out.push(c.iter().map(|&[x, y]| (x as usize, y as usize)).collect());
+    /// Each layer's borders of a layered image.
+    fn layered_borders(
+        mut img: Vec<u8>,
+        w: usize,
+        h: usize,
+        layers: u32,
+    ) -> Vec<Vec<Vec<(usize, usize)>>> {
+        let mut out = vec![Vec::new(); layers as usize];
+        BorderFollower::default().for_each_border(&mut img, w, h, layers, |k, c| {
+            out[k].push(c.iter().map(|&[x, y]| (x as usize, y as usize)).collect());
         });
         out
+    }
+
+    fn borders(rows: &[&str]) -> Vec<Vec<(usize, usize)>> {
+        let (img, w, h) = framed(rows);
+        layered_borders(img, w, h, 1).remove(0)
     }
 
     #[test]
@@ -184,12 +212,23 @@ mod tests {
     }
 
     #[test]
-    fn the_start_mask_marks_ones_after_zeros() {
-        // Left neighbour, then 8 pixels.
-        let m = start_mask(&[0, 1, 1, 0, 1, 2, 0, 2, 1]);
-        assert_eq!(m, 1 | (1 << 24));
-        assert_eq!(start_mask(&[1, 1, 0]), 0);
-        assert_eq!(start_mask(&[2, 0, 1]), 1 << 8);
+    fn layers_are_followed_as_if_alone() {
+        // Pseudo-random layers on an image wider than a word, so that starts share words.
+        let (w, h) = (21, 13);
+        let mut state = 7u32;
+        let mut image = vec![0u8; (w + 2) * (h + 2)];
+        for y in 1..=h {
+            for x in 1..=w {
+                state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                image[y * (w + 2) + x] = ((state >> 20) & 0x0F) as u8;
+            }
+        }
+        let together = layered_borders(image.clone(), w, h, 4);
+        for (k, borders) in together.iter().enumerate() {
+            let alone: Vec<u8> = image.iter().map(|&b| (b >> k) & 1).collect();
+            assert_eq!(*borders, layered_borders(alone, w, h, 1)[0], "layer {k}");
+            assert!(!borders.is_empty());
+        }
     }
 
     #[test]

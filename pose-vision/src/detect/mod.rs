@@ -1,9 +1,9 @@
 //! An ArUco marker detector with OpenCV's pipeline and default parameters
 //! (`cv::aruco::ArucoDetector` with `DetectorParameters()`), plus sub-pixel corners.
 //!
-//! 1. `threshold`: adaptive mean threshold at window sizes 3, 13, 23 (constant 7), all from
-//!    one integral image.
-//! 2. `contour`: border following on each thresholded image.
+//! 1. `threshold`: adaptive mean threshold at window sizes 3, 13, 23 (constant 7), all three
+//!    in one pass from running box sums, each window one bit of one image.
+//! 2. `contour`: border following on each window's thresholded image (one scan for all).
 //! 3. `quad`: OpenCV's geometric gates and corner order; near-duplicates across thresholds
 //!    are grouped, the largest of a group read first.
 //! 4. `decode`: the cells through the perspective, Otsu's threshold, the border check and
@@ -38,9 +38,10 @@ use serde::{Deserialize, Serialize};
 use crate::aruco::Dictionary;
 use crate::error::{Result, VisionError};
 use crate::image::GrayImage;
+use contour::BorderFollower;
 use decode::Reading;
 use quad::{Candidate, Gates};
-use threshold::Thresholder;
+use threshold::{MAX_WINDOWS, Thresholder};
 
 /// OpenCV's `DetectorParameters` that this detector uses, with OpenCV 5.1's defaults, and the
 /// switch of the sub-pixel refinement.
@@ -245,9 +246,12 @@ pub struct DetectedMarker {
 #[derive(Debug, Default)]
 struct Scratch {
     thresholder: Thresholder,
+    /// Up to [`MAX_WINDOWS`] thresholded images, one per bit (see `contour`).
     binary: Vec<u8>,
-    contour: Vec<[i32; 2]>,
+    borders: BorderFollower,
     candidates: Vec<Candidate>,
+    /// The candidates of each window of a pass, appended to `candidates` in window order.
+    window_candidates: [Vec<Candidate>; MAX_WINDOWS],
     group: Vec<usize>,
     canonical: Vec<u8>,
     edge_points: Vec<Vector2<f64>>,
@@ -258,6 +262,8 @@ struct Scratch {
 pub struct Detector {
     dictionary: Dictionary,
     params: DetectorParams,
+    /// [`DetectorParams::window_sizes`].
+    windows: Vec<usize>,
     scratch: Scratch,
 }
 
@@ -271,6 +277,7 @@ impl Detector {
         params.validate()?;
         Ok(Self {
             dictionary: *dictionary,
+            windows: params.window_sizes().collect(),
             params,
             scratch: Scratch::default(),
         })
@@ -311,26 +318,26 @@ impl Detector {
         let Scratch {
             thresholder,
             binary,
-            contour,
+            borders,
             candidates,
+            window_candidates,
             ..
         } = &mut self.scratch;
         candidates.clear();
-        let largest = p.window_sizes().max().unwrap_or(3);
-        thresholder.prepare(image, largest / 2);
-        // The zero frame is never written and every threshold rewrites the whole inside, so
-        // the buffer is only cleared when the image size changes.
-        if binary.len() != (w + 2) * (h + 2) {
-            binary.clear();
-            binary.resize((w + 2) * (h + 2), 0);
-        }
+        binary.resize((w + 2) * (h + 2), 0);
         // OpenCV's integer constant: ⌊C⌋ for THRESH_BINARY_INV.
         let idelta = p.adaptive_thresh_constant.floor() as i32;
-        for window in p.window_sizes() {
-            thresholder.threshold(image, window, idelta, binary);
-            contour::for_each_border(binary, w, h, contour, |border| {
-                candidates.extend(quad::candidate(border, &gates));
+        // OpenCV's candidate order — window by window, each in raster order of its borders —
+        // is kept, as the grouping's ties depend on it.
+        for windows in self.windows.chunks(MAX_WINDOWS) {
+            thresholder.threshold(image, windows, idelta, binary);
+            let layers = windows.len() as u32;
+            borders.for_each_border(binary, w, h, layers, |k, border| {
+                window_candidates[k].extend(quad::candidate(border, &gates));
             });
+            for found in &mut window_candidates[..windows.len()] {
+                candidates.append(found);
+            }
         }
     }
 

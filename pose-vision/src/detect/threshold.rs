@@ -1,137 +1,222 @@
-//! OpenCV's `adaptiveThreshold(…, ADAPTIVE_THRESH_MEAN_C, THRESH_BINARY_INV, window, C)` into a
-//! binary image, from one integral image shared by every window size.
+//! OpenCV's adaptive mean threshold (`ADAPTIVE_THRESH_MEAN_C`, `THRESH_BINARY_INV`,
+//! replicated borders, the mean rounded) at up to [`MAX_WINDOWS`] window sizes in one pass
+//! over the frame, each window's result one bit of the output image.
 //!
-//! OpenCV's mean is `boxFilter` with `BORDER_REPLICATE`, rounded to `u8`; a pixel is
-//! foreground (dark) when `src − mean ≤ −⌊C⌋`. The integral image is built once per frame over
-//! the frame extended by replicated pixels, so every window is four look-ups per pixel and no
-//! border case. Sums are taken modulo 2³² (wrapping): a window's sum is below 2³² even when the
-//! whole frame's is not, so its wrapped differences are exact.
+//! A box sum is separable, and both halves are computed so that everything a row needs stays
+//! in the first-level cache (an integral image of the frame does not: reading it was half the
+//! threshold's time):
+//! - horizontally, each source row (extended by replicated pixels) gets its sums of 1, 2, 4, …
+//!   consecutive pixels by doubling, once for all windows; a window's horizontal sum is the few
+//!   of those its width is made of in binary. They fit `u16` (255 pixels × 255 = 65 025), so
+//!   the additions go sixteen lanes at a time.
+//! - vertically, each window keeps running sums of its rows' horizontal sums (`u32`), adding
+//!   the row entering the window and subtracting the one leaving it, which a ring of the
+//!   window's last rows remembers.
+//!
+//! All sums are exact integers, so every instruction set gives the same image; the AVX2 copy is
+//! chosen at run time.
 
 use crate::image::GrayImage;
 
-/// The integral image of one frame and the buffers of its thresholded images.
+/// Windows thresholded in one pass: their results are bits 0 to 3 of each output byte, and the
+/// border follower keeps its marks in bits 4 to 7.
+pub(crate) const MAX_WINDOWS: usize = 4;
+
+/// The per-row buffers of the threshold, reused from one frame to the next.
 #[derive(Debug, Default)]
 pub(crate) struct Thresholder {
-    /// `(W + 1) × (H + 1)` sums of the frame extended by `pad` pixels each side.
-    integral: Vec<u32>,
-    /// Row prefix sums, one extended row.
-    row: Vec<u32>,
-    /// Replicated pixels each side.
-    pad: usize,
+    /// Level `k`: sums of `2^k` consecutive pixels of the current source row, extended by the
+    /// largest window's radius of replicated pixels each side.
+    levels: Vec<Vec<u16>>,
+    /// One window's horizontal sums of the current source row.
+    row_sums: Vec<u16>,
+    /// Per window: its last `window` rows of horizontal sums, source row `i` at slot
+    /// `i mod window` — the slot of the row leaving the window when row `i` enters it.
+    rings: Vec<Vec<u16>>,
+    /// Per window: the sums of its ring's rows, one per column.
+    columns: Vec<Vec<u32>>,
 }
 
 impl Thresholder {
-    /// Builds the integral image of `image` for windows up to `2·pad + 1` pixels.
-    pub(crate) fn prepare(&mut self, image: &GrayImage, pad: usize) {
+    /// Thresholds `image` with each odd `windows[k]` (at most [`MAX_WINDOWS`] of them, each
+    /// ≤ 255) and OpenCV's integer constant `idelta` into bit `k` of `out`, a `(w + 2) × (h + 2)`
+    /// image whose zero frame is kept: bit `k` is 1 where the pixel is dark for window `k`'s
+    /// neighbourhood. Every other bit of `out` is cleared.
+    pub(crate) fn threshold(
+        &mut self,
+        image: &GrayImage,
+        windows: &[usize],
+        idelta: i32,
+        out: &mut [u8],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the CPU has AVX-512 BW (checked just above).
+            return unsafe { self.threshold_avx512(image, windows, idelta, out) };
+        }
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { self.prepare_avx2(image, pad) };
+            return unsafe { self.threshold_avx2(image, windows, idelta, out) };
         }
-        self.prepare_rows(image, pad);
+        self.threshold_rows(image, windows, idelta, out);
     }
 
-    /// [`prepare_rows`](Self::prepare_rows) compiled for AVX2 (the rows' vertical sums eight
-    /// at a time; integer sums, so the same image).
+    /// [`threshold_rows`](Self::threshold_rows) compiled for AVX-512 BW: twice AVX2's lanes.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512bw")]
+    fn threshold_avx512(
+        &mut self,
+        image: &GrayImage,
+        windows: &[usize],
+        idelta: i32,
+        out: &mut [u8],
+    ) {
+        self.threshold_rows(image, windows, idelta, out);
+    }
+
+    /// [`threshold_rows`](Self::threshold_rows) compiled for AVX2 (integer sums, so the same
+    /// image as the baseline copy).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn prepare_avx2(&mut self, image: &GrayImage, pad: usize) {
-        self.prepare_rows(image, pad);
-    }
-
-    /// The body of [`prepare`](Self::prepare), inlined into each instruction set's copy.
-    #[inline(always)]
-    fn prepare_rows(&mut self, image: &GrayImage, pad: usize) {
-        let (w, h) = (image.width(), image.height());
-        let (ew, eh) = (w + 2 * pad, h + 2 * pad);
-        let stride = ew + 1;
-        self.pad = pad;
-        // Every row but the first is rewritten whole (its column 0 from row 0's zero and the
-        // prefix's leading 0), so only row 0 is cleared, not the whole buffer.
-        self.integral.resize(stride * (eh + 1), 0);
-        self.integral[..stride].fill(0);
-        self.row.clear();
-        self.row.resize(stride, 0);
-        let px = image.pixels();
-        for ey in 0..eh {
-            let sy = ey.saturating_sub(pad).min(h - 1);
-            let src = &px[sy * w..(sy + 1) * w];
-            // Row prefix sums of the replicated left edge, the row, the replicated right edge.
-            let mut acc = 0u32;
-            let row = &mut self.row[1..];
-            let (left, rest) = row.split_at_mut(pad);
-            let (middle, right) = rest.split_at_mut(w);
-            for slot in left {
-                acc = acc.wrapping_add(u32::from(src[0]));
-                *slot = acc;
-            }
-            for (slot, &v) in middle.iter_mut().zip(src) {
-                acc = acc.wrapping_add(u32::from(v));
-                *slot = acc;
-            }
-            for slot in right {
-                acc = acc.wrapping_add(u32::from(src[w - 1]));
-                *slot = acc;
-            }
-            let (above, below) = self.integral.split_at_mut((ey + 1) * stride);
-            let above = &above[ey * stride..];
-            for ((out, a), r) in below[..stride].iter_mut().zip(above).zip(&self.row) {
-                *out = a.wrapping_add(*r);
-            }
-        }
-    }
-
-    /// Thresholds `image` (the one [`prepare`](Self::prepare)d) with an odd `window` ≤
-    /// `2·pad + 1` and OpenCV's integer constant `idelta` into `out`, a `(w + 2) × (h + 2)`
-    /// image with a zero frame: 1 where the pixel is dark for its neighbourhood, else 0.
-    pub(crate) fn threshold(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { self.threshold_avx2(image, window, idelta, out) };
-        }
-        self.threshold_rows(image, window, idelta, out);
-    }
-
-    /// [`threshold_rows`](Self::threshold_rows) compiled for AVX2: eight pixels per step
-    /// instead of SSE2's four (same instructions' results, so the same image).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn threshold_avx2(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
-        self.threshold_rows(image, window, idelta, out);
+    fn threshold_avx2(
+        &mut self,
+        image: &GrayImage,
+        windows: &[usize],
+        idelta: i32,
+        out: &mut [u8],
+    ) {
+        self.threshold_rows(image, windows, idelta, out);
     }
 
     /// The body of [`threshold`](Self::threshold), inlined into each instruction set's copy.
     #[inline(always)]
-    fn threshold_rows(&self, image: &GrayImage, window: usize, idelta: i32, out: &mut [u8]) {
+    fn threshold_rows(
+        &mut self,
+        image: &GrayImage,
+        windows: &[usize],
+        idelta: i32,
+        out: &mut [u8],
+    ) {
+        debug_assert!(windows.len() <= MAX_WINDOWS);
+        debug_assert!(windows.iter().all(|&s| s % 2 == 1 && s <= 255));
         let (w, h) = (image.width(), image.height());
-        let stride = w + 2 * self.pad + 1;
-        let r = window / 2;
-        let inv_area = 1.0 / (window * window) as f32;
-        let bias = idelta as f32 - 0.5;
-        let (left, right) = (self.pad - r, self.pad + r + 1);
+        let Some(&largest) = windows.iter().max() else {
+            return;
+        };
+        let pad = largest / 2;
+        let top = largest.ilog2() as usize;
         let ow = w + 2;
-        for y in 0..h {
-            let top = &self.integral[(y + self.pad - r) * stride..];
-            let bottom = &self.integral[(y + self.pad + r + 1) * stride..];
-            let (a, b) = (&top[left..left + w], &top[right..right + w]);
-            let (c, d) = (&bottom[left..left + w], &bottom[right..right + w]);
-            let src = &image.pixels()[y * w..(y + 1) * w];
-            let dst = &mut out[(y + 1) * ow + 1..(y + 1) * ow + 1 + w];
-            for x in 0..w {
-                let sum = d[x]
-                    .wrapping_sub(c[x])
-                    .wrapping_sub(b[x])
-                    .wrapping_add(a[x]);
-                // round(sum / area) ≥ src + idelta ⇔ sum / area ≥ src + idelta − ½. The area
-                // is odd, so sum / area is never a half-integer: it is at least 1 / (2·area)
-                // ≥ 1 / 130 050 away from the boundary, far beyond f32's error (~2·10⁻⁵ at
-                // 255), so single precision decides exactly — and vectorises without SSE4's
-                // 32-bit multiply.
-                let mean = (sum as i32) as f32 * inv_area;
-                dst[x] = u8::from(mean >= f32::from(src[x]) + bias);
+        out.fill(0);
+        self.levels.resize_with(top + 1, Vec::new);
+        for (k, level) in self.levels.iter_mut().enumerate() {
+            level.resize(w + 2 * pad + 1 - (1 << k), 0);
+        }
+        self.row_sums.resize(w, 0);
+        self.rings.resize_with(windows.len(), Vec::new);
+        self.columns.resize_with(windows.len(), Vec::new);
+        for (k, &window) in windows.iter().enumerate() {
+            // Rows before the first count as zero, so the first `window` steps fill the ring.
+            self.rings[k].clear();
+            self.rings[k].resize(window * w, 0);
+            self.columns[k].clear();
+            self.columns[k].resize(w, 0);
+        }
+        let px = image.pixels();
+        let clamp_row = |i: isize| i.clamp(0, h as isize - 1) as usize;
+        // Source row `i` enters window k's sums for output row `i − r_k`; rows beyond the image
+        // are its edge rows, replicated.
+        for i in -(pad as isize)..(h + pad) as isize {
+            let src = &px[clamp_row(i) * w..][..w];
+            build_levels(&mut self.levels, src, pad);
+            for (k, &window) in windows.iter().enumerate() {
+                let r = window / 2;
+                if i < -(r as isize) || i >= (h + r) as isize {
+                    continue;
+                }
+                horizontal_sums(&self.levels, window, pad - r, &mut self.row_sums);
+                let slot = i.rem_euclid(window as isize) as usize;
+                let ring = &mut self.rings[k][slot * w..][..w];
+                enter_row(&mut self.columns[k], ring, &self.row_sums);
+                let y = i - r as isize;
+                if y >= 0 {
+                    let y = y as usize;
+                    let area = (window * window) as i32;
+                    let dst = &mut out[(y + 1) * ow + 1..][..w];
+                    let bit = 1u8 << k;
+                    mark_dark(&self.columns[k], &px[y * w..][..w], area, idelta, bit, dst);
+                }
             }
         }
+    }
+}
+
+/// `levels[k][j]`: the sum of `2^k` consecutive pixels of `src` extended by `pad` replicated
+/// pixels each side, from extended position `j`.
+#[inline(always)]
+fn build_levels(levels: &mut [Vec<u16>], src: &[u8], pad: usize) {
+    let Some((first, higher)) = levels.split_first_mut() else {
+        return;
+    };
+    let (left, rest) = first.split_at_mut(pad);
+    let (middle, right) = rest.split_at_mut(src.len());
+    left.fill(u16::from(src[0]));
+    for (e, &p) in middle.iter_mut().zip(src) {
+        *e = u16::from(p);
+    }
+    right.fill(u16::from(src[src.len() - 1]));
+    let mut below: &[u16] = first;
+    for (k, level) in higher.iter_mut().enumerate() {
+        let half = 1 << k;
+        for (j, e) in level.iter_mut().enumerate() {
+            *e = below[j] + below[j + half];
+        }
+        below = level;
+    }
+}
+
+/// The sums of `window` consecutive extended pixels from `start + x`, for each column `x` of
+/// `out`: the levels of `window`'s binary digits, one after the other.
+#[inline(always)]
+fn horizontal_sums(levels: &[Vec<u16>], window: usize, start: usize, out: &mut [u16]) {
+    let mut offset = start;
+    let mut first = true;
+    for k in (0..levels.len()).rev() {
+        if window & (1 << k) == 0 {
+            continue;
+        }
+        let part = &levels[k][offset..][..out.len()];
+        if first {
+            out.copy_from_slice(part);
+            first = false;
+        } else {
+            for (o, &p) in out.iter_mut().zip(part) {
+                *o += p;
+            }
+        }
+        offset += 1 << k;
+    }
+}
+
+/// Row `sums` enters the window's column sums in place of the ring slot's row, which leaves.
+#[inline(always)]
+fn enter_row(columns: &mut [u32], slot: &mut [u16], sums: &[u16]) {
+    for ((c, old), &new) in columns.iter_mut().zip(slot.iter_mut()).zip(sums) {
+        *c = *c + u32::from(new) - u32::from(*old);
+        *old = new;
+    }
+}
+
+/// Sets `bit` of `dst[x]` where `src[x]` is dark for its window of sum `sums[x]` and `area`
+/// pixels: OpenCV's `round(sum / area) ≥ src + idelta`. The area is odd, so the mean is never
+/// a half-integer and the test is the exact integer `sum ≥ area·(src + idelta) − (area − 1)/2`.
+#[inline(always)]
+fn mark_dark(sums: &[u32], src: &[u8], area: i32, idelta: i32, bit: u8, dst: &mut [u8]) {
+    let offset = area * idelta - (area - 1) / 2;
+    for ((d, &s), &p) in dst.iter_mut().zip(sums).zip(src) {
+        // Sums ≤ 255³ and thresholds within ±2·255³: both fit i32.
+        let dark = s as i32 >= area * i32::from(p) + offset;
+        *d |= if dark { bit } else { 0 };
     }
 }
 
@@ -163,24 +248,39 @@ mod tests {
         out
     }
 
+    /// Each window's bit of `out`, as a 0/1 image.
+    fn layer(out: &[u8], k: usize) -> Vec<u8> {
+        out.iter().map(|&b| (b >> k) & 1).collect()
+    }
+
+    /// Both copies of the threshold (the run-time choice and the baseline body) against
+    /// [`naive`], on random images with windows wider and narrower than the image.
     #[test]
     fn matches_the_direct_rule_with_replicated_borders() {
         let mut state = 12345u32;
-        let image = GrayImage::from_fn(17, 9, |_, _| {
-            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
-            (state >> 24) as u8
-        });
-        let mut t = Thresholder::default();
-        t.prepare(&image, 11);
-        for window in [3, 13, 23] {
-            for idelta in [7, 0, -3] {
-                let mut out = vec![0u8; 19 * 11];
-                t.threshold(&image, window, idelta, &mut out);
-                assert_eq!(
-                    out,
-                    naive(&image, window, idelta),
-                    "window {window}, C {idelta}"
-                );
+        for (w, h) in [(17, 9), (1, 5), (40, 3)] {
+            let image = GrayImage::from_fn(w, h, |_, _| {
+                state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                (state >> 24) as u8
+            });
+            let mut t = Thresholder::default();
+            let sets: [&[usize]; 3] = [&[3, 13, 23], &[5], &[255, 3, 31, 7]];
+            for windows in sets {
+                for idelta in [7, 0, -3, 255] {
+                    let size = (w + 2) * (h + 2);
+                    let (mut fast, mut baseline) = (vec![0xFF; size], vec![0xFF; size]);
+                    t.threshold(&image, windows, idelta, &mut fast);
+                    t.threshold_rows(&image, windows, idelta, &mut baseline);
+                    assert_eq!(fast, baseline, "{w} × {h}, windows {windows:?}");
+                    for (k, &window) in windows.iter().enumerate() {
+                        assert_eq!(
+                            layer(&fast, k),
+                            naive(&image, window, idelta),
+                            "{w} × {h}, window {window}, C {idelta}"
+                        );
+                    }
+                    assert!(fast.iter().all(|&b| b >> windows.len() == 0));
+                }
             }
         }
     }
