@@ -2,6 +2,13 @@
 //!
 //! The frame is rendered once (f = 800 px, mild barrel distortion, the target about 1 m away
 //! facing the camera); only `Detector::detect` is timed, with its buffers warm as in a video.
+//!
+//! Before criterion's figures the bench prints the minimum and median of 2000 calls, each timed
+//! on its own: on a shared machine the calls another process preempts then do not blur the
+//! others, as they do criterion's batches.
+
+use std::hint::black_box;
+use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
@@ -9,6 +16,9 @@ use pose_vision::aruco::DICT_4X4_100;
 use pose_vision::detect::{Detector, DetectorParams};
 use pose_vision::render::{RenderParams, render};
 use pose_vision::{Camera, Pose, Target};
+
+/// Calls timed one by one.
+const CALLS: usize = 2000;
 
 fn bench(c: &mut Criterion) {
     let camera = Camera::new(
@@ -33,8 +43,21 @@ fn bench(c: &mut Criterion) {
     let mut detector = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
     let found = detector.detect(&frame.image).len();
     assert!((6..=16).contains(&found), "{found} markers");
+    let mut ms: Vec<f64> = (0..CALLS)
+        .map(|_| {
+            let start = Instant::now();
+            black_box(detector.detect(black_box(&frame.image)));
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    println!(
+        "detect/640x480_{found}_markers, {CALLS} calls timed one by one: min {:.3} ms, median {:.3} ms",
+        ms[0],
+        ms[CALLS / 2]
+    );
     c.bench_function(&format!("detect/640x480_{found}_markers"), |b| {
-        b.iter(|| detector.detect(std::hint::black_box(&frame.image)))
+        b.iter(|| detector.detect(black_box(&frame.image)))
     });
     let unrefined = DetectorParams {
         refine_corners: false,
@@ -42,7 +65,7 @@ fn bench(c: &mut Criterion) {
     };
     let mut detector = Detector::new(&DICT_4X4_100, unrefined).unwrap();
     c.bench_function("detect/640x480_unrefined", |b| {
-        b.iter(|| detector.detect(std::hint::black_box(&frame.image)))
+        b.iter(|| detector.detect(black_box(&frame.image)))
     });
 }
 

@@ -22,6 +22,19 @@ use crate::image::GrayImage;
 /// border follower keeps its marks in bits 4 to 7.
 pub(crate) const MAX_WINDOWS: usize = 4;
 
+/// A copy of [`Thresholder::threshold_rows`] compiled with one more instruction set enabled
+/// (all sums are integers, so every copy gives the same image).
+macro_rules! compiled_for {
+    ($(#[$doc:meta])* $name:ident, $feature:literal) => {
+        $(#[$doc])*
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feature)]
+        fn $name(&mut self, image: &GrayImage, windows: &[usize], idelta: i32, out: &mut [u8]) {
+            self.threshold_rows(image, windows, idelta, out);
+        }
+    };
+}
+
 /// The per-row buffers of the threshold, reused from one frame to the next.
 #[derive(Debug, Default)]
 pub(crate) struct Thresholder {
@@ -62,32 +75,18 @@ impl Thresholder {
         self.threshold_rows(image, windows, idelta, out);
     }
 
-    /// [`threshold_rows`](Self::threshold_rows) compiled for AVX-512 BW: twice AVX2's lanes.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512bw")]
-    fn threshold_avx512(
-        &mut self,
-        image: &GrayImage,
-        windows: &[usize],
-        idelta: i32,
-        out: &mut [u8],
-    ) {
-        self.threshold_rows(image, windows, idelta, out);
-    }
+    compiled_for!(
+        /// [`threshold_rows`](Self::threshold_rows) compiled for AVX-512 BW: twice AVX2's
+        /// lanes.
+        threshold_avx512,
+        "avx512bw"
+    );
 
-    /// [`threshold_rows`](Self::threshold_rows) compiled for AVX2 (integer sums, so the same
-    /// image as the baseline copy).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn threshold_avx2(
-        &mut self,
-        image: &GrayImage,
-        windows: &[usize],
-        idelta: i32,
-        out: &mut [u8],
-    ) {
-        self.threshold_rows(image, windows, idelta, out);
-    }
+    compiled_for!(
+        /// [`threshold_rows`](Self::threshold_rows) compiled for AVX2.
+        threshold_avx2,
+        "avx2"
+    );
 
     /// The body of [`threshold`](Self::threshold), inlined into each instruction set's copy.
     #[inline(always)]
