@@ -8,13 +8,15 @@
 //! - horizontally, each source row (extended by replicated pixels) gets its sums of 1, 2, 4, …
 //!   consecutive pixels by doubling, once for all windows; a window's horizontal sum is the few
 //!   of those its width is made of in binary. They fit `u16` (255 pixels × 255 = 65 025), so
-//!   the additions go sixteen lanes at a time.
-//! - vertically, each window keeps running sums of its rows' horizontal sums (`u32`), adding
-//!   the row entering the window and subtracting the one leaving it, which a ring of the
-//!   window's last rows remembers.
+//!   the additions go sixteen lanes at a time (AVX2).
+//! - vertically, each window keeps running sums of its rows' horizontal sums (`u16` up to
+//!   [`NARROW_WINDOW`] pixels, `u32` above), adding the row entering the window and
+//!   subtracting the one leaving it, which a ring of the window's last rows remembers.
 //!
-//! All sums are exact integers, so every instruction set gives the same image; the AVX2 copy is
-//! chosen at run time.
+//! All sums are exact integers, so every instruction set gives the same image; the AVX-512 BW
+//! or AVX2 copy is chosen at run time, the baseline one otherwise.
+
+use std::ops::{Add, Sub};
 
 use crate::image::GrayImage;
 
@@ -46,9 +48,15 @@ pub(crate) struct Thresholder {
     /// Per window: its last `window` rows of horizontal sums, source row `i` at slot
     /// `i mod window` — the slot of the row leaving the window when row `i` enters it.
     rings: Vec<Vec<u16>>,
-    /// Per window: the sums of its ring's rows, one per column.
-    columns: Vec<Vec<u32>>,
+    /// Per window up to [`NARROW_WINDOW`] pixels: the sums of its ring's rows, one per column.
+    narrow_columns: Vec<Vec<u16>>,
+    /// Per wider window: the same in `u32`.
+    wide_columns: Vec<Vec<u32>>,
 }
+
+/// The widest window whose vertical sums are kept in `u16`, twice the lanes of `u32`: its
+/// whole sum (225 × 255 = 57 375) plus an entering row (15 × 255) stays below 2¹⁶.
+const NARROW_WINDOW: usize = 15;
 
 impl Thresholder {
     /// Thresholds `image` with each odd `windows[k]` (at most [`MAX_WINDOWS`] of them, each
@@ -113,13 +121,17 @@ impl Thresholder {
         }
         self.row_sums.resize(w, 0);
         self.rings.resize_with(windows.len(), Vec::new);
-        self.columns.resize_with(windows.len(), Vec::new);
+        self.narrow_columns.resize_with(windows.len(), Vec::new);
+        self.wide_columns.resize_with(windows.len(), Vec::new);
         for (k, &window) in windows.iter().enumerate() {
             // Rows before the first count as zero, so the first `window` steps fill the ring.
             self.rings[k].clear();
             self.rings[k].resize(window * w, 0);
-            self.columns[k].clear();
-            self.columns[k].resize(w, 0);
+            let narrow = window <= NARROW_WINDOW;
+            self.narrow_columns[k].clear();
+            self.narrow_columns[k].resize(if narrow { w } else { 0 }, 0);
+            self.wide_columns[k].clear();
+            self.wide_columns[k].resize(if narrow { 0 } else { w }, 0);
         }
         let px = image.pixels();
         let clamp_row = |i: isize| i.clamp(0, h as isize - 1) as usize;
@@ -136,14 +148,24 @@ impl Thresholder {
                 horizontal_sums(&self.levels, window, pad - r, &mut self.row_sums);
                 let slot = i.rem_euclid(window as isize) as usize;
                 let ring = &mut self.rings[k][slot * w..][..w];
-                enter_row(&mut self.columns[k], ring, &self.row_sums);
+                let narrow = window <= NARROW_WINDOW;
+                if narrow {
+                    enter_row(&mut self.narrow_columns[k], ring, &self.row_sums);
+                } else {
+                    enter_row(&mut self.wide_columns[k], ring, &self.row_sums);
+                }
                 let y = i - r as isize;
                 if y >= 0 {
                     let y = y as usize;
                     let area = (window * window) as i32;
                     let dst = &mut out[(y + 1) * ow + 1..][..w];
-                    let bit = 1u8 << k;
-                    mark_dark(&self.columns[k], &px[y * w..][..w], area, idelta, bit, dst);
+                    let (src, bit) = (&px[y * w..][..w], 1u8 << k);
+                    if narrow {
+                        let sums = &self.narrow_columns[k];
+                        mark_dark_narrow(sums, src, area, idelta, bit, dst);
+                    } else {
+                        mark_dark(&self.wide_columns[k], src, area, idelta, bit, dst);
+                    }
                 }
             }
         }
@@ -199,9 +221,12 @@ fn horizontal_sums(levels: &[Vec<u16>], window: usize, start: usize, out: &mut [
 
 /// Row `sums` enters the window's column sums in place of the ring slot's row, which leaves.
 #[inline(always)]
-fn enter_row(columns: &mut [u32], slot: &mut [u16], sums: &[u16]) {
+fn enter_row<C>(columns: &mut [C], slot: &mut [u16], sums: &[u16])
+where
+    C: Copy + From<u16> + Add<Output = C> + Sub<Output = C>,
+{
     for ((c, old), &new) in columns.iter_mut().zip(slot.iter_mut()).zip(sums) {
-        *c = *c + u32::from(new) - u32::from(*old);
+        *c = *c + C::from(new) - C::from(*old);
         *old = new;
     }
 }
@@ -216,6 +241,23 @@ fn mark_dark(sums: &[u32], src: &[u8], area: i32, idelta: i32, bit: u8, dst: &mu
         // Sums ≤ 255³ and thresholds within ±2·255³: both fit i32.
         let dark = s as i32 >= area * i32::from(p) + offset;
         *d |= if dark { bit } else { 0 };
+    }
+}
+
+/// [`mark_dark`] for a window up to [`NARROW_WINDOW`] pixels, in `u16`: `area·src` fits, and
+/// the threshold is clamped to `0..=65 535` — a sum is at most 57 375, so a threshold clamped
+/// down from above still refuses every pixel and one clamped up from below still takes it.
+#[inline(always)]
+fn mark_dark_narrow(sums: &[u16], src: &[u8], area: i32, idelta: i32, bit: u8, dst: &mut [u8]) {
+    let offset = area * idelta - (area - 1) / 2;
+    let raise = offset.clamp(0, i32::from(u16::MAX)) as u16;
+    let lower = (-offset).clamp(0, i32::from(u16::MAX)) as u16;
+    let area = area as u16;
+    for ((d, &s), &p) in dst.iter_mut().zip(sums).zip(src) {
+        let threshold = (area * u16::from(p))
+            .saturating_add(raise)
+            .saturating_sub(lower);
+        *d |= if s >= threshold { bit } else { 0 };
     }
 }
 
@@ -263,7 +305,7 @@ mod tests {
                 (state >> 24) as u8
             });
             let mut t = Thresholder::default();
-            let sets: [&[usize]; 3] = [&[3, 13, 23], &[5], &[255, 3, 31, 7]];
+            let sets: [&[usize]; 3] = [&[3, 13, 23], &[5, 15, 17], &[255, 3, 31, 7]];
             for windows in sets {
                 for idelta in [7, 0, -3, 255] {
                     let size = (w + 2) * (h + 2);
