@@ -1,24 +1,34 @@
 //! The Gram pass's inner loop for one block of `Z = [Ψ | Y | 1]` held column by column: the
-//! columns that are products of two others (see [`super::plan`]), the provisional shift `s`
-//! (set by the first block), then `A += (Z − 1·sᵀ)ᵀ(Z − 1·sᵀ)`, lower triangle.
+//! columns themselves (evaluated by the caller, or products of two earlier ones, see
+//! [`super::plan`]), the provisional shift `s` (set by the first block), then
+//! `A += (Z − 1·sᵀ)ᵀ(Z − 1·sᵀ)`, lower triangle.
+//!
+//! Forming the columns cost about as much as the sums until each column was shifted as it is
+//! written, while its rows are still in L1: a column no product reads is shifted at once (a
+//! product is written shifted), and only the products' factors wait, raw, until the products
+//! are formed. The first block, whose means are the shift, is formed raw and shifted after.
+//! The values are the same either way (`fl(fl(a·b) + s)` in both orders).
 //!
 //! The block is tall and narrow (hundreds of rows, a few dozen columns), so every entry of the
 //! product is a long dot product: the kernel keeps a tile of `MR × NR` entries in SIMD
 //! accumulators (one lane per row residue) over all the block's rows and reduces the lanes once
-//! per block, so loads are half the fused multiply–adds and the lanes' reduction is a few per
-//! cent of the work. Only tiles on or below the diagonal are computed.
+//! per block, so the lanes' reduction is a few per cent of the work. Only tiles on or below the
+//! diagonal are computed. The block (~140 KB) lives in L2, so the tile's loads per fused
+//! multiply–add set the pace: 5 × 5 tiles load 10 registers per 25 of them where 4 × 4 tiles
+//! loaded 8 per 16, which made the pass about a sixth faster.
 //!
 //! The same generic code is compiled three times and chosen at run time, once per process:
-//! AVX-512 (8 lanes, 4 × 4 tiles in 16 of its 32 registers), AVX2 with FMA (4 lanes, 3 × 4 tiles
-//! so that accumulators and operands fit its 16 registers), and a portable version for any
-//! other machine. The workspace builds for baseline x86-64 (SSE2), where loops of our own
-//! would run at a quarter of the machine's width; general-purpose gemm, which does dispatch,
-//! pays its packing and a first-call setup (cache sizes, a thread-local buffer) that costs
-//! more than this whole pass on the paper's problem. Results depend on the instruction set
-//! (lane count and fused rounding), never on the thread count or the order of calls.
+//! AVX-512 (8 lanes, 5 × 5 tiles in 25 of its 32 registers, 5 more for a tile's columns),
+//! AVX2 with FMA (4 lanes, 3 × 4 tiles so that accumulators and operands fit its 16
+//! registers), and a portable version for any other machine. The workspace builds for
+//! baseline x86-64 (SSE2), where loops of our own would run at a quarter of the machine's
+//! width; general-purpose gemm, which does dispatch, pays its packing and a first-call setup
+//! (cache sizes, a thread-local buffer) that costs more than this whole pass on the paper's
+//! problem. Results depend on the instruction set (lane count and fused rounding), never on
+//! the thread count, the tile shape or the order of calls.
 
 /// A column-major block of `Z`: `ld` values per column (a multiple of [`MAX_LANES`]), of which
-/// the first `rows` are data; what lies below them is overwritten with zeros.
+/// the kernel writes the first `rows` with data and the rest with zeros.
 pub(super) struct Block<'a> {
     pub data: &'a mut [f64],
     pub ld: usize,
@@ -30,8 +40,8 @@ pub(super) struct Block<'a> {
 
 /// What the kernel does to one block, beside its data.
 pub(super) struct Pass<'a> {
-    /// Columns to form as products of earlier columns, in order, before anything else.
-    pub products: &'a [Product],
+    /// The columns to form as products of earlier columns, and those products read.
+    pub plan: &'a ColumnPlan,
     /// `−s`, one per column; when `set_shift`, set first to minus the block's column means
     /// (0 for the ones column).
     pub neg_shift: &'a mut [f64],
@@ -40,30 +50,34 @@ pub(super) struct Pass<'a> {
     pub sums: &'a mut [f64],
 }
 
-use super::plan::Product;
+use super::plan::{ColumnPlan, Product};
 
 /// The widest SIMD lane count any kernel uses: blocks' column lengths are multiples of it.
 pub(super) const MAX_LANES: usize = 8;
 
-/// Forms the block's product columns, sets the shift if asked, shifts every column but the
-/// ones by it, zeroes the padding rows and adds the lower triangle of the block's `ZᵀZ` to
-/// the sums.
-pub(super) fn accumulate(block: Block<'_>, pass: Pass<'_>) {
+/// Column `j` of `[Ψ | Y]` for the block's rows, written by the caller into the slice given
+/// (for every column but the ones and the products).
+pub(super) type Fill<'a> = dyn FnMut(usize, &mut [f64]) + 'a;
+
+/// Forms the block's columns (`fill` for those neither ones nor products), sets the shift if
+/// asked, shifts every column but the ones by it, zeroes the padding rows and adds the lower
+/// triangle of the block's `ZᵀZ` to the sums.
+pub(super) fn accumulate(block: Block<'_>, pass: Pass<'_>, fill: &mut Fill<'_>) {
     #[cfg(target_arch = "x86_64")]
     {
         match isa() {
             Isa::Avx512 => {
                 // SAFETY: the CPU has AVX-512F (checked by `isa`).
-                return unsafe { avx512(block, pass) };
+                return unsafe { avx512(block, pass, fill) };
             }
             Isa::Avx2Fma => {
                 // SAFETY: the CPU has AVX2 and FMA (checked by `isa`).
-                return unsafe { avx2_fma(block, pass) };
+                return unsafe { avx2_fma(block, pass, fill) };
             }
             Isa::Portable => {}
         }
     }
-    kernel::<Portable, 2, 2>(block, pass);
+    kernel::<Portable, 2, 2>(block, pass, fill);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -91,14 +105,14 @@ fn isa() -> Isa {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn avx512(block: Block<'_>, pass: Pass<'_>) {
-    kernel::<x86::Avx512, 4, 4>(block, pass);
+fn avx512(block: Block<'_>, pass: Pass<'_>, fill: &mut Fill<'_>) {
+    kernel::<x86::Avx512, 5, 5>(block, pass, fill);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn avx2_fma(block: Block<'_>, pass: Pass<'_>) {
-    kernel::<x86::Avx2Fma, 3, 4>(block, pass);
+fn avx2_fma(block: Block<'_>, pass: Pass<'_>, fill: &mut Fill<'_>) {
+    kernel::<x86::Avx2Fma, 3, 4>(block, pass, fill);
 }
 
 /// One SIMD register of `LANES` doubles and the three operations the kernel needs. The
@@ -212,7 +226,11 @@ mod x86 {
 
 /// The whole pass over a block, with `S`'s registers in `MR × NR` tiles.
 #[inline(always)]
-fn kernel<S: Simd, const MR: usize, const NR: usize>(block: Block<'_>, pass: Pass<'_>) {
+fn kernel<S: Simd, const MR: usize, const NR: usize>(
+    block: Block<'_>,
+    pass: Pass<'_>,
+    fill: &mut Fill<'_>,
+) {
     let Block {
         data,
         ld,
@@ -221,7 +239,7 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(block: Block<'_>, pass: Pas
         ones,
     } = block;
     let Pass {
-        products,
+        plan,
         neg_shift,
         set_shift,
         sums,
@@ -233,30 +251,49 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(block: Block<'_>, pass: Pas
             && neg_shift.len() == width
             && sums.len() == width * width
     );
-    for &Product { dst, left, right } in products {
-        assert!(left < dst && right < dst && dst < width);
-        let (earlier, later) = data.split_at_mut(dst * ld);
-        let (a, b) = (
-            &earlier[left * ld..][..rows],
-            &earlier[right * ld..][..rows],
-        );
-        let out = &mut later[..rows];
-        for r in 0..rows {
-            out[r] = a[r] * b[r];
+    let mut products = plan.products().iter().peekable();
+    for (j, &shift) in neg_shift.iter().enumerate() {
+        let (earlier, later) = data.split_at_mut(j * ld);
+        let (values, padding) = later[..ld].split_at_mut(rows);
+        padding.fill(0.0);
+        // Shifted as it is written, unless it sets the shift or a later product reads it raw.
+        let shift_now = (!set_shift && j != ones && !plan.is_factor(j)).then_some(shift);
+        if j == ones {
+            values.fill(1.0);
+        } else if let Some(&Product { left, right, .. }) = products.next_if(|p| p.dst == j) {
+            assert!(left < j && right < j);
+            let factors = earlier[left * ld..][..rows]
+                .iter()
+                .zip(&earlier[right * ld..][..rows]);
+            match shift_now {
+                Some(shift) => values
+                    .iter_mut()
+                    .zip(factors)
+                    .for_each(|(v, (a, b))| *v = a * b + shift),
+                None => values
+                    .iter_mut()
+                    .zip(factors)
+                    .for_each(|(v, (a, b))| *v = a * b),
+            }
+        } else {
+            fill(j, values);
+            if let Some(shift) = shift_now {
+                values.iter_mut().for_each(|v| *v += shift);
+            }
         }
     }
+    // The columns left raw: every one in the first block (their means are the shift), the
+    // products' factors in the others.
     for (j, (col, shift)) in data.chunks_exact_mut(ld).zip(neg_shift).enumerate() {
-        let (values, padding) = col.split_at_mut(rows);
-        if j != ones {
-            if set_shift {
-                *shift = -values.iter().sum::<f64>() / rows as f64;
-            }
-            let shift = *shift;
-            for v in values {
-                *v += shift;
-            }
+        if j == ones || !(set_shift || plan.is_factor(j)) {
+            continue;
         }
-        padding.fill(0.0);
+        let values = &mut col[..rows];
+        if set_shift {
+            *shift = -values.iter().sum::<f64>() / rows as f64;
+        }
+        let shift = *shift;
+        values.iter_mut().for_each(|v| *v += shift);
     }
     // The rows the tiles run over: the data rounded up to whole registers (the padding is
     // zero), never past the column's end since `ld` is a multiple of every lane count.
@@ -312,16 +349,18 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(block: Block<'_>, pass: Pas
 mod tests {
     use super::*;
 
-    /// Small integers in the data rows (exact products and sums), garbage below them that the
-    /// kernel must clear.
+    /// Small integers in the data rows (exact products and sums) and ones in the last column,
+    /// garbage below them that the kernel must clear.
     fn block_data(rows: usize, width: usize, ld: usize) -> Vec<f64> {
         (0..width * ld)
             .map(|k| {
                 let (j, i) = (k / ld, k % ld);
-                if i < rows {
-                    ((i * 7 + j * 3) % 11) as f64 - 5.0
-                } else {
+                if i >= rows {
                     f64::NAN
+                } else if j == width - 1 {
+                    1.0
+                } else {
+                    ((i * 7 + j * 3) % 11) as f64 - 5.0
                 }
             })
             .collect()
@@ -339,33 +378,37 @@ mod tests {
         sums
     }
 
+    /// Runs `kernel_of` on a block whose columns `fill` copies from `z` (`z`'s own product
+    /// columns are ignored: the kernel forms them); returns the sums and the block.
     fn run(
-        kernel_of: impl Fn(Block<'_>, Pass<'_>),
-        z: &mut [f64],
+        kernel_of: impl Fn(Block<'_>, Pass<'_>, &mut Fill<'_>),
+        z: &[f64],
         shape: (usize, usize, usize),
         products: &[Product],
         neg_shift: &mut [f64],
         set_shift: bool,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Vec<f64>) {
         let (rows, width, ld) = shape;
         let mut sums = vec![0.0; width * width];
+        let mut data = vec![f64::NAN; z.len()];
+        let plan = ColumnPlan::from_products(width, products.to_vec());
         let block = Block {
-            data: z,
+            data: &mut data,
             ld,
             width,
             rows,
             ones: width - 1,
         };
-        kernel_of(
-            block,
-            Pass {
-                products,
-                neg_shift,
-                set_shift,
-                sums: &mut sums,
-            },
-        );
-        sums
+        let pass = Pass {
+            plan: &plan,
+            neg_shift,
+            set_shift,
+            sums: &mut sums,
+        };
+        kernel_of(block, pass, &mut |j, col| {
+            col.copy_from_slice(&z[j * ld..][..col.len()]);
+        });
+        (sums, data)
     }
 
     #[test]
@@ -378,11 +421,11 @@ mod tests {
                 let ld = rows.div_ceil(MAX_LANES).max(1) * MAX_LANES;
                 let mut neg_shift: Vec<f64> = (0..width).map(|j| (j % 3) as f64 - 1.0).collect();
                 neg_shift[width - 1] = 0.0;
-                let mut z = block_data(rows, width, ld);
+                let z = block_data(rows, width, ld);
                 let expected = reference(&z, rows, width, ld, &neg_shift);
-                let sums = run(
+                let (sums, block) = run(
                     accumulate,
-                    &mut z,
+                    &z,
                     (rows, width, ld),
                     &[],
                     &mut neg_shift,
@@ -390,7 +433,7 @@ mod tests {
                 );
                 assert_eq!(sums, expected, "width {width}, rows {rows}");
                 for j in 0..width {
-                    assert!(z[j * ld + rows..(j + 1) * ld].iter().all(|&v| v == 0.0));
+                    assert!(block[j * ld + rows..(j + 1) * ld].iter().all(|&v| v == 0.0));
                 }
             }
         }
@@ -401,7 +444,7 @@ mod tests {
         // Columns 2 = 0·1 and 3 = 2·0, the shift set from the block's means (exact here: the
         // means of 8 small integers are multiples of 1/8).
         let (rows, width, ld) = (8, 5, 8);
-        let mut z = block_data(rows, width, ld);
+        let z = block_data(rows, width, ld);
         let products = [
             Product {
                 dst: 2,
@@ -425,9 +468,9 @@ mod tests {
         expected_shift[width - 1] = 0.0;
         let expected = reference(&expected_z, rows, width, ld, &expected_shift);
         let mut neg_shift = vec![0.0; width];
-        let sums = run(
+        let (sums, _) = run(
             accumulate,
-            &mut z,
+            &z,
             (rows, width, ld),
             &products,
             &mut neg_shift,
@@ -435,6 +478,18 @@ mod tests {
         );
         assert_eq!(neg_shift, expected_shift);
         assert_eq!(sums, expected);
+        // A later block, the shift known: columns shifted as they are written, the factors
+        // (0 and 2) only after the products that read them raw — the same sums.
+        let (again, _) = run(
+            accumulate,
+            &z,
+            (rows, width, ld),
+            &products,
+            &mut neg_shift,
+            false,
+        );
+        assert_eq!(neg_shift, expected_shift);
+        assert_eq!(again, expected);
     }
 
     #[test]
@@ -448,19 +503,11 @@ mod tests {
             left: 1,
             right: 2,
         }];
-        let (mut a, mut b) = (z.clone(), z);
         let (mut sa, mut sb) = (vec![0.0; width], vec![0.0; width]);
-        let fast = run(
-            accumulate,
-            &mut a,
-            (rows, width, ld),
-            &products,
-            &mut sa,
-            true,
-        );
-        let portable = run(
+        let (fast, _) = run(accumulate, &z, (rows, width, ld), &products, &mut sa, true);
+        let (portable, _) = run(
             kernel::<Portable, 2, 2>,
-            &mut b,
+            &z,
             (rows, width, ld),
             &products,
             &mut sb,

@@ -23,12 +23,18 @@ use rayon::prelude::*;
 use super::NormalEquations;
 use crate::error::{CoreError, Result};
 use crate::library::Features;
-use plan::{ColumnPlan, Product};
+use plan::ColumnPlan;
 
 /// Rows per block of the accumulation: the block of `[Ψ | Y | 1]` (rows × columns) stays in L2
 /// cache, and the first block's mean is the provisional shift.
 pub(super) const BLOCK_ROWS: usize = 512;
 const _: () = assert!(BLOCK_ROWS.is_multiple_of(kernel::MAX_LANES));
+
+/// Doubles from one column of the block to the next: one cache line more than its rows, so
+/// that the columns do not lie a multiple of 4 KiB apart. At 4 KiB the same row of every
+/// column fell in one L1 set and aliased in the loads' disambiguation against earlier
+/// stores, which made forming the columns (products, shifts) about a third slower.
+const BLOCK_LD: usize = BLOCK_ROWS + kernel::MAX_LANES;
 
 /// Rows per chunk of [`GramAccumulator::par_push`]: fixed, so the chunks — and the result —
 /// do not depend on the number of threads.
@@ -150,10 +156,8 @@ impl GramAccumulator {
         let mut evaluator = features.evaluator(x);
         for start in (0..x.nrows()).step_by(BLOCK_ROWS) {
             let end = (start + BLOCK_ROWS).min(x.nrows());
-            self.push_block(end - start, plan.products(), |j, col| {
-                if plan.is_product(j) {
-                    // Formed by the kernel from two earlier columns.
-                } else if j < n {
+            self.push_block(end - start, &plan, &mut |j, col| {
+                if j < n {
                     evaluator.column_into(start..end, j, col);
                 } else {
                     copy_into(col, y.slice(s![start..end, j - n]));
@@ -193,9 +197,10 @@ impl GramAccumulator {
             ));
         }
         let n = self.n_terms;
+        let plan = ColumnPlan::default();
         for start in (0..psi.nrows()).step_by(BLOCK_ROWS) {
             let end = (start + BLOCK_ROWS).min(psi.nrows());
-            self.push_block(end - start, &[], |j, col| {
+            self.push_block(end - start, &plan, &mut |j, col| {
                 let src = if j < n {
                     psi.slice(s![start..end, j])
                 } else {
@@ -402,45 +407,32 @@ impl GramAccumulator {
     }
 
     /// Adds one block of `rows` (1 ..= [`BLOCK_ROWS`]) rows; `fill(j, column)` writes column j
-    /// of `[Ψ | Y]` for those rows, for every column but the ones and the `products`, which the
-    /// [`kernel`] forms from earlier columns.
+    /// of `[Ψ | Y]` for those rows, for every column but the ones and the products of the
+    /// `plan`, which the [`kernel`] forms from earlier columns.
     ///
-    /// The kernel then sets the shift `s` if this is the first block, shifts the block by it
+    /// The kernel also sets the shift `s` if this is the first block, shifts the block by it
     /// and adds its lower-triangular `Z_bᵀZ_b` — ΨᵀΨ, YᵀΨ, yᵀy and, through the ones, the
     /// shifted sums and the row count — to the sums.
-    fn push_block(
-        &mut self,
-        rows: usize,
-        products: &[Product],
-        mut fill: impl FnMut(usize, &mut [f64]),
-    ) {
+    fn push_block(&mut self, rows: usize, plan: &ColumnPlan, fill: &mut kernel::Fill<'_>) {
         debug_assert!((1..=BLOCK_ROWS).contains(&rows));
         let width = self.width();
         if self.block.is_empty() {
-            self.block = vec![0.0; BLOCK_ROWS * width];
-        }
-        for (j, col) in self.block.chunks_exact_mut(BLOCK_ROWS).enumerate() {
-            let col = &mut col[..rows];
-            if j == self.ones {
-                col.fill(1.0);
-            } else {
-                fill(j, col);
-            }
+            self.block = vec![0.0; BLOCK_LD * width];
         }
         let block = kernel::Block {
             data: &mut self.block,
-            ld: BLOCK_ROWS,
+            ld: BLOCK_LD,
             width,
             rows,
             ones: self.ones,
         };
         let pass = kernel::Pass {
-            products,
+            plan,
             neg_shift: &mut self.neg_shift,
             set_shift: self.n_rows == 0,
             sums: &mut self.sums,
         };
-        kernel::accumulate(block, pass);
+        kernel::accumulate(block, pass, fill);
         self.n_rows += rows;
     }
 }

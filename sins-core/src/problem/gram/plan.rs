@@ -19,11 +19,12 @@ pub(super) struct Product {
 }
 
 /// The columns of Ψ formed as products, in column order (so a product's factors are formed
-/// before it).
+/// before it), and the columns some product reads.
 #[derive(Debug, Clone, Default)]
 pub(super) struct ColumnPlan {
     products: Vec<Product>,
-    is_product: Vec<bool>,
+    /// Read by a product: the block keeps these raw until every product is formed.
+    is_factor: Vec<bool>,
 }
 
 impl ColumnPlan {
@@ -32,21 +33,32 @@ impl ColumnPlan {
     pub fn new(features: &Features) -> Self {
         let terms = features.terms();
         let mut columns: HashMap<&[(usize, u32)], usize> = HashMap::new();
-        let mut plan = Self {
-            products: Vec::new(),
-            is_product: vec![false; terms.len()],
-        };
+        let mut products = Vec::new();
         for (dst, term) in terms.iter().enumerate() {
             let Term::Monomial { factors } = term else {
                 continue;
             };
             if let Some((left, right)) = factorisation(factors, &columns) {
-                plan.products.push(Product { dst, left, right });
-                plan.is_product[dst] = true;
+                products.push(Product { dst, left, right });
             }
             columns.entry(factors.as_slice()).or_insert(dst);
         }
-        plan
+        Self::from_products(terms.len(), products)
+    }
+
+    /// The plan forming `products` (in column order, each from earlier columns) among
+    /// `n_columns` columns.
+    pub fn from_products(n_columns: usize, products: Vec<Product>) -> Self {
+        let mut is_factor = vec![false; n_columns];
+        for p in &products {
+            assert!(p.left < p.dst && p.right < p.dst && p.dst < n_columns);
+            is_factor[p.left] = true;
+            is_factor[p.right] = true;
+        }
+        Self {
+            products,
+            is_factor,
+        }
     }
 
     /// The products, in column order.
@@ -54,9 +66,9 @@ impl ColumnPlan {
         &self.products
     }
 
-    /// Whether column `j` of Ψ is one of the products.
-    pub fn is_product(&self, j: usize) -> bool {
-        self.is_product.get(j).copied().unwrap_or(false)
+    /// Whether column `j` is a factor of some product.
+    pub fn is_factor(&self, j: usize) -> bool {
+        self.is_factor.get(j).copied().unwrap_or(false)
     }
 }
 
@@ -132,7 +144,9 @@ mod tests {
         for p in plan.products() {
             assert!(p.left < p.dst && p.right < p.dst);
         }
-        assert!(!plan.is_product(0) && !plan.is_product(3) && plan.is_product(11));
+        // x0..x2, x0x1 (for x0²x1) and x2² (for x2³) are read by products; x2³ by none.
+        let factors: Vec<usize> = (0..12).filter(|&j| plan.is_factor(j)).collect();
+        assert_eq!(factors, [1, 2, 3, 5, 9]);
     }
 
     #[test]
