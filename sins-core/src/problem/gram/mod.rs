@@ -36,6 +36,12 @@ const _: () = assert!(BLOCK_ROWS.is_multiple_of(kernel::MAX_LANES));
 /// stores, which made forming the columns (products, shifts) about a third slower.
 const BLOCK_LD: usize = BLOCK_ROWS + kernel::MAX_LANES;
 
+/// Bytes per cache line: the block's columns start on one (`BLOCK_LD` doubles are whole lines),
+/// so that no SIMD load or store straddles two lines. A vector's 16-byte alignment left every
+/// AVX-512 access split in two, which cost a quarter of the pass.
+const CACHE_LINE: usize = 64;
+const _: () = assert!((BLOCK_LD * size_of::<f64>()).is_multiple_of(CACHE_LINE));
+
 /// Rows per chunk of [`GramAccumulator::par_push`]: fixed, so the chunks — and the result —
 /// do not depend on the number of threads.
 pub const PARALLEL_CHUNK_ROWS: usize = 32_768;
@@ -80,7 +86,8 @@ pub struct GramAccumulator {
     /// The lower triangle of `A = Σ(z − s)(z − s)ᵀ`, column-major, width × width.
     sums: Vec<f64>,
     n_rows: usize,
-    /// Scratch for one block of `Z`, column by column, allocated on the first push.
+    /// Scratch for one block of `Z`, column by column, allocated on the first push with room to
+    /// start on a cache line.
     block: Vec<f64>,
 }
 
@@ -417,10 +424,16 @@ impl GramAccumulator {
         debug_assert!((1..=BLOCK_ROWS).contains(&rows));
         let width = self.width();
         if self.block.is_empty() {
-            self.block = vec![0.0; BLOCK_LD * width];
+            self.block = vec![0.0; BLOCK_LD * width + kernel::MAX_LANES];
         }
+        // Where the block's first cache line starts (at most a line's doubles in).
+        let start = self
+            .block
+            .as_ptr()
+            .align_offset(CACHE_LINE)
+            .min(kernel::MAX_LANES);
         let block = kernel::Block {
-            data: &mut self.block,
+            data: &mut self.block[start..],
             ld: BLOCK_LD,
             width,
             rows,
