@@ -15,7 +15,9 @@
 //! per block, so the lanes' reduction is a few per cent of the work. Only tiles on or below the
 //! diagonal are computed. The block (~140 KB) lives in L2, so the tile's loads per fused
 //! multiply–add set the pace: 5 × 5 tiles load 10 registers per 25 of them where 4 × 4 tiles
-//! loaded 8 per 16, which made the pass about a sixth faster.
+//! loaded 8 per 16, which made the pass about a sixth faster. Blocks small enough for L1
+//! (64–256 rows, each tile's lanes summed into a buffer per block instead of reduced one by one)
+//! measured no faster than 512 rows, before and after the block was aligned to cache lines.
 //!
 //! The same generic code is compiled three times and chosen at run time, once per process:
 //! AVX-512 (8 lanes, 5 × 5 tiles in 25 of its 32 registers, 5 more for a tile's columns),
@@ -467,29 +469,22 @@ mod tests {
             .collect();
         expected_shift[width - 1] = 0.0;
         let expected = reference(&expected_z, rows, width, ld, &expected_shift);
+        // The first block sets the shift; a later one, the shift known, shifts columns as they
+        // are written and the factors (0 and 2) only after the products that read them raw —
+        // the same sums.
         let mut neg_shift = vec![0.0; width];
-        let (sums, _) = run(
-            accumulate,
-            &z,
-            (rows, width, ld),
-            &products,
-            &mut neg_shift,
-            true,
-        );
-        assert_eq!(neg_shift, expected_shift);
-        assert_eq!(sums, expected);
-        // A later block, the shift known: columns shifted as they are written, the factors
-        // (0 and 2) only after the products that read them raw — the same sums.
-        let (again, _) = run(
-            accumulate,
-            &z,
-            (rows, width, ld),
-            &products,
-            &mut neg_shift,
-            false,
-        );
-        assert_eq!(neg_shift, expected_shift);
-        assert_eq!(again, expected);
+        for set_shift in [true, false] {
+            let (sums, _) = run(
+                accumulate,
+                &z,
+                (rows, width, ld),
+                &products,
+                &mut neg_shift,
+                set_shift,
+            );
+            assert_eq!(neg_shift, expected_shift, "set_shift {set_shift}");
+            assert_eq!(sums, expected, "set_shift {set_shift}");
+        }
     }
 
     #[test]
