@@ -166,11 +166,8 @@ fn angles_across_180_take_a_second_pass_and_still_agree() {
     assert!(kinds.contains(&"crosses_wrap"), "{kinds:?}");
 }
 
-#[test]
-fn numpy_files_stream_to_the_same_model() {
-    let f = Fixture::new();
-    let v = values(false);
-    let csv = write_csv(&f, "d.csv", &v, None);
+/// `v` as `d.npy` (all columns) and as `x.npy` (the first two) beside `y.npy` (the rest).
+fn write_npy_files(f: &Fixture, v: &Array2<f64>) -> (PathBuf, PathBuf, PathBuf) {
     let npy = f.path("d.npy");
     v.write_npy(File::create(&npy).unwrap()).unwrap();
     let (x, y) = (f.path("x.npy"), f.path("y.npy"));
@@ -182,6 +179,15 @@ fn numpy_files_stream_to_the_same_model() {
         .to_owned()
         .write_npy(File::create(&y).unwrap())
         .unwrap();
+    (npy, x, y)
+}
+
+#[test]
+fn numpy_files_stream_to_the_same_model() {
+    let f = Fixture::new();
+    let v = values(false);
+    let csv = write_csv(&f, "d.csv", &v, None);
+    let (npy, x, y) = write_npy_files(&f, &v);
     let extra = [FIT, &["--train-fraction", "0.7"]].concat();
     fits_alike(&f, &npy, Some(&csv), &extra);
     // Stored and deflated members both stream, each column through its own reader.
@@ -428,17 +434,7 @@ fn streamed_cv_path_and_select_equal_them_in_memory() {
 fn numpy_files_stream_cv_path_and_select_alike() {
     let f = Fixture::new();
     let v = values(true);
-    let npy = f.path("d.npy");
-    v.write_npy(File::create(&npy).unwrap()).unwrap();
-    let (x, y) = (f.path("x.npy"), f.path("y.npy"));
-    v.slice(s![.., ..2])
-        .to_owned()
-        .write_npy(File::create(&x).unwrap())
-        .unwrap();
-    v.slice(s![.., 2..])
-        .to_owned()
-        .write_npy(File::create(&y).unwrap())
-        .unwrap();
+    let (npy, x, y) = write_npy_files(&f, &v);
     evaluations_alike(&f, "cv", &npy, &["--residual"]);
     let npz = write_npz(&f, "d.npz", &v, true);
     evaluations_alike(&f, "cv", &npz, &["--residual"]);
