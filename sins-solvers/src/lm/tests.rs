@@ -1,5 +1,5 @@
 use super::*;
-use argmin::core::Executor;
+use argmin::core::{Error, Executor, Jacobian, Operator, TerminationReason};
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix4, U4, Vector2, Vector4, dvector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
