@@ -22,29 +22,31 @@
 //! with any number of threads. The printed target's per-marker errors are drawn once, from
 //! the scenario's `rig_seed` (or the seed) on a stream of their own.
 
-use std::collections::BTreeMap;
-
 use nalgebra::{Rotation3, Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
-use serde::Serialize;
 
-use super::errors::ErrorSources;
-use super::flip::mirrored_pose;
-use super::imaging::{ImagePath, Imaging};
-use super::iso9283::{TestBox, TestPoint};
-use super::printed::PrintedTarget;
-use super::rig::Rig;
-use super::row::RowConvention;
-use super::scenario::Scenario;
-use super::stats::AxisErrors;
-use super::trajectory::{Run, Sample};
+mod frame;
+mod simulation;
+
+pub use frame::{Estimate, Frame, ImagedMarker, Missing, View};
+pub use simulation::Simulation;
+
 use crate::camera::Camera;
 use crate::detectability::seen_markers;
 use crate::error::{Result, VisionError};
-use crate::pnp::{PnpResult, PnpSolver};
+use crate::experiment::errors::ErrorSources;
+use crate::experiment::flip::mirrored_pose;
+use crate::experiment::imaging::{ImagePath, Imaging};
+use crate::experiment::iso9283::TestBox;
+use crate::experiment::printed::PrintedTarget;
+use crate::experiment::rig::Rig;
+use crate::experiment::row::RowConvention;
+use crate::experiment::scenario::Scenario;
+use crate::experiment::trajectory::{Run, Sample};
+use crate::pnp::PnpSolver;
 use crate::pose::Pose;
 use crate::target::Target;
 use crate::visibility::distinct_planes;
@@ -91,110 +93,6 @@ fn frame_rng(seed: u64, index: usize, stream: Stream) -> ChaCha8Rng {
 /// A vector of three independent standard normal draws.
 fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     Vector3::from_fn(|_, _| rng.sample(StandardNormal))
-}
-
-/// A detected marker in the image.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ImagedMarker {
-    /// Index into the target's markers.
-    pub index: usize,
-    /// Its dictionary id.
-    pub id: u32,
-    /// The detected corners TL, TR, BR, BL (px): the true projection plus corner noise.
-    pub corners_px: [Vector2<f64>; 4],
-    /// The true projection's shortest side (px).
-    pub side_px: f64,
-}
-
-/// What the camera sees in a frame (stage 2).
-#[derive(Debug, Clone, PartialEq)]
-pub struct View {
-    /// The flange when the image is taken (`t + time_offset_s`).
-    pub image_sample: Sample,
-    /// The true target's pose in the true camera frame then.
-    pub target_in_camera: Pose,
-    /// The markers found, in marker order.
-    pub markers: Vec<ImagedMarker>,
-    /// Distinct non-parallel planes among them.
-    pub planes: usize,
-}
-
-/// Why a frame has no estimate.
-#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
-pub enum Missing {
-    /// Fewer markers detected than `pnp.min_markers`.
-    #[error("{seen} markers detected, {needed} needed")]
-    TooFewMarkers {
-        /// Markers detected.
-        seen: usize,
-        /// The scenario's minimum.
-        needed: usize,
-    },
-    /// PnP failed; its message.
-    #[error("PnP failed: {0}")]
-    Pnp(String),
-    /// PnP's pose does not explain the image: its reprojection RMSE is above
-    /// `pnp.max_rmse_px` (a wrong local minimum).
-    #[error("reprojection RMSE {rmse_px:.3} px above the limit {limit_px} px")]
-    Residual {
-        /// The pose's RMSE (px).
-        rmse_px: f64,
-        /// The scenario's limit (px).
-        limit_px: f64,
-    },
-    /// The estimate is within the gimbal-lock tolerance of pitch ±90° relative to the
-    /// reference, so it has no roll/pitch/yaw.
-    #[error("estimate at gimbal lock: {0}")]
-    GimbalLock(String),
-}
-
-impl Missing {
-    /// A short name of the reason's kind, for counts.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Missing::TooFewMarkers { .. } => "too few markers",
-            Missing::Pnp(_) => "PnP failed",
-            Missing::Residual { .. } => "reprojection error",
-            Missing::GimbalLock(_) => "gimbal lock",
-        }
-    }
-}
-
-/// The camera's estimate of a frame (stage 3).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Estimate {
-    /// PnP's result: the target's pose in the camera frame as the nominal camera sees it.
-    pub pnp: PnpResult,
-    /// Whether LM started from the mirrored pose of a single-plane view.
-    pub flipped_start: bool,
-}
-
-/// One synchronised sample of the data set.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Frame {
-    /// Sample index in the run.
-    pub index: usize,
-    /// Time (s).
-    pub t: f64,
-    /// Trajectory index, 0–15.
-    pub trajectory: usize,
-    /// The test point while stopped at it.
-    pub stop: Option<TestPoint>,
-    /// Markers detected.
-    pub visible_markers: usize,
-    /// Distinct non-parallel planes among them.
-    pub planes: usize,
-    /// Whether LM started from a single-plane view's mirrored pose.
-    pub flipped_start: bool,
-    /// x: the camera's estimate of the probe pose in the tracker's user frame, `[Tx, Ty, Tz]`
-    /// mm and `[roll, pitch, yaw]` degrees about the reference orientation ([`super::row`]).
-    pub estimate: Option<[f64; 6]>,
-    /// y: the tracker's measurement of the same.
-    pub truth: [f64; 6],
-    /// PnP's reprojection RMSE (px).
-    pub rmse_px: Option<f64>,
-    /// Why there is no estimate.
-    pub missing: Option<Missing>,
 }
 
 /// A checked scenario and seed, ready to produce frames.
@@ -584,64 +482,4 @@ pub fn simulate(scenario: &Scenario, samples: usize, seed: u64) -> Result<Simula
     let mut scenario = scenario.clone();
     scenario.trajectory.samples = samples;
     Simulator::new(&scenario, seed)?.simulate()
-}
-
-/// The simulated data set.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Simulation {
-    /// The seed it was made with.
-    pub seed: u64,
-    /// Whether the markers were found in rendered images (the image path) rather than
-    /// projected.
-    pub rendered: bool,
-    /// One frame per synchronised sample, in time order.
-    pub frames: Vec<Frame>,
-}
-
-impl Simulation {
-    /// The frames with an estimate and their rows `(frame, x, y)`: the data set.
-    pub fn rows(&self) -> impl Iterator<Item = (&Frame, &[f64; 6], &[f64; 6])> {
-        self.frames
-            .iter()
-            .filter_map(|f| f.estimate.as_ref().map(|x| (f, x, &f.truth)))
-    }
-
-    /// The data set as two arrays, x and y, one entry per frame with an estimate.
-    pub fn xy(&self) -> (Vec<[f64; 6]>, Vec<[f64; 6]>) {
-        self.rows().map(|(_, x, y)| (*x, *y)).unzip()
-    }
-
-    /// Frames without an estimate, counted by [`Missing::kind`].
-    pub fn missing_counts(&self) -> BTreeMap<&'static str, usize> {
-        let mut counts = BTreeMap::new();
-        for m in self.frames.iter().filter_map(|f| f.missing.as_ref()) {
-            *counts.entry(m.kind()).or_insert(0) += 1;
-        }
-        counts
-    }
-
-    /// The camera's error `|x − y|` per axis over every row.
-    pub fn errors(&self) -> AxisErrors {
-        AxisErrors::between(self.rows().map(|(_, x, y)| (x, y)))
-    }
-
-    /// The camera's error over the validation rows of a time-series split that trains on the
-    /// first `floor(train_fraction · m)` of the `m` rows (as the paper's tables do).
-    ///
-    /// # Errors
-    /// [`VisionError::InvalidParameter`] (`train_fraction`) outside (0, 1).
-    pub fn validation_errors(&self, train_fraction: f64) -> Result<AxisErrors> {
-        if !(train_fraction > 0.0 && train_fraction < 1.0) {
-            return Err(VisionError::invalid(
-                "train_fraction",
-                train_fraction,
-                "a fraction in (0, 1)",
-            ));
-        }
-        let m = self.rows().count();
-        let train = (train_fraction * m as f64).floor() as usize;
-        Ok(AxisErrors::between(
-            self.rows().skip(train).map(|(_, x, y)| (x, y)),
-        ))
-    }
 }
