@@ -12,71 +12,10 @@
 use nalgebra::{Rotation3, Vector3};
 use rand::Rng;
 use rand_distr::StandardNormal;
-use serde::{Deserialize, Serialize};
 
 use super::errors::PlacementError;
 use crate::error::Result;
 use crate::target::{Target, TargetBuilder};
-
-/// The target's design: the numbers of a [`TargetBuilder`] on the paper's five faces
-/// (`+z, +x, +y, −x, −y`, ids from 0). The defaults are the paper's target.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TargetDesign {
-    /// Body size along x, y, z (mm).
-    pub body_mm: [f64; 3],
-    /// Marker side (mm).
-    pub marker_mm: f64,
-    /// Tilt of the facets to their face (degrees, in (0, 90)).
-    pub tilt_deg: f64,
-    /// Planar markers per face: a `planar_grid × planar_grid` grid.
-    pub planar_grid: usize,
-    /// Centre-to-centre spacing of the planar grid (mm).
-    pub planar_pitch_mm: f64,
-    /// Tilted facets per face (0–4).
-    pub tilted_per_face: usize,
-    /// Distance from the body edge to a facet's outer edge (mm).
-    pub edge_margin_mm: f64,
-}
-
-impl Default for TargetDesign {
-    fn default() -> Self {
-        let b = TargetBuilder::default();
-        Self {
-            body_mm: b.body_mm,
-            marker_mm: b.marker_mm,
-            tilt_deg: b.tilt_deg,
-            planar_grid: b.planar_grid,
-            planar_pitch_mm: b.planar_pitch_mm,
-            tilted_per_face: b.tilted_per_face,
-            edge_margin_mm: b.edge_margin_mm,
-        }
-    }
-}
-
-impl TargetDesign {
-    /// The design with every length multiplied by `factor`.
-    fn builder(&self, factor: f64) -> TargetBuilder {
-        TargetBuilder {
-            body_mm: self.body_mm.map(|v| v * factor),
-            marker_mm: self.marker_mm * factor,
-            tilt_deg: self.tilt_deg,
-            planar_grid: self.planar_grid,
-            planar_pitch_mm: self.planar_pitch_mm * factor,
-            tilted_per_face: self.tilted_per_face,
-            edge_margin_mm: self.edge_margin_mm * factor,
-            ..TargetBuilder::default()
-        }
-    }
-
-    /// The CAD model.
-    ///
-    /// # Errors
-    /// [`crate::VisionError::InvalidTarget`] saying which constraint of the design fails.
-    pub fn build(&self) -> Result<Target> {
-        self.builder(1.0).build()
-    }
-}
 
 /// The target as printed (see the [module docs](self)).
 #[derive(Debug, Clone, PartialEq)]
@@ -95,13 +34,13 @@ impl PrintedTarget {
     /// [`crate::VisionError::InvalidParameter`] for a placement error out of range,
     /// [`crate::VisionError::InvalidTarget`] for a design that cannot be built.
     pub fn new(
-        design: &TargetDesign,
+        design: &TargetBuilder,
         placement: &PlacementError,
         rng: &mut impl Rng,
     ) -> Result<Self> {
         placement.validate()?;
         let factor = 1.0 + placement.scale;
-        let gates = design.builder(factor).build()?;
+        let gates = design.scaled(factor).build()?;
         let nominal = design.build()?;
         let mut normal = || rng.sample::<f64, _>(StandardNormal);
         let corners = nominal
@@ -151,20 +90,8 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     #[test]
-    fn default_design_is_the_paper_target_and_scaling_scales_every_corner() {
-        let design = TargetDesign::default();
-        assert_eq!(design.build().unwrap(), Target::paper());
-        let scaled = design.builder(1.003).build().unwrap();
-        for (a, b) in Target::paper().markers().iter().zip(scaled.markers()) {
-            for (p, q) in a.corners.iter().zip(&b.corners) {
-                assert_relative_eq!(p * 1.003, *q, epsilon = 1e-12);
-            }
-        }
-    }
-
-    #[test]
     fn printed_corners_follow_the_placement_error() {
-        let design = TargetDesign::default();
+        let design = TargetBuilder::default();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let exact = PrintedTarget::new(&design, &PlacementError::none(), &mut rng).unwrap();
         for (i, m) in Target::paper().markers().iter().enumerate() {

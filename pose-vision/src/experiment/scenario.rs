@@ -28,13 +28,13 @@ use sins_solvers::lm::{LmError, LmParams};
 
 use super::errors::ErrorSources;
 use super::field_of_view::paper_camera;
-use super::printed::TargetDesign;
 use super::rig::RigParams;
 use super::trajectory::TrajectoryParams;
 use crate::camera::Camera;
 use crate::detectability::DetectionRule;
 use crate::error::{Result, VisionError};
 use crate::pnp::{PnpError, PnpParams, PnpSolver};
+use crate::target::TargetBuilder;
 
 /// PnP as the simulated camera system runs it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -129,7 +129,7 @@ pub struct Scenario {
     /// The nominal (calibrated) camera.
     pub camera: Camera,
     /// The target's CAD design.
-    pub target: TargetDesign,
+    pub target: TargetBuilder,
     /// Every error source.
     pub errors: ErrorSources,
     /// The detector's gates, applied to the true geometry.
@@ -158,7 +158,7 @@ impl Scenario {
             trajectory: TrajectoryParams::default(),
             rig: RigParams::default(),
             camera: paper_camera(),
-            target: TargetDesign::default(),
+            target: TargetBuilder::default(),
             errors: ErrorSources::default(),
             detection: paper_detection(),
             pnp: PnpSettings::default(),

@@ -32,7 +32,7 @@
 //! tilted markers have `x_m` along their edge and `y_m` pointing up the ramp.
 
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, VisionError};
 
@@ -217,7 +217,11 @@ impl Target {
 }
 
 /// Parameters of a target design; [`TargetBuilder::default`] is the paper's.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// As JSON (a scenario's `target`) it reads and writes the geometry, every field optional with
+/// the paper's value as default; the faces and the first id stay the paper's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TargetBuilder {
     /// Body size along x, y, z (mm).
     pub body_mm: [f64; 3],
@@ -234,8 +238,10 @@ pub struct TargetBuilder {
     /// Distance from the body edge to a facet's outer edge (mm).
     pub edge_margin_mm: f64,
     /// Faces that carry markers, in id order.
+    #[serde(skip)]
     pub faces: Vec<Face>,
     /// Id of the first marker; ids are consecutive.
+    #[serde(skip)]
     pub first_id: u32,
 }
 
@@ -261,6 +267,18 @@ fn half_along(body: &[f64; 3], a: &Vector3<f64>) -> f64 {
 }
 
 impl TargetBuilder {
+    /// The design with every length multiplied by `factor` (body, markers, pitch, margin; the
+    /// tilt, counts, faces and ids unchanged): the target printed at another scale.
+    pub fn scaled(&self, factor: f64) -> Self {
+        Self {
+            body_mm: self.body_mm.map(|v| v * factor),
+            marker_mm: self.marker_mm * factor,
+            planar_pitch_mm: self.planar_pitch_mm * factor,
+            edge_margin_mm: self.edge_margin_mm * factor,
+            ..self.clone()
+        }
+    }
+
     /// Validates the design and builds the target.
     ///
     /// # Errors

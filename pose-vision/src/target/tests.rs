@@ -212,3 +212,42 @@ fn json_export_lists_markers() {
     assert_eq!(ms[9]["corners"][0].as_array().unwrap().len(), 3);
     assert_eq!(ms[9]["normal"].as_array().unwrap().len(), 3);
 }
+
+#[test]
+fn builder_json_reads_the_geometry_and_keeps_the_paper_faces() {
+    let partial: TargetBuilder = serde_json::from_str(r#"{"marker_mm": 25}"#).unwrap();
+    let expected = TargetBuilder {
+        marker_mm: 25.0,
+        ..Default::default()
+    };
+    assert_eq!(partial, expected);
+    let written = serde_json::to_string(&expected).unwrap();
+    assert!(!written.contains("faces") && !written.contains("first_id"));
+    assert_eq!(
+        serde_json::from_str::<TargetBuilder>(&written).unwrap(),
+        expected
+    );
+    let unknown = serde_json::from_str::<TargetBuilder>(r#"{"faces": []}"#).unwrap_err();
+    assert!(unknown.to_string().contains("unknown field `faces`"));
+}
+
+#[test]
+fn scaling_multiplies_every_length_and_keeps_the_layout() {
+    let design = TargetBuilder::default();
+    let scaled = design.scaled(1.003);
+    assert_eq!(
+        (scaled.tilt_deg, scaled.planar_grid, scaled.tilted_per_face),
+        (design.tilt_deg, design.planar_grid, design.tilted_per_face)
+    );
+    for (a, b) in design
+        .build()
+        .unwrap()
+        .markers()
+        .iter()
+        .zip(scaled.build().unwrap().markers())
+    {
+        for (p, q) in a.corners.iter().zip(&b.corners) {
+            assert_relative_eq!(p * 1.003, *q, epsilon = 1e-12);
+        }
+    }
+}
