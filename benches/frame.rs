@@ -7,6 +7,8 @@
 //! is timed:
 //! - `frame/detect_pnp_sins`: `FrameSolver::solve` (detection, matching, PnP) and
 //!   `SparseModel::predict` on the pose vector;
+//! - `frame/detect_pnp_sins_decimated_2`: the same with the decimated detector
+//!   (`DetectorParams::decimation` 2);
 //! - `frame/pnp_sins`: the same without detection (the detected corners given), which shows
 //!   what detection costs.
 //!
@@ -73,6 +75,29 @@ fn bench(c: &mut Criterion) {
     c.bench_function(&format!("frame/detect_pnp_sins/{markers}_markers"), |b| {
         b.iter(|| {
             let result = frames.solve(black_box(&image)).expect("solved");
+            let pose = result.pose.expect("a pose").pose;
+            model.predict(pose_vector(&pose).view()).expect("corrected")
+        })
+    });
+    // The same with the decimated detector (thresholds and contours on the shrunk image).
+    let decimated = DetectorParams {
+        decimation: 2,
+        ..DetectorParams::default()
+    };
+    let detector = Detector::new(&DICT_4X4_100, decimated).expect("valid");
+    let mut fast =
+        FrameSolver::new(detector, Target::paper(), camera, solver(), 1).expect("a pipeline");
+    let fast_markers = fast
+        .solve(&image)
+        .expect("solved")
+        .correspondences
+        .markers
+        .len();
+    assert!(fast_markers >= 6, "{fast_markers} markers");
+    let name = format!("frame/detect_pnp_sins_decimated_2/{fast_markers}_markers");
+    c.bench_function(&name, |b| {
+        b.iter(|| {
+            let result = fast.solve(black_box(&image)).expect("solved");
             let pose = result.pose.expect("a pose").pose;
             model.predict(pose_vector(&pose).view()).expect("corrected")
         })

@@ -1,4 +1,5 @@
-//! Detection time on one 640 × 480 frame of the paper's target, one core.
+//! Detection time on one 640 × 480 frame of the paper's target, one core: the default
+//! (OpenCV's) detector, unrefined, and the decimated mode (`decimation: 2`).
 //!
 //! The frame is rendered once (f = 800 px, mild barrel distortion, the target about 1 m away
 //! facing the camera); only `Detector::detect` is timed, with its buffers warm as in a video.
@@ -15,7 +16,7 @@ use nalgebra::Vector3;
 use pose_vision::aruco::DICT_4X4_100;
 use pose_vision::detect::{Detector, DetectorParams};
 use pose_vision::render::{RenderParams, render};
-use pose_vision::{Camera, Pose, Target};
+use pose_vision::{Camera, GrayImage, Pose, Target};
 
 /// Calls timed one by one.
 const CALLS: usize = 2000;
@@ -43,18 +44,10 @@ fn bench(c: &mut Criterion) {
     let mut detector = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
     let found = detector.detect(&frame.image).len();
     assert!((6..=16).contains(&found), "{found} markers");
-    let mut ms: Vec<f64> = (0..CALLS)
-        .map(|_| {
-            let start = Instant::now();
-            black_box(detector.detect(black_box(&frame.image)));
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    ms.sort_by(f64::total_cmp);
-    println!(
-        "detect/640x480_{found}_markers, {CALLS} calls timed one by one: min {:.3} ms, median {:.3} ms",
-        ms[0],
-        ms[CALLS / 2]
+    print_calls(
+        &format!("detect/640x480_{found}_markers"),
+        &mut detector,
+        &frame.image,
     );
     c.bench_function(&format!("detect/640x480_{found}_markers"), |b| {
         b.iter(|| detector.detect(black_box(&frame.image)))
@@ -67,6 +60,36 @@ fn bench(c: &mut Criterion) {
     c.bench_function("detect/640x480_unrefined", |b| {
         b.iter(|| detector.detect(black_box(&frame.image)))
     });
+    // The decimated mode: thresholds and contours on the 320 × 240 shrunk image.
+    let decimated = DetectorParams {
+        decimation: 2,
+        ..DetectorParams::default()
+    };
+    let mut detector = Detector::new(&DICT_4X4_100, decimated).unwrap();
+    let found = detector.detect(&frame.image).len();
+    let name = format!("detect/640x480_{found}_markers_decimated_2");
+    print_calls(&name, &mut detector, &frame.image);
+    c.bench_function(&name, |b| {
+        b.iter(|| detector.detect(black_box(&frame.image)))
+    });
+}
+
+/// Prints the minimum and median of [`CALLS`] calls of `detector` on `image`, each timed on
+/// its own.
+fn print_calls(name: &str, detector: &mut Detector, image: &GrayImage) {
+    let mut ms: Vec<f64> = (0..CALLS)
+        .map(|_| {
+            let start = Instant::now();
+            black_box(detector.detect(black_box(image)));
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    println!(
+        "{name}, {CALLS} calls timed one by one: min {:.3} ms, median {:.3} ms",
+        ms[0],
+        ms[CALLS / 2]
+    );
 }
 
 criterion_group!(benches, bench);

@@ -17,7 +17,7 @@ pub const MAX_PIXELS: usize = 1 << 26;
 /// assert_eq!((framed.width(), framed.height()), (5, 4));
 /// assert_eq!(framed.get(3, 2), Some(21));
 /// ```
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct GrayImage {
     width: usize,
     height: usize,
@@ -83,6 +83,14 @@ impl GrayImage {
     /// Pixel `(x, y)`, `None` outside the image.
     pub fn get(&self, x: usize, y: usize) -> Option<u8> {
         (x < self.width && y < self.height).then(|| self.pixels[y * self.width + x])
+    }
+
+    /// Makes this a `width × height` image whose pixels the caller overwrites, reusing its
+    /// buffer (the detector's shrunk image, one per frame without an allocation).
+    pub(crate) fn reshape(&mut self, width: usize, height: usize) -> &mut [u8] {
+        (self.width, self.height) = (width, height);
+        self.pixels.resize(width * height, 0);
+        &mut self.pixels
     }
 
     /// The image inside a margin of `margin` pixels of `value` on every side.

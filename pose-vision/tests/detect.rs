@@ -1,90 +1,20 @@
 //! The detector on rendered frames of the paper's target and on synthetic images: every
 //! marker big enough is found with sub-pixel corners, nothing is misread, nothing panics.
 
-use nalgebra::{Vector2, Vector3};
+#[path = "support/frames.rs"]
+mod frames;
+#[path = "support/scenes.rs"]
+mod scenes;
+
+use frames::{corner_errors, frames};
+use nalgebra::Vector2;
+use pose_vision::GrayImage;
 use pose_vision::aruco::{DICT_4X4_100, marker_image};
 use pose_vision::detect::{DetectedMarker, Detector, DetectorParams};
-use pose_vision::render::{RenderParams, Rendered, render};
-use pose_vision::{Camera, GrayImage, Pose, Target};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use std::sync::OnceLock;
+use scenes::pasted;
 
 fn detector() -> Detector {
     Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap()
-}
-
-/// A 640 × 480 camera with f = 800 px and mild barrel distortion.
-fn camera() -> Camera {
-    Camera::new(
-        800.0,
-        800.0,
-        322.0,
-        238.0,
-        640,
-        480,
-        [-0.05, 0.02, 0.0, 0.0, 0.0],
-    )
-    .unwrap()
-}
-
-/// The poses of the rendered frames (roll, pitch, yaw in degrees; translation in mm).
-const POSES: [([f64; 3], [f64; 3]); 3] = [
-    ([180.0, 0.0, 0.0], [0.0, 0.0, 1000.0]),
-    ([170.0, 12.0, 20.0], [30.0, -20.0, 900.0]),
-    ([160.0, 25.0, 15.0], [40.0, -30.0, 650.0]),
-];
-
-/// The frames of [`POSES`], rendered once for all tests.
-fn frames() -> &'static [(Rendered, Pose)] {
-    static FRAMES: OnceLock<Vec<(Rendered, Pose)>> = OnceLock::new();
-    FRAMES.get_or_init(|| {
-        POSES
-            .iter()
-            .map(|(rpy, t)| {
-                let pose =
-                    Pose::from_rpy_deg(rpy[0], rpy[1], rpy[2], &Vector3::new(t[0], t[1], t[2]));
-                let params = RenderParams::default();
-                let r = render(&Target::paper(), &DICT_4X4_100, &camera(), &pose, &params);
-                (r.unwrap(), pose)
-            })
-            .collect()
-    })
-}
-
-/// The shortest side of a quadrilateral, pixels.
-fn shortest_side(c: &[Vector2<f64>; 4]) -> f64 {
-    (0..4)
-        .map(|k| (c[k] - c[(k + 1) % 4]).norm())
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// The corner errors of the found markers that the renderer lists (all four corners visible)
-/// with sides of at least 16 px, after checking that each of those is found and that every
-/// other detection is a marker of the target facing the camera (partly hidden, too slanted).
-fn corner_errors(r: &Rendered, pose: &Pose, found: &[DetectedMarker]) -> Vec<f64> {
-    let ids: Vec<u32> = found.iter().map(|m| m.id).collect();
-    let target = Target::paper();
-    for f in found {
-        let m = target.marker(f.id).expect("a marker of the target");
-        let centre = pose.transform_point(&(m.corners.iter().sum::<Vector3<f64>>() / 4.0));
-        assert!(
-            (pose.rotation * m.normal).dot(&centre) < 0.0,
-            "marker {} faces away",
-            f.id
-        );
-    }
-    let mut errors = Vec::new();
-    for m in r
-        .markers
-        .iter()
-        .filter(|m| shortest_side(&m.corners) >= 16.0)
-    {
-        let f = found.iter().find(|f| f.id == m.id);
-        let f = f.unwrap_or_else(|| panic!("marker {} missed: {ids:?}", m.id));
-        errors.extend((0..4).map(|k| (m.corners[k] - f.corners[k]).norm()));
-    }
-    errors
 }
 
 #[test]
@@ -94,7 +24,7 @@ fn rendered_frames_give_every_visible_marker_with_sub_pixel_corners() {
     for (r, pose) in frames() {
         let found = d.detect(&r.image);
         assert!(found.len() >= 6, "{} markers found", found.len());
-        errors.extend(corner_errors(r, pose, &found));
+        errors.extend(corner_errors(r, pose, &found, 16.0));
     }
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     let max = errors.iter().copied().fold(0.0, f64::max);
@@ -114,7 +44,7 @@ fn without_refinement_the_corners_are_the_contours() {
     };
     let mut d = Detector::new(&DICT_4X4_100, params).unwrap();
     let (r, pose) = &frames()[0];
-    let errors = corner_errors(r, pose, &d.detect(&r.image));
+    let errors = corner_errors(r, pose, &d.detect(&r.image), 16.0);
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     eprintln!("unrefined: mean corner error {mean:.4} px");
     assert!((0.2..1.5).contains(&mean), "{mean}");
@@ -447,17 +377,6 @@ fn turned(image: &GrayImage, r: usize) -> GrayImage {
     })
 }
 
-/// A `w × h` canvas of `background` with `marker` pasted at (x0, y0), clipped.
-fn pasted(marker: &GrayImage, w: usize, h: usize, background: u8, x0: i64, y0: i64) -> GrayImage {
-    GrayImage::from_fn(w, h, |x, y| {
-        let (mx, my) = (x as i64 - x0, y as i64 - y0);
-        if mx < 0 || my < 0 {
-            return background;
-        }
-        marker.get(mx as usize, my as usize).unwrap_or(background)
-    })
-}
-
 #[test]
 fn all_ids_in_all_rotations_with_corner_zero_at_the_markers_top_left() {
     let mut d = detector();
@@ -531,89 +450,10 @@ fn cut_occluded_and_tiny_markers_are_skipped_not_misread() {
     assert_eq!(d.detect(&pasted(&tiny, 100, 100, 80, 40, 40)).len(), 1);
 }
 
-/// A box blur of radius `r`, `passes` times (close to a Gaussian for 3 passes).
-fn blurred(image: &GrayImage, r: usize, passes: usize) -> GrayImage {
-    let (w, h) = (image.width(), image.height());
-    (0..passes).fold(image.clone(), |img, _| {
-        let mean = |get: &dyn Fn(usize) -> u8, i: usize, n: usize| {
-            let (lo, hi) = (i.saturating_sub(r), (i + r).min(n - 1));
-            let sum: u32 = (lo..=hi).map(|k| u32::from(get(k))).sum();
-            (sum / (hi - lo + 1) as u32) as u8
-        };
-        let across = GrayImage::from_fn(w, h, |x, y| mean(&|k| img.get(k, y).unwrap(), x, w));
-        GrayImage::from_fn(w, h, |x, y| mean(&|k| across.get(x, k).unwrap(), y, h))
-    })
-}
-
 #[test]
 fn no_marker_in_a_thousand_noise_and_texture_images() {
     let mut d = detector();
-    let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let (w, h) = (160, 120);
-    let mut images = Vec::new();
-    for k in 0..1000 {
-        let image = match k % 10 {
-            0 | 1 => GrayImage::from_fn(w, h, |_, _| rng.random()),
-            2..=5 => {
-                let noise = GrayImage::from_fn(w, h, |_, _| rng.random());
-                // Stretched back to the full range, so the threshold sees strong structure.
-                let b = blurred(&noise, 1 + k % 7, 3);
-                let (lo, hi) = b
-                    .pixels()
-                    .iter()
-                    .fold((255u8, 0u8), |(l, u), &p| (l.min(p), u.max(p)));
-                let span = f64::from(hi.saturating_sub(lo).max(1));
-                GrayImage::from_fn(w, h, |x, y| {
-                    ((f64::from(b.get(x, y).unwrap() - lo) / span) * 255.0) as u8
-                })
-            }
-            6 => {
-                let (gx, gy, c): (f64, f64, f64) = (
-                    rng.random_range(-2.0..2.0),
-                    rng.random_range(-2.0..2.0),
-                    rng.random_range(0.0..255.0),
-                );
-                GrayImage::from_fn(w, h, |x, y| {
-                    (c + gx * x as f64 + gy * y as f64).rem_euclid(256.0) as u8
-                })
-            }
-            7 => {
-                let period = rng.random_range(2..40);
-                let (dx, dy) = (rng.random_range(0..period), rng.random_range(0..period));
-                GrayImage::from_fn(w, h, |x, y| {
-                    if ((x + dx) / period + (y + dy) / period) % 2 == 0 {
-                        20
-                    } else {
-                        235
-                    }
-                })
-            }
-            8 => {
-                let (period, angle) = (
-                    rng.random_range(2.0..30.0),
-                    rng.random_range(0.0..std::f64::consts::PI),
-                );
-                let (c, s) = (angle.cos(), angle.sin());
-                GrayImage::from_fn(w, h, |x, y| {
-                    if ((c * x as f64 + s * y as f64) / period).floor() as i64 % 2 == 0 {
-                        10
-                    } else {
-                        245
-                    }
-                })
-            }
-            _ => GrayImage::filled(w, h, rng.random()),
-        };
-        images.push(image);
-    }
-    for k in 0..8 {
-        let noise = GrayImage::from_fn(640, 480, |_, _| rng.random());
-        images.push(if k % 2 == 0 {
-            noise
-        } else {
-            blurred(&noise, k, 3)
-        });
-    }
+    let images = scenes::noise_and_texture_images();
     for (k, image) in images.iter().enumerate() {
         let found = d.detect(image);
         assert!(found.is_empty(), "image {k}: {found:?}");

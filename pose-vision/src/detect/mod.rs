@@ -10,6 +10,9 @@
 //!    [`Dictionary::identify`]; the corners rotated so that corner 0 is the marker's top-left.
 //! 5. `refine`: corners from lines fitted to sub-pixel edge points of the four sides.
 //!
+//! [`DetectorParams::decimation`] above 1 is the decimated mode (module `decimate`, OpenCV's
+//! "Aruco3" idea): steps 1–3 on the image shrunk by that factor, steps 4–5 on the full image.
+//!
 //! Corners are in pixel-centre coordinates (the centre of pixel (0, 0) is (0, 0)), TL, TR, BR,
 //! BL of the marker — OpenCV's convention.
 //!
@@ -27,6 +30,7 @@
 //! ```
 
 mod contour;
+mod decimate;
 mod decode;
 mod quad;
 mod refine;
@@ -39,6 +43,7 @@ use crate::aruco::Dictionary;
 use crate::error::{Result, VisionError};
 use crate::image::GrayImage;
 use contour::BorderFollower;
+use decimate::{Decimator, MAX_FACTOR};
 use decode::Reading;
 use quad::{Candidate, Gates};
 use threshold::{MAX_WINDOWS, Thresholder};
@@ -82,6 +87,17 @@ pub struct DetectorParams {
     pub error_correction_rate: f64,
     /// Sub-pixel corners (module `refine`); `false` gives OpenCV's `CORNER_REFINE_NONE` corners.
     pub refine_corners: bool,
+    /// The decimated mode (OpenCV's "Aruco3" idea, `useAruco3Detection`, by our rule): above 1
+    /// the thresholds and contours run on the image shrunk by this factor (each pixel the
+    /// rounded mean of a factor × factor block; the windows are the shrunk image's pixels, as
+    /// OpenCV's on its resized image), the perimeter and border gates keep their full-image
+    /// meaning, and the bits and corners are read in the full image. 2 thresholds and traces a
+    /// quarter of the pixels; markers whose sides are under 5 shrunk pixels (10 px at 2) are
+    /// skipped. A candidate is a marker only if the refinement finds its four edges and the
+    /// same id and rotation are read again through the refined corners, so the mode needs
+    /// `refine_corners` (OpenCV's Aruco3 also always refines). 1, the default, is OpenCV's
+    /// `ArucoDetector`. 1 to 8.
+    pub decimation: usize,
 }
 
 impl Default for DetectorParams {
@@ -103,6 +119,7 @@ impl Default for DetectorParams {
             min_otsu_std_dev: 5.0,
             error_correction_rate: 0.6,
             refine_corners: true,
+            decimation: 1,
         }
     }
 }
@@ -214,6 +231,20 @@ impl DetectorParams {
                 ),
             ));
         }
+        if !(1..=MAX_FACTOR).contains(&self.decimation) {
+            return Err(VisionError::invalid(
+                "decimation",
+                self.decimation,
+                format!("1 to {MAX_FACTOR}"),
+            ));
+        }
+        if self.decimation > 1 && !self.refine_corners {
+            return Err(VisionError::invalid(
+                "refine_corners",
+                false,
+                "true when decimation is above 1 (the shrunk contour's corners are a pixel off)",
+            ));
+        }
         if !(1..=64).contains(&self.perspective_remove_pixel_per_cell) {
             return Err(VisionError::invalid(
                 "perspective_remove_pixel_per_cell",
@@ -245,6 +276,8 @@ pub struct DetectedMarker {
 /// Buffers reused from one image to the next, so that a video costs no allocation per frame.
 #[derive(Debug, Default)]
 struct Scratch {
+    /// The shrunk image of the decimated mode.
+    decimator: Decimator,
     thresholder: Thresholder,
     /// Up to [`MAX_WINDOWS`] thresholded images, one per bit (see `contour`).
     binary: Vec<u8>,
@@ -288,6 +321,13 @@ impl Detector {
         &self.params
     }
 
+    /// Allocates the buffers for images of `width × height` pixels, so that the first
+    /// [`detect`](Self::detect) of that size costs what the next ones do (it detects in a
+    /// uniform image of that size).
+    pub fn prepare(&mut self, width: usize, height: usize) {
+        self.detect(&GrayImage::filled(width, height, 128));
+    }
+
     /// The markers in `image`, in id order (a marker seen twice is reported twice). Any image
     /// is accepted; one too small for a marker gives none.
     pub fn detect(&mut self, image: &GrayImage) -> Vec<DetectedMarker> {
@@ -304,18 +344,19 @@ impl Detector {
     /// Every candidate quadrilateral of every threshold into `scratch.candidates`.
     fn find_candidates(&mut self, image: &GrayImage) {
         let p = &self.params;
-        let (w, h) = (image.width(), image.height());
-        let side = w.max(h) as f64;
+        let side = image.width().max(image.height()) as f64;
         let gates = Gates {
             min_perimeter: (p.min_marker_perimeter_rate * side) as usize,
             max_perimeter: (p.max_marker_perimeter_rate * side) as usize,
             approx_rate: p.polygonal_approx_accuracy_rate,
             min_corner_distance_rate: p.min_corner_distance_rate,
             min_distance_to_border: p.min_distance_to_border as f64,
-            width: w,
-            height: h,
+            width: image.width(),
+            height: image.height(),
+            factor: p.decimation,
         };
         let Scratch {
+            decimator,
             thresholder,
             binary,
             borders,
@@ -324,13 +365,24 @@ impl Detector {
             ..
         } = &mut self.scratch;
         candidates.clear();
+        // The image the thresholds and contours see.
+        let traced = if p.decimation > 1 {
+            decimator.shrink(image, p.decimation);
+            &decimator.image
+        } else {
+            image
+        };
+        let (w, h) = (traced.width(), traced.height());
+        if w == 0 || h == 0 {
+            return;
+        }
         binary.resize((w + 2) * (h + 2), 0);
         // OpenCV's integer constant: ⌊C⌋ for THRESH_BINARY_INV.
         let idelta = p.adaptive_thresh_constant.floor() as i32;
         // OpenCV's candidate order — window by window, each in raster order of its borders —
         // is kept, as the grouping's ties depend on it.
         for windows in self.windows.chunks(MAX_WINDOWS) {
-            thresholder.threshold(image, windows, idelta, binary);
+            thresholder.threshold(traced, windows, idelta, binary);
             let layers = windows.len() as u32;
             borders.for_each_border(binary, w, h, layers, |k, border| {
                 window_candidates[k].extend(quad::candidate(border, &gates));
@@ -387,14 +439,27 @@ impl Detector {
             let Some(m) = self.dictionary.identify(bits, p.error_correction_rate) else {
                 continue;
             };
-            done[leader] = true;
             // OpenCV's std::rotate by 4 − rotation: corner 0 becomes the marker's top-left.
             let r = m.rotation as usize;
             let mut corners: [Vector2<f64>; 4] =
                 std::array::from_fn(|k| c.corners[(k + 4 - r) % 4]);
             if p.refine_corners {
-                corners = refine::refine(image, &corners, edge_points);
+                let refined = refine::refine(image, &corners, edge_points);
+                if p.decimation > 1 {
+                    // A shrunk contour's candidate is confirmed at full resolution: its four
+                    // edges found, and the same marker read through the refined corners.
+                    let Some(refined) = refined else {
+                        continue;
+                    };
+                    let again = decode::read_bits(image, &refined, &reading, canonical)
+                        .and_then(|bits| self.dictionary.identify(bits, p.error_correction_rate));
+                    if again.is_none_or(|a| a.id != m.id || a.rotation != 0) {
+                        continue;
+                    }
+                }
+                corners = refined.unwrap_or(corners);
             }
+            done[leader] = true;
             found.push(DetectedMarker { id: m.id, corners });
         }
         found

@@ -1,8 +1,18 @@
 //! From a border to a marker candidate: OpenCV's geometric gates (perimeter, a convex
 //! four-vertex Douglas–Peucker approximation, corner spacing, distance to the image border)
 //! and its corner order.
+//!
+//! A border traced on a shrunk image (the decimated mode) is approximated and its corners
+//! spaced in the shrunk image's pixels; its perimeter, corners and distance to the border are
+//! then those of the full image, so the size gates keep their meaning and the candidates of
+//! both modes are grouped and read alike. Its corners are moved out by `(factor − 1) / 2`
+//! pixels, so that they sit half a full pixel inside the edge, as a full-resolution contour's
+//! do (the shrunk contour runs half a shrunk pixel, `factor / 2` full pixels, inside it):
+//! without that the cells are read off by up to a pixel, enough to misread small markers.
 
 use nalgebra::Vector2;
+
+use super::decimate::to_full;
 
 /// Shortest side of a candidate in contour pixels, whatever the image size (our gate).
 pub(crate) const MIN_SIDE_PX: f64 = 5.0;
@@ -12,14 +22,15 @@ pub(crate) const MIN_SIDE_PX: f64 = 5.0;
 pub(crate) struct Candidate {
     /// Corners clockwise on screen (y down), as OpenCV orders them before decoding.
     pub corners: [Vector2<f64>; 4],
-    /// Pixels of the border it came from (OpenCV's "perimeter").
+    /// Pixels of the border it came from (OpenCV's "perimeter"), in full-image pixels: the
+    /// shrunk border's times the decimation factor.
     pub perimeter: usize,
 }
 
-/// The thresholds of the gates, in pixels, for one image size.
+/// The thresholds of the gates, in full-image pixels, for one image size.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Gates {
-    /// Fewest and most border pixels.
+    /// Fewest border pixels.
     pub min_perimeter: usize,
     /// Most border pixels.
     pub max_perimeter: usize,
@@ -33,12 +44,15 @@ pub(crate) struct Gates {
     pub width: usize,
     /// Image height.
     pub height: usize,
+    /// The decimation factor of the image the borders are traced on (1: the image itself).
+    pub factor: usize,
 }
 
 /// The candidate a border (its pixels' coordinates) makes, or `None` when a gate refuses it.
 pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate> {
     let n = border.len();
-    if n < gates.min_perimeter || n > gates.max_perimeter {
+    let perimeter = n * gates.factor;
+    if perimeter < gates.min_perimeter || perimeter > gates.max_perimeter {
         return None;
     }
     let eps = n as f64 * gates.approx_rate;
@@ -57,6 +71,7 @@ pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate>
     if shortest < min_side * min_side {
         return None;
     }
+    let corners = corners.map(|c| c.map(|u| to_full(u, gates.factor)));
     let d = gates.min_distance_to_border;
     let (xmax, ymax) = (gates.width as f64 - 1.0 - d, gates.height as f64 - 1.0 - d);
     if corners
@@ -65,10 +80,34 @@ pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate>
     {
         return None;
     }
-    Some(Candidate {
-        corners: clockwise(corners),
-        perimeter: n,
-    })
+    let corners = clockwise(corners);
+    let corners = if gates.factor > 1 {
+        grown(&corners, 0.5 * (gates.factor as f64 - 1.0))?
+    } else {
+        corners
+    };
+    Some(Candidate { corners, perimeter })
+}
+
+/// The quadrilateral (clockwise on screen) whose sides are `delta` outside `c`'s, or `None`
+/// for a corner sharper than 18°, which would move out too far to be a marker's.
+fn grown(c: &[Vector2<f64>; 4], delta: f64) -> Option<[Vector2<f64>; 4]> {
+    // Outward unit normal of side k → k + 1 for clockwise corners (y down).
+    let normal = |k: usize| {
+        let d = (c[(k + 1) % 4] - c[k]).normalize();
+        Vector2::new(d.y, -d.x)
+    };
+    let mut out = *c;
+    for (k, corner) in out.iter_mut().enumerate() {
+        let (n1, n2) = (normal((k + 3) % 4), normal(k));
+        // The point `delta` from both offset sides: δ (n₁ + n₂) / (1 + n₁·n₂).
+        let denominator = 1.0 + n1.dot(&n2);
+        if denominator < 0.05 {
+            return None;
+        }
+        *corner += (n1 + n2) * (delta / denominator);
+    }
+    Some(out)
 }
 
 /// OpenCV's corner order: if the turn 0 → 1 → 2 is counter-clockwise on screen, corners 1
@@ -218,6 +257,25 @@ mod tests {
             })
             .collect();
         assert!(approximate_quad(&circle, circle.len() as f64 * 0.03).is_none());
+    }
+
+    #[test]
+    fn a_grown_quadrilateral_has_its_sides_moved_out() {
+        let v = |x: f64, y: f64| Vector2::new(x, y);
+        let square = [v(0.0, 0.0), v(10.0, 0.0), v(10.0, 10.0), v(0.0, 10.0)];
+        let g = grown(&square, 0.5).unwrap();
+        let expected = [v(-0.5, -0.5), v(10.5, -0.5), v(10.5, 10.5), v(-0.5, 10.5)];
+        for (a, b) in g.iter().zip(expected) {
+            assert!((a - b).norm() < 1e-12, "{a:?} vs {b:?}");
+        }
+        // A slanted side stays parallel to itself, `delta` out.
+        let quad = [v(0.0, 0.0), v(12.0, 2.0), v(10.0, 11.0), v(-1.0, 9.0)];
+        let g = grown(&quad, 0.5).unwrap();
+        let d = (quad[1] - quad[0]).normalize();
+        let out = Vector2::new(d.y, -d.x);
+        for p in [g[0], g[1]] {
+            assert!(((p - quad[0]).dot(&out) - 0.5).abs() < 1e-12);
+        }
     }
 
     #[test]

@@ -23,18 +23,19 @@ const MIN_CONTRAST: f64 = 20.0;
 /// Profile samples per pixel across a side.
 const PROFILE_STEP: f64 = 0.5;
 
-/// The corners (clockwise on screen, each side black inside and white outside) refined; the
-/// corners as given when a side shows no usable edge or a corner would move by more than
-/// half a cell and a pixel.
+/// The corners (clockwise on screen, each side black inside and white outside) refined, or
+/// `None` when the first pass fails: a side shows no usable edge or a corner would move by
+/// more than half a cell and a pixel. When only the second pass fails, the first's corners.
 pub(crate) fn refine(
     image: &GrayImage,
     corners: &[Vector2<f64>; 4],
     points: &mut Vec<Vector2<f64>>,
-) -> [Vector2<f64>; 4] {
+) -> Option<[Vector2<f64>; 4]> {
     let mut current = *corners;
-    for offset in [0.5, 0.0] {
+    for (pass, offset) in [0.5, 0.0].into_iter().enumerate() {
+        let failed = (pass > 0).then_some(current);
         let Some(next) = refine_once(image, &current, offset, points) else {
-            return current;
+            return failed;
         };
         let cell = (0..4)
             .map(|k| (current[(k + 1) % 4] - current[k]).norm())
@@ -43,11 +44,11 @@ pub(crate) fn refine(
         // A side shifted by δ moves a corner of angle θ by δ / sin θ: the bound is loose so
         // that markers seen at a slant keep their refinement.
         if (0..4).any(|k| (next[k] - current[k]).norm() > 0.5 * cell + 1.0 + offset) {
-            return current;
+            return failed;
         }
         current = next;
     }
-    current
+    Some(current)
 }
 
 /// One pass: the four sides' lines from profiles centred `offset` pixels outside `c`.

@@ -1,0 +1,141 @@
+//! The decimated mode (`DetectorParams::decimation`, OpenCV's "Aruco3" idea): thresholds and
+//! contours on the image shrunk by 2, bits and sub-pixel corners at full resolution. Scored
+//! by the same references as the default mode: rendered frames of the paper's target, every id
+//! through perspective warps, and the noise and texture images.
+
+#[path = "support/frames.rs"]
+mod frames;
+#[path = "support/scenes.rs"]
+mod scenes;
+#[path = "support/warp.rs"]
+mod warp;
+
+use pose_vision::GrayImage;
+use pose_vision::aruco::{DICT_4X4_100, marker_image};
+use pose_vision::detect::{Detector, DetectorParams};
+
+fn decimated(factor: usize) -> Detector {
+    let params = DetectorParams {
+        decimation: factor,
+        ..DetectorParams::default()
+    };
+    Detector::new(&DICT_4X4_100, params).unwrap()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The shortest side of the rendered markers that must be found: 12 shrunk pixels (the
+/// default mode's tests ask for 16 px; a 16–20 px marker seen at a slant, 8–10 shrunk pixels
+/// across, may be skipped).
+const MIN_SIDE: f64 = 24.0;
+
+#[test]
+fn rendered_frames_give_every_visible_marker_with_sub_pixel_corners() {
+    let mut d = decimated(2);
+    let mut errors = Vec::new();
+    for (r, pose) in frames::frames() {
+        let found = d.detect(&r.image);
+        assert!(found.len() >= 6, "{} markers found", found.len());
+        errors.extend(frames::corner_errors(r, pose, &found, MIN_SIDE));
+    }
+    let max = errors.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "decimated by 2: {} corners, mean error {:.4} px, max {max:.4} px",
+        errors.len(),
+        mean(&errors)
+    );
+    assert!(
+        mean(&errors) < 0.1,
+        "mean corner error {} px",
+        mean(&errors)
+    );
+    assert!(max < 0.5, "max corner error {max} px");
+}
+
+#[test]
+fn all_ids_in_all_rotations_through_a_perspective_warp() {
+    let errors = warp::corner_errors_through_warps(&mut decimated(2));
+    let worst = errors.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "decimated by 2: {} corners, mean error {:.3} px, largest {worst:.3} px",
+        errors.len(),
+        mean(&errors)
+    );
+    assert!(mean(&errors) < 0.1, "mean corner error {}", mean(&errors));
+    assert!(worst < 0.5, "largest corner error {worst}");
+}
+
+#[test]
+fn no_marker_in_a_thousand_noise_and_texture_images() {
+    let mut d = decimated(2);
+    for (k, image) in scenes::noise_and_texture_images().iter().enumerate() {
+        let found = d.detect(image);
+        assert!(found.is_empty(), "image {k}: {found:?}");
+    }
+}
+
+#[test]
+fn small_markers_are_found_or_skipped_never_misread() {
+    let mut d = decimated(2);
+    for side in 6..=40 {
+        let (mut found_right, mut views) = (0, 0);
+        for id in 0..100 {
+            let marker = marker_image(&DICT_4X4_100, id, side, 1)
+                .unwrap()
+                .with_margin(side / 3, 255);
+            // Both parities of the marker's position against the 2 × 2 blocks.
+            for offset in 0..2 {
+                let image = scenes::pasted(&marker, 160, 120, 80, 61 + offset, 47 + offset);
+                let found = d.detect(&image);
+                assert!(
+                    found.iter().all(|m| m.id == id),
+                    "{side} px id {id}: {found:?}"
+                );
+                // Under 5 shrunk pixels a side is below the contour gate.
+                assert!(side >= 10 || found.is_empty(), "{side} px id {id}");
+                found_right += found.len();
+                views += 1;
+            }
+        }
+        // From 18 px (9 shrunk pixels) on nearly every marker is read: the misses are markers
+        // whose shrunk contour cuts a corner by a block, so that the cells are read off.
+        if side >= 18 {
+            assert!(
+                found_right * 100 >= 95 * views,
+                "{side} px: {found_right} of {views}"
+            );
+        }
+    }
+}
+
+#[test]
+fn images_smaller_than_the_factor_give_nothing() {
+    for factor in [2, 3, 8] {
+        let mut d = decimated(factor);
+        for (w, h) in [(0, 0), (1, 1), (1, 40), (40, 1), (7, 5), (9, 9)] {
+            for v in [0, 128, 255] {
+                assert!(
+                    d.detect(&GrayImage::filled(w, h, v)).is_empty(),
+                    "{w} x {h}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_factor_is_one_by_default_and_at_most_eight() {
+    assert_eq!(DetectorParams::default().decimation, 1);
+    for bad in [0, 9] {
+        let params = DetectorParams {
+            decimation: bad,
+            ..DetectorParams::default()
+        };
+        let e = Detector::new(&DICT_4X4_100, params)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("decimation"), "{e}");
+    }
+}
