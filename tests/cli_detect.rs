@@ -95,8 +95,16 @@ fn a_rendered_frame_as_pgm_gives_the_rendered_markers() {
     let pgm = f.path("frame.pgm");
     std::fs::write(&pgm, bytes).unwrap();
     let out = f.path("frame.json");
+    let clock = std::time::Instant::now();
     ok(&sins(&["detect", s(&pgm), "--json", s(&out)]));
+    let run = clock.elapsed().as_secs_f64();
     let json = read_json(&out);
+    // The detection alone: inside the run, which also reads the image and writes the JSON.
+    let seconds = json["seconds"].as_f64().unwrap();
+    assert!(
+        seconds > 0.0 && seconds < run,
+        "{seconds} s of a {run} s run"
+    );
     let ids: Vec<u64> = json["markers"]
         .as_array()
         .unwrap()
@@ -112,6 +120,46 @@ fn a_rendered_frame_as_pgm_gives_the_rendered_markers() {
         for (c, t) in corners(&json, k).iter().zip(&m.corners) {
             assert!((c[0] - t.x).hypot(c[1] - t.y) < 0.15, "{c:?} vs {t:?}");
         }
+    }
+    // Decimated: a subset of the same markers (under about 18 px a side they may be skipped),
+    // the four planar ones among them with their true corners.
+    let fast = f.path("fast.json");
+    ok(&sins(&[
+        "detect",
+        s(&pgm),
+        "--decimate",
+        "2",
+        "--json",
+        s(&fast),
+    ]));
+    let fast = read_json(&fast);
+    let fast_ids: Vec<u64> = fast["markers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["id"].as_u64().unwrap())
+        .collect();
+    assert!(fast_ids.iter().all(|id| ids.contains(id)), "{fast_ids:?}");
+    for m in r.markers.iter().filter(|m| m.id < 4) {
+        let k = fast_ids.iter().position(|&i| i == u64::from(m.id));
+        for (c, t) in corners(&fast, k.expect("found")).iter().zip(&m.corners) {
+            assert!((c[0] - t.x).hypot(c[1] - t.y) < 0.15, "{c:?} vs {t:?}");
+        }
+    }
+    // The factor's range, and refinement, which the decimated mode needs.
+    for bad in [
+        &["--decimate", "0"][..],
+        &["--decimate", "9"],
+        &["--decimate", "2", "--no-refine"],
+    ] {
+        let mut args = vec!["detect", s(&pgm)];
+        args.extend_from_slice(bad);
+        let o = sins(&args);
+        assert!(!o.status.success(), "{bad:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--decimate"),
+            "{bad:?}"
+        );
     }
 }
 

@@ -103,6 +103,21 @@ fn one_image_gives_the_pose_it_was_rendered_at() {
     assert!(error_deg < 0.2, "{error_deg}°");
     assert!(r.get("error").is_none() && r.get("corrected").is_none());
     assert!(j["seconds"].as_f64().unwrap() > 0.0);
+    // The decimated detector's pose is as close to the truth.
+    let fast = f.path("fast.json");
+    ok(&sins(&[
+        "pose",
+        s(&f.path("a.png")),
+        "--camera",
+        s(&cam),
+        "--decimate",
+        "2",
+        "--json",
+        s(&fast),
+    ]));
+    let fast = &read_json(&fast)["frames"][0];
+    let error_mm = (position(fast) - truth(0.0).translation).norm();
+    assert!(error_mm < 1.0, "decimated: {error_mm} mm");
     // Without --json: one line for the image.
     let o = sins(&["pose", s(&f.path("a.png")), "--camera", s(&cam)]);
     ok(&o);
@@ -280,6 +295,22 @@ fn bad_arguments_are_refused_before_any_work() {
         &out,
         &["--min-markers"],
     );
+    for bad in ["0", "9"] {
+        fails(
+            &[
+                "pose",
+                s(&image),
+                "--camera",
+                s(&cam),
+                "--decimate",
+                bad,
+                "--json",
+                s(&out),
+            ],
+            &out,
+            &["--decimate"],
+        );
+    }
     // A model of other than 6 inputs and 6 targets cannot correct a pose.
     let data = f.poses(300);
     let model = f.path("model.json");

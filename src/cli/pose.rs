@@ -30,6 +30,7 @@ Examples:
   sins pose frame.png --camera camera.json
   sins pose frames/ --camera camera.json --model model.json --json poses.json
   sins pose 'run3/*.png' --camera camera.json --json poses.json
+  sins pose frames/ --camera camera.json --decimate 2
 
 IMAGE is an 8-bit grayscale PNG or binary PGM, a directory (its .png and .pgm files in name
 order) or a glob pattern (quote it; matches in name order). Each image must have the size the
@@ -81,6 +82,14 @@ pub struct PoseArgs {
     /// Fail if any image cannot be read or has no pose.
     #[arg(long)]
     pub strict: bool,
+    /// Detect on the image shrunk by this factor (1 to 8; see `sins detect --help`).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        allow_hyphen_values = true
+    )]
+    pub decimate: IntArg,
 }
 
 /// The output file.
@@ -140,6 +149,7 @@ struct Seconds {
 /// image without a pose.
 pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     let min_markers = count("--min-markers", args.min_markers, 1..=40)?;
+    let decimation = count("--decimate", args.decimate, 1..=8)?;
     let images = image_list(&args.image)?;
     let mut inputs = vec![NamedPath::new("--camera", &args.camera)];
     if let Some(m) = &args.model {
@@ -151,7 +161,13 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     check_paths(&inputs, &[("--json", args.json.as_deref())])?;
     let camera = Camera::from_path(&args.camera)?;
     let model = args.model.as_deref().map(load_model).transpose()?;
-    let detector = Detector::new(&DICT_4X4_100, DetectorParams::default())?;
+    let params = DetectorParams {
+        decimation,
+        ..DetectorParams::default()
+    };
+    let mut detector = Detector::new(&DICT_4X4_100, params)?;
+    // Every image has the camera's size: the first frame's detection time is no different.
+    detector.prepare(camera.width() as usize, camera.height() as usize);
     let solver = PnpParams::default()
         .check()
         .map_err(pose_vision::VisionError::from)?;
