@@ -426,6 +426,8 @@ impl Detector {
                 }
             }
         }
+        // The decimated mode's time budget: a profile every other pixel along the sides.
+        let spacing = if p.decimation > 1 { 2.0 } else { 1.0 };
         let mut found = Vec::new();
         let mut done = vec![false; n];
         for (j, c) in candidates.iter().enumerate() {
@@ -444,7 +446,7 @@ impl Detector {
             let mut corners: [Vector2<f64>; 4] =
                 std::array::from_fn(|k| c.corners[(k + 4 - r) % 4]);
             if p.refine_corners {
-                let refined = refine::refine(image, &corners, edge_points);
+                let refined = refine::refine(image, &corners, spacing, edge_points);
                 if p.decimation > 1 {
                     // A shrunk contour's candidate is confirmed at full resolution: its four
                     // edges found, and the same marker read through the refined corners.

@@ -26,15 +26,17 @@ const PROFILE_STEP: f64 = 0.5;
 /// The corners (clockwise on screen, each side black inside and white outside) refined, or
 /// `None` when the first pass fails: a side shows no usable edge or a corner would move by
 /// more than half a cell and a pixel. When only the second pass fails, the first's corners.
+/// The profiles are `spacing` pixels apart along each side.
 pub(crate) fn refine(
     image: &GrayImage,
     corners: &[Vector2<f64>; 4],
+    spacing: f64,
     points: &mut Vec<Vector2<f64>>,
 ) -> Option<[Vector2<f64>; 4]> {
     let mut current = *corners;
     for (pass, offset) in [0.5, 0.0].into_iter().enumerate() {
         let failed = (pass > 0).then_some(current);
-        let Some(next) = refine_once(image, &current, offset, points) else {
+        let Some(next) = refine_once(image, &current, offset, spacing, points) else {
             return failed;
         };
         let cell = (0..4)
@@ -56,6 +58,7 @@ fn refine_once(
     image: &GrayImage,
     c: &[Vector2<f64>; 4],
     offset: f64,
+    spacing: f64,
     points: &mut Vec<Vector2<f64>>,
 ) -> Option<[Vector2<f64>; 4]> {
     let mut lines = [(Vector2::zeros(), Vector2::zeros()); 4];
@@ -65,7 +68,8 @@ fn refine_once(
         let across = (c[k] - c[(k + 3) % 4])
             .norm()
             .min((c[(k + 2) % 4] - c[(k + 1) % 4]).norm());
-        *line = side_line(image, c[k], c[(k + 1) % 4], across / 6.0, offset, points)?;
+        let (a, b) = (c[k], c[(k + 1) % 4]);
+        *line = side_line(image, a, b, across / 6.0, offset, spacing, points)?;
     }
     let mut out = [Vector2::zeros(); 4];
     for (k, corner) in out.iter_mut().enumerate() {
@@ -82,6 +86,7 @@ fn side_line(
     b: Vector2<f64>,
     cell: f64,
     offset: f64,
+    spacing: f64,
     points: &mut Vec<Vector2<f64>>,
 ) -> Option<(Vector2<f64>, Vector2<f64>)> {
     let length = (b - a).norm();
@@ -103,7 +108,7 @@ fn side_line(
         if let Some(e) = edge_in_profile(image, base, n, steps) {
             points.push(base + n * e);
         }
-        s += 1.0;
+        s += spacing;
     }
     let line = fit_line(points)?;
     // Once more without the points off the line (an occluder, a neighbouring edge), if enough
