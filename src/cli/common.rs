@@ -46,6 +46,30 @@ pub fn count(
     }
 }
 
+/// `--decimate N` of `sins detect` and `sins pose`.
+#[derive(Args, Debug, Clone)]
+pub struct DecimateArg {
+    /// Threshold and trace contours on the image shrunk by this factor (1 to 8; 1 is OpenCV's
+    /// detector), reading bits and corners at full resolution.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        allow_hyphen_values = true
+    )]
+    pub decimate: IntArg,
+}
+
+impl DecimateArg {
+    /// The factor, checked.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidParameter`] naming `--decimate` outside 1 to 8.
+    pub fn factor(&self) -> Result<usize, CliError> {
+        count("--decimate", self.decimate, 1..=8)
+    }
+}
+
 /// Where the data are and which columns play which part.
 #[derive(Args, Debug, Clone)]
 pub struct DataArgs {

@@ -10,7 +10,7 @@ use serde::Serialize;
 use sins_core::io::NamedPath;
 
 use super::CliError;
-use super::common::{IntArg, check_paths, count, say, say_beside};
+use super::common::{DecimateArg, check_paths, say, say_beside};
 use super::image_file::read_gray_image;
 
 /// Arguments of `sins detect`.
@@ -47,15 +47,8 @@ pub struct DetectArgs {
     /// CORNER_REFINE_NONE).
     #[arg(long, conflicts_with = "decimate")]
     pub no_refine: bool,
-    /// Threshold and trace contours on the image shrunk by this factor (1 to 8; 1 is OpenCV's
-    /// detector), reading bits and corners at full resolution.
-    #[arg(
-        long,
-        value_name = "N",
-        default_value_t = 1,
-        allow_hyphen_values = true
-    )]
-    pub decimate: IntArg,
+    #[command(flatten)]
+    pub decimate: DecimateArg,
 }
 
 /// The output file.
@@ -82,7 +75,7 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
         &[NamedPath::new("IMAGE", &args.image)],
         &[("--json", args.json.as_deref())],
     )?;
-    let decimation = count("--decimate", args.decimate, 1..=8)?;
+    let decimation = args.decimate.factor()?;
     let image = read_gray_image(&args.image)?;
     let params = DetectorParams {
         refine_corners: !args.no_refine,

@@ -12,7 +12,7 @@ use sins_core::SparseModel;
 use sins_core::io::NamedPath;
 
 use super::CliError;
-use super::common::{IntArg, Outputs, check_paths, count, say, to_json};
+use super::common::{DecimateArg, IntArg, Outputs, check_paths, count, say, to_json};
 use super::image_file::read_gray_image;
 use super::stream::Progress;
 
@@ -82,14 +82,8 @@ pub struct PoseArgs {
     /// Fail if any image cannot be read or has no pose.
     #[arg(long)]
     pub strict: bool,
-    /// Detect on the image shrunk by this factor (1 to 8; see `sins detect --help`).
-    #[arg(
-        long,
-        value_name = "N",
-        default_value_t = 1,
-        allow_hyphen_values = true
-    )]
-    pub decimate: IntArg,
+    #[command(flatten)]
+    pub decimate: DecimateArg,
 }
 
 /// The output file.
@@ -149,7 +143,7 @@ struct Seconds {
 /// image without a pose.
 pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     let min_markers = count("--min-markers", args.min_markers, 1..=40)?;
-    let decimation = count("--decimate", args.decimate, 1..=8)?;
+    let decimation = args.decimate.factor()?;
     let images = image_list(&args.image)?;
     let mut inputs = vec![NamedPath::new("--camera", &args.camera)];
     if let Some(m) = &args.model {
