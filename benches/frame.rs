@@ -12,6 +12,9 @@
 //! - `frame/pnp_sins`: the same without detection (the detected corners given), which shows
 //!   what detection costs.
 //!
+//! Before criterion's figures of each, the bench prints the minimum and median of 2000 frames
+//! each timed on its own.
+//!
 //! Run: `cargo bench --bench frame`.
 
 use std::hint::black_box;
@@ -72,13 +75,14 @@ fn bench(c: &mut Criterion) {
     let markers = first.correspondences.markers.len();
     assert!(markers >= 6, "{markers} markers");
     assert!(first.pose.is_ok());
-    c.bench_function(&format!("frame/detect_pnp_sins/{markers}_markers"), |b| {
-        b.iter(|| {
-            let result = frames.solve(black_box(&image)).expect("solved");
-            let pose = result.pose.expect("a pose").pose;
-            model.predict(pose_vector(&pose).view()).expect("corrected")
-        })
-    });
+    let whole_frame = |frames: &mut FrameSolver| {
+        let result = frames.solve(black_box(&image)).expect("solved");
+        let pose = result.pose.expect("a pose").pose;
+        model.predict(pose_vector(&pose).view()).expect("corrected")
+    };
+    let name = format!("frame/detect_pnp_sins/{markers}_markers");
+    print_calls(&name, || whole_frame(&mut frames));
+    c.bench_function(&name, |b| b.iter(|| whole_frame(&mut frames)));
     // The same with the decimated detector (thresholds and contours on the shrunk image).
     let decimated = DetectorParams {
         decimation: 2,
@@ -95,13 +99,8 @@ fn bench(c: &mut Criterion) {
         .len();
     assert!(fast_markers >= 6, "{fast_markers} markers");
     let name = format!("frame/detect_pnp_sins_decimated_2/{fast_markers}_markers");
-    c.bench_function(&name, |b| {
-        b.iter(|| {
-            let result = fast.solve(black_box(&image)).expect("solved");
-            let pose = result.pose.expect("a pose").pose;
-            model.predict(pose_vector(&pose).view()).expect("corrected")
-        })
-    });
+    print_calls(&name, || whole_frame(&mut fast));
+    c.bench_function(&name, |b| b.iter(|| whole_frame(&mut fast)));
     let pnp = solver();
     let pairs = first.correspondences;
     c.bench_function(&format!("frame/pnp_sins/{markers}_markers"), |b| {
@@ -113,6 +112,21 @@ fn bench(c: &mut Criterion) {
             model.predict(pose_vector(&pose).view()).expect("corrected")
         })
     });
+}
+
+/// Prints the minimum and median of 2000 calls of `frame`, each timed on its own: on a shared
+/// machine the calls another process preempts then do not blur the others.
+fn print_calls<T>(name: &str, mut frame: impl FnMut() -> T) {
+    let mut ms: Vec<f64> = (0..2000)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            black_box(frame());
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    let (min, median) = (ms[0], ms[ms.len() / 2]);
+    println!("{name}, 2000 calls timed one by one: min {min:.3} ms, median {median:.3} ms");
 }
 
 criterion_group!(benches, bench);
