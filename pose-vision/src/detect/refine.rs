@@ -23,18 +23,21 @@ const MIN_CONTRAST: f64 = 20.0;
 /// Profile samples per pixel across a side.
 const PROFILE_STEP: f64 = 0.5;
 
-/// The corners (clockwise on screen, each side black inside and white outside) refined; the
-/// corners as given when a side shows no usable edge or a corner would move by more than
-/// half a cell and a pixel.
+/// The corners (clockwise on screen, each side black inside and white outside) refined, or
+/// `None` when the first pass fails: a side shows no usable edge or a corner would move by
+/// more than half a cell and a pixel. When only the second pass fails, the first's corners.
+/// The profiles are `spacing` pixels apart along each side.
 pub(crate) fn refine(
     image: &GrayImage,
     corners: &[Vector2<f64>; 4],
+    spacing: f64,
     points: &mut Vec<Vector2<f64>>,
-) -> [Vector2<f64>; 4] {
+) -> Option<[Vector2<f64>; 4]> {
     let mut current = *corners;
-    for offset in [0.5, 0.0] {
-        let Some(next) = refine_once(image, &current, offset, points) else {
-            return current;
+    for (pass, offset) in [0.5, 0.0].into_iter().enumerate() {
+        let failed = (pass > 0).then_some(current);
+        let Some(next) = refine_once(image, &current, offset, spacing, points) else {
+            return failed;
         };
         let cell = (0..4)
             .map(|k| (current[(k + 1) % 4] - current[k]).norm())
@@ -43,11 +46,11 @@ pub(crate) fn refine(
         // A side shifted by δ moves a corner of angle θ by δ / sin θ: the bound is loose so
         // that markers seen at a slant keep their refinement.
         if (0..4).any(|k| (next[k] - current[k]).norm() > 0.5 * cell + 1.0 + offset) {
-            return current;
+            return failed;
         }
         current = next;
     }
-    current
+    Some(current)
 }
 
 /// One pass: the four sides' lines from profiles centred `offset` pixels outside `c`.
@@ -55,6 +58,7 @@ fn refine_once(
     image: &GrayImage,
     c: &[Vector2<f64>; 4],
     offset: f64,
+    spacing: f64,
     points: &mut Vec<Vector2<f64>>,
 ) -> Option<[Vector2<f64>; 4]> {
     let mut lines = [(Vector2::zeros(), Vector2::zeros()); 4];
@@ -64,7 +68,8 @@ fn refine_once(
         let across = (c[k] - c[(k + 3) % 4])
             .norm()
             .min((c[(k + 2) % 4] - c[(k + 1) % 4]).norm());
-        *line = side_line(image, c[k], c[(k + 1) % 4], across / 6.0, offset, points)?;
+        let (a, b) = (c[k], c[(k + 1) % 4]);
+        *line = side_line(image, a, b, across / 6.0, offset, spacing, points)?;
     }
     let mut out = [Vector2::zeros(); 4];
     for (k, corner) in out.iter_mut().enumerate() {
@@ -81,6 +86,7 @@ fn side_line(
     b: Vector2<f64>,
     cell: f64,
     offset: f64,
+    spacing: f64,
     points: &mut Vec<Vector2<f64>>,
 ) -> Option<(Vector2<f64>, Vector2<f64>)> {
     let length = (b - a).norm();
@@ -102,7 +108,7 @@ fn side_line(
         if let Some(e) = edge_in_profile(image, base, n, steps) {
             points.push(base + n * e);
         }
-        s += 1.0;
+        s += spacing;
     }
     let line = fit_line(points)?;
     // Once more without the points off the line (an occluder, a neighbouring edge), if enough
