@@ -1,5 +1,5 @@
-//! Streaming input: `--stream` gives the model, the predictions, and the reports of cv, path
-//! and select, of reading the file whole, on CSV and NumPy files of several chunks (the chunks
+//! Streaming input: `--stream` gives the model, the predictions, and the reports of cv, path,
+//! select and compare, of reading the file whole, on CSV and NumPy files of several chunks (the chunks
 //! are 64 Ki rows), in the direct and the residual form, with angles that cross ±180° (a second
 //! pass); a bad value deep in a streamed file is reported by file, line and column and writes
 //! nothing.
@@ -303,18 +303,6 @@ fn a_bad_value_deep_in_a_streamed_file_names_its_line_and_writes_nothing() {
     );
 }
 
-#[test]
-fn compare_refuses_stream() {
-    let f = Fixture::new();
-    let csv = write_csv(&f, "d.csv", &values(false), None);
-    let out = f.path("compare.json");
-    fails(
-        &args("compare", s(&csv), &["--stream", "--json", s(&out)]),
-        &out,
-        &["--stream", "sins compare", "leave --stream out"],
-    );
-}
-
 /// Asserts two JSON reports are the same but for numbers within 1e-9 relative (and timings).
 fn same_report(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
     use serde_json::Value;
@@ -336,7 +324,11 @@ fn same_report(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
             let (x, y) = (x.as_f64().unwrap_or(0.0), y.as_f64().unwrap_or(0.0));
             // A standard error over folds is the spread of nearly equal MAEs: it cancels
             // their digits (~3 here), so their rounding shows 1000 times larger in it.
-            let tol = if at.ends_with("standard_error") {
+            // A compare level is a grid point; STLSQ's grid ends at the least |φ| of a
+            // least-squares fit on all terms, which on an ill-conditioned library (the cubic,
+            // the trigonometric) is known to its conditioning only: a QR of Ψ in memory, a
+            // TSQR streamed (1e-7 relative here). The same point is chosen: the models agree.
+            let tol = if at.ends_with("standard_error") || at.contains(".levels[") {
                 1e-6
             } else {
                 1e-9
@@ -431,6 +423,45 @@ fn streamed_cv_path_and_select_equal_them_in_memory() {
 }
 
 #[test]
+fn a_streamed_comparison_equals_the_comparison_in_memory() {
+    let f = Fixture::new();
+    for crossing in [false, true] {
+        let csv = write_csv(&f, "d.csv", &values(crossing), None);
+        // The defaults: the baseline, STLSQ, LASSO and ridge at levels chosen by CV (direct and
+        // residual), the cubic and trigonometric libraries (ill-conditioned here: their solves
+        // fall back on R, a TSQR streamed), OLS.
+        evaluations_alike(&f, "compare", &csv, &["--folds", "3"]);
+        // The residual form at a fixed level, a restricted library, a tensor product, the
+        // elastic net at a CV-chosen level by the 1-SE rule with a gap, another split.
+        evaluations_alike(
+            &f,
+            "compare",
+            &csv,
+            &[
+                "--variant",
+                "residual=poly:2/stlsq:1e-4/residual",
+                "--variant",
+                "tx-only=poly:3@x_tx/ols",
+                "--variant",
+                "product=poly:1*trig:1@x_roll/ridge:0.01/normalize",
+                "--variant",
+                "net=poly:2/lasso:cv/normalize,l1_ratio=0.5,iter=500",
+                "--variant",
+                "residual-cv=poly:2/stlsq:cv/residual,iter=5",
+                "--rule",
+                "1se",
+                "--gap",
+                "100",
+                "--n-points",
+                "8",
+                "--train-fraction",
+                "0.6",
+            ],
+        );
+    }
+}
+
+#[test]
 fn numpy_files_stream_cv_path_and_select_alike() {
     let f = Fixture::new();
     let v = values(true);
@@ -452,6 +483,20 @@ fn numpy_files_stream_cv_path_and_select_alike() {
             "8",
         ],
     );
+    let variants = [
+        "--variant",
+        "residual-cv=poly:2/lasso:cv/normalize,residual",
+        "--variant",
+        "cubic=poly:3/stlsq:0.01",
+    ];
+    evaluations_alike(&f, "compare", &npy, &variants);
+    evaluations_alike(&f, "compare", &npz, &variants);
+    evaluations_alike(
+        &f,
+        "compare",
+        &x,
+        &[variants.as_slice(), &["--targets-data", s(&y)]].concat(),
+    );
 }
 
 #[test]
@@ -465,7 +510,7 @@ fn a_bad_value_deep_in_a_streamed_evaluation_names_its_line_and_writes_nothing()
         let line = (bad + 2).to_string();
         let needles = ["bad.csv", line.as_str(), "x_roll"];
         let (json, model) = (f.path("out.json"), f.path("model.json"));
-        for command in ["cv", "path", "select"] {
+        for command in ["cv", "path", "select", "compare"] {
             let mut a = args(command, s(&csv), &["--json", s(&json)]);
             if command == "select" {
                 a.extend_from_slice(&["--out", s(&model)]);

@@ -72,12 +72,12 @@ pub struct DataArgs {
     #[arg(long, value_delimiter = ',', value_name = "COLS|none")]
     pub angles: Option<Vec<String>>,
     /// Read the data in chunks of rows instead of whole, in memory bounded by the chunk size
-    /// (64 Ki rows) whatever the file's size; the results are the same. fit, predict, cv, path
-    /// and select stream data files of 256 MiB and more without being told (cv, path and
-    /// select make a pass to count the rows, one for the training sums and one for the
-    /// validation errors; select one more to refit); compare reads its data whole and refuses
-    /// --stream for now. A `.npz` archive streams too, each column's member read (stored) or
-    /// decompressed (deflated) a chunk at a time.
+    /// (64 Ki rows) whatever the file's size; the results are the same. fit, predict, cv,
+    /// path, select and compare stream data files of 256 MiB and more without being told (cv,
+    /// path, select and compare make a pass to count the rows, one for the training sums and
+    /// one for the validation errors; select one more to refit, compare one more to score its
+    /// cross-validated variants' folds). A `.npz` archive streams too, each column's member
+    /// read (stored) or decompressed (deflated) a chunk at a time.
     #[arg(long)]
     pub stream: bool,
     /// Read the data whole even from 256 MiB on (memory for every row: several times the
@@ -91,16 +91,8 @@ impl DataArgs {
     /// Reads the file, takes the named columns and marks the angle columns.
     ///
     /// # Errors
-    /// `--stream` given (the one command that reads its data whole, compare, does not stream
-    /// yet), and the data's own errors.
+    /// The data's own errors.
     pub fn load(&self) -> Result<Dataset, CliError> {
-        if self.stream {
-            return Err(CliError::Invalid(
-                "--stream: `sins compare` reads its data whole (streaming is implemented for \
-                 fit, predict, cv, path and select, not yet for compare): leave --stream out"
-                    .into(),
-            ));
-        }
         let angles = self.angle_columns()?;
         let data = Dataset::read(
             &self.data,

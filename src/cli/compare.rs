@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sins::compare::{
-    BASELINE, CompareOptions, Comparison, Variant, compare, default_variants, pareto_figure,
+    BASELINE, CompareOptions, Comparison, Variant, compare, compare_streamed, default_variants,
+    pareto_figure,
 };
 use sins_solvers::path::MAX_GRID_POINTS;
 
@@ -14,6 +15,7 @@ use super::common::{
     with_rows_advice,
 };
 use super::select::FoldArgs;
+use super::stream::Passes;
 
 /// Compare model variants with the paper's baseline: same split, same validation rows.
 #[derive(Args, Debug)]
@@ -35,7 +37,12 @@ CV levels are chosen on rolling-origin folds of the training rows only (--folds,
   lasso-cv=poly:2/lasso:cv/normalize   ridge-cv=poly:2/ridge:cv/normalize   ols=poly:2/ols
   residual-stlsq-cv=poly:2/stlsq:cv/normalize,residual
   residual-lasso-cv=poly:2/lasso:cv/normalize,residual
-fit = seconds from the training rows to the model, cross-validation included.
+fit = seconds from the training rows to the model, cross-validation included (streamed: the
+variant's own sums and solves; the reading of the file, shared by all variants, is not in it).
+A data file of 256 MiB or more (or any, with --stream) is read in chunks, never whole: every
+variant's sums are taken in one pass over the training rows, the folds of the CV variants
+scored in a second and the validation rows of every variant in a third (after one that counts
+the rows); the comparison is the in-memory one.
 
 Example:
   sins compare --data poses.csv --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\
@@ -138,10 +145,14 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             ("--plot", plots.as_ref().map(|p| p.1.as_path())),
         ],
     )?;
-    let data = args.data.load()?;
-    let comparison = compare(&data, &variants, &options).map_err(with_rows_advice(
-        "a larger --train-fraction, fewer --folds or a smaller --gap",
-    ))?;
+    let advice = with_rows_advice("a larger --train-fraction, fewer --folds or a smaller --gap");
+    let comparison = if args.data.streams() {
+        let stream = args.data.open_stream()?;
+        let mut passes = Passes::default();
+        compare_streamed(&stream, &variants, &options, &mut passes.callback()).map_err(advice)?
+    } else {
+        compare(&args.data.load()?, &variants, &options).map_err(advice)?
+    };
     let mut files = Outputs::default();
     if let Some(path) = &args.json {
         files.add(path, to_json(&comparison)?);

@@ -23,6 +23,7 @@
 
 mod plot;
 mod render;
+mod stream;
 mod variant;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -33,12 +34,14 @@ use serde::Serialize;
 use sins_core::angles::AngleColumns;
 use sins_core::split::train_validation;
 use sins_core::{
-    CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, SparseModel, baseline_pairing,
+    CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, SparseModel, SplitEvaluation,
+    baseline_pairing,
 };
 use sins_solvers::path::Grid;
-use sins_solvers::select::{Rule, cross_validate_with, refit_with, select};
+use sins_solvers::select::{Choice, CvPath, Rule, cross_validate_with, refit_with, select};
 
 pub use plot::pareto_figure;
+pub use stream::compare_streamed;
 pub use variant::{DEFAULT_THRESHOLD, SolverChoice, Variant, VariantError, library_spec};
 
 /// The paper's configuration, always the first variant: 28-term quadratic library, STLSQ with
@@ -173,13 +176,7 @@ pub fn compare(
 ) -> Result<Comparison, CoreError> {
     // The uncorrected estimate pairs targets with inputs by position, as `sins cv` does.
     let pairing = baseline_pairing(data, &FitOptions::default())?;
-    if variants.is_empty() {
-        return Err(CoreError::invalid(
-            "variants",
-            "(none)",
-            "give at least one variant to compare",
-        ));
-    }
+    check_variants(variants)?;
     let (train, validation) =
         train_validation("train_fraction", options.train_fraction, data.n_rows(), 2)?;
     let train_data = data.rows(train.clone())?;
@@ -202,10 +199,53 @@ pub fn compare(
             validation.clone(),
             &model,
         )?;
-        Ok((model, chosen, fit_seconds, evaluation))
+        Ok(Fitted {
+            model,
+            chosen,
+            fit_seconds,
+            evaluation,
+        })
     })?;
+    Ok(Comparison {
+        train_fraction: options.train_fraction,
+        n_train: train.len(),
+        n_validation: validation.len(),
+        targets: data.target_names().to_vec(),
+        uncorrected,
+        variants: results(variants, fitted),
+    })
+}
+
+/// [`CoreError::InvalidParameter`] for no variants.
+fn check_variants(variants: &[Variant]) -> Result<(), CoreError> {
+    if variants.is_empty() {
+        return Err(CoreError::invalid(
+            "variants",
+            "(none)",
+            "give at least one variant to compare",
+        ));
+    }
+    Ok(())
+}
+
+/// One variant fitted and validated, in memory or streamed.
+struct Fitted {
+    model: SparseModel,
+    chosen: Chosen,
+    fit_seconds: f64,
+    evaluation: SplitEvaluation,
+}
+
+/// Every variant's result, its MAE against the first variant's (the baseline's).
+fn results(variants: &[Variant], fitted: Vec<Fitted>) -> Vec<VariantResult> {
     let mut results: Vec<VariantResult> = Vec::with_capacity(variants.len());
-    for (variant, (model, chosen, fit_seconds, evaluation)) in variants.iter().zip(fitted) {
+    for (variant, fitted) in variants.iter().zip(fitted) {
+        let Fitted {
+            model,
+            chosen,
+            fit_seconds,
+            evaluation,
+        } = fitted;
         let baseline_mae = results
             .first()
             .map_or(&evaluation.corrected.mae, |b| &b.corrected.mae);
@@ -236,18 +276,21 @@ pub fn compare(
             diagnostics: evaluation.diagnostics,
         });
     }
-    Ok(Comparison {
-        train_fraction: options.train_fraction,
-        n_train: train.len(),
-        n_validation: validation.len(),
-        targets: data.target_names().to_vec(),
-        uncorrected,
-        variants: results,
-    })
+    results
 }
 
 /// The swept parameter's name and the level each target chose (`None`: no correction).
 type Chosen = Option<(String, Vec<Option<f64>>)>;
+
+/// What a cross-validation of `cv` chose under `rule`: the choices, and the levels to report.
+fn choose(cv: &CvPath, rule: Rule) -> (Vec<Choice>, Chosen) {
+    let choices = select(cv, rule);
+    let levels = choices
+        .iter()
+        .map(|c| (!c.keeps_uncorrected).then_some(c.value))
+        .collect();
+    (choices, Some((cv.parameter.clone(), levels)))
+}
 
 /// `work` on every variant, on the threads of the current rayon pool, the results in the
 /// variants' order. Each thread takes the next variant from a queue ordered by `cost`,
@@ -303,22 +346,19 @@ fn fit_variant(
 ) -> Result<(SparseModel, Chosen), CoreError> {
     let (library, form) = (variant.library.as_ref(), &variant.form);
     match &variant.solver {
-        SolverChoice::Fixed(solver) => {
-            Ok((SparseModel::fit(train, library, solver.as_ref())?, None))
-        }
+        SolverChoice::Fixed(solver) => Ok((
+            SparseModel::fit_with(train, library, solver.as_ref(), form)?,
+            None,
+        )),
         SolverChoice::CrossValidated(family) => {
             let grid = Grid::LogSpaced {
                 n_points: options.n_points,
             };
             let (folds, gap) = (options.folds, options.gap);
             let cv = cross_validate_with(train, library, family, &grid, folds, gap, form)?;
-            let choices = select(&cv, options.rule);
+            let (choices, chosen) = choose(&cv, options.rule);
             let model = refit_with(train, library, family, &choices, form)?;
-            let levels = choices
-                .iter()
-                .map(|c| (!c.keeps_uncorrected).then_some(c.value))
-                .collect();
-            Ok((model, Some((cv.parameter, levels))))
+            Ok((model, chosen))
         }
     }
 }

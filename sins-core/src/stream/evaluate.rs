@@ -6,12 +6,14 @@ use std::ops::{ControlFlow, Range};
 
 use ndarray::s;
 
-use super::fit::{check_rows, model_of};
+use super::fit::{check_rows, model_from_sums};
 use super::pass::Order;
 use super::prefix::prefix_sums;
 use super::source::{DataStream, Rows};
 use crate::error::Result;
-use crate::evaluation::{CvReport, baseline_pairing_of, split_evaluation, split_ranges};
+use crate::evaluation::{
+    CvReport, SplitEvaluation, baseline_pairing_of, split_evaluation, split_ranges,
+};
 use crate::form::{FitOptions, Pairing};
 use crate::library::{Features, Library};
 use crate::metrics::ErrorSums;
@@ -71,7 +73,7 @@ pub fn evaluate_splits(
     )?;
     let models = sums
         .iter()
-        .map(|s| model_of(stream, &features, s, pairing.clone(), library, solver))
+        .map(|s| model_from_sums(stream, &features, s, pairing.clone(), library, solver))
         .collect::<Result<Vec<_>>>()?;
     let validations: Vec<Range<usize>> = ranges.iter().map(|(_, v)| v.clone()).collect();
     let errors = validate(stream, &baseline, &validations, &models, &mut |rows| {
@@ -99,6 +101,42 @@ pub fn evaluate_splits(
         residual: options.residual,
         pairs: baseline.names(inputs, targets),
     })
+}
+
+/// [`validate_model`](crate::validate_model) of every model of `models`, each fitted on the
+/// rows `train` of `stream` (fraction `train_fraction`), on the same rows `validation`, read
+/// in chunks: one pass scores every model (`sins compare`'s variants). The evaluations equal
+/// the in-memory ones on the same rows (the mean, RMS and largest errors bit for bit, the
+/// spread to rounding, see [`ErrorSums`]). `progress` is called with the rows read.
+///
+/// # Errors
+/// As [`validate_model`](crate::validate_model), and the file's errors (a bad cell, with its
+/// line and column).
+pub fn validate_models(
+    stream: &DataStream,
+    baseline: &Pairing,
+    train_fraction: f64,
+    train: Range<usize>,
+    validation: Range<usize>,
+    models: &[SparseModel],
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<SplitEvaluation>> {
+    let validations = vec![validation.clone(); models.len()];
+    let errors = validate(stream, baseline, &validations, models, progress)?;
+    models
+        .iter()
+        .zip(errors)
+        .map(|(model, (base, corrected))| {
+            Ok(split_evaluation(
+                train_fraction,
+                train.len(),
+                validation.len(),
+                model,
+                base.finish()?,
+                corrected.finish()?,
+            ))
+        })
+        .collect()
 }
 
 /// The errors, (uncorrected, corrected), of every model on its validation rows, in one pass

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use ndarray::ArrayView2;
 
-use super::pass::{End, Order, Pass, Sums};
+use super::pass::{End, Factor, Order, Pass, Sums};
 use super::source::DataStream;
 use crate::error::{CoreError, Result};
 use crate::form::{FitOptions, Pairing};
@@ -107,7 +107,7 @@ pub fn fit(
     let (inputs, targets) = (stream.input_names(), stream.target_names());
     let pairing = options.residual_pairing_of(inputs, targets)?;
     let features = Features::from_library(library, inputs.len())?;
-    let mut sums = Sums::new(stream, &features, options.stable, None);
+    let mut sums = Sums::new(stream, &features, Factor::stable_if(options.stable), None);
     let pass = Pass {
         stream,
         features: &features,
@@ -133,7 +133,7 @@ pub fn fit(
             fraction,
             file_rows: None,
         };
-        pass.run(range.start, end, &mut sums, &[], sinks, progress)
+        pass.run(range.start, end, &mut sums, sinks, progress)
     })?;
     let (end, file_rows) = (first.end, first.file_rows);
     min_rows(end - range.start)?;
@@ -150,13 +150,12 @@ pub fn fit(
             range.start,
             End::at(end, file_rows),
             &mut sums,
-            &[],
             sinks,
             progress,
         )?;
         (overshot, passes) = (again.overshot, passes + 1);
     }
-    let model = model_of(stream, &features, &sums, pairing, library, solver)?;
+    let model = model_from_sums(stream, &features, &sums, pairing, library, solver)?;
     Ok(StreamedFit {
         model,
         file_rows,
@@ -177,9 +176,15 @@ pub(super) fn check_rows(features: &Features, n: usize) -> Result<()> {
     }
 }
 
-/// The model `solver` fits to the sums of `stream`'s rows (unwrapped, see
-/// [`Sums::are_unwrapped`]), as [`SparseModel::fit_with`] makes it from the same rows.
-pub(super) fn model_of(
+/// The model `solver` fits to the sums of `stream`'s rows in the form of `pairing` (summed
+/// [`Order::UnwrapFirst`] and unwrapped, as [`prefix_sums`](super::prefix_sums) leaves them),
+/// as [`SparseModel::fit_with`] makes it from the same rows: for callers that take several
+/// fits' sums from one pass.
+///
+/// # Errors
+/// As the solver's, and [`CoreError::Numerical`] for sums that overflow or coefficients that
+/// are not finite.
+pub fn model_from_sums(
     stream: &DataStream,
     features: &Features,
     sums: &Sums,

@@ -17,10 +17,10 @@ mod pass;
 mod prefix;
 mod source;
 
-pub use evaluate::{Stage, evaluate_splits};
-pub use fit::{ChunkSink, StreamedFit, TrainRows, fit};
-pub use pass::{Order, Sums};
-pub use prefix::prefix_sums;
+pub use evaluate::{Stage, evaluate_splits, validate_models};
+pub use fit::{ChunkSink, StreamedFit, TrainRows, fit, model_from_sums};
+pub use pass::{Factor, Order, Sums};
+pub use prefix::{Prefixes, prefix_sums, prefix_sums_of_each};
 pub use source::{DataStream, Rows};
 
 /// Data files from this size on (bytes, the inputs' and targets' files together) are read in

@@ -1,6 +1,7 @@
 //! One pass over a stream's first rows: the sums a fit needs (Gram, optional QR, angle
 //! statistics), with copies taken where given row counts end (the training rows of every fold
-//! of a cross-validation, from one pass).
+//! of a cross-validation, from one pass), for one accumulation or several at once (lanes: other
+//! libraries and forms, one read of the file).
 
 use std::ops::ControlFlow;
 use std::sync::mpsc;
@@ -16,12 +17,35 @@ use crate::form::Pairing;
 use crate::library::Features;
 use crate::problem::{GramAccumulator, LinearProblem, QrAccumulator};
 
+/// Whether a pass also accumulates the triangular factor R of `[Ψ | Y]` (a TSQR, about 4.5
+/// times the Gram sums' work), and what the solves use it for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Factor {
+    /// No R: where the Gram matrix is too ill-conditioned to trust, the solvers fall back on an
+    /// eigen pseudo-inverse of it.
+    Without,
+    /// R for the solvers' fallback where the Gram's condition estimate says it cannot be
+    /// trusted — the fallback a fit in memory takes (a QR of Ψ) — the Gram elsewhere.
+    Fallback,
+    /// R for every solve (`--stable`).
+    Stable,
+}
+
+impl Factor {
+    /// [`Factor::Stable`] when `stable`, else [`Factor::Without`].
+    pub fn stable_if(stable: bool) -> Self {
+        if stable { Self::Stable } else { Self::Without }
+    }
+}
+
 /// The sums of a stream's rows `0..n_rows()` (or of a training range): everything a solve and
 /// the model's report need, without the rows.
 #[derive(Debug, Clone)]
 pub struct Sums {
     pub(super) gram: GramAccumulator,
     pub(super) qr: Option<QrAccumulator>,
+    /// What the QR factor, when there is one, is for.
+    factor: Factor,
     pub(super) angles: AngleSums,
     /// Whether the rows were unwrapped about centres known before the pass.
     pub(super) unwrapped: Option<AngleTransform>,
@@ -32,17 +56,18 @@ pub struct Sums {
 }
 
 impl Sums {
-    /// Empty sums for `features` on the columns of `stream`; with `stable`, a QR factor too.
+    /// Empty sums for `features` on the columns of `stream`, with a QR factor as `factor` asks.
     pub(super) fn new(
         stream: &DataStream,
         features: &Features,
-        stable: bool,
+        factor: Factor,
         centres: Option<&AngleTransform>,
     ) -> Self {
         let k = stream.target_names().len();
         Self {
             gram: GramAccumulator::for_features(features, k),
-            qr: stable.then(|| QrAccumulator::for_features(features, k)),
+            qr: (factor != Factor::Without).then(|| QrAccumulator::for_features(features, k)),
+            factor,
             angles: AngleSums::new(
                 stream.input_names(),
                 stream.input_angles(),
@@ -93,7 +118,7 @@ impl Sums {
     }
 
     /// The problem of these sums, for `features`: the normal equations, and with a QR factor
-    /// its R, the problem marked stable.
+    /// its R, the problem marked stable for [`Factor::Stable`].
     ///
     /// # Errors
     /// [`CoreError::Numerical`] when the sums overflow; [`CoreError::Empty`] for no rows.
@@ -110,7 +135,9 @@ impl Sums {
         let mut problem = LinearProblem::from_normal(normal, constant)?;
         if let Some(qr) = &self.qr {
             let (r, _) = qr.finish()?.into_parts();
-            problem = problem.with_r_factor(r)?.stable(true);
+            problem = problem
+                .with_r_factor(r)?
+                .stable(self.factor == Factor::Stable);
         }
         Ok(problem)
     }
@@ -122,7 +149,7 @@ impl Sums {
         features: &Features,
         centres: AngleTransform,
     ) {
-        *self = Self::new(stream, features, self.qr.is_some(), Some(&centres));
+        *self = Self::new(stream, features, self.factor, Some(&centres));
     }
 }
 
@@ -167,18 +194,6 @@ impl End {
     }
 }
 
-/// What one pass found.
-pub(super) struct Passed {
-    /// Where the rows end.
-    pub(super) end: usize,
-    /// Whether rows past the end were summed (the count came too late): the sums are void.
-    pub(super) overshot: bool,
-    /// The file's rows, when counted.
-    pub(super) file_rows: Option<usize>,
-    /// The sums at each cut, in order.
-    pub(super) copies: Vec<Sums>,
-}
-
 /// How a chunk's rows become what the solver fits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Order {
@@ -199,61 +214,19 @@ pub(super) struct Pass<'a> {
     pub(super) order: Order,
 }
 
-impl Pass<'_> {
+impl<'a> Pass<'a> {
     /// Pushes the rows from `start` to `end` into `sums` and `sinks`, with the centres `sums` was
-    /// made with; at every row count of `cuts` (ascending, up to the end) a copy of the sums
-    /// so far is kept ([`Passed::copies`]).
+    /// made with.
     pub(super) fn run(
         &self,
         start: usize,
-        mut end: End,
+        end: End,
         sums: &mut Sums,
-        cuts: &[usize],
         sinks: &mut [&mut dyn ChunkSink],
         progress: &mut dyn FnMut(usize),
-    ) -> Result<Passed> {
-        let mut summed = start;
-        let mut copies = Vec::new();
-        let mut cuts = cuts.iter().copied().peekable();
-        let range = start..end.known.unwrap_or(usize::MAX);
-        self.stream
-            .for_each(range, 0, progress, &mut |rows: &Rows| {
-                let stop = end.poll(false)?.unwrap_or(usize::MAX);
-                let first = rows.first_row();
-                if first >= stop {
-                    return Ok(ControlFlow::Break(()));
-                }
-                let last = first + rows.len().min(stop - first);
-                // The chunk in pieces that end where a copy is due.
-                let mut from = first;
-                while from < last {
-                    let to = cuts.peek().map_or(last, |&c| c.clamp(from, last));
-                    if to > from {
-                        let (a, b) = (from - first, to - first);
-                        self.push(
-                            sums,
-                            rows.inputs().slice_move(s![a..b, ..]),
-                            rows.targets().slice_move(s![a..b, ..]),
-                            sinks,
-                        )?;
-                    }
-                    if cuts.peek() == Some(&to) {
-                        copies.push(sums.clone());
-                        cuts.next();
-                    }
-                    from = to;
-                }
-                summed = last;
-                Ok(ControlFlow::Continue(()))
-            })?;
-        // The end asked for, or counted (waiting for the count); no further than the rows read.
-        let asked = end.poll(true)?.unwrap_or(summed);
-        Ok(Passed {
-            end: asked.min(summed),
-            overshot: summed > asked,
-            file_rows: end.file_rows,
-            copies,
-        })
+    ) -> Result<Ran> {
+        let mut lanes = [Lane::new(self, sums, &[], usize::MAX, sinks)];
+        run_lanes(self.stream, start, end, &mut lanes, progress)
     }
 
     /// Pushes raw rows `x`, `y` into the sums.
@@ -304,6 +277,111 @@ impl Pass<'_> {
         }
         Ok((x, y))
     }
+}
+
+/// One accumulation of a pass that feeds several ([`run_lanes`]): the rows as `pass` prepares
+/// them, pushed into `sums` and `sinks` up to row `end`, a copy of the sums kept at every row
+/// count of `cuts`.
+pub(super) struct Lane<'l, 's> {
+    pass: &'l Pass<'l>,
+    sums: &'l mut Sums,
+    cuts: std::iter::Peekable<std::iter::Copied<std::slice::Iter<'l, usize>>>,
+    end: usize,
+    sinks: &'l mut [&'s mut dyn ChunkSink],
+    /// The sums at each cut reached, in order.
+    pub(super) copies: Vec<Sums>,
+}
+
+impl<'l, 's> Lane<'l, 's> {
+    /// A lane pushing the rows before `end` into `sums` and `sinks` as `pass` prepares them,
+    /// copying the sums at each of `cuts` (ascending).
+    pub(super) fn new(
+        pass: &'l Pass<'l>,
+        sums: &'l mut Sums,
+        cuts: &'l [usize],
+        end: usize,
+        sinks: &'l mut [&'s mut dyn ChunkSink],
+    ) -> Self {
+        Self {
+            pass,
+            sums,
+            cuts: cuts.iter().copied().peekable(),
+            end,
+            sinks,
+            copies: Vec::new(),
+        }
+    }
+
+    /// Pushes the rows `first..last` of the file, the first rows of `rows` (no further than
+    /// the lane's end), in pieces that end where a copy is due.
+    fn take(&mut self, rows: &Rows, last: usize) -> Result<()> {
+        let first = rows.first_row();
+        let last = last.min(self.end);
+        let mut from = first;
+        while from < last {
+            let to = self.cuts.peek().map_or(last, |&c| c.clamp(from, last));
+            if to > from {
+                let (a, b) = (from - first, to - first);
+                self.pass.push(
+                    self.sums,
+                    rows.inputs().slice_move(s![a..b, ..]),
+                    rows.targets().slice_move(s![a..b, ..]),
+                    self.sinks,
+                )?;
+            }
+            if self.cuts.peek() == Some(&to) {
+                self.copies.push(self.sums.clone());
+                self.cuts.next();
+            }
+            from = to;
+        }
+        Ok(())
+    }
+}
+
+/// Where a pass over several lanes ended.
+pub(super) struct Ran {
+    /// Where the rows end.
+    pub(super) end: usize,
+    /// Whether rows past the end were summed (the count came too late): the sums are void.
+    pub(super) overshot: bool,
+    /// The file's rows, when counted.
+    pub(super) file_rows: Option<usize>,
+}
+
+/// One read of `stream`'s rows from `start` to `end` (or to the furthest lane's end) feeding
+/// every lane in turn with each chunk: several accumulations — other libraries, forms, row
+/// ranges — for the price of one read of the file.
+pub(super) fn run_lanes(
+    stream: &DataStream,
+    start: usize,
+    mut end: End,
+    lanes: &mut [Lane<'_, '_>],
+    progress: &mut dyn FnMut(usize),
+) -> Result<Ran> {
+    let mut summed = start;
+    let furthest = lanes.iter().map(|l| l.end).max().unwrap_or(start);
+    let range = start..end.known.unwrap_or(usize::MAX).min(furthest);
+    stream.for_each(range, 0, progress, &mut |rows: &Rows| {
+        let stop = end.poll(false)?.unwrap_or(usize::MAX);
+        let first = rows.first_row();
+        if first >= stop {
+            return Ok(ControlFlow::Break(()));
+        }
+        let last = first + rows.len().min(stop - first);
+        for lane in lanes.iter_mut() {
+            lane.take(rows, last)?;
+        }
+        summed = last;
+        Ok(ControlFlow::Continue(()))
+    })?;
+    // The end asked for, or counted (waiting for the count); no further than the rows read.
+    let asked = end.poll(true)?.unwrap_or(summed);
+    Ok(Ran {
+        end: asked.min(summed),
+        overshot: summed > asked,
+        file_rows: end.file_rows,
+    })
 }
 
 /// `x` and `y`, rows of `stream`'s inputs and targets, unwrapped about `t`'s centres.
