@@ -42,7 +42,8 @@ variant's own sums and solves; the reading of the file, shared by all variants, 
 A data file of 256 MiB or more (or any, with --stream) is read in chunks, never whole: every
 variant's sums are taken in one pass over the training rows, the folds of the CV variants
 scored in a second and the validation rows of every variant in a third (after one that counts
-the rows); the comparison is the in-memory one.
+the rows, and with one more training pass for a variant whose Gram matrix cannot be trusted:
+its R factor, for the fallback a fit in memory takes); the comparison is the in-memory one.
 
 Example:
   sins compare --data poses.csv --inputs x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw \\

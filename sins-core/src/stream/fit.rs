@@ -28,8 +28,9 @@ pub enum TrainRows {
 
 /// An accumulator fed the training rows of a streamed fit a chunk at a time, in file order,
 /// beside the Gram sums ([`GramAccumulator`](crate::GramAccumulator)): whatever else a fit wants from the same pass
-/// (the triangular factor of a QR accumulator, for a stable solve).
-pub trait ChunkSink {
+/// (the triangular factor of a QR accumulator, for a stable solve). `Send`, so that the lanes of
+/// one pass can take a chunk on several threads.
+pub trait ChunkSink: Send {
     /// Adds the next rows: `x` the inputs (unwrapped about the training rows' angle centres),
     /// `y` what the solver fits (the targets, or their residual in the residual form).
     ///

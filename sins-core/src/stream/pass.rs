@@ -8,6 +8,7 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use ndarray::{ArrayView2, CowArray, Ix2, s};
+use rayon::prelude::*;
 
 use super::ChunkSink;
 use super::source::{DataStream, Rows};
@@ -350,7 +351,7 @@ pub(super) struct Ran {
 }
 
 /// One read of `stream`'s rows from `start` to `end` (or to the furthest lane's end) feeding
-/// every lane in turn with each chunk: several accumulations — other libraries, forms, row
+/// every lane with each chunk (the lanes in parallel): several accumulations — other libraries, forms, row
 /// ranges — for the price of one read of the file.
 pub(super) fn run_lanes(
     stream: &DataStream,
@@ -369,9 +370,11 @@ pub(super) fn run_lanes(
             return Ok(ControlFlow::Break(()));
         }
         let last = first + rows.len().min(stop - first);
-        for lane in lanes.iter_mut() {
-            lane.take(rows, last)?;
-        }
+        // The lanes share nothing but the chunk: each takes it on a thread of rayon's pool, in
+        // its own row order, so the sums do not depend on the number of threads.
+        lanes
+            .par_iter_mut()
+            .try_for_each(|lane| lane.take(rows, last))?;
         summed = last;
         Ok(ControlFlow::Continue(()))
     })?;
