@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use ndarray::ArrayView2;
 
-use super::pass::{End, Order, Pass, Sums};
+use super::pass::{End, Factor, Order, Pass, Sums};
 use super::source::DataStream;
 use crate::error::{CoreError, Result};
 use crate::form::{FitOptions, Pairing};
@@ -28,8 +28,9 @@ pub enum TrainRows {
 
 /// An accumulator fed the training rows of a streamed fit a chunk at a time, in file order,
 /// beside the Gram sums ([`GramAccumulator`](crate::GramAccumulator)): whatever else a fit wants from the same pass
-/// (the triangular factor of a QR accumulator, for a stable solve).
-pub trait ChunkSink {
+/// (the triangular factor of a QR accumulator, for a stable solve). `Send`, so that the lanes of
+/// one pass can take a chunk on several threads.
+pub trait ChunkSink: Send {
     /// Adds the next rows: `x` the inputs (unwrapped about the training rows' angle centres),
     /// `y` what the solver fits (the targets, or their residual in the residual form).
     ///
@@ -107,7 +108,7 @@ pub fn fit(
     let (inputs, targets) = (stream.input_names(), stream.target_names());
     let pairing = options.residual_pairing_of(inputs, targets)?;
     let features = Features::from_library(library, inputs.len())?;
-    let mut sums = Sums::new(stream, &features, options.stable, None);
+    let mut sums = Sums::new(stream, &features, Factor::stable_if(options.stable), None);
     let pass = Pass {
         stream,
         features: &features,
@@ -133,7 +134,7 @@ pub fn fit(
             fraction,
             file_rows: None,
         };
-        pass.run(range.start, end, &mut sums, &[], sinks, progress)
+        pass.run(range.start, end, &mut sums, sinks, progress)
     })?;
     let (end, file_rows) = (first.end, first.file_rows);
     min_rows(end - range.start)?;
@@ -150,13 +151,12 @@ pub fn fit(
             range.start,
             End::at(end, file_rows),
             &mut sums,
-            &[],
             sinks,
             progress,
         )?;
         (overshot, passes) = (again.overshot, passes + 1);
     }
-    let model = model_of(stream, &features, &sums, pairing, library, solver)?;
+    let model = model_from_sums(stream, &features, &sums, pairing, library, solver)?;
     Ok(StreamedFit {
         model,
         file_rows,
@@ -177,9 +177,15 @@ pub(super) fn check_rows(features: &Features, n: usize) -> Result<()> {
     }
 }
 
-/// The model `solver` fits to the sums of `stream`'s rows (unwrapped, see
-/// [`Sums::are_unwrapped`]), as [`SparseModel::fit_with`] makes it from the same rows.
-pub(super) fn model_of(
+/// The model `solver` fits to the sums of `stream`'s rows in the form of `pairing` (summed
+/// [`Order::UnwrapFirst`] and unwrapped, as [`prefix_sums`](super::prefix_sums) leaves them),
+/// as [`SparseModel::fit_with`] makes it from the same rows: for callers that take several
+/// fits' sums from one pass.
+///
+/// # Errors
+/// As the solver's, and [`CoreError::Numerical`] for sums that overflow or coefficients that
+/// are not finite.
+pub fn model_from_sums(
     stream: &DataStream,
     features: &Features,
     sums: &Sums,
