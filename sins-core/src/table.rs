@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use ndarray::{Array2, Axis, ShapeBuilder};
 use rayon::prelude::*;
 
-use crate::csv_source::{Frame, Framer, Header, RowParser};
+use crate::csv_source::{Frame, Framer, Header, RowParser, plain_lines};
 use crate::error::{CoreError, Result};
 
 /// Rows parsed, or formatted, by one task: small enough that both cores stay busy to the end, large enough
@@ -74,12 +74,20 @@ impl Table {
 
     fn from_bytes(bytes: Vec<u8>, source: &Path) -> Result<Self> {
         let header = Header::from_bytes(&bytes, source)?;
-        // Where the rows are: one sequential pass at memchr speed; their fields are checked
-        // below, in parallel.
+        // Where the rows are: one sequential pass, runs of plain lines 64 bytes at a time and
+        // the framer for the others; their fields are checked below, in parallel.
         let mut framer = Framer::new();
         let (mut starts, mut lines) = (Vec::new(), Vec::new());
         let (mut pos, mut line) = (header.data_offset as usize, header.data_line);
-        while let Frame::Record(record) = framer.next(&bytes, pos, line, true) {
+        loop {
+            (_, pos) = plain_lines(&bytes, pos, usize::MAX, |start| {
+                starts.push(start);
+                lines.push(line);
+                line += 1;
+            });
+            let Frame::Record(record) = framer.next(&bytes, pos, line) else {
+                break;
+            };
             starts.push(record.start);
             lines.push(record.line);
             pos = record.next;

@@ -1,21 +1,36 @@
-//! A file's data rows read in byte blocks and cut into runs of whole records, so memory is
-//! bounded by a chunk, never the file.
+//! A file's data rows, memory-mapped and cut into runs of whole records; the pages of a run are
+//! handed back to the system once it is parsed (or skipped), so resident memory is bounded by
+//! the runs in flight, never the file.
+//!
+//! Mapping instead of reading saves the copy of every byte from the page cache into a buffer
+//! (`read` spent 10–13 % of the one-core parse in that copy) and the copy of the bytes read past
+//! each run into the next one's buffer.
 
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom};
-use std::path::{Path, PathBuf};
+use std::ops::Range;
+use std::path::Path;
+use std::sync::Arc;
+
+use memmap2::{Mmap, UncheckedAdvice};
 
 use super::record::{Frame, Framer};
+use super::scan::plain_lines;
 use crate::error::{CoreError, Result};
 
-/// Bytes read from the file at a time.
-pub(crate) const BLOCK: u64 = 1 << 20;
+/// Records skipped between two hand-backs of the pages behind them, so that counting or
+/// skipping the rows of a large file keeps few of its pages resident.
+const SKIP_STEP: usize = 4096;
 
-/// Whole records cut from the file, not parsed yet.
+/// Granularity of the hand-back: pages are released whole.
+const PAGE: usize = 4096;
+
+/// Whole records cut from the file, not parsed yet; their pages are released when it is
+/// dropped.
 #[derive(Debug)]
 pub(crate) struct RawChunk {
-    /// The records' bytes (blank lines between them included).
-    pub bytes: Vec<u8>,
+    map: Arc<Mmap>,
+    /// The records' bytes in the file (blank lines between them included).
+    range: Range<usize>,
     /// Index of the first record among the file's data rows.
     pub first_row: usize,
     /// Number of records.
@@ -24,40 +39,62 @@ pub(crate) struct RawChunk {
     pub line: u64,
 }
 
+impl RawChunk {
+    /// The bytes from the chunk's first record to the end of the file: its `n_rows` records,
+    /// then whatever follows, which the parser may look ahead into but does not read as rows.
+    pub fn bytes(&self) -> &[u8] {
+        &self.map[self.range.start..]
+    }
+}
+
+impl Drop for RawChunk {
+    fn drop(&mut self) {
+        // From the page holding the first byte (the previous run may still be reading it: it
+        // comes back from the page cache) to the one holding the end, which the next run keeps.
+        release(&self.map, self.range.start / PAGE * PAGE..self.range.end);
+    }
+}
+
+/// Hands the whole pages of `range` of the mapping back to the system. Best effort: a failure
+/// only leaves them resident.
+fn release(map: &Mmap, range: Range<usize>) {
+    let start = range.start.next_multiple_of(PAGE);
+    let end = range.end / PAGE * PAGE;
+    if end > start {
+        // SAFETY: the mapping is private and read-only; dropped pages are read back from the
+        // file when touched again, so no byte seen through it changes.
+        let _ =
+            unsafe { map.unchecked_advise_range(UncheckedAdvice::DontNeed, start, end - start) };
+    }
+}
+
 /// Reads the data rows of a file record by record.
 pub(crate) struct Blocks {
-    path: PathBuf,
-    file: File,
-    /// Bytes read and not yet handed out; `buf[..pos]` is framed.
-    buf: Vec<u8>,
+    map: Arc<Mmap>,
+    /// The next record's first byte (or the blank lines before it), its line and its index.
     pos: usize,
-    /// The line and the row index at `pos`.
     line: u64,
     row: usize,
-    eof: bool,
-    /// Bytes read at a time ([`BLOCK`] but in tests, which cut records at every byte).
-    block: u64,
     framer: Framer,
 }
 
 impl Blocks {
-    /// Starts reading `path` at byte `offset`, which is on line `line`, `block` bytes at a time.
-    pub fn open(path: &Path, offset: u64, line: u64, block: u64) -> Result<Self> {
+    /// Maps `path`, whose data rows start at byte `offset` on line `line`.
+    pub fn open(path: &Path, offset: u64, line: u64) -> Result<Self> {
         let io = |source| CoreError::Io {
             path: path.to_path_buf(),
             source,
         };
-        let mut file = File::open(path).map_err(io)?;
-        file.seek(SeekFrom::Start(offset)).map_err(io)?;
+        let file = File::open(path).map_err(io)?;
+        // SAFETY: the mapping is only read; a file truncated or rewritten by another process
+        // while it is read is outside what this reader promises (as for any program that maps
+        // its input, and for the `.npy` reader).
+        let map = unsafe { Mmap::map(&file) }.map_err(io)?;
         Ok(Self {
-            path: path.to_path_buf(),
-            file,
-            buf: Vec::new(),
-            pos: 0,
+            pos: usize::try_from(offset).map_or(map.len(), |o| o.min(map.len())),
+            map: Arc::new(map),
             line,
             row: 0,
-            eof: false,
-            block,
             framer: Framer::new(),
         })
     }
@@ -67,69 +104,57 @@ impl Blocks {
         self.row
     }
 
-    /// Reads one more block after the bytes kept from `keep_from` on, which move to the start.
-    fn fill(&mut self, keep_from: usize) -> Result<()> {
-        self.buf.drain(..keep_from);
-        self.pos -= keep_from;
-        // `take` + `read_to_end` reads into the spare capacity, without zeroing it first.
-        let read = (&mut self.file)
-            .take(self.block)
-            .read_to_end(&mut self.buf)
-            .map_err(|source| CoreError::Io {
-                path: self.path.clone(),
-                source,
-            })?;
-        self.eof = read == 0;
-        Ok(())
-    }
-
-    /// Frames up to `n` records from the current position; `keep` says whether their bytes
-    /// are wanted (or only counted, as when rows are skipped). Returns the number framed.
-    fn frame(&mut self, n: usize, keep: bool) -> Result<usize> {
+    /// Frames up to `n` records from the current position: runs of plain lines in bulk, the
+    /// framer for the record wherever a run stops. Returns the number framed.
+    fn frame(&mut self, n: usize) -> usize {
         let mut framed = 0;
         while framed < n {
-            match self.framer.next(&self.buf, self.pos, self.line, self.eof) {
+            let (run, next) = plain_lines(&self.map, self.pos, n - framed, |_| {});
+            framed += run;
+            self.pos = next;
+            self.line += run as u64;
+            if framed == n {
+                break;
+            }
+            match self.framer.next(&self.map, self.pos, self.line) {
                 Frame::Record(record) => {
                     self.pos = record.next;
                     self.line = record.next_line;
                     framed += 1;
                 }
-                Frame::NeedMore => self.fill(if keep { 0 } else { self.pos })?,
                 Frame::End => break,
             }
         }
         self.row += framed;
-        Ok(framed)
+        framed
     }
 
-    /// Skips up to `n` records without parsing them; returns how many there were.
-    pub fn skip(&mut self, n: usize) -> Result<usize> {
-        let skipped = self.frame(n, false)?;
-        self.buf.drain(..self.pos);
-        self.pos = 0;
-        Ok(skipped)
+    /// Skips up to `n` records without parsing them, handing their pages back as it goes;
+    /// returns how many there were.
+    pub fn skip(&mut self, n: usize) -> usize {
+        let mut skipped = 0;
+        while skipped < n {
+            let (from, want) = (self.pos, SKIP_STEP.min(n - skipped));
+            let step = self.frame(want);
+            release(&self.map, from / PAGE * PAGE..self.pos);
+            skipped += step;
+            if step < want {
+                break;
+            }
+        }
+        skipped
     }
 
     /// The next up to `n` records, or `None` at the end of the file.
-    pub fn take(&mut self, n: usize) -> Result<Option<RawChunk>> {
-        let (first_row, line) = (self.row, self.line);
-        let n_rows = self.frame(n, true)?;
-        if n_rows == 0 {
-            return Ok(None);
-        }
-        // The chunk takes the buffer; the bytes read past it (less than a block) start the next.
-        // Room for the next chunk as large as this one, so reading it does not grow (and copy)
-        // the buffer again and again.
-        let mut rest = Vec::with_capacity(self.buf.len() + self.block as usize);
-        rest.extend_from_slice(&self.buf[self.pos..]);
-        self.buf.truncate(self.pos);
-        let bytes = std::mem::replace(&mut self.buf, rest);
-        self.pos = 0;
-        Ok(Some(RawChunk {
-            bytes,
+    pub fn take(&mut self, n: usize) -> Option<RawChunk> {
+        let (first_row, line, start) = (self.row, self.line, self.pos);
+        let n_rows = self.frame(n);
+        (n_rows > 0).then(|| RawChunk {
+            map: Arc::clone(&self.map),
+            range: start..self.pos,
             first_row,
             n_rows,
             line,
-        }))
+        })
     }
 }

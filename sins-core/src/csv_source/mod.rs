@@ -1,10 +1,11 @@
 //! Numeric CSV files read in chunks of rows, in bounded memory, parsed on every core.
 //!
 //! A [`CsvSource`] is an opened file with a checked header. [`CsvSource::chunks`] reads its data
-//! rows in byte blocks and yields them as [`Chunk`]s: a column-major matrix of the requested
-//! columns for a run of consecutive rows, with the rows' index and lines. Only the requested
-//! columns are parsed; a text column (`P1`) or an empty one is skipped unread. Runs of rows are
-//! parsed in parallel on rayon's threads (as many at a time as the pool has threads), and yielded
+//! rows from a memory map of the file (its pages handed back behind the reader) and yields them
+//! as [`Chunk`]s: a column-major matrix of the requested columns for a run of consecutive rows,
+//! with the rows' index and lines. Only the requested columns are parsed; a text column (`P1`)
+//! or an empty one is skipped unread. Runs of rows are parsed in parallel on rayon's threads (as
+//! many at a time as the pool has threads), and yielded
 //! in file order, so the results do not depend on the number of threads.
 //!
 //! The cell rules are [`Table`](crate::Table)'s (which reads through the same code): cells
@@ -33,6 +34,7 @@ mod header;
 mod plain;
 mod record;
 mod rows;
+mod scan;
 #[cfg(test)]
 mod tests;
 
@@ -48,14 +50,13 @@ use blocks::{Blocks, RawChunk};
 pub(crate) use header::Header;
 pub(crate) use record::{Frame, Framer};
 pub(crate) use rows::RowParser;
+pub(crate) use scan::plain_lines;
 
 /// A CSV file with a checked header, whose data rows are read on demand.
 #[derive(Debug, Clone)]
 pub struct CsvSource {
     path: PathBuf,
     header: Header,
-    /// Bytes read at a time.
-    block: u64,
 }
 
 impl CsvSource {
@@ -70,9 +71,8 @@ impl CsvSource {
         let source = Self {
             path: path.to_path_buf(),
             header,
-            block: blocks::BLOCK,
         };
-        if source.blocks()?.skip(1)? == 0 {
+        if source.blocks()?.skip(1) == 0 {
             return Err(CoreError::Empty(path.display().to_string()));
         }
         Ok(source)
@@ -94,7 +94,7 @@ impl CsvSource {
     /// # Errors
     /// The file cannot be read.
     pub fn count_rows(&self) -> Result<usize> {
-        self.blocks()?.skip(usize::MAX)
+        Ok(self.blocks()?.skip(usize::MAX))
     }
 
     /// All the data rows, in chunks of `rows_per_chunk` rows (the last may be shorter), of the
@@ -140,18 +140,7 @@ impl CsvSource {
     }
 
     fn blocks(&self) -> Result<Blocks> {
-        Blocks::open(
-            &self.path,
-            self.header.data_offset,
-            self.header.data_line,
-            self.block,
-        )
-    }
-
-    /// The same source read `block` bytes at a time, so that tests cut records everywhere.
-    #[cfg(test)]
-    fn with_block(self, block: u64) -> Self {
-        Self { block, ..self }
+        Blocks::open(&self.path, self.header.data_offset, self.header.data_line)
     }
 }
 
@@ -209,27 +198,27 @@ pub struct Chunks {
     /// Chunks parsed and not yet yielded.
     ready: VecDeque<Result<Chunk>>,
     /// The next batch of runs of rows, cut while the last one was parsed.
-    cut: Option<Result<Vec<RawChunk>>>,
+    cut: Option<Vec<RawChunk>>,
 }
 
 impl Chunks {
     /// Cuts as many runs of rows as the pool has threads (fewer at the end).
-    fn cut_batch(blocks: &mut Blocks, end: usize, rows_per_chunk: usize) -> Result<Vec<RawChunk>> {
+    fn cut_batch(blocks: &mut Blocks, end: usize, rows_per_chunk: usize) -> Vec<RawChunk> {
         let mut batch = Vec::new();
         while batch.len() < rayon::current_num_threads().max(1) {
             let n = rows_per_chunk.min(end.saturating_sub(blocks.row()));
-            match blocks.take(n)? {
+            match blocks.take(n) {
                 Some(raw) => batch.push(raw),
                 None => break,
             }
         }
-        Ok(batch)
+        batch
     }
 
     fn parse(parser: &RowParser, raw: RawChunk) -> Result<Chunk> {
         let mut data = Array2::zeros((raw.n_rows, parser.width()).f());
         let mut lines = Vec::with_capacity(raw.n_rows);
-        parser.parse(&raw.bytes, raw.line, data.view_mut(), Some(&mut lines))?;
+        parser.parse(raw.bytes(), raw.line, data.view_mut(), Some(&mut lines))?;
         Ok(Chunk {
             first_row: raw.first_row,
             lines,
@@ -246,24 +235,15 @@ impl Iterator for Chunks {
             return Some(chunk);
         }
         let blocks = self.blocks.as_mut()?;
-        let batch = match self.cut.take() {
-            Some(batch) => batch,
-            None => blocks
-                .skip(std::mem::take(&mut self.skip))
-                .and_then(|_| Self::cut_batch(blocks, self.end, self.rows_per_chunk)),
-        };
-        let batch = match batch {
-            Ok(batch) if batch.is_empty() => {
-                self.blocks = None;
-                return None;
-            }
-            Ok(batch) => batch,
-            Err(e) => {
-                self.blocks = None;
-                return Some(Err(e));
-            }
-        };
-        // The next batch is read and cut while this one is parsed: reading and framing are
+        let batch = self.cut.take().unwrap_or_else(|| {
+            blocks.skip(std::mem::take(&mut self.skip));
+            Self::cut_batch(blocks, self.end, self.rows_per_chunk)
+        });
+        if batch.is_empty() {
+            self.blocks = None;
+            return None;
+        }
+        // The next batch is read and cut while this one is parsed: framing is
         // sequential, and would otherwise leave the other threads idle.
         let (parser, end, rows_per_chunk) = (&self.parser, self.end, self.rows_per_chunk);
         let (parsed, cut): (Vec<Result<Chunk>>, _) = rayon::join(

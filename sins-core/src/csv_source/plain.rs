@@ -105,7 +105,7 @@ mod tests {
         let width = output_of.iter().filter(|&&j| j != UNUSED).count();
         let mut row = vec![0.0; width];
         let mut framer = Framer::new();
-        let Frame::Record(record) = framer.next(text, 0, 1, true) else {
+        let Frame::Record(record) = framer.next(text, 0, 1) else {
             return None;
         };
         let n = framer

@@ -33,8 +33,6 @@ pub(crate) struct Record {
 pub(crate) enum Frame {
     /// A whole record.
     Record(Record),
-    /// The buffer ends inside a record or on an ambiguous `\r`: read more, then ask again.
-    NeedMore,
     /// Nothing but blank lines to the end of the input.
     End,
 }
@@ -111,22 +109,18 @@ impl Framer {
         }
     }
 
-    /// The record at or after `pos` (on line `line`) of `buf`; `eof` says that no byte follows
-    /// `buf`. After a [`Frame::Record`], the next record is looked for at its `next`, on its
+    /// The record at or after `pos` (on line `line`) of `buf`, the end of `buf` ending the
+    /// input. After a [`Frame::Record`], the next record is looked for at its `next`, on its
     /// `next_line`; its fields are at [`Framer::fields`] until the next call.
-    pub fn next(&mut self, buf: &[u8], mut pos: usize, mut line: u64, eof: bool) -> Frame {
+    pub fn next(&mut self, buf: &[u8], mut pos: usize, mut line: u64) -> Frame {
         // Blank lines are no records, as in `csv-core`.
         loop {
             match buf.get(pos) {
                 Some(b'\n') => pos += 1,
-                Some(b'\r') => match buf.get(pos + 1) {
-                    Some(b'\n') => pos += 2,
-                    Some(_) => pos += 1,
-                    None if eof => pos += 1,
-                    None => return Frame::NeedMore,
-                },
+                Some(b'\r') if buf.get(pos + 1) == Some(&b'\n') => pos += 2,
+                Some(b'\r') => pos += 1,
                 Some(_) => break,
-                None => return if eof { Frame::End } else { Frame::NeedMore },
+                None => return Frame::End,
             }
             line += 1;
         }
@@ -142,15 +136,13 @@ impl Framer {
         match memchr3(b'\n', b'\r', b'"', &buf[pos..]).map(|i| (pos + i, buf[pos + i])) {
             Some((end, b'\n')) => plain(end, end + 1, 1),
             Some((end, b'\r')) if buf.get(end + 1) == Some(&b'\n') => plain(end, end + 2, 1),
-            Some((end, b'\r')) if end + 1 == buf.len() && !eof => Frame::NeedMore,
-            Some(_) => self.decode(buf, pos, line, eof),
-            None if eof => plain(buf.len(), buf.len(), 0),
-            None => Frame::NeedMore,
+            Some(_) => self.decode(buf, pos, line),
+            None => plain(buf.len(), buf.len(), 0),
         }
     }
 
     /// A record with quotes or a lone `\r`, read by `csv-core` from `pos`.
-    fn decode(&mut self, buf: &[u8], pos: usize, line: u64, eof: bool) -> Frame {
+    fn decode(&mut self, buf: &[u8], pos: usize, line: u64) -> Frame {
         use csv_core::ReadRecordResult as R;
         self.core.reset();
         let (mut at, mut out, mut n_ends) = (pos, 0, 0);
@@ -166,11 +158,7 @@ impl Framer {
                 R::OutputEndsFull => self.ends.resize(self.ends.len() * 2, 0),
                 // At the end of the input csv-core needs one more call with no input to close
                 // the last field.
-                R::InputEmpty if eof => {}
-                R::InputEmpty => return Frame::NeedMore,
-                R::Record if at == buf.len() && buf[at - 1] == b'\r' && !eof => {
-                    return Frame::NeedMore;
-                }
+                R::InputEmpty => {}
                 R::Record | R::End => break,
             }
         }

@@ -77,7 +77,7 @@ impl RowParser {
                 line += breaks;
                 continue;
             }
-            let Frame::Record(record) = framer.next(bytes, pos, line, true) else {
+            let Frame::Record(record) = framer.next(bytes, pos, line) else {
                 return Err(csv_error(
                     &self.source,
                     format!("line {line}: the file ended inside a record"),

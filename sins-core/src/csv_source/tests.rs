@@ -252,7 +252,7 @@ proptest! {
 
     #[test]
     fn chunks_equal_the_written_values_and_the_old_path(
-        seed in any::<u64>(), block in 1u64..80, from in 0usize..40, len in 0usize..40,
+        seed in any::<u64>(), from in 0usize..40, len in 0usize..40,
     ) {
         let g = generate(seed);
         let n = g.values.len();
@@ -265,7 +265,7 @@ proptest! {
         prop_assert_eq!(bits(&rows_of(&table.columns(&g.requested).unwrap())), bits(&g.values));
         prop_assert_eq!((0..n).map(|i| table.line(i)).collect::<Vec<_>>(), lines.clone());
 
-        let source = CsvSource::open(&path).unwrap().with_block(block);
+        let source = CsvSource::open(&path).unwrap();
         prop_assert_eq!(source.count_rows().unwrap(), n);
         for rows_per_chunk in 1..=n + 1 {
             let (rows, got_lines) = read_all(&source, &g.requested, 0..usize::MAX, rows_per_chunk)
@@ -283,7 +283,7 @@ proptest! {
 
     #[test]
     fn a_bad_cell_is_reported_on_its_line_in_any_chunk(
-        seed in any::<u64>(), block in 1u64..80, bad in prop::sample::select(vec!["x1", "", "NaN", "-inf", "1e999", "\"\""]),
+        seed in any::<u64>(), bad in prop::sample::select(vec!["x1", "", "NaN", "-inf", "1e999", "\"\""]),
         row_pick in any::<usize>(), col_pick in any::<usize>(),
     ) {
         let g = generate(seed);
@@ -311,7 +311,7 @@ proptest! {
             expected.contains(&format!("line {}, column \"{}\"", lines[row], g.requested[col])),
             "{}", expected
         );
-        let source = CsvSource::open(&path).unwrap().with_block(block);
+        let source = CsvSource::open(&path).unwrap();
         for rows_per_chunk in 1..=n + 1 {
             let e = read_all(&source, &g.requested, 0..usize::MAX, rows_per_chunk).unwrap_err();
             prop_assert_eq!(e.to_string(), expected.clone());
@@ -389,7 +389,7 @@ fn a_consumer_may_stop_early() {
     assert_eq!(bits(&rows_of(first.data())), bits(&g.values[..1]));
 }
 
-/// Long plain runs, then a quoted record late in the file (split across blocks), CRLF lines
+/// Long plain runs, then a quoted record late in the file (across a chunk's end), CRLF lines
 /// and blank lines: the bulk framing and the fast parse hand over to csv-core and back.
 #[test]
 fn a_late_quote_and_crlf_lines_between_plain_runs() {
@@ -407,10 +407,19 @@ fn a_late_quote_and_crlf_lines_between_plain_runs() {
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), &text);
     let names = ["c".to_string(), "a".to_string()];
-    for block in [7, 64, 1 << 20] {
-        let source = CsvSource::open(&path).unwrap().with_block(block);
-        let (rows, lines) = read_all(&source, &names, 0..usize::MAX, 97).unwrap();
-        assert_eq!(bits(&rows), bits(&expected), "block {block}");
-        assert_eq!(lines, lines_of(&text, 300), "block {block}");
+    let source = CsvSource::open(&path).unwrap();
+    for rows_per_chunk in [1, 97, 300] {
+        let (rows, lines) = read_all(&source, &names, 0..usize::MAX, rows_per_chunk).unwrap();
+        assert_eq!(
+            bits(&rows),
+            bits(&expected),
+            "{rows_per_chunk} rows per chunk"
+        );
+        assert_eq!(
+            lines,
+            lines_of(&text, 300),
+            "{rows_per_chunk} rows per chunk"
+        );
     }
+    assert_eq!(source.count_rows().unwrap(), 300);
 }
