@@ -1,0 +1,81 @@
+//! Writing a command's files all together, and printing its summary.
+
+use std::path::{Path, PathBuf};
+
+use sins_core::io::NamedPath;
+
+use super::CliError;
+
+/// The files a command writes, gathered so that nothing is written until everything is ready
+/// and all of them are made visible together (see [`sins_core::io::write_outputs`]).
+#[derive(Debug, Default)]
+pub struct Outputs {
+    files: Vec<(PathBuf, Vec<u8>)>,
+}
+
+impl Outputs {
+    /// Adds a file to write.
+    pub fn add(&mut self, path: &Path, bytes: impl Into<Vec<u8>>) {
+        self.files.push((path.to_path_buf(), bytes.into()));
+    }
+
+    /// Writes every file: all are written and synced first, then renamed into place.
+    ///
+    /// # Errors
+    /// The first file that cannot be written; then none is changed.
+    pub fn write(self) -> Result<(), CliError> {
+        let refs: Vec<(&Path, &[u8])> = self
+            .files
+            .iter()
+            .map(|(p, b)| (p.as_path(), b.as_slice()))
+            .collect();
+        Ok(sins_core::io::write_outputs(&refs)?)
+    }
+}
+
+/// Refuses outputs that coincide with each other or with an input, before any work (see
+/// [`sins_core::io::check_distinct_paths`]). `outputs` pairs each option with its path, when
+/// the option was given.
+///
+/// # Errors
+/// [`CliError::Core`] naming both options.
+pub fn check_paths(
+    inputs: &[NamedPath<'_>],
+    outputs: &[(&'static str, Option<&Path>)],
+) -> Result<(), CliError> {
+    let outputs: Vec<NamedPath<'_>> = outputs
+        .iter()
+        .filter_map(|&(option, path)| path.map(|p| NamedPath::new(option, p)))
+        .collect();
+    Ok(sins_core::io::check_distinct_paths(inputs, &outputs)?)
+}
+
+/// Pretty JSON of any serialisable value, for output files.
+pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
+    serde_json::to_string_pretty(value)
+        .map_err(|e| CliError::Invalid(format!("cannot serialise the output: {e}")))
+}
+
+/// Writes to stdout; a closed pipe (`sins … | head`) ends the output quietly instead of
+/// panicking as `print!` would. Every subcommand prints through it.
+pub fn say(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(CliError::Invalid(format!("cannot write to stdout: {e}")))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Prints a summary of a command whose main output goes to `out`: to stdout, or to stderr when
+/// that output is itself standard output (`--out -`, `/dev/stdout`), so the data stay clean for
+/// the next program in the pipe.
+pub fn say_beside(out: &Path, text: &str) -> Result<(), CliError> {
+    if sins_core::io::is_stdout(out) {
+        eprint!("{text}");
+        Ok(())
+    } else {
+        say(text)
+    }
+}
