@@ -13,8 +13,8 @@ use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 
 use super::CliError;
 use super::common::{
-    ColumnArgs, DataArgs, FormArgs, IntArg, LIBRARY_HELP, MAX_ITER_LIMIT, check_paths, count,
-    library_of, print_angle_diagnostics, print_diagnostic_summary, say, with_rows_advice,
+    ColumnArgs, DataArgs, FormArgs, IntArg, LibraryArgs, MAX_ITER_LIMIT, check_paths, count,
+    print_angle_diagnostics, print_diagnostic_summary, say, with_rows_advice,
 };
 use super::stream::Passes;
 
@@ -44,13 +44,8 @@ pub struct SweepArgs {
     /// Solver family to sweep.
     #[arg(long, value_enum, default_value_t = SweepSolver::Stlsq)]
     pub solver: SweepSolver,
-    /// Degree of the polynomial library (2: the paper's 28 terms for 6 inputs). Shorthand for
-    /// --library poly:D; give one or the other.
-    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
-    pub degree: IntArg,
-    /// The candidate library as a spec, instead of --degree (e.g. poly:2+trig:1@x_roll).
-    #[arg(long, value_name = "SPEC", conflicts_with = "degree", long_help = LIBRARY_HELP)]
-    pub library: Option<String>,
+    #[command(flatten)]
+    pub library: LibraryArgs,
     /// Grid values, comma-separated (λ for stlsq, α for lasso), used in the order given.
     #[arg(
         long,
@@ -90,7 +85,7 @@ impl SweepArgs {
         input_names: &[String],
         angles: &AngleColumns,
     ) -> Result<Box<dyn Library>, CliError> {
-        library_of(self.library.as_deref(), self.degree, input_names, angles)
+        self.library.build(input_names, angles)
     }
 
     /// The family and grid over the inputs `inputs`, every parameter validated before any data

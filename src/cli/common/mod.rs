@@ -12,7 +12,7 @@ pub use diagnostics::{
     print_angle_diagnostics, print_angle_summary, print_diagnostic_summary, print_diagnostics,
 };
 pub use messages::{cli_words, vision_flags, with_rows_advice};
-pub use model::{ColumnArgs, FormArgs, LIBRARY_HELP, MAX_ITER_LIMIT, ModelArgs, library_of};
+pub use model::{ColumnArgs, FormArgs, LibraryArgs, MAX_ITER_LIMIT, ModelArgs};
 pub use output::{Outputs, check_paths, say, say_beside, to_json};
 
 use std::ops::RangeInclusive;

@@ -114,7 +114,7 @@ pub enum SolverKind {
 pub const MAX_ITER_LIMIT: u64 = 10_000_000;
 
 /// The long help of `--library`: the spec grammar (see `sins_library::spec`).
-pub const LIBRARY_HELP: &str = "The candidate library as a spec, instead of --degree: \
+const LIBRARY_HELP: &str = "The candidate library as a spec, instead of --degree: \
 poly:D (degree D with the constant and cross terms), trig:K (sin(k*x) and cos(k*x), k = 1..K; \
 inputs named roll, pitch, yaw, rx, ry or rz are taken in degrees, others in radians), A+B \
 (concatenation, each term once), A*B (tensor product; binds tighter than +), (...) to group, \
@@ -124,13 +124,8 @@ e.g. poly:2+trig:1@x_roll,x_pitch,x_yaw. --degree D is shorthand for poly:D.";
 /// The library and solver configuration; the defaults are the paper's.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// Degree of the polynomial library (1–6); 2 gives the paper's 28 terms for 6 inputs.
-    /// Shorthand for --library poly:D; give one or the other.
-    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
-    pub degree: IntArg,
-    /// The candidate library as a spec, instead of --degree (e.g. poly:2+trig:1@x_roll).
-    #[arg(long, value_name = "SPEC", conflicts_with = "degree", long_help = LIBRARY_HELP)]
-    pub library: Option<String>,
+    #[command(flatten)]
+    pub library: LibraryArgs,
     /// STLSQ threshold λ: coefficients with |φ| < λ are eliminated. One value for every
     /// target, or one per target in the order of --targets (e.g. 0.001,0.001,0.002,…).
     #[arg(
@@ -224,7 +219,7 @@ impl ModelArgs {
         input_names: &[String],
         angles: &AngleColumns,
     ) -> Result<Box<dyn Library>, CliError> {
-        library_of(self.library.as_deref(), self.degree, input_names, angles)
+        self.library.build(input_names, angles)
     }
 
     /// The solver, validated; `columns` (the input and target names) checks the number of
@@ -306,25 +301,39 @@ fn threshold_count(given: usize, targets: usize) -> CliError {
     ))
 }
 
-/// The library of the `--library` spec when given, else the polynomial of `--degree`, for the
-/// inputs `input_names`, validated before any term is built.
-///
-/// # Errors
-/// A spec error pointing at its character, or as [`library_of_degree`]. `trig:K` takes the
-/// inputs that `angles` declares in degrees.
-pub fn library_of(
-    spec: Option<&str>,
-    degree: IntArg,
-    input_names: &[String],
-    angles: &AngleColumns,
-) -> Result<Box<dyn Library>, CliError> {
-    match spec {
-        None => Ok(Box::new(library_of_degree(degree)?)),
-        Some(spec) => {
-            let config =
-                sins_library::spec::parse_with_angles(spec, input_names, &|n| angles.is_angle(n))
-                    .map_err(|e| CliError::Invalid(format!("--library: {e}")))?;
-            Ok(config.build(&CustomRegistry::new())?)
+/// `--degree` or `--library`: the candidate library, shared by the commands that fit.
+#[derive(Args, Debug, Clone)]
+pub struct LibraryArgs {
+    /// Degree of the polynomial library (1–6); 2 gives the paper's 28 terms for 6 inputs.
+    /// Shorthand for --library poly:D; give one or the other.
+    #[arg(long, default_value_t = 2, allow_hyphen_values = true)]
+    pub degree: IntArg,
+    /// The candidate library as a spec, instead of --degree (e.g. poly:2+trig:1@x_roll).
+    #[arg(long, value_name = "SPEC", conflicts_with = "degree", long_help = LIBRARY_HELP)]
+    pub library: Option<String>,
+}
+
+impl LibraryArgs {
+    /// The library of the `--library` spec when given, else the polynomial of `--degree`, for
+    /// the inputs `input_names`, validated before any term is built.
+    ///
+    /// # Errors
+    /// A spec error pointing at its character, or as [`library_of_degree`]. `trig:K` takes the
+    /// inputs that `angles` declares in degrees.
+    pub fn build(
+        &self,
+        input_names: &[String],
+        angles: &AngleColumns,
+    ) -> Result<Box<dyn Library>, CliError> {
+        match self.library.as_deref() {
+            None => Ok(Box::new(library_of_degree(self.degree)?)),
+            Some(spec) => {
+                let config = sins_library::spec::parse_with_angles(spec, input_names, &|n| {
+                    angles.is_angle(n)
+                })
+                .map_err(|e| CliError::Invalid(format!("--library: {e}")))?;
+                Ok(config.build(&CustomRegistry::new())?)
+            }
         }
     }
 }
