@@ -9,8 +9,9 @@
 //! - `gram_accumulator/merge`: merging the sums of the second half of the 70 % split into those
 //!   of the first (the pairwise update alone, no rows);
 //! - `gram_accumulator/finish`: the normal equations from the sums alone;
-//! - `gram_parallel/{serial,parallel}/{70,10M}`: `push` against `par_push` (chunks of
-//!   `PARALLEL_CHUNK_ROWS` on rayon's pool) at the 70 % split and at 10⁷ synthetic rows;
+//! - `gram_parallel/{serial,parallel}/{70,10M}`: `push` on a pool of one thread against two
+//!   (its chunks of `PARALLEL_CHUNK_ROWS` rows summed on the pool's threads; the same sums) at
+//!   the 70 % split and at 10⁷ synthetic rows;
 //! - `qr_accumulator/push_70`: the cost of `--stable` against `gram_accumulator/push_70`: one
 //!   `QrAccumulator` push of the 70 % split and `finish` (the TSQR of `[Ψ | Y]`, its normal
 //!   equations and its R in term order).
@@ -127,18 +128,19 @@ fn bench(c: &mut Criterion) {
     let (xl, yl) = synthetic(10_000_000);
     let mut group = c.benchmark_group("gram_parallel");
     group.sample_size(10);
-    for (name, xs, ys) in [("70", xt, yt), ("10M", xl.view(), yl.view())] {
-        group.bench_with_input(BenchmarkId::new("serial", name), &name, |b, _| {
-            b.iter(|| black_box(accumulated(&features, black_box(xs), black_box(ys))))
-        });
-        group.bench_with_input(BenchmarkId::new("parallel", name), &name, |b, _| {
-            b.iter(|| {
-                let mut acc = GramAccumulator::for_features(&features, ys.ncols());
-                acc.par_push(&features, black_box(xs), black_box(ys))
-                    .expect("valid rows");
-                black_box(acc)
-            })
-        });
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool");
+        let label = if threads == 1 { "serial" } else { "parallel" };
+        for (name, xs, ys) in [("70", xt, yt), ("10M", xl.view(), yl.view())] {
+            group.bench_with_input(BenchmarkId::new(label, name), &name, |b, _| {
+                b.iter(|| {
+                    pool.install(|| black_box(accumulated(&features, black_box(xs), black_box(ys))))
+                })
+            });
+        }
     }
     group.finish();
 }

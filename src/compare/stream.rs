@@ -98,7 +98,7 @@ pub fn compare_streamed(
         let (model, chosen, seconds) = match step {
             Step::Fitted(model) => {
                 let seconds = model.fit_report().seconds;
-                (model, None, seconds)
+                (*model, None, seconds)
             }
             Step::Solved(solved) => {
                 let scores = scores
@@ -237,12 +237,13 @@ struct Plan<'a> {
     how: How<'a>,
 }
 
-/// A variant after the training pass.
+/// A variant after the training pass (boxed: a model and a solved path differ in size by
+/// hundreds of bytes).
 enum Step<'a> {
     /// A fixed level's model.
-    Fitted(SparseModel),
+    Fitted(Box<SparseModel>),
     /// A cross-validated variant's path, solved on every fold, to score.
-    Solved(Solved<'a>),
+    Solved(Box<Solved<'a>>),
 }
 
 /// A cross-validated variant's path solved on every fold, and the sums to refit it on.
@@ -347,20 +348,22 @@ impl<'a> Plan<'a> {
             .pop()
             .ok_or_else(|| missing("the sums of a variant's training rows"))?;
         Ok(match self.how {
-            How::Fixed(solver) => Step::Fitted(self.fit.model(stream, &fit_sums, solver)?),
+            How::Fixed(solver) => {
+                Step::Fitted(Box::new(self.fit.model(stream, &fit_sums, solver)?))
+            }
             How::CrossValidated(family, cv) => {
                 let fold_sums = next()?;
                 let start = Instant::now();
                 let path = cv.solve(&fold_sums)?;
                 let summing = fold_sums.last().map_or(0.0, Sums::seconds);
-                Step::Solved(Solved {
+                Step::Solved(Box::new(Solved {
                     fit: self.fit,
                     family,
                     cv,
                     path,
                     sums: fit_sums,
                     seconds: summing + start.elapsed().as_secs_f64(),
-                })
+                }))
             }
         })
     }

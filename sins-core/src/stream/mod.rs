@@ -28,7 +28,7 @@ pub use source::{DataStream, Rows};
 /// CSV, where reading whole starts to cost more memory than the fit.
 pub const AUTO_STREAM_BYTES: u64 = 256 << 20;
 
-/// Rows per chunk: a multiple of the Gram accumulator's block (512 rows), so a streamed pass
-/// cuts the rows into the same blocks as one in memory, and large enough (≈ 6 MB of 12 columns)
-/// that each chunk's parse keeps a core busy.
+/// Rows per chunk: large enough (≈ 6 MB of 12 columns) that each chunk's parse keeps a core
+/// busy. The sums do not depend on it: a [`GramAccumulator`](crate::GramAccumulator) sums the
+/// same rows to the same bits however they are cut into pushes.
 pub const CHUNK_ROWS: usize = 64 * 1024;

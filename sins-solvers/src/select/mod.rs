@@ -28,7 +28,6 @@ use std::sync::{Arc, Mutex};
 use ndarray::{ArrayView2, s};
 use serde::{Deserialize, Serialize};
 use sins_core::angles::{Unwrapped, unwrap_angles};
-use sins_core::stream::CHUNK_ROWS;
 use sins_core::{
     Dataset, Diagnostic, Features, FitOptions, GramAccumulator, Library, LinearProblem,
     QrAccumulator, Result, Solution, Solver, SparseModel, TargetSolution, split,
@@ -279,19 +278,10 @@ impl ExpandingSums {
     ) -> Result<LinearProblem<'a>> {
         let problem = match &mut self.shared {
             Some((sums, qr)) if sums.n_rows() <= x.nrows() => {
-                // Pushed in the pieces a streamed pass cuts the rows into (at every multiple of
-                // its chunk's rows, where the accumulator's blocks start again), so that the
-                // folds' sums in memory are those of `sins_solvers::stream`, bit for bit.
-                let mut from = sums.n_rows();
-                while from < x.nrows() {
-                    let to = ((from / CHUNK_ROWS + 1) * CHUNK_ROWS).min(x.nrows());
-                    sums.push(
-                        features,
-                        x.slice(s![from..to, ..]),
-                        y.slice(s![from..to, ..]),
-                    )?;
-                    from = to;
-                }
+                // The accumulator's sums depend only on the rows, so these folds' sums are
+                // those of a streamed pass (`sins_solvers::stream`), bit for bit.
+                let from = sums.n_rows();
+                sums.push(features, x.slice(s![from.., ..]), y.slice(s![from.., ..]))?;
                 let problem = LinearProblem::with_normal(features, x, y, sums.finish()?)?;
                 if x.nrows() <= self.fold_rows {
                     problem.with_shared_qr(Arc::clone(qr))

@@ -316,24 +316,15 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
                 // SAFETY: as above.
                 *p = unsafe { base.add((j0 + c).min(width - 1) * ld) };
             }
-            let mut acc = [[S::zero(); NR]; MR];
-            for step in 0..steps {
-                let at = step * S::LANES;
-                // SAFETY: `at + LANES ≤ steps·LANES ≤ ld`: within each column; the entry
-                // points only run this with their instruction set.
-                unsafe {
-                    let mut bv = [S::zero(); NR];
-                    for c in 0..NR {
-                        bv[c] = S::load(b[c].add(at));
-                    }
-                    for r in 0..MR {
-                        let av = S::load(a[r].add(at));
-                        for c in 0..NR {
-                            acc[r][c] = S::multiply_add(av, bv[c], acc[r][c]);
-                        }
-                    }
+            // SAFETY: the tile's columns hold `steps·LANES ≤ ld` rows (above); the entry
+            // points only run this with their instruction set.
+            let acc = unsafe {
+                if i0 == j0 {
+                    tile::<S, MR, NR, true>(&a, &b, steps)
+                } else {
+                    tile::<S, MR, NR, false>(&a, &b, steps)
                 }
-            }
+            };
             for (r, row) in acc.iter().enumerate() {
                 for (c, lanes) in row.iter().enumerate() {
                     let (i, j) = (i0 + r, j0 + c);
@@ -345,6 +336,41 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
             }
         }
     }
+}
+
+/// The lanes of a tile's `MR × NR` dot products of columns `a[r]` and `b[c]` over `steps`
+/// registers of rows. On the diagonal (`DIAGONAL`, where `a` starts at `b`'s first column)
+/// only the entries on or below it are computed: a third of a 5 × 5 tile's multiply–adds, and
+/// about a tenth of the pass's for the paper's 34 columns.
+///
+/// # Safety
+/// Every pointer has `steps · S::LANES` readable doubles, and the CPU has `S`'s instructions.
+#[inline(always)]
+unsafe fn tile<S: Simd, const MR: usize, const NR: usize, const DIAGONAL: bool>(
+    a: &[*const f64; MR],
+    b: &[*const f64; NR],
+    steps: usize,
+) -> [[S::V; NR]; MR] {
+    let mut acc = [[S::zero(); NR]; MR];
+    for step in 0..steps {
+        let at = step * S::LANES;
+        // SAFETY: `at + LANES ≤ steps·LANES`, within each column (the caller's guarantee).
+        unsafe {
+            let mut bv = [S::zero(); NR];
+            for c in 0..NR {
+                bv[c] = S::load(b[c].add(at));
+            }
+            for r in 0..MR {
+                let av = S::load(a[r].add(at));
+                for c in 0..NR {
+                    if !DIAGONAL || c <= r {
+                        acc[r][c] = S::multiply_add(av, bv[c], acc[r][c]);
+                    }
+                }
+            }
+        }
+    }
+    acc
 }
 
 #[cfg(test)]

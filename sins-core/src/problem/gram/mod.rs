@@ -1,29 +1,46 @@
 //! [`GramAccumulator`]: the one place where the sums behind [`NormalEquations`] are formed.
 //!
 //! Rows of `Z = [Ψ | Y | 1]` are summed as `A = Σ(z − s)(z − s)ᵀ` about a provisional shift
-//! `s`, the mean of the first block of rows the accumulator sees (the column of ones rides
-//! along unshifted, so `A` also holds `S = Σ(z − s)` and the row count). With `δ = S/m = z̄ − s`
-//! the centred moments are `M = A − m·δδᵀ`; that correction cancels only as far as δ is large
-//! against the spread σ, and it cannot be: the first block (b rows) has mean s, so
-//! `σ² ≥ (b/m)·δ²`, i.e. `(δ/σ)² ≤ m/b` — at most ~90 rounding units for the paper's 44 485
-//! rows in blocks of 512, however the data drift.
+//! `s`, the mean of the first block of rows summed (the column of ones rides along unshifted,
+//! so `A` also holds `S = Σ(z − s)` and the row count). With `δ = S/m = z̄ − s` the centred
+//! moments are `M = A − m·δδᵀ`; that correction cancels only as far as δ is large against the
+//! spread σ, and it cannot be: the first block (b rows) has mean s, so `σ² ≥ (b/m)·δ²`, i.e.
+//! `(δ/σ)² ≤ m/b` — at most 8 rounding units for chunks of 4096 rows in blocks of 512, however
+//! the data drift.
 //!
-//! Accumulators of disjoint rows combine by the pairwise update of Chan, Golub and LeVeque
+//! **The rows alone decide the sums.** They are cut into chunks of [`PARALLEL_CHUNK_ROWS`]
+//! counted from the accumulator's first row, and each chunk into blocks of 512 rows; each chunk
+//! is summed about its own shift, and the chunks are merged in row order. A push that ends
+//! inside a block keeps its last rows pending until the next push completes the block. So
+//! pushing rows all at once, a file's chunks one by one, or a fold at a time gives the same
+//! sums bit for bit, and the whole chunks of one push can be summed on several threads (rayon's
+//! pool) without the result depending on how many.
+//!
+//! Summed chunks combine by the pairwise update of Chan, Golub and LeVeque
 //! (`M = M_a + M_b + (m_a·m_b/m)·ddᵀ`, `d = z̄_b − z̄_a`), re-expressed about the left operand's
 //! shift. That shift is the mean of the first block of rows the left operand saw, which the
 //! merged rows include, so the bound above still holds for the merged sums.
 
 mod kernel;
+mod moments;
+mod pending;
 mod plan;
+mod source;
 
-use faer::Mat;
-use ndarray::{ArrayView1, ArrayView2, s};
+use std::cell::RefCell;
+use std::ops::Range;
+
+use ndarray::ArrayView2;
 use rayon::prelude::*;
 
 use super::NormalEquations;
 use crate::error::{CoreError, Result};
 use crate::library::Features;
+use moments::{BlockBuffer, Moments};
+use pending::PendingBlock;
 use plan::ColumnPlan;
+pub(super) use source::copy_into;
+use source::{Filler, Source};
 
 /// Rows per block of the accumulation: the block of `[Ψ | Y | 1]` (rows × columns) stays in L2
 /// cache, and the first block's mean is the provisional shift.
@@ -42,38 +59,41 @@ const BLOCK_LD: usize = BLOCK_ROWS + kernel::MAX_LANES;
 const CACHE_LINE: usize = 64;
 const _: () = assert!((BLOCK_LD * size_of::<f64>()).is_multiple_of(CACHE_LINE));
 
-/// Rows per chunk of [`GramAccumulator::par_push`]: fixed, so the chunks — and the result —
-/// do not depend on the number of threads.
-pub const PARALLEL_CHUNK_ROWS: usize = 32_768;
+/// Rows per chunk: each chunk is summed on its own (in parallel where a push holds several)
+/// and the chunks are merged in row order. Fixed, and counted from the accumulator's first
+/// row, so the sums depend neither on the number of threads nor on where pushes end. 4096 rows
+/// cut the paper's 44 485 training rows into 11 chunks, enough to keep two cores evenly busy.
+pub const PARALLEL_CHUNK_ROWS: usize = 4096;
+const _: () = assert!(PARALLEL_CHUNK_ROWS.is_multiple_of(BLOCK_ROWS));
 
 /// Sums ΨᵀΨ, ΨᵀY and yᵀy, raw and centred, with the column means, over rows pushed a block at
 /// a time; [`GramAccumulator::finish`] turns them into [`NormalEquations`].
 ///
 /// Pushing rows extends the sums (an expanding window keeps its accumulator and pushes the next
-/// rows), [`GramAccumulator::merge`] adds another accumulator's rows exactly up to rounding, in
-/// any order to about 1e-12 relative, and [`GramAccumulator::finish`] leaves the accumulator
-/// as it was. The first block pushed (up to 512 rows) sets the provisional shift the centred
-/// moments are taken about, so it should hold a few hundred rows where the data have them:
-/// the centred moments lose at most `m/b` rounding units for a first block of `b` rows.
+/// rows), and the sums depend only on the rows pushed and their order, never on how they were
+/// cut into pushes nor on the number of threads: every push runs its whole chunks of
+/// [`PARALLEL_CHUNK_ROWS`] rows in parallel on rayon's pool. [`GramAccumulator::merge`] adds
+/// another accumulator's rows exactly up to rounding, in any order to about 1e-12 relative, and
+/// [`GramAccumulator::finish`] leaves the accumulator as it was.
 ///
 /// ```
-/// use ndarray::array;
+/// use ndarray::{array, s};
 /// use sins_core::{Features, GramAccumulator, NormalEquations, Term};
 ///
 /// let f = Features::new(vec![Term::Constant, Term::linear(0)], 1).unwrap();
 /// let x = array![[1.0], [2.0], [4.0]];
 /// let y = array![[3.0], [5.0], [9.0]];
 /// let mut acc = GramAccumulator::for_features(&f, 1);
-/// acc.push(&f, x.slice(ndarray::s![..2, ..]), y.slice(ndarray::s![..2, ..])).unwrap();
+/// acc.push(&f, x.slice(s![..2, ..]), y.slice(s![..2, ..])).unwrap();
 /// let two = acc.finish().unwrap();
-/// acc.push(&f, x.slice(ndarray::s![2.., ..]), y.slice(ndarray::s![2.., ..])).unwrap();
+/// acc.push(&f, x.slice(s![2.., ..]), y.slice(s![2.., ..])).unwrap();
 /// let all = acc.finish().unwrap();
 /// assert_eq!((two.n_rows(), all.n_rows()), (2, 3));
-/// assert_eq!(all.gram()[(1, 1)], 21.0);
-/// // All rows in one push: the same sums up to rounding (another provisional shift).
+/// assert!((all.gram()[(1, 1)] - 21.0).abs() < 1e-12 * 21.0); // 1 + 4 + 16
+/// assert!((all.xty()[(1, 0)] - 49.0).abs() < 1e-12 * 49.0); // 3 + 10 + 36
+/// // All rows in one push: the same sums, bit for bit.
 /// let once = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
-/// assert!((once.xty()[(1, 0)] - 49.0).abs() < 1e-12 * 49.0);
-/// assert!((all.xty()[(1, 0)] - 49.0).abs() < 1e-12 * 49.0);
+/// assert_eq!(once.xty(), all.xty());
 /// ```
 #[derive(Debug, Clone)]
 pub struct GramAccumulator {
@@ -81,14 +101,22 @@ pub struct GramAccumulator {
     n_targets: usize,
     /// The column of `Z` holding ones: Ψ's constant term, or one more column after Y.
     ones: usize,
-    /// `−s`, one per column of `Z`, 0 for the ones column; set by the first block.
-    neg_shift: Vec<f64>,
-    /// The lower triangle of `A = Σ(z − s)(z − s)ᵀ`, column-major, width × width.
-    sums: Vec<f64>,
-    n_rows: usize,
-    /// Scratch for one block of `Z`, column by column, allocated on the first push with room to
-    /// start on a cache line.
-    block: Vec<f64>,
+    /// The whole chunks summed so far, merged in row order.
+    closed: Moments,
+    /// The whole blocks of the chunk being filled.
+    open: Moments,
+    /// The rows after those blocks, fewer than a block.
+    pending: PendingBlock,
+    /// `open` with the pending rows added as a block: what [`GramAccumulator::finish`] takes
+    /// (formed at the end of every push, so that finishing needs no scratch).
+    tail: Moments,
+    /// Scratch for one block of `Z`.
+    scratch: BlockBuffer,
+}
+
+thread_local! {
+    /// Each worker thread's block scratch for the chunks it sums, kept across pushes.
+    static WORKER_SCRATCH: RefCell<BlockBuffer> = RefCell::default();
 }
 
 impl GramAccumulator {
@@ -111,14 +139,16 @@ impl GramAccumulator {
             None => n_terms + n_targets,
         };
         let width = n_terms + n_targets + usize::from(constant.is_none());
+        let empty = Moments::new(width, ones);
         Ok(Self {
             n_terms,
             n_targets,
             ones,
-            neg_shift: vec![0.0; width],
-            sums: vec![0.0; width * width],
-            n_rows: 0,
-            block: Vec::new(),
+            closed: empty.clone(),
+            open: empty.clone(),
+            pending: PendingBlock::default(),
+            tail: empty,
+            scratch: BlockBuffer::default(),
         })
     }
 
@@ -158,19 +188,12 @@ impl GramAccumulator {
         }
         features.check_inputs(x)?;
         self.check_targets(x.nrows(), y)?;
-        let n = self.n_terms;
-        let plan = ColumnPlan::new(features);
-        let mut evaluator = features.evaluator(x);
-        for start in (0..x.nrows()).step_by(BLOCK_ROWS) {
-            let end = (start + BLOCK_ROWS).min(x.nrows());
-            self.push_block(end - start, &plan, &mut |j, col| {
-                if j < n {
-                    evaluator.column_into(start..end, j, col);
-                } else {
-                    copy_into(col, y.slice(s![start..end, j - n]));
-                }
-            });
-        }
+        self.push_rows(&Source::Inputs {
+            features,
+            plan: ColumnPlan::new(features),
+            x,
+            y,
+        });
         Ok(())
     }
 
@@ -203,56 +226,16 @@ impl GramAccumulator {
                 "1 on every row of the column the accumulator takes as the constant",
             ));
         }
-        let n = self.n_terms;
-        let plan = ColumnPlan::default();
-        for start in (0..psi.nrows()).step_by(BLOCK_ROWS) {
-            let end = (start + BLOCK_ROWS).min(psi.nrows());
-            self.push_block(end - start, &plan, &mut |j, col| {
-                let src = if j < n {
-                    psi.slice(s![start..end, j])
-                } else {
-                    y.slice(s![start..end, j - n])
-                };
-                copy_into(col, src);
-            });
-        }
+        self.push_rows(&Source::Design {
+            plan: ColumnPlan::default(),
+            psi,
+            y,
+        });
         Ok(())
     }
 
-    /// Adds the rows of `x` and `y` as [`GramAccumulator::push`] does, in parallel: the rows are
-    /// cut into chunks of [`PARALLEL_CHUNK_ROWS`], each accumulated on its own (on rayon's
-    /// pool), and the chunks merged into `self` in row order — so the sums do not depend on
-    /// the number of threads (they differ from [`GramAccumulator::push`]'s by rounding).
-    ///
-    /// # Errors
-    /// As [`GramAccumulator::push`].
-    pub fn par_push(
-        &mut self,
-        features: &Features,
-        x: ArrayView2<'_, f64>,
-        y: ArrayView2<'_, f64>,
-    ) -> Result<()> {
-        features.check_inputs(x)?;
-        self.check_targets(x.nrows(), y)?;
-        let m = x.nrows();
-        let chunks: Vec<Self> = (0..m.div_ceil(PARALLEL_CHUNK_ROWS))
-            .into_par_iter()
-            .map(|c| {
-                let rows = c * PARALLEL_CHUNK_ROWS..((c + 1) * PARALLEL_CHUNK_ROWS).min(m);
-                let mut chunk = self.empty_like();
-                chunk.push(
-                    features,
-                    x.slice(s![rows.clone(), ..]),
-                    y.slice(s![rows, ..]),
-                )?;
-                Ok(chunk)
-            })
-            .collect::<Result<_>>()?;
-        chunks.iter().try_for_each(|chunk| self.merge(chunk))
-    }
-
     /// Adds the rows summed by `other` (rows disjoint from `self`'s), by the pairwise update of
-    /// the centred moments about `self`'s shift.
+    /// the centred moments about `self`'s shift. Rows pushed afterwards start a new chunk.
     ///
     /// # Errors
     /// [`CoreError::Shape`] when the two do not sum the same terms, targets and constant.
@@ -265,47 +248,15 @@ impl GramAccumulator {
                 self.n_terms, self.n_targets, self.ones, other.n_terms, other.n_targets, other.ones
             )));
         }
-        if other.n_rows == 0 {
+        if other.n_rows() == 0 {
             return Ok(());
         }
-        if self.n_rows == 0 {
-            self.neg_shift.copy_from_slice(&other.neg_shift);
-            self.sums.copy_from_slice(&other.sums);
-            self.n_rows = other.n_rows;
-            return Ok(());
-        }
-        let (ma, mb) = (self.n_rows as f64, other.n_rows as f64);
-        let m = ma + mb;
-        let (da, db) = (self.deltas(), other.deltas());
-        let o = self.ones;
-        // d = z̄_b − z̄_a = (s_b − s_a) + (δ_b − δ_a); the new δ about s_a is δ_a + (m_b/m)·d.
-        let d: Vec<f64> = (0..self.width())
-            .map(|j| {
-                if j == o {
-                    0.0
-                } else {
-                    (self.neg_shift[j] - other.neg_shift[j]) + (db[j] - da[j])
-                }
-            })
-            .collect();
-        let delta: Vec<f64> = (0..self.width())
-            .map(|j| if j == o { 1.0 } else { da[j] + mb / m * d[j] })
-            .collect();
-        let weight = ma * mb / m;
-        let width = self.width();
-        for j in 0..width {
-            for i in j..width {
-                self.sums[i + j * width] = if i == o || j == o {
-                    // m·δ_j; m itself on the diagonal (δ_o = 1).
-                    m * delta[i] * delta[j]
-                } else {
-                    let centred =
-                        self.centred(&da, i, j) + other.centred(&db, i, j) + weight * d[i] * d[j];
-                    centred + m * delta[i] * delta[j]
-                };
-            }
-        }
-        self.n_rows += other.n_rows;
+        let mut merged = self.total();
+        merged.merge(&other.total());
+        self.closed = merged;
+        self.open.clear();
+        self.pending.clear();
+        self.tail.clear();
         Ok(())
     }
 
@@ -315,40 +266,15 @@ impl GramAccumulator {
     /// # Errors
     /// [`CoreError::Empty`] when no rows have been pushed.
     pub fn finish(&self) -> Result<NormalEquations> {
-        if self.n_rows == 0 {
+        if self.n_rows() == 0 {
             return Err(CoreError::Empty("the training data".into()));
         }
-        let (n, k, o) = (self.n_terms, self.n_targets, self.ones);
-        let m = self.n_rows as f64;
-        let delta = self.deltas();
-        let mean: Vec<f64> = (0..self.width())
-            .map(|j| delta[j] - self.neg_shift[j])
-            .collect();
-        let centred = |i: usize, j: usize| {
-            if i == o || j == o {
-                // The constant: no spread, exactly.
-                0.0
-            } else {
-                self.centred(&delta, i, j)
-            }
-        };
-        let raw = |i: usize, j: usize| centred(i, j) + m * mean[i] * mean[j];
-        Ok(NormalEquations {
-            gram: Mat::from_fn(n, n, raw),
-            xty: Mat::from_fn(n, k, |j, t| raw(n + t, j)),
-            yty: (0..k).map(|t| raw(n + t, n + t)).collect(),
-            centered_gram: Mat::from_fn(n, n, centred),
-            centered_xty: Mat::from_fn(n, k, |j, t| centred(n + t, j)),
-            centered_yty: (0..k).map(|t| centred(n + t, n + t)).collect(),
-            means: mean[..n].to_vec(),
-            target_means: mean[n..n + k].to_vec(),
-            n_rows: self.n_rows,
-        })
+        Ok(self.total().normal_equations(self.n_terms, self.n_targets))
     }
 
     /// Number of rows summed so far.
     pub fn n_rows(&self) -> usize {
-        self.n_rows
+        self.closed.n_rows() + self.tail.n_rows()
     }
 
     /// Number of terms n.
@@ -363,19 +289,7 @@ impl GramAccumulator {
 
     /// Columns of `Z = [Ψ | Y | 1]`.
     fn width(&self) -> usize {
-        self.neg_shift.len()
-    }
-
-    /// An accumulator of no rows with the same columns.
-    fn empty_like(&self) -> Self {
-        let width = self.width();
-        Self {
-            neg_shift: vec![0.0; width],
-            sums: vec![0.0; width * width],
-            n_rows: 0,
-            block: Vec::new(),
-            ..*self
-        }
+        self.n_terms + self.n_targets + usize::from(self.ones >= self.n_terms)
     }
 
     fn check_targets(&self, rows: usize, y: ArrayView2<'_, f64>) -> Result<()> {
@@ -395,66 +309,139 @@ impl GramAccumulator {
         Ok(())
     }
 
-    /// `A_ij`, either triangle.
-    fn shifted(&self, i: usize, j: usize) -> f64 {
-        self.sums[i.max(j) + i.min(j) * self.width()]
+    /// Every row summed: the closed chunks, then the open one with its pending rows.
+    fn total(&self) -> Moments {
+        let mut total = self.closed.clone();
+        total.merge(&self.tail);
+        total
     }
 
-    /// `δ = S/m`, the means about the shift (1 for the ones column).
-    fn deltas(&self) -> Vec<f64> {
-        let m = self.n_rows as f64;
-        (0..self.width())
-            .map(|j| self.shifted(self.ones, j) / m)
-            .collect()
-    }
-
-    /// `M_ij = A_ij − m·δ_iδ_j`, given `delta` from [`Self::deltas`].
-    fn centred(&self, delta: &[f64], i: usize, j: usize) -> f64 {
-        self.shifted(i, j) - self.n_rows as f64 * delta[i] * delta[j]
-    }
-
-    /// Adds one block of `rows` (1 ..= [`BLOCK_ROWS`]) rows; `fill(j, column)` writes column j
-    /// of `[Ψ | Y]` for those rows, for every column but the ones and the products of the
-    /// `plan`, which the [`kernel`] forms from earlier columns.
-    ///
-    /// The kernel also sets the shift `s` if this is the first block, shifts the block by it
-    /// and adds its lower-triangular `Z_bᵀZ_b` — ΨᵀΨ, YᵀΨ, yᵀy and, through the ones, the
-    /// shifted sums and the row count — to the sums.
-    fn push_block(&mut self, rows: usize, plan: &ColumnPlan, fill: &mut kernel::Fill<'_>) {
-        debug_assert!((1..=BLOCK_ROWS).contains(&rows));
-        let width = self.width();
-        if self.block.is_empty() {
-            self.block = vec![0.0; BLOCK_LD * width + kernel::MAX_LANES];
+    /// Adds the rows of `source`: first into the pending block, then whole blocks up to the
+    /// end of the open chunk, then — from a chunk boundary — whole chunks and the whole blocks
+    /// after them (in parallel), and the rows left over into the pending block.
+    fn push_rows(&mut self, source: &Source<'_>) {
+        let m = source.n_rows();
+        if m == 0 {
+            return;
         }
-        // Where the block's first cache line starts (at most a line's doubles in).
-        let start = self
-            .block
-            .as_ptr()
-            .align_offset(CACHE_LINE)
-            .min(kernel::MAX_LANES);
-        let block = kernel::Block {
-            data: &mut self.block[start..],
-            ld: BLOCK_LD,
-            width,
-            rows,
-            ones: self.ones,
-        };
-        let pass = kernel::Pass {
-            plan,
-            neg_shift: &mut self.neg_shift,
-            set_shift: self.n_rows == 0,
-            sums: &mut self.sums,
-        };
-        kernel::accumulate(block, pass, fill);
-        self.n_rows += rows;
+        let shape = (self.width(), self.ones);
+        let plan = source.plan();
+        let mut filler = source.filler();
+        let mut at = 0;
+        if self.pending.rows() > 0 {
+            at = (BLOCK_ROWS - self.pending.rows()).min(m);
+            self.pending.append(shape, plan, &mut filler, 0..at);
+            if self.pending.rows() == BLOCK_ROWS {
+                self.pending.add_to(&mut self.open, &mut self.scratch);
+                self.pending.clear();
+                self.close_full_chunk();
+            }
+        }
+        if self.pending.rows() == 0 && !self.open.is_empty() {
+            let room = PARALLEL_CHUNK_ROWS - self.open.n_rows();
+            let whole = room.min(whole_blocks(m - at));
+            let rows = at..at + whole;
+            add_blocks(&mut self.open, &mut self.scratch, plan, &mut filler, rows);
+            at += whole;
+            self.close_full_chunk();
+        }
+        if self.pending.rows() == 0 && self.open.is_empty() {
+            let jobs = chunks(at, m);
+            at = jobs.last().map_or(at, |r| r.end);
+            let ends_open = jobs.last().is_some_and(|r| r.len() < PARALLEL_CHUNK_ROWS);
+            let mut sums = self.sum_chunks(source, &mut filler, jobs);
+            if ends_open && let Some(partial) = sums.pop() {
+                self.open = partial;
+            }
+            sums.iter().for_each(|chunk| self.closed.merge(chunk));
+        }
+        self.pending.append(shape, plan, &mut filler, at..m);
+        self.tail.clone_from(&self.open);
+        self.pending.add_to(&mut self.tail, &mut self.scratch);
+    }
+
+    /// Merges the open chunk into the closed ones once it is full.
+    fn close_full_chunk(&mut self) {
+        if self.open.n_rows() == PARALLEL_CHUNK_ROWS {
+            self.closed.merge(&self.open);
+            self.open.clear();
+        }
+    }
+
+    /// The sums of each range of `jobs` (each from a fresh shift), in order: on this thread for
+    /// one, on rayon's pool for more, each worker with its own evaluator and scratch.
+    fn sum_chunks(
+        &mut self,
+        source: &Source<'_>,
+        filler: &mut Filler<'_>,
+        jobs: Vec<Range<usize>>,
+    ) -> Vec<Moments> {
+        let empty = Moments::new(self.width(), self.ones);
+        let plan = source.plan();
+        if jobs.len() <= 1 {
+            return jobs
+                .into_iter()
+                .map(|rows| {
+                    let mut sums = empty.clone();
+                    add_blocks(&mut sums, &mut self.scratch, plan, filler, rows);
+                    sums
+                })
+                .collect();
+        }
+        jobs.into_par_iter()
+            .map_init(
+                || source.filler(),
+                |filler, rows| {
+                    let mut sums = empty.clone();
+                    WORKER_SCRATCH.with(|scratch| match scratch.try_borrow_mut() {
+                        Ok(mut scratch) => add_blocks(&mut sums, &mut scratch, plan, filler, rows),
+                        // A chunk run while this thread waits inside another's: its own scratch.
+                        Err(_) => {
+                            let mut own = BlockBuffer::default();
+                            add_blocks(&mut sums, &mut own, plan, filler, rows);
+                        }
+                    });
+                    sums
+                },
+            )
+            .collect()
     }
 }
 
-/// Copies a (possibly strided) column into the head of a contiguous slice.
-pub(super) fn copy_into(dst: &mut [f64], src: ArrayView1<'_, f64>) {
-    match src.as_slice() {
-        Some(src) => dst[..src.len()].copy_from_slice(src),
-        None => dst.iter_mut().zip(src).for_each(|(d, v)| *d = *v),
+/// The rows of `n` rows that fill whole blocks.
+fn whole_blocks(n: usize) -> usize {
+    n / BLOCK_ROWS * BLOCK_ROWS
+}
+
+/// The whole chunks of rows `from..to` (`from` on a chunk boundary), then the whole blocks
+/// after them as one more range if there are any.
+fn chunks(from: usize, to: usize) -> Vec<Range<usize>> {
+    let whole = (to - from) / PARALLEL_CHUNK_ROWS;
+    let mut jobs: Vec<Range<usize>> = (0..whole)
+        .map(|c| from + c * PARALLEL_CHUNK_ROWS..from + (c + 1) * PARALLEL_CHUNK_ROWS)
+        .collect();
+    let start = from + whole * PARALLEL_CHUNK_ROWS;
+    let blocks = whole_blocks(to - start);
+    if blocks > 0 {
+        jobs.push(start..start + blocks);
+    }
+    jobs
+}
+
+/// Adds the rows `rows` of a push (whole blocks) to `sums`, a block at a time.
+fn add_blocks(
+    sums: &mut Moments,
+    scratch: &mut BlockBuffer,
+    plan: &ColumnPlan,
+    filler: &mut Filler<'_>,
+    rows: Range<usize>,
+) {
+    debug_assert!(rows.len().is_multiple_of(BLOCK_ROWS));
+    for start in rows.step_by(BLOCK_ROWS) {
+        let block = start..start + BLOCK_ROWS;
+        sums.add_block(scratch, BLOCK_ROWS, plan, &mut |j, column| {
+            filler.fill(block.clone(), j, column);
+        });
     }
 }
 

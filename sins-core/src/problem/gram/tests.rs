@@ -1,6 +1,6 @@
 use super::*;
 use crate::term::Term;
-use ndarray::Array2;
+use ndarray::{Array2, s};
 use proptest::prelude::*;
 
 /// Every monomial of degree ≤ 2 in `n_inputs` inputs, the constant first.
@@ -126,6 +126,19 @@ fn worst_difference(a: &NormalEquations, b: &NormalEquations) -> f64 {
     worst
 }
 
+/// `a` and `b` hold the same sums, bit for bit.
+fn assert_same(a: &NormalEquations, b: &NormalEquations) {
+    assert_eq!(a.n_rows(), b.n_rows());
+    assert_eq!(a.gram(), b.gram());
+    assert_eq!(a.xty(), b.xty());
+    assert_eq!(a.yty(), b.yty());
+    assert_eq!(a.centered_gram(), b.centered_gram());
+    assert_eq!(a.centered_xty(), b.centered_xty());
+    assert_eq!(a.centered_yty(), b.centered_yty());
+    assert_eq!(a.means(), b.means());
+    assert_eq!(a.target_means(), b.target_means());
+}
+
 fn rows(a: &Array2<f64>, r: std::ops::Range<usize>) -> ArrayView2<'_, f64> {
     a.slice(s![r, ..])
 }
@@ -206,8 +219,9 @@ fn finish_leaves_the_sums_to_extend() {
     let head = NormalEquations::accumulate(&f, rows(&x, 0..2000), rows(&y, 0..2000)).unwrap();
     assert_eq!(first.gram(), head.gram());
     let all = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
-    // Blocks start at rows 0, 512, …, 1536, 2000, 2512: the same shift, other blocks.
-    assert!(worst_difference(&second, &all) < 1e-12);
+    // Rows 1536..2000 waited for the next push to complete their block: the same blocks and
+    // chunks as one push of all rows, so the same sums bit for bit.
+    assert_same(&second, &all);
     assert_eq!(acc.n_rows(), 3000);
 }
 
@@ -227,25 +241,38 @@ fn the_design_path_equals_the_features_path() {
 
 #[test]
 fn parallel_accumulation_does_not_depend_on_the_thread_count() {
-    let (x, y) = offset_data(3 * PARALLEL_CHUNK_ROWS + 123);
+    // Whole chunks, a partial one and pending rows; pushed whole, and in pieces that start
+    // inside chunks and blocks.
+    let m = 3 * PARALLEL_CHUNK_ROWS + 700;
+    let (x, y) = offset_data(m);
     let f = quadratic(3);
-    let in_pool = |threads: usize| {
+    let in_pool = |threads: usize, cuts: &[usize]| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
             let mut acc = GramAccumulator::for_features(&f, 2);
-            acc.par_push(&f, x.view(), y.view()).unwrap();
+            let mut start = 0;
+            for &cut in cuts.iter().chain(std::iter::once(&m)) {
+                acc.push(&f, rows(&x, start..cut), rows(&y, start..cut))
+                    .unwrap();
+                start = cut;
+            }
             acc.finish().unwrap()
         })
     };
-    let (one, three) = (in_pool(1), in_pool(3));
-    assert_eq!(one.gram(), three.gram());
-    assert_eq!(one.centered_xty(), three.centered_xty());
-    assert_eq!(one.means(), three.means());
-    let serial = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
-    assert!(worst_difference(&one, &serial) < 1e-12);
+    let one = in_pool(1, &[]);
+    for (threads, cuts) in [
+        (3, &[][..]),
+        (2, &[100, PARALLEL_CHUNK_ROWS + 1, m - 5][..]),
+    ] {
+        assert_same(&one, &in_pool(threads, cuts));
+    }
+    assert_same(
+        &one,
+        &NormalEquations::accumulate(&f, x.view(), y.view()).unwrap(),
+    );
 }
 
 #[test]
@@ -289,29 +316,32 @@ fn bad_shapes_and_constants_are_refused_naming_what_is_wrong() {
     assert!(e.contains("term 1 is not constant"), "{e}");
 }
 
+/// Rows for the property below: two whole chunks, a partial one and pending rows.
+const ROWS: usize = 2 * PARALLEL_CHUNK_ROWS + 900;
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    /// Pushing all rows at once, pushing them in pieces cut anywhere, and merging the
-    /// pieces' accumulators in any order agree to 1e-12 relative.
+    /// Pushing all rows at once and pushing them in pieces cut anywhere give the same sums bit
+    /// for bit; merging the pieces' accumulators in any order agrees to 1e-12 relative.
     #[test]
     fn pushes_and_merges_in_any_order_agree(
-        mut cuts in proptest::collection::vec(0usize..=2600, 0..6),
+        mut cuts in proptest::collection::vec(0usize..=ROWS, 0..6),
         order_seed in any::<u64>(),
     ) {
-        let (x, y) = offset_data(2600);
+        let (x, y) = offset_data(ROWS);
         let f = quadratic(3);
         cuts.sort_unstable();
         let once = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
 
         let mut pushed = GramAccumulator::for_features(&f, 2);
         let mut start = 0;
-        for &cut in cuts.iter().chain(std::iter::once(&2600)) {
+        for &cut in cuts.iter().chain(std::iter::once(&ROWS)) {
             pushed.push(&f, rows(&x, start..cut), rows(&y, start..cut)).unwrap();
             start = cut;
         }
         let pushed = pushed.finish().unwrap();
-        prop_assert!(worst_difference(&pushed, &once) < 1e-12);
+        assert_same(&pushed, &once);
 
         // The parts in an order drawn from the seed (a deterministic shuffle).
         let mut p = parts(&f, &x, &y, &cuts);
