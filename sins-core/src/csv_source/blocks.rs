@@ -145,6 +145,23 @@ impl Blocks {
         skipped
     }
 
+    /// The bytes from the next record (or the blank lines before it) to the end of the file,
+    /// and its line: for a reader that frames the records as it parses them, and then moves
+    /// past them with [`Blocks::advance`].
+    pub fn rest(&self) -> (&[u8], u64) {
+        (&self.map[self.pos..], self.line)
+    }
+
+    /// Moves past the `rows` records read from [`Blocks::rest`], which end `len` bytes into it,
+    /// the next record being on line `next_line`; their pages are handed back.
+    pub fn advance(&mut self, rows: usize, len: usize, next_line: u64) {
+        let from = self.pos;
+        self.pos += len;
+        self.line = next_line;
+        self.row += rows;
+        release(&self.map, from / PAGE * PAGE..self.pos);
+    }
+
     /// The next up to `n` records, or `None` at the end of the file.
     pub fn take(&mut self, n: usize) -> Option<RawChunk> {
         let (first_row, line, start) = (self.row, self.line, self.pos);

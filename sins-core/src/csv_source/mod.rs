@@ -6,7 +6,9 @@
 //! with the rows' index and lines. Only the requested columns are parsed; a text column (`P1`)
 //! or an empty one is skipped unread. Runs of rows are parsed in parallel on rayon's threads (as
 //! many at a time as the pool has threads), and yielded
-//! in file order, so the results do not depend on the number of threads.
+//! in file order, so the results do not depend on the number of threads. On a pool of one
+//! thread, where cutting the next runs ahead would run beside nothing, each chunk's records are
+//! framed as they are parsed, in one pass over its bytes.
 //!
 //! The cell rules are [`Table`](crate::Table)'s (which reads through the same code): cells
 //! trimmed of surrounding whitespace, RFC 4180 quotes (doubled quotes, separators and line breaks
@@ -215,6 +217,35 @@ impl Chunks {
         batch
     }
 
+    /// Frames and parses the next up to `n` records in one pass over their bytes; `None` at
+    /// the end of the rows.
+    fn parse_in_place(parser: &RowParser, blocks: &mut Blocks, n: usize) -> Option<Result<Chunk>> {
+        let first_row = blocks.row();
+        let (bytes, line) = blocks.rest();
+        let most = n.min(parser.most_rows(bytes));
+        let mut data = Array2::zeros((most, parser.width()).f());
+        let mut lines = Vec::with_capacity(most);
+        let parsed = match parser.parse_upto(bytes, line, data.view_mut(), Some(&mut lines)) {
+            Ok(parsed) => parsed,
+            Err(e) => return Some(Err(e)),
+        };
+        blocks.advance(parsed.rows, parsed.len, parsed.next_line);
+        if parsed.rows == 0 {
+            return None;
+        }
+        if parsed.rows < most {
+            // The last chunk, shorter than the bound: its rows moved to a matrix of their own.
+            let mut rows = Array2::zeros((parsed.rows, parser.width()).f());
+            rows.assign(&data.slice(ndarray::s![..parsed.rows, ..]));
+            data = rows;
+        }
+        Some(Ok(Chunk {
+            first_row,
+            lines,
+            data,
+        }))
+    }
+
     fn parse(parser: &RowParser, raw: RawChunk) -> Result<Chunk> {
         let mut data = Array2::zeros((raw.n_rows, parser.width()).f());
         let mut lines = Vec::with_capacity(raw.n_rows);
@@ -235,6 +266,19 @@ impl Iterator for Chunks {
             return Some(chunk);
         }
         let blocks = self.blocks.as_mut()?;
+        if self.cut.is_none() && rayon::current_num_threads() == 1 {
+            // Alone on its thread, cutting ahead runs beside nothing and only adds a pass over
+            // the bytes: the records are framed as they are parsed instead.
+            blocks.skip(std::mem::take(&mut self.skip));
+            let n = self
+                .rows_per_chunk
+                .min(self.end.saturating_sub(blocks.row()));
+            let chunk = Self::parse_in_place(&self.parser, blocks, n);
+            if !matches!(chunk, Some(Ok(_))) {
+                self.blocks = None;
+            }
+            return chunk;
+        }
         let batch = self.cut.take().unwrap_or_else(|| {
             blocks.skip(std::mem::take(&mut self.skip));
             Self::cut_batch(blocks, self.end, self.rows_per_chunk)

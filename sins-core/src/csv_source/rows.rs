@@ -49,19 +49,49 @@ impl RowParser {
         self.names.len()
     }
 
+    /// Most records `bytes` can hold: a record has a byte per field at least (its separators
+    /// and its terminator), the last one a byte less.
+    pub fn most_rows(&self, bytes: &[u8]) -> usize {
+        bytes.len() / self.output_of.len().max(1) + 1
+    }
+
     /// Parses the `out.nrows()` records of `bytes` (whole records, the first on line `line`)
     /// into the rows of `out`, and pushes each record's line to `lines` if given.
     ///
     /// # Errors
     /// The first problem in file order: a record with the wrong number of fields or invalid
-    /// UTF-8, or a used cell that is empty, not a number or not finite.
+    /// UTF-8, a used cell that is empty, not a number or not finite, or fewer records than
+    /// rows.
     pub fn parse(
+        &self,
+        bytes: &[u8],
+        line: u64,
+        out: ArrayViewMut2<'_, f64>,
+        lines: Option<&mut Vec<u64>>,
+    ) -> Result<()> {
+        let rows = out.nrows();
+        let parsed = self.parse_upto(bytes, line, out, lines)?;
+        if parsed.rows < rows {
+            return Err(csv_error(
+                &self.source,
+                format!("line {}: the file ended inside a record", parsed.next_line),
+            ));
+        }
+        Ok(())
+    }
+
+    /// As [`RowParser::parse`], for up to `out.nrows()` records: stops early where `bytes`
+    /// holds no more (only blank lines, or nothing), and says where it stopped.
+    ///
+    /// # Errors
+    /// As [`RowParser::parse`], a short input excepted.
+    pub fn parse_upto(
         &self,
         bytes: &[u8],
         mut line: u64,
         mut out: ArrayViewMut2<'_, f64>,
         mut lines: Option<&mut Vec<u64>>,
-    ) -> Result<()> {
+    ) -> Result<Parsed> {
         let mut framer = Framer::new();
         let mut pos = 0;
         for row in 0..out.nrows() {
@@ -78,10 +108,11 @@ impl RowParser {
                 continue;
             }
             let Frame::Record(record) = framer.next(bytes, pos, line) else {
-                return Err(csv_error(
-                    &self.source,
-                    format!("line {line}: the file ended inside a record"),
-                ));
+                return Ok(Parsed {
+                    rows: row,
+                    len: pos,
+                    next_line: line,
+                });
             };
             let fields = framer.fields(bytes, &record);
             if std::str::from_utf8(fields.text()).is_err() {
@@ -122,6 +153,21 @@ impl RowParser {
             pos = record.next;
             line = record.next_line;
         }
-        Ok(())
+        Ok(Parsed {
+            rows: out.nrows(),
+            len: pos,
+            next_line: line,
+        })
     }
+}
+
+/// Where [`RowParser::parse_upto`] stopped.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Parsed {
+    /// The records parsed.
+    pub rows: usize,
+    /// The bytes they took (up to the next record, or the blank lines before it).
+    pub len: usize,
+    /// The line where the next record (or its blank lines) starts.
+    pub next_line: u64,
 }

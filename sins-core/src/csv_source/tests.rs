@@ -220,8 +220,34 @@ fn rows_of(data: &Array2<f64>) -> Vec<Vec<f64>> {
     data.rows().into_iter().map(|r| r.to_vec()).collect()
 }
 
-/// All chunks of `source`'s rows `range`, joined: rows, lines, first rows.
+/// All chunks of `source`'s rows `range`, joined: rows, lines, first rows; read on the global
+/// pool (records cut ahead, then parsed in parallel) and on one thread (framed as they are
+/// parsed), which must agree bit for bit, errors included.
 fn read_all(
+    source: &CsvSource,
+    names: &[String],
+    range: Range<usize>,
+    rows_per_chunk: usize,
+) -> Result<(Vec<Vec<f64>>, Vec<u64>)> {
+    let parallel = read_chunks(source, names, range.clone(), rows_per_chunk);
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let alone = one.install(|| read_chunks(source, names, range, rows_per_chunk));
+    match (&parallel, &alone) {
+        (Ok((rows, lines)), Ok((alone_rows, alone_lines))) => {
+            assert_eq!(bits(rows), bits(alone_rows));
+            assert_eq!(lines, alone_lines);
+        }
+        (Err(e), Err(alone_e)) => assert_eq!(e.to_string(), alone_e.to_string()),
+        _ => panic!("one thread disagrees: {parallel:?} against {alone:?}"),
+    }
+    parallel
+}
+
+/// All chunks of `source`'s rows `range` on the current pool, joined: rows, lines, first rows.
+fn read_chunks(
     source: &CsvSource,
     names: &[String],
     range: Range<usize>,
@@ -320,22 +346,6 @@ proptest! {
 }
 
 #[test]
-fn the_result_is_the_same_on_one_thread() {
-    let g = generate(7);
-    let dir = tempfile::tempdir().unwrap();
-    let path = write(dir.path(), &g.text);
-    let source = CsvSource::open(&path).unwrap();
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let (rows, _) = one
-        .install(|| read_all(&source, &g.requested, 0..usize::MAX, 3))
-        .unwrap();
-    assert_eq!(bits(&rows), bits(&g.values));
-}
-
-#[test]
 fn header_and_structure_errors_are_tables() {
     let dir = tempfile::tempdir().unwrap();
     let open = |text: &str| CsvSource::open(write(dir.path(), text)).map(|_| ());
@@ -408,7 +418,8 @@ fn a_late_quote_and_crlf_lines_between_plain_runs() {
     let path = write(dir.path(), &text);
     let names = ["c".to_string(), "a".to_string()];
     let source = CsvSource::open(&path).unwrap();
-    for rows_per_chunk in [1, 97, 300] {
+    // usize::MAX: one chunk, sized on one thread by the bound on the rows the bytes can hold.
+    for rows_per_chunk in [1, 97, 300, usize::MAX] {
         let (rows, lines) = read_all(&source, &names, 0..usize::MAX, rows_per_chunk).unwrap();
         assert_eq!(
             bits(&rows),
