@@ -54,6 +54,11 @@ pub(crate) use record::{Frame, Framer};
 pub(crate) use rows::RowParser;
 pub(crate) use scan::plain_lines;
 
+/// Largest chunk framed as it is parsed, on one thread: its matrix is allocated before its rows
+/// are known, for as many rows as its bytes could hold, which for a larger chunk could be many
+/// times what it holds (a larger one is framed first, then parsed).
+const MAX_ROWS_IN_PLACE: usize = 1 << 20;
+
 /// A CSV file with a checked header, whose data rows are read on demand.
 #[derive(Debug, Clone)]
 pub struct CsvSource {
@@ -266,23 +271,24 @@ impl Iterator for Chunks {
             return Some(chunk);
         }
         let blocks = self.blocks.as_mut()?;
-        if self.cut.is_none() && rayon::current_num_threads() == 1 {
+        // Once, before the first chunk (the rows before it are only framed).
+        blocks.skip(std::mem::take(&mut self.skip));
+        let n = self
+            .rows_per_chunk
+            .min(self.end.saturating_sub(blocks.row()));
+        if self.cut.is_none() && rayon::current_num_threads() == 1 && n <= MAX_ROWS_IN_PLACE {
             // Alone on its thread, cutting ahead runs beside nothing and only adds a pass over
             // the bytes: the records are framed as they are parsed instead.
-            blocks.skip(std::mem::take(&mut self.skip));
-            let n = self
-                .rows_per_chunk
-                .min(self.end.saturating_sub(blocks.row()));
             let chunk = Self::parse_in_place(&self.parser, blocks, n);
             if !matches!(chunk, Some(Ok(_))) {
                 self.blocks = None;
             }
             return chunk;
         }
-        let batch = self.cut.take().unwrap_or_else(|| {
-            blocks.skip(std::mem::take(&mut self.skip));
-            Self::cut_batch(blocks, self.end, self.rows_per_chunk)
-        });
+        let batch = self
+            .cut
+            .take()
+            .unwrap_or_else(|| Self::cut_batch(blocks, self.end, self.rows_per_chunk));
         if batch.is_empty() {
             self.blocks = None;
             return None;

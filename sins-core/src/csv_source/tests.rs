@@ -418,7 +418,7 @@ fn a_late_quote_and_crlf_lines_between_plain_runs() {
     let path = write(dir.path(), &text);
     let names = ["c".to_string(), "a".to_string()];
     let source = CsvSource::open(&path).unwrap();
-    // usize::MAX: one chunk, sized on one thread by the bound on the rows the bytes can hold.
+    // usize::MAX: one chunk, framed before it is parsed on one thread too.
     for rows_per_chunk in [1, 97, 300, usize::MAX] {
         let (rows, lines) = read_all(&source, &names, 0..usize::MAX, rows_per_chunk).unwrap();
         assert_eq!(
