@@ -29,9 +29,10 @@ mod source;
 
 use std::cell::RefCell;
 use std::ops::Range;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use ndarray::ArrayView2;
-use rayon::prelude::*;
 
 use super::NormalEquations;
 use crate::error::{CoreError, Result};
@@ -368,8 +369,11 @@ impl GramAccumulator {
         }
     }
 
-    /// The sums of each range of `jobs` (each from a fresh shift), in order: on this thread for
-    /// one, on rayon's pool for more, each worker with its own evaluator and scratch.
+    /// The sums of each range of `jobs` (each from a fresh shift), in order. This thread takes
+    /// jobs in turn with as many of rayon's threads as there are jobs for (each with its own
+    /// evaluator and scratch): its caches hold the rows it has just read, and only the helpers
+    /// have to be woken — the pool alone, with this thread waiting, took about a tenth longer
+    /// in a fresh `sins fit`.
     fn sum_chunks(
         &mut self,
         source: &Source<'_>,
@@ -377,34 +381,60 @@ impl GramAccumulator {
         jobs: Vec<Range<usize>>,
     ) -> Vec<Moments> {
         let empty = Moments::new(self.width(), self.ones);
-        let plan = source.plan();
-        if jobs.len() <= 1 {
-            return jobs
-                .into_iter()
-                .map(|rows| {
-                    let mut sums = empty.clone();
-                    add_blocks(&mut sums, &mut self.scratch, plan, filler, rows);
-                    sums
-                })
-                .collect();
-        }
-        jobs.into_par_iter()
-            .map_init(
-                || source.filler(),
-                |filler, rows| {
-                    let mut sums = empty.clone();
+        let queue = ChunkQueue {
+            jobs: &jobs,
+            next: AtomicUsize::new(0),
+            done: jobs.iter().map(|_| OnceLock::new()).collect(),
+            empty: &empty,
+            plan: source.plan(),
+        };
+        let helpers = rayon::current_num_threads()
+            .min(jobs.len())
+            .saturating_sub(1);
+        rayon::in_place_scope(|scope| {
+            for _ in 0..helpers {
+                scope.spawn(|_| {
+                    let mut filler = source.filler();
                     WORKER_SCRATCH.with(|scratch| match scratch.try_borrow_mut() {
-                        Ok(mut scratch) => add_blocks(&mut sums, &mut scratch, plan, filler, rows),
-                        // A chunk run while this thread waits inside another's: its own scratch.
-                        Err(_) => {
-                            let mut own = BlockBuffer::default();
-                            add_blocks(&mut sums, &mut own, plan, filler, rows);
-                        }
+                        Ok(mut scratch) => queue.work(&mut filler, &mut scratch),
+                        // Borrowed by a job this thread left to run this one: scratch of its own.
+                        Err(_) => queue.work(&mut filler, &mut BlockBuffer::default()),
                     });
-                    sums
-                },
-            )
+                });
+            }
+            queue.work(filler, &mut self.scratch);
+        });
+        queue
+            .done
+            .into_iter()
+            .map(|sums| sums.into_inner().expect("the scope waits for every job"))
             .collect()
+    }
+}
+
+/// Chunks to sum, taken one at a time by whichever thread is free; each one's sums kept in its
+/// place, so the result is in row order whoever summed what.
+struct ChunkQueue<'q> {
+    jobs: &'q [Range<usize>],
+    next: AtomicUsize,
+    done: Vec<OnceLock<Moments>>,
+    empty: &'q Moments,
+    plan: &'q ColumnPlan,
+}
+
+impl ChunkQueue<'_> {
+    /// Sums chunks until none is left.
+    fn work(&self, filler: &mut Filler<'_>, scratch: &mut BlockBuffer) {
+        loop {
+            let job = self.next.fetch_add(1, Ordering::Relaxed);
+            let Some(rows) = self.jobs.get(job) else {
+                return;
+            };
+            let mut sums = self.empty.clone();
+            add_blocks(&mut sums, scratch, self.plan, filler, rows.clone());
+            // Each job index is taken once, so its place is empty.
+            let _ = self.done[job].set(sums);
+        }
     }
 }
 
