@@ -79,36 +79,20 @@ pub(crate) fn read_bits(
     let cell = reading.pixels_per_cell;
     let side = GRID * cell;
     let map = SquareToQuad::new(corners)?;
-    let (w, h) = (image.width() as f64, image.height() as f64);
-    // After `+ 0.5`, pixel k covers [k, k + 1).
-    let scale = 1.0 / (side - 1) as f64;
-    canonical.clear();
-    for j in 0..side {
-        for i in 0..side {
-            let (x, y) = map.apply(i as f64 * scale, j as f64 * scale);
-            // Nearest pixel, black outside the image, as warpPerspective's constant border.
-            // `+ 0.5` then truncation rounds every value ≥ −0.5 (the inside ones) without
-            // the libm call `round` costs on baseline x86-64.
-            let (x, y) = (x + 0.5, y + 0.5);
-            let inside = x >= 0.0 && y >= 0.0 && x < w && y < h;
-            canonical.push(if inside {
-                image.pixels()[y as usize * image.width() + x as usize]
-            } else {
-                0
-            });
-        }
-    }
+    warp_nearest(image, &map, side, canonical);
     // OpenCV measures the spread without half a cell at each side, away from warping noise.
+    // The sums are integers, exact in any order.
     let (lo, hi) = (cell / 2, side - cell / 2);
-    let (mut sum, mut sum2, mut count) = (0.0, 0.0, 0.0);
-    for j in lo..hi {
-        for &p in &canonical[j * side + lo..j * side + hi] {
-            let p = f64::from(p);
-            (sum, sum2, count) = (sum + p, sum2 + p * p, count + 1.0);
+    let (mut sum, mut sum2) = (0u64, 0u64);
+    for row in canonical.chunks_exact(side).take(hi).skip(lo) {
+        for &p in &row[lo..hi] {
+            let p = u64::from(p);
+            (sum, sum2) = (sum + p, sum2 + p * p);
         }
     }
-    let mean = sum / count;
-    if (sum2 / count - mean * mean).max(0.0).sqrt() < reading.min_std_dev {
+    let count = ((hi - lo) * (hi - lo)) as f64;
+    let mean = sum as f64 / count;
+    if (sum2 as f64 / count - mean * mean).max(0.0).sqrt() < reading.min_std_dev {
         return None;
     }
     let t = otsu(canonical);
@@ -141,39 +125,133 @@ pub(crate) fn read_bits(
     Some(Bits4x4::from_fn(|r, c| white(r + 1, c + 1)))
 }
 
-/// Otsu's threshold of `pixels` as OpenCV computes it: the level `t` maximising the
-/// between-class variance of `≤ t` and `> t`.
+/// `warpPerspective` with `INTER_NEAREST` and a black constant border: the `side × side`
+/// canonical image into `out`, its pixel (i, j) the image's pixel nearest to square point
+/// `(i, j) / (side − 1)` through `map`.
+fn warp_nearest(image: &GrayImage, map: &SquareToQuad, side: usize, out: &mut Vec<u8>) {
+    let (w, h) = (image.width(), image.height());
+    let (wf, hf) = (w as f64, h as f64);
+    let px = image.pixels();
+    let scale = 1.0 / (side - 1) as f64;
+    out.clear();
+    out.resize(side * side, 0);
+    for (j, row) in out.chunks_exact_mut(side).enumerate() {
+        let v = j as f64 * scale;
+        for (i, o) in row.iter_mut().enumerate() {
+            let (x, y) = map.apply(i as f64 * scale, v);
+            // Nearest pixel: after `+ 0.5`, pixel k covers [k, k + 1), and truncation rounds
+            // every inside value without the libm call `round` costs on baseline x86-64.
+            let (x, y) = (x + 0.5, y + 0.5);
+            if x >= 0.0 && y >= 0.0 && x < wf && y < hf {
+                // Inside, so both fit `u32`, whose conversion is cheaper than `usize`'s.
+                *o = px[y as u32 as usize * w + x as u32 as usize];
+            }
+        }
+    }
+}
+
+/// Otsu's threshold of `pixels`: the level `t` maximising the between-class variance of
+/// `≤ t` and `> t`, the first of equal ones.
+///
+/// Only the levels some pixel has are tried (the classes at the levels between two of them are
+/// those of the lower one), and each by exact integers: with `n₁` pixels and sum `s₁` at or
+/// below `t` out of `n` and `s`, the variance is `(n·s₁ − n₁·s)² / (n² · n₁ · (n − n₁))`, so two
+/// levels compare by cross-multiplying in `u128`. OpenCV's floating-point loop over all 256
+/// levels (a division chain) agrees except where rounding splits a near-tie.
 pub(crate) fn otsu(pixels: &[u8]) -> u8 {
     let mut hist = [0u32; 256];
     for &p in pixels {
         hist[p as usize] += 1;
     }
-    let n = pixels.len() as f64;
-    let mu: f64 = hist
+    let n = pixels.len() as u128;
+    let s: u128 = hist
         .iter()
         .enumerate()
-        .map(|(i, &c)| i as f64 * f64::from(c))
-        .sum::<f64>()
-        / n;
-    let (mut q1, mut mu1, mut best, mut best_t) = (0.0, 0.0, 0.0, 0u8);
+        .map(|(i, &c)| i as u128 * u128::from(c))
+        .sum();
+    // The best level's numerator (n·s₁ − n₁·s)² and denominator n₁·(n − n₁); 0/1 refuses
+    // nothing, as OpenCV starts from a variance of 0 and needs a larger one.
+    let (mut best_num, mut best_den, mut best_t) = (0u128, 1u128, 0u8);
+    let (mut n1, mut s1) = (0u128, 0u128);
     for (i, &c) in hist.iter().enumerate() {
-        let p = f64::from(c) / n;
-        let q2 = 1.0 - (q1 + p);
-        let next_mu1 = if q1 + p > 0.0 {
-            (mu1 * q1 + i as f64 * p) / (q1 + p)
-        } else {
-            0.0
-        };
-        q1 += p;
-        mu1 = next_mu1;
-        if q1 < f64::EPSILON || q2 < f64::EPSILON {
+        if c == 0 {
             continue;
         }
-        let mu2 = (mu - q1 * mu1) / q2;
-        let between = q1 * q2 * (mu1 - mu2) * (mu1 - mu2);
-        if between > best {
-            (best, best_t) = (between, i as u8);
+        n1 += u128::from(c);
+        s1 += i as u128 * u128::from(c);
+        if n1 == n {
+            break;
+        }
+        let num = (n * s1).abs_diff(n1 * s).pow(2);
+        let den = n1 * (n - n1);
+        if num * best_den > best_num * den {
+            (best_num, best_den, best_t) = (num, den, i as u8);
         }
     }
     best_t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The between-class variance of splitting `pixels` at `t`, computed directly from the
+    /// two classes' means.
+    fn between_class_variance(pixels: &[u8], t: u8) -> f64 {
+        let (low, high): (Vec<f64>, Vec<f64>) = (
+            pixels
+                .iter()
+                .filter(|&&p| p <= t)
+                .map(|&p| f64::from(p))
+                .collect(),
+            pixels
+                .iter()
+                .filter(|&&p| p > t)
+                .map(|&p| f64::from(p))
+                .collect(),
+        );
+        if low.is_empty() || high.is_empty() {
+            return 0.0;
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let n = pixels.len() as f64;
+        let (q1, q2) = (low.len() as f64 / n, high.len() as f64 / n);
+        q1 * q2 * (mean(&low) - mean(&high)).powi(2)
+    }
+
+    /// On random two-level-plus-noise images, Otsu's level has the largest between-class
+    /// variance of all 256 (to rounding), and no level below it with a pixel has as large.
+    #[test]
+    fn otsu_maximises_the_between_class_variance() {
+        let mut state = 99u32;
+        let mut next = |m: u32| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (state >> 8) % m
+        };
+        for case in 0..300 {
+            let n = [576, 144, 37, 1][case % 4];
+            let (dark, bright, spread) = (next(120), 120 + next(136), 1 + next(60));
+            let pixels: Vec<u8> = (0..n)
+                .map(|_| {
+                    let level = if next(3) == 0 { dark } else { bright };
+                    (level + next(spread)).min(255) as u8
+                })
+                .collect();
+            let t = otsu(&pixels);
+            let best = (0..=255u8)
+                .map(|l| between_class_variance(&pixels, l))
+                .fold(0.0, f64::max);
+            let ours = between_class_variance(&pixels, t);
+            assert!(ours >= best * (1.0 - 1e-12), "case {case}: {ours} < {best}");
+            assert!(
+                (0..t)
+                    .filter(|l| pixels.contains(l))
+                    .all(
+                        |l| between_class_variance(&pixels, l) < ours * (1.0 - 1e-12)
+                            || between_class_variance(&pixels, l) == 0.0
+                    ),
+                "case {case}: an earlier level as good"
+            );
+        }
+    }
 }
