@@ -24,6 +24,25 @@ pub(crate) struct Decimator {
 impl Decimator {
     /// Shrinks `image` by `factor` (2 to [`MAX_FACTOR`]) into [`Decimator::image`].
     pub(crate) fn shrink(&mut self, image: &GrayImage, factor: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.shrink_avx2(image, factor) };
+        }
+        self.shrink_any(image, factor);
+    }
+
+    /// [`shrink_any`](Self::shrink_any) compiled for AVX2: twice the baseline's lanes for the
+    /// block sums, 4 % of the decimated detection (sums are integers: the same image).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn shrink_avx2(&mut self, image: &GrayImage, factor: usize) {
+        self.shrink_any(image, factor);
+    }
+
+    /// The body of [`shrink`](Self::shrink), inlined into each instruction set's copy.
+    #[inline(always)]
+    fn shrink_any(&mut self, image: &GrayImage, factor: usize) {
         // One copy per factor: with the block size known, the block sums vectorise and the
         // division by the area is a multiplication (a run-time `div` per pixel was 40 % of
         // the call's own time).
@@ -38,6 +57,7 @@ impl Decimator {
         }
     }
 
+    #[inline(always)]
     fn shrink_by<const F: usize>(&mut self, image: &GrayImage) {
         let (w, h) = (image.width(), image.height());
         let (sw, sh) = (w / F, h / F);
@@ -74,9 +94,12 @@ mod tests {
     #[test]
     fn each_pixel_is_its_blocks_rounded_mean() {
         let image = GrayImage::from_fn(11, 7, |x, y| ((x * 37 + y * 91) % 256) as u8);
-        let mut d = Decimator::default();
+        let (mut d, mut baseline) = (Decimator::default(), Decimator::default());
         for factor in 2..=MAX_FACTOR {
             d.shrink(&image, factor);
+            // The run-time choice of instruction set and the baseline copy agree.
+            baseline.shrink_any(&image, factor);
+            assert_eq!(d.image, baseline.image, "{factor}");
             let (sw, sh) = (11 / factor, 7 / factor);
             assert_eq!((d.image.width(), d.image.height()), (sw, sh));
             for v in 0..sh {
