@@ -2,9 +2,13 @@
 //! square of `6 · pixels_per_cell` pixels by nearest-neighbour sampling (`warpPerspective`
 //! with `INTER_NEAREST`, black outside the image), refused when nearly uniform, binarised by
 //! Otsu's threshold, each cell white when more than half its pixels inside the margin are.
+//!
+//! The decimated mode's second reading, through refined corners, samples less
+//! ([`Sampling::CellCentres`]): each cell's centre, 36 points instead of the whole square.
 
 use nalgebra::Vector2;
 
+use super::refine::bilinear;
 use crate::aruco::Bits4x4;
 use crate::image::GrayImage;
 
@@ -22,6 +26,20 @@ pub(crate) struct Reading {
     pub min_std_dev: f64,
     /// Most white cells allowed in the black border.
     pub max_border_errors: usize,
+    /// Which points of the quadrilateral are read.
+    pub sampling: Sampling,
+}
+
+/// Which points of a candidate's quadrilateral its cells are read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Sampling {
+    /// OpenCV's: the whole quadrilateral warped to a square of `6 · pixels_per_cell` pixels
+    /// (the first and last rows and columns on its sides).
+    Warp,
+    /// Each cell's centre alone (the margin and `pixels_per_cell` are then unused): for
+    /// corners known to a fraction of a pixel (refined), the point farthest from the cell's
+    /// edges, where a blurred or slanted marker's levels mix, reads as well as the whole cell.
+    CellCentres,
 }
 
 /// The map from the unit square to a quadrilateral (Heckbert's square-to-quad): corner 0 at
@@ -76,13 +94,28 @@ pub(crate) fn read_bits(
     reading: &Reading,
     canonical: &mut Vec<u8>,
 ) -> Option<Bits4x4> {
-    let cell = reading.pixels_per_cell;
-    let side = GRID * cell;
     let map = SquareToQuad::new(corners)?;
-    warp_nearest(image, &map, side, canonical);
-    // OpenCV measures the spread without half a cell at each side, away from warping noise.
-    // The sums are integers, exact in any order.
-    let (lo, hi) = (cell / 2, side - cell / 2);
+    // The samples as a square image of `cell` pixels a cell, and the pixels of each cell's
+    // sides left out of its count.
+    let (cell, margin) = match reading.sampling {
+        Sampling::Warp => {
+            warp_nearest(image, &map, GRID * reading.pixels_per_cell, canonical);
+            (reading.pixels_per_cell, reading.margin)
+        }
+        Sampling::CellCentres => {
+            sample_cell_centres(image, &map, canonical);
+            (1, 0)
+        }
+    };
+    let side = GRID * cell;
+    // OpenCV measures the spread without half a cell at each side, away from warping noise
+    // (the cell centres are already away from it). The sums are integers, exact in any order.
+    let trim = if reading.sampling == Sampling::Warp {
+        cell / 2
+    } else {
+        0
+    };
+    let (lo, hi) = (trim, side - trim);
     let (mut sum, mut sum2) = (0u64, 0u64);
     for row in canonical.chunks_exact(side).take(hi).skip(lo) {
         for &p in &row[lo..hi] {
@@ -96,9 +129,9 @@ pub(crate) fn read_bits(
         return None;
     }
     let t = otsu(canonical);
-    let inner = cell - 2 * reading.margin;
+    let inner = cell - 2 * margin;
     let white = |row: usize, col: usize| {
-        let (y0, x0) = (row * cell + reading.margin, col * cell + reading.margin);
+        let (y0, x0) = (row * cell + margin, col * cell + margin);
         let n: usize = (y0..y0 + inner)
             .map(|y| {
                 canonical[y * side + x0..y * side + x0 + inner]
@@ -146,6 +179,22 @@ fn warp_nearest(image: &GrayImage, map: &SquareToQuad, side: usize, out: &mut Ve
                 // Inside, so both fit `u32`, whose conversion is cheaper than `usize`'s.
                 *o = px[y as u32 as usize * w + x as u32 as usize];
             }
+        }
+    }
+}
+
+/// [`Sampling::CellCentres`]: the 6 × 6 image into `out` of each cell's centre through `map`,
+/// interpolated bilinearly (a narrow cell of a slanted marker is then read at its centre, not
+/// at the nearest pixel's, up to half a pixel off), black outside the image.
+fn sample_cell_centres(image: &GrayImage, map: &SquareToQuad, out: &mut Vec<u8>) {
+    out.clear();
+    for j in 0..GRID {
+        for i in 0..GRID {
+            let at = |k: usize| (k as f64 + 0.5) / GRID as f64;
+            let (x, y) = map.apply(at(i), at(j));
+            let level = bilinear(image, Vector2::new(x, y)).unwrap_or(0.0);
+            // Levels are within 0..=255, so the cast only rounds.
+            out.push((level + 0.5) as u8);
         }
     }
 }

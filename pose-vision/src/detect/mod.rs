@@ -44,7 +44,7 @@ use crate::error::{Result, VisionError};
 use crate::image::GrayImage;
 use contour::BorderFollower;
 use decimate::{Decimator, MAX_FACTOR};
-use decode::Reading;
+use decode::{Reading, Sampling};
 use quad::{Candidate, Gates};
 use threshold::{MAX_WINDOWS, Thresholder};
 
@@ -410,6 +410,14 @@ impl Detector {
             margin: (p.perspective_remove_ignored_margin_per_cell * cell as f64) as usize,
             min_std_dev: p.min_otsu_std_dev,
             max_border_errors: (16.0 * p.max_erroneous_bits_in_border_rate) as usize,
+            sampling: Sampling::Warp,
+        };
+        // The decimated mode's second reading, through refined corners: those are exact enough
+        // for the cells' middles alone (the shrunk contour's are not: a small marker's cells
+        // are then missed).
+        let confirming = Reading {
+            sampling: Sampling::CellCentres,
+            ..reading
         };
         // Largest first, so that each group's first member is its largest.
         candidates.sort_by_key(|c| std::cmp::Reverse(c.perimeter));
@@ -453,7 +461,7 @@ impl Detector {
                     let Some(refined) = refined else {
                         continue;
                     };
-                    let again = decode::read_bits(image, &refined, &reading, canonical)
+                    let again = decode::read_bits(image, &refined, &confirming, canonical)
                         .and_then(|bits| self.dictionary.identify(bits, p.error_correction_rate));
                     if again.is_none_or(|a| a.id != m.id || a.rotation != 0) {
                         continue;

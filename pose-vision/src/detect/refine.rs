@@ -143,7 +143,7 @@ fn edge_in_profile(
 }
 
 /// Bilinear interpolation at `p` (pixel-centre coordinates), `None` outside the pixel centres.
-fn bilinear(image: &GrayImage, p: Vector2<f64>) -> Option<f64> {
+pub(crate) fn bilinear(image: &GrayImage, p: Vector2<f64>) -> Option<f64> {
     // Below 0 (or NaN) is outside; at or above it truncation is the floor, without the libm
     // call `floor` costs on baseline x86-64.
     if !(p.x >= 0.0 && p.y >= 0.0) {
