@@ -94,9 +94,9 @@ pub struct DetectorParams {
     /// meaning, and the bits and corners are read in the full image. 2 thresholds and traces a
     /// quarter of the pixels; markers whose sides are under 5 shrunk pixels (10 px at 2) are
     /// skipped. A candidate is a marker only if the refinement finds its four edges and the
-    /// same id and rotation are read again through the refined corners, so the mode needs
-    /// `refine_corners` (OpenCV's Aruco3 also always refines). 1, the default, is OpenCV's
-    /// `ArucoDetector`. 1 to 8.
+    /// same id and rotation are read again through the refined corners (each cell's centre
+    /// alone), so the mode needs `refine_corners` (OpenCV's Aruco3 also always refines). 1,
+    /// the default, is OpenCV's `ArucoDetector`. 1 to 8.
     pub decimation: usize,
 }
 
