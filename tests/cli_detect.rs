@@ -121,8 +121,11 @@ fn a_rendered_frame_as_pgm_gives_the_rendered_markers() {
             assert!((c[0] - t.x).hypot(c[1] - t.y) < 0.15, "{c:?} vs {t:?}");
         }
     }
-    // Decimated: a subset of the same markers (under about 18 px a side they may be skipped),
-    // the four planar ones among them with their true corners.
+    // Decimated: the same markers (under about 18 px a side they may be skipped), the four
+    // planar ones among them with their true corners; one the default mode misses (id 21,
+    // steep, read at its cells' centres) only if it is a marker of the target facing the
+    // camera, found where it projects (within 3 px: its edges are too foreshortened for the
+    // planar markers' 0.15 px, 1.8 px here), so that it is not a misread.
     let fast = f.path("fast.json");
     ok(&sins(&[
         "detect",
@@ -139,7 +142,23 @@ fn a_rendered_frame_as_pgm_gives_the_rendered_markers() {
         .iter()
         .map(|m| m["id"].as_u64().unwrap())
         .collect();
-    assert!(fast_ids.iter().all(|id| ids.contains(id)), "{fast_ids:?}");
+    let target = Target::paper();
+    for (k, id) in fast_ids
+        .iter()
+        .enumerate()
+        .filter(|(_, id)| !ids.contains(id))
+    {
+        let m = target.marker(*id as u32).expect("a marker of the target");
+        let centre = pose.transform_point(&(m.corners.iter().sum::<Vector3<f64>>() / 4.0));
+        assert!(
+            (pose.rotation * m.normal).dot(&centre) < 0.0,
+            "{id} faces away"
+        );
+        for (c, t) in corners(&fast, k).iter().zip(&m.corners) {
+            let t = camera.project(&pose, t).unwrap();
+            assert!((c[0] - t.x).hypot(c[1] - t.y) < 3.0, "{id}: {c:?} vs {t:?}");
+        }
+    }
     for m in r.markers.iter().filter(|m| m.id < 4) {
         let k = fast_ids.iter().position(|&i| i == u64::from(m.id));
         for (c, t) in corners(&fast, k.expect("found")).iter().zip(&m.corners) {
