@@ -66,7 +66,8 @@ impl Sums {
     ) -> Self {
         let k = stream.target_names().len();
         Self {
-            gram: GramAccumulator::for_features(features, k),
+            // The pool parses the next chunks meanwhile: summed here alone (the same sums).
+            gram: GramAccumulator::for_features(features, k).serial(),
             qr: (factor != Factor::Without).then(|| QrAccumulator::for_features(features, k)),
             factor,
             angles: AngleSums::new(

@@ -113,6 +113,8 @@ pub struct GramAccumulator {
     tail: Moments,
     /// Scratch for one block of `Z`.
     scratch: BlockBuffer,
+    /// Whether a push's chunks may be summed on rayon's threads too.
+    parallel: bool,
 }
 
 thread_local! {
@@ -150,6 +152,7 @@ impl GramAccumulator {
             pending: PendingBlock::default(),
             tail: empty,
             scratch: BlockBuffer::default(),
+            parallel: true,
         })
     }
 
@@ -158,6 +161,15 @@ impl GramAccumulator {
     pub fn for_features(features: &Features, n_targets: usize) -> Self {
         let constant = features.terms().iter().position(|t| t.is_constant());
         Self::new(features.n_terms(), n_targets, constant).expect("the constant is a term")
+    }
+
+    /// The accumulator summing every push on the calling thread alone — the same sums — for a
+    /// caller whose rayon threads are busy elsewhere: a streamed pass, whose pool parses the
+    /// next chunks while this one is summed, so that a helper would only start after a parse
+    /// job and leave the caller waiting for it.
+    pub fn serial(mut self) -> Self {
+        self.parallel = false;
+        self
     }
 
     /// Adds the rows of `x` (inputs) and `y` (targets), Ψ(X) evaluated through `features` a
@@ -388,9 +400,13 @@ impl GramAccumulator {
             empty: &empty,
             plan: source.plan(),
         };
-        let helpers = rayon::current_num_threads()
-            .min(jobs.len())
-            .saturating_sub(1);
+        let helpers = if self.parallel {
+            rayon::current_num_threads()
+                .min(jobs.len())
+                .saturating_sub(1)
+        } else {
+            0
+        };
         rayon::in_place_scope(|scope| {
             for _ in 0..helpers {
                 scope.spawn(|_| {
