@@ -292,7 +292,7 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
         }
         let values = &mut col[..rows];
         if set_shift {
-            *shift = -values.iter().sum::<f64>() / rows as f64;
+            *shift = -lane_sum(values) / rows as f64;
         }
         let shift = *shift;
         values.iter_mut().for_each(|v| *v += shift);
@@ -338,6 +338,25 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
     }
 }
 
+/// The sum of `values` in eight interleaved partial sums, which vectorise (a plain sum is one
+/// chain of dependent additions: a tenth of the pass where it set the shift of a chunk's first
+/// block). The order is fixed, so the sum is the same on every call.
+#[inline(always)]
+fn lane_sum(values: &[f64]) -> f64 {
+    let mut lanes = [0.0; 8];
+    let mut rows = values.chunks_exact(8);
+    for row in &mut rows {
+        for (lane, v) in lanes.iter_mut().zip(row) {
+            *lane += v;
+        }
+    }
+    for (lane, v) in lanes.iter_mut().zip(rows.remainder()) {
+        *lane += v;
+    }
+    let [a, b, c, d, e, f, g, h] = lanes;
+    ((a + e) + (c + g)) + ((b + f) + (d + h))
+}
+
 /// The lanes of a tile's `MR × NR` dot products of columns `a[r]` and `b[c]` over `steps`
 /// registers of rows. On the diagonal (`DIAGONAL`, where `a` starts at `b`'s first column)
 /// only the entries on or below it are computed: a third of a 5 × 5 tile's multiply–adds, and
@@ -356,15 +375,15 @@ unsafe fn tile<S: Simd, const MR: usize, const NR: usize, const DIAGONAL: bool>(
         let at = step * S::LANES;
         // SAFETY: `at + LANES ≤ steps·LANES`, within each column (the caller's guarantee).
         unsafe {
-            let mut bv = [S::zero(); NR];
-            for c in 0..NR {
-                bv[c] = S::load(b[c].add(at));
-            }
+            let mut av = [S::zero(); MR];
             for r in 0..MR {
-                let av = S::load(a[r].add(at));
-                for c in 0..NR {
+                av[r] = S::load(a[r].add(at));
+            }
+            for c in 0..NR {
+                let bv = S::load(b[c].add(at));
+                for r in 0..MR {
                     if !DIAGONAL || c <= r {
-                        acc[r][c] = S::multiply_add(av, bv[c], acc[r][c]);
+                        acc[r][c] = S::multiply_add(av[r], bv, acc[r][c]);
                     }
                 }
             }
