@@ -362,6 +362,11 @@ fn lane_sum(values: &[f64]) -> f64 {
 /// only the entries on or below it are computed: a third of a 5 × 5 tile's multiply–adds, and
 /// about a tenth of the pass's for the paper's 34 columns.
 ///
+/// Each step holds the `MR` row operands and streams the `NR` column operands one register at
+/// a time, so a step needs `MR·NR + MR + 1` registers: 16 for AVX2's 3 × 4, exactly its 16.
+/// Holding the column operands instead needed 17, and the compiler kept one accumulator on the
+/// stack, a store and a reload in its chain every step: the pass ran at ~60 % of this speed.
+///
 /// # Safety
 /// Every pointer has `steps · S::LANES` readable doubles, and the CPU has `S`'s instructions.
 #[inline(always)]
