@@ -8,6 +8,9 @@
 //!   included) and as the solve alone (normal equations built once, outside the loop), so the
 //!   solver's share of `fit.seconds` is measured apart from the Gram pass; and the 50 solves of
 //!   a default path (`solve_grid`, without the Gram pass and the validation).
+//! - `lasso_cli`: the solve alone of `sins fit --solver lasso --alpha 0.00169 --normalize rms`
+//!   (raw inputs, penalty on RMS-scaled columns), the workload whose active-set polish takes
+//!   several sign-pattern steps per target.
 //!
 //! Run: `cargo bench --bench lasso -- --warm-up-time 1 --measurement-time 3`.
 
@@ -18,7 +21,7 @@ use ndarray::Axis;
 use sins_core::{Dataset, Features, LinearProblem, Solver, SparseModel, split};
 use sins_library::Polynomial;
 use sins_solvers::path::{Grid, PathFamily, holdout_path, lasso_family, solve_grid};
-use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
+use sins_solvers::{LassoMethod, LassoParams, Normalization, StlsqParams};
 
 const ROWS: usize = sins::experiment::PAPER_SAMPLES;
 
@@ -119,5 +122,24 @@ fn lasso_paper(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(lasso_benches, stlsq_vs_lasso, lasso_paper);
+fn lasso_cli(c: &mut Criterion) {
+    let raw = sins::experiment::paper_dataset(ROWS, 9283).expect("valid size");
+    let n_train = split::n_train(0.7, ROWS).expect("valid fraction");
+    let train = raw.rows(0..n_train).expect("valid rows");
+    let library = Polynomial::default();
+    let features = Features::from_library(&library, train.n_inputs()).expect("library");
+    let problem =
+        LinearProblem::new(&features, train.inputs(), train.targets()).expect("normal equations");
+    let s = LassoParams::new(PAPER_ALPHA)
+        .normalization(Normalization::Rms)
+        .check()
+        .expect("valid α");
+    let mut g = c.benchmark_group("lasso_cli");
+    g.bench_function("solve/cd_rms", |b| {
+        b.iter(|| s.solve(black_box(&problem)).expect("solve"))
+    });
+    g.finish();
+}
+
+criterion_group!(lasso_benches, stlsq_vs_lasso, lasso_paper, lasso_cli);
 criterion_main!(lasso_benches);
