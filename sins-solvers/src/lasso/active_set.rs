@@ -12,7 +12,7 @@
 //! 1. if the active coefficients satisfy their KKT conditions, the zero coefficient that
 //!    violates `|g_j| ≤ λ_j` most (g = c − Qθ) is activated with the sign of `g_j`; if none does,
 //!    θ is optimal;
-//! 2. the pattern's linear system is solved (one Cholesky factorisation, one step of iterative
+//! 2. the pattern's linear system is solved (a Cholesky factor, one step of iterative
 //!    refinement), and a discrete line search from θ towards that solution takes whichever of
 //!    the solution and the points where an active coefficient crosses zero has the least
 //!    objective, so the objective never increases and coefficients leave the pattern exactly.
@@ -23,14 +23,19 @@
 //! it satisfies every KKT condition within the tolerance — the same test coordinate descent
 //! stops on.
 //!
-//! The systems are at most p × p (27 for the paper's library), so they are factored in the
-//! [`Workspace`]'s buffers by a plain Cholesky rather than through faer, whose setup for a
-//! matrix this small cost more than the factorisation; and the line search prices each
-//! candidate step in O(s) from the objective's exact quadratic along the search direction,
-//! not by evaluating the objective (O(p·s)) at every candidate.
+//! Consecutive patterns differ by a term or two, so the factor is not recomputed per step: the
+//! [`Workspace`] holds an [`IncrementalCholesky`] of the pattern's system that drops the
+//! coordinates leaving the pattern (a Givens update) and borders itself with those joining
+//! (a forward substitution), O(s²) per change instead of the O(s³) of a fresh factorisation —
+//! the fresh factorisations were about a third of the solve on `sins fit --solver lasso
+//! --normalize rms`. The systems are at most p × p (27 for the paper's library), small enough
+//! that plain loops beat faer's setup; and the line search prices each candidate step in O(s)
+//! from the objective's exact quadratic along the search direction, not by evaluating the
+//! objective (O(p·s)) at every candidate.
 
 use super::Subproblem;
 use super::workspace::Workspace;
+use crate::linalg::IncrementalCholesky;
 
 impl Subproblem<'_> {
     /// The objective `½θᵀ(Q + diag μ)θ − cᵀθ + Σ λ_j|θ_j|` (up to the constant ½yᵀy/m) at θ with
@@ -55,7 +60,6 @@ impl Subproblem<'_> {
             x,
             gx: g,
             sigma,
-            support,
             factor,
             rhs,
             z,
@@ -63,6 +67,7 @@ impl Subproblem<'_> {
             ..
         } = ws;
         x.copy_from_slice(theta);
+        factor.clear();
         let mut full_step = false;
         for step in 0..(4 * p + 16) {
             self.gradient_into(x, g);
@@ -94,22 +99,20 @@ impl Subproblem<'_> {
                 }
             }
             // The pattern's solution z.
-            support.clear();
-            support.extend((0..p).filter(|&j| sigma[j] != 0.0));
-            let s = support.len();
-            let factor = &mut factor[..s * s];
-            if !self.factor_pattern(support, factor) {
+            if !self.factor_pattern(sigma, factor) {
                 return None;
             }
+            let support = factor.members();
+            let s = support.len();
             for (a, &j) in support.iter().enumerate() {
                 rhs[a] = self.c[j] - self.lambda[j] * sigma[j];
             }
             z[..s].copy_from_slice(&rhs[..s]);
-            solve_factored(factor, &mut z[..s]);
+            factor.solve_in_place(&mut z[..s]);
             // One step of iterative refinement: the Gram matrix of raw-unit data is ill
             // conditioned, and the KKT test downstream is strict.
             self.pattern_residual(support, &rhs[..s], &z[..s], &mut d[..s]);
-            solve_factored(factor, &mut d[..s]);
+            factor.solve_in_place(&mut d[..s]);
             for a in 0..s {
                 z[a] += d[a];
             }
@@ -170,31 +173,24 @@ impl Subproblem<'_> {
         None
     }
 
-    /// The Cholesky factor L (row-major s × s, lower triangle) of `Q_SS + diag μ_S` for the
-    /// coordinates `support`, into `l`; `false` when the system is not positive definite.
-    fn factor_pattern(&self, support: &[usize], l: &mut [f64]) -> bool {
-        let s = support.len();
-        for (a, &i) in support.iter().enumerate() {
-            let col = self.q.col_as_slice(i);
-            for (b, &j) in support[..=a].iter().enumerate() {
-                l[a * s + b] = col[j];
+    /// Brings `factor` to the Cholesky factor of `Q_SS + diag μ_S` for the pattern S of σ (in
+    /// the factor's order): the members off the pattern leave, then the pattern's other
+    /// coordinates join in index order. `false` when the system is not positive definite.
+    fn factor_pattern(&self, sigma: &[f64], factor: &mut IncrementalCholesky) -> bool {
+        // From the back, so the positions still to visit stay put.
+        for r in (0..factor.members().len()).rev() {
+            if sigma[factor.members()[r]] == 0.0 {
+                factor.remove(r);
             }
-            l[a * s + a] += self.mu[i];
         }
-        for k in 0..s {
-            let (done, rest) = l.split_at_mut(k * s);
-            let row_k = &mut rest[..s];
-            // Row k of L from the rows above it (left-looking, contiguous dot products).
-            for b in 0..k {
-                let row_b = &done[b * s..b * s + b + 1];
-                let dot: f64 = row_k[..b].iter().zip(&row_b[..b]).map(|(u, v)| u * v).sum();
-                row_k[b] = (row_k[b] - dot) / row_b[b];
+        for (j, &sj) in sigma.iter().enumerate() {
+            if sj != 0.0 && !factor.contains(j) {
+                let col = self.q.col_as_slice(j);
+                let entry = |i: usize| if i == j { col[i] + self.mu[j] } else { col[i] };
+                if !factor.push(j, entry) {
+                    return false;
+                }
             }
-            let pivot = row_k[k] - row_k[..k].iter().map(|v| v * v).sum::<f64>();
-            if !pivot.is_finite() || pivot <= 0.0 {
-                return false;
-            }
-            row_k[k] = pivot.sqrt();
         }
         true
     }
@@ -223,42 +219,5 @@ impl Subproblem<'_> {
             total += d[a] * v;
         }
         total
-    }
-}
-
-/// Solves `L·Lᵀ·x = b` in place, L the row-major lower factor of [`Subproblem::factor_pattern`].
-fn solve_factored(l: &[f64], b: &mut [f64]) {
-    let s = b.len();
-    for i in 0..s {
-        let row = &l[i * s..i * s + i];
-        let mut v = b[i];
-        for (m, &lm) in row.iter().enumerate() {
-            v -= lm * b[m];
-        }
-        b[i] = v / l[i * s + i];
-    }
-    for i in (0..s).rev() {
-        let mut v = b[i];
-        for m in i + 1..s {
-            v -= l[m * s + i] * b[m];
-        }
-        b[i] = v / l[i * s + i];
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::solve_factored;
-
-    #[test]
-    fn factored_solve_inverts_a_known_factor() {
-        // L = [[2, 0], [1, 3]]: L·Lᵀ = [[4, 2], [2, 10]], and [[4, 2], [2, 10]]·[1, −1] = [2, −8].
-        let l = [2.0, 0.0, 1.0, 3.0];
-        let mut b = [2.0, -8.0];
-        solve_factored(&l, &mut b);
-        assert!(
-            (b[0] - 1.0).abs() < 1e-15 && (b[1] + 1.0).abs() < 1e-15,
-            "{b:?}"
-        );
     }
 }

@@ -3,6 +3,8 @@
 //! microseconds, so per-target allocations and faer's setup for tiny matrices would dominate
 //! it.
 
+use crate::linalg::IncrementalCholesky;
+
 /// Buffers sized for a reduced problem with `p` free coordinates.
 #[derive(Debug, Clone)]
 pub(crate) struct Workspace {
@@ -16,10 +18,9 @@ pub(crate) struct Workspace {
     pub(super) x: Vec<f64>,
     pub(super) gx: Vec<f64>,
     pub(super) sigma: Vec<f64>,
-    /// The pattern's coordinates, its system's Cholesky factor (s × s, column-major), the
-    /// right-hand side, solution and refinement residual.
-    pub(super) support: Vec<usize>,
-    pub(super) factor: Vec<f64>,
+    /// The Cholesky factor of the pattern's system (its members are the pattern's coordinates),
+    /// then the right-hand side, solution and refinement residual, in the factor's order.
+    pub(super) factor: IncrementalCholesky,
     pub(super) rhs: Vec<f64>,
     pub(super) z: Vec<f64>,
     pub(super) residual: Vec<f64>,
@@ -35,8 +36,7 @@ impl Workspace {
             x: vec![0.0; p],
             gx: vec![0.0; p],
             sigma: vec![0.0; p],
-            support: Vec::with_capacity(p),
-            factor: vec![0.0; p * p],
+            factor: IncrementalCholesky::new(p),
             rhs: vec![0.0; p],
             z: vec![0.0; p],
             residual: vec![0.0; p],

@@ -92,12 +92,14 @@
 mod cholesky;
 mod condition;
 mod eigen;
+mod incremental_cholesky;
 mod qr;
 
 use faer::Mat;
 use sins_core::{CoreError, Diagnostic, Result};
 
 use crate::normalize::ScaledProblem;
+pub(crate) use incremental_cholesky::IncrementalCholesky;
 use qr::FactoredSupport;
 
 /// Below this estimated reciprocal condition number of the equilibrated Gram matrix on the
