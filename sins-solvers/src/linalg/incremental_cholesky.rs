@@ -133,12 +133,16 @@ impl IncrementalCholesky {
             }
             b[i] = v / self.l[i * n + i];
         }
+        // Lᵀ's columns are L's rows: the backward sweep subtracts row i times z_i from the
+        // entries above it (an axpy on contiguous memory, each entry independent) instead of
+        // walking L's columns with a stride of n in one chain of dependent subtractions.
         for i in (0..k).rev() {
-            let mut v = b[i];
-            for (m, &bm) in b.iter().enumerate().skip(i + 1) {
-                v -= self.l[m * n + i] * bm;
+            let row = &self.l[i * n..=i * n + i];
+            b[i] /= row[i];
+            let zi = b[i];
+            for (bm, &lim) in b[..i].iter_mut().zip(&row[..i]) {
+                *bm -= lim * zi;
             }
-            b[i] = v / self.l[i * n + i];
         }
     }
 }
