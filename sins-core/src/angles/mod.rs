@@ -15,7 +15,8 @@
 use std::borrow::Cow;
 use std::ops::Range;
 
-use ndarray::{ArrayView2, ArrayViewMut2, CowArray, Ix2, s};
+use ndarray::{ArrayView1, ArrayView2, ArrayViewMut2, Axis, CowArray, Ix2, s};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::Dataset;
@@ -119,22 +120,31 @@ impl AngleTransform {
     }
 
     /// Centres at the circular means of the angle columns over `rows` of `data`, read in place.
+    /// The columns' means are independent, so they are taken in parallel (each one's sum in row
+    /// order, as [`circular_mean`]): the sines and cosines of the paper's six angle columns were
+    /// most of a fit's preparation, on one core.
     fn fit_rows(data: &Dataset, rows: Range<usize>) -> Self {
-        let centres = |m: ArrayView2<'_, f64>, names: &[String], angles: &[bool]| {
-            m.slice(s![rows.clone(), ..])
-                .columns()
-                .into_iter()
-                .zip(names.iter().zip(angles))
-                .filter(|(_, (_, is_angle))| **is_angle)
-                .map(|(col, (name, _))| AngleCentre {
-                    column: name.clone(),
-                    centre: circular_mean(col.iter().copied()).unwrap_or(0.0),
-                })
-                .collect()
-        };
+        let inputs = angle_columns(data.inputs(), data.input_names(), data.input_angles());
+        let n_inputs = inputs.len();
+        let columns: Vec<_> = inputs
+            .into_iter()
+            .chain(angle_columns(
+                data.targets(),
+                data.target_names(),
+                data.target_angles(),
+            ))
+            .collect();
+        let mut centres: Vec<AngleCentre> = columns
+            .into_par_iter()
+            .map(|(col, name)| AngleCentre {
+                column: name.clone(),
+                centre: circular_mean(col.slice(s![rows.clone()]).iter().copied()).unwrap_or(0.0),
+            })
+            .collect();
+        let targets = centres.split_off(n_inputs);
         Self {
-            inputs: centres(data.inputs(), data.input_names(), data.input_angles()),
-            targets: centres(data.targets(), data.target_names(), data.target_angles()),
+            inputs: centres,
+            targets,
         }
     }
 
@@ -228,18 +238,22 @@ impl AngleTransform {
     }
 
     /// [`AngleTransform::diagnostics`] of `rows` of `data`, read in place.
+    /// The columns are independent, so they are checked in parallel (like their centres).
     fn diagnostics_rows(&self, data: &Dataset, rows: Range<usize>) -> Vec<AngleDiagnostic> {
-        let mut out = Vec::new();
+        let mut columns = Vec::new();
         for (centres, m, names) in [
             (&self.inputs, data.inputs(), data.input_names()),
             (&self.targets, data.targets(), data.target_names()),
         ] {
             for (j, centre) in positions(centres, names).unwrap_or_default() {
-                let values = m.slice(s![rows.clone(), j]);
-                out.extend(column_diagnostics(&names[j], centre, values));
+                columns.push((&names[j], centre, m.slice_move(s![rows.clone(), j])));
             }
         }
-        out
+        let per_column: Vec<Vec<AngleDiagnostic>> = columns
+            .into_par_iter()
+            .map(|(name, centre, values)| column_diagnostics(name, centre, values))
+            .collect();
+        per_column.into_iter().flatten().collect()
     }
 }
 
@@ -254,6 +268,21 @@ fn positions(centres: &[AngleCentre], names: &[String]) -> Option<Vec<(usize, f6
             next = j + 1;
             Some((j, c.centre))
         })
+        .collect()
+}
+
+/// The angle columns of `m` (those flagged in `angles`) with their names, in column order.
+fn angle_columns<'a>(
+    m: ArrayView2<'a, f64>,
+    names: &'a [String],
+    angles: &[bool],
+) -> Vec<(ArrayView1<'a, f64>, &'a String)> {
+    names
+        .iter()
+        .zip(angles)
+        .enumerate()
+        .filter(|(_, (_, is_angle))| **is_angle)
+        .map(|(j, (name, _))| (m.index_axis_move(Axis(1), j), name))
         .collect()
 }
 
