@@ -140,11 +140,16 @@ impl Dictionary {
     /// ```
     pub fn identify(&self, bits: Bits4x4, rate: f64) -> Option<Identified> {
         let bound = self.max_correction_at(rate);
+        // A turn moves cells without changing them, so marker turned r against the read grid
+        // differs as the marker does against the grid turned back by r: four turns of the read
+        // grid, once, instead of four of each of the dictionary's markers.
+        let turned_back: [Bits4x4; 4] = std::array::from_fn(|r| bits.rotated((4 - r as u32) % 4));
         self.codes.iter().zip(0u32..).find_map(|(&code, id)| {
             let marker = Bits4x4::from_code(code);
             // The first rotation reaching the smallest distance, as OpenCV's strict `<`.
-            let (distance, rotation) =
-                (0..4).map(|r| (marker.rotated(r).hamming(bits), r)).min()?;
+            let (distance, rotation) = (0..4)
+                .map(|r| (marker.hamming(turned_back[r as usize]), r))
+                .min()?;
             (distance <= bound).then_some(Identified {
                 id,
                 rotation,
@@ -223,6 +228,33 @@ mod tests {
                 DICT_4X4_100.bytes_list(id).unwrap(),
                 "bytes of id {id}"
             );
+        }
+    }
+
+    #[test]
+    fn identify_matches_turning_each_marker_against_the_grid() {
+        // The reference: each marker turned r times against the read grid, as OpenCV does.
+        let reference = |bits: Bits4x4, rate: f64| {
+            let bound = DICT_4X4_100.max_correction_at(rate);
+            DICT_4X4_100
+                .codes
+                .iter()
+                .zip(0u32..)
+                .find_map(|(&code, id)| {
+                    let marker = Bits4x4::from_code(code);
+                    let (distance, rotation) =
+                        (0..4).map(|r| (marker.rotated(r).hamming(bits), r)).min()?;
+                    (distance <= bound).then_some((id, rotation, distance))
+                })
+        };
+        for (rate, step) in [(0.6, 1), (0.0, 7), (1.0, 7)] {
+            for code in (0..=u16::MAX).step_by(step) {
+                let bits = Bits4x4::from_code(code);
+                let found = DICT_4X4_100
+                    .identify(bits, rate)
+                    .map(|m| (m.id, m.rotation, m.distance));
+                assert_eq!(found, reference(bits, rate), "{code:#06x} at {rate}");
+            }
         }
     }
 
