@@ -83,7 +83,8 @@ fn bench(c: &mut Criterion) {
     let name = format!("frame/detect_pnp_sins/{markers}_markers");
     print_calls(&name, || whole_frame(&mut frames));
     c.bench_function(&name, |b| b.iter(|| whole_frame(&mut frames)));
-    // The same with the decimated detector (thresholds and contours on the shrunk image).
+    // The same with the decimated detector (thresholds and contours on the shrunk image, a
+    // second look at full resolution around small candidates it could not read).
     let decimated = DetectorParams {
         decimation: 2,
         ..DetectorParams::default()

@@ -60,7 +60,8 @@ fn bench(c: &mut Criterion) {
     c.bench_function("detect/640x480_unrefined", |b| {
         b.iter(|| detector.detect(black_box(&frame.image)))
     });
-    // The decimated mode: thresholds and contours on the 320 × 240 shrunk image.
+    // The decimated mode: thresholds and contours on the 320 × 240 shrunk image, and a second
+    // look at full resolution around the small candidates it could not read.
     let decimated = DetectorParams {
         decimation: 2,
         ..DetectorParams::default()

@@ -55,6 +55,37 @@ fn rendered_frames_give_every_visible_marker_with_sub_pixel_corners() {
 }
 
 #[test]
+fn rendered_frames_give_the_default_modes_markers_from_18_px() {
+    let mut default = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
+    let mut d = decimated(2);
+    for (k, (r, _)) in frames::frames().iter().enumerate() {
+        let ids = |found: Vec<pose_vision::detect::DetectedMarker>| {
+            found.into_iter().map(|m| m.id).collect::<Vec<_>>()
+        };
+        let (by_default, by_decimated) = (ids(default.detect(&r.image)), ids(d.detect(&r.image)));
+        assert!(
+            by_decimated.iter().all(|id| by_default.contains(id)),
+            "frame {k}"
+        );
+        // Frame 1 is the benches' view: its marker 6, 8 px across at a slant, is found by the
+        // second look (the shrunk contour alone missed it).
+        if k == 1 {
+            assert_eq!(by_decimated, by_default);
+        }
+        for m in &r.markers {
+            let side = frames::shortest_side(&m.corners);
+            if by_default.contains(&m.id) && !by_decimated.contains(&m.id) {
+                eprintln!(
+                    "frame {k}: marker {} ({side:.1} px) by the default mode only",
+                    m.id
+                );
+                assert!(side < 18.0, "frame {k}: marker {} ({side:.1} px)", m.id);
+            }
+        }
+    }
+}
+
+#[test]
 fn all_ids_in_all_rotations_through_a_perspective_warp() {
     let errors = warp::corner_errors_through_warps(&mut decimated(2));
     let worst = errors.iter().copied().fold(0.0, f64::max);
@@ -76,36 +107,59 @@ fn no_marker_in_a_thousand_noise_and_texture_images() {
     }
 }
 
-#[test]
-fn small_markers_are_found_or_skipped_never_misread() {
-    let mut d = decimated(2);
-    for side in 6..=40 {
-        let (mut found_right, mut views) = (0, 0);
-        for id in 0..100 {
-            let marker = marker_image(&DICT_4X4_100, id, side, 1)
-                .unwrap()
-                .with_margin(side / 3, 255);
-            // Both parities of the marker's position against the 2 × 2 blocks.
-            for offset in 0..2 {
-                let image = scenes::pasted(&marker, 160, 120, 80, 61 + offset, 47 + offset);
-                let found = d.detect(&image);
-                assert!(
-                    found.iter().all(|m| m.id == id),
-                    "{side} px id {id}: {found:?}"
-                );
-                // Under 5 shrunk pixels a side is below the contour gate.
-                assert!(side >= 10 || found.is_empty(), "{side} px id {id}");
-                found_right += found.len();
-                views += 1;
-            }
-        }
-        // From 18 px (9 shrunk pixels) on nearly every marker is read: the misses are markers
-        // whose shrunk contour cuts a corner by a block, so that the cells are read off.
-        if side >= 18 {
+/// The markers of `side` px that `detector` reads right, and the views: every id, pasted at
+/// both parities of its position against the 2 × 2 blocks, after checking that no view gives
+/// another marker.
+fn recall_at(detector: &mut Detector, side: usize) -> (usize, usize) {
+    let (mut found_right, mut views) = (0, 0);
+    for id in 0..100 {
+        let marker = marker_image(&DICT_4X4_100, id, side, 1)
+            .unwrap()
+            .with_margin(side / 3, 255);
+        for offset in 0..2 {
+            let image = scenes::pasted(&marker, 160, 120, 80, 61 + offset, 47 + offset);
+            let found = detector.detect(&image);
             assert!(
-                found_right * 100 >= 95 * views,
-                "{side} px: {found_right} of {views}"
+                found.iter().all(|m| m.id == id),
+                "{side} px id {id}: {found:?}"
             );
+            found_right += found.len();
+            views += 1;
+        }
+    }
+    (found_right, views)
+}
+
+#[test]
+fn small_markers_are_found_as_by_the_default_mode_never_misread() {
+    // The reference is the default mode on the same images: the decimated mode's second look
+    // traces a small candidate's crop as the default mode traces the whole image.
+    let mut default = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
+    let mut d = decimated(2);
+    for (lo, hi) in [(6, 9), (10, 17), (18, 31), (32, 40)] {
+        let (mut by_default, mut by_decimated, mut views) = (0, 0, 0);
+        for side in lo..=hi {
+            let (right, n) = recall_at(&mut d, side);
+            let (reference, _) = recall_at(&mut default, side);
+            // Each size on its own, from 9 px (4 shrunk pixels) on: under that the shrunk
+            // contour of the marker or of its margin may not be a candidate at all.
+            if side >= 9 {
+                assert!(
+                    right >= reference,
+                    "{side} px: {right} against {reference} of {n}"
+                );
+            }
+            (by_default, by_decimated, views) =
+                (by_default + reference, by_decimated + right, views + n);
+        }
+        let percent = |k: usize| 100.0 * k as f64 / views as f64;
+        eprintln!(
+            "{lo}-{hi} px: decimated by 2 {:.1} %, default {:.1} % of {views}",
+            percent(by_decimated),
+            percent(by_default)
+        );
+        if lo >= 18 {
+            assert_eq!(by_decimated, views, "{lo}-{hi} px");
         }
     }
 }

@@ -11,7 +11,9 @@
 //! 5. `refine`: corners from lines fitted to sub-pixel edge points of the four sides.
 //!
 //! [`DetectorParams::decimation`] above 1 is the decimated mode (module `decimate`, OpenCV's
-//! "Aruco3" idea): steps 1–3 on the image shrunk by that factor, steps 4–5 on the full image.
+//! "Aruco3" idea): steps 1–3 on the image shrunk by that factor, steps 4–5 on the full image;
+//! then the small candidates that could not be read are traced again at full resolution, each
+//! in a crop around it (module `small`).
 //!
 //! Corners are in pixel-centre coordinates (the centre of pixel (0, 0) is (0, 0)), TL, TR, BR,
 //! BL of the marker — OpenCV's convention.
@@ -34,6 +36,7 @@ mod decimate;
 mod decode;
 mod quad;
 mod refine;
+mod small;
 mod threshold;
 
 use nalgebra::Vector2;
@@ -46,6 +49,7 @@ use contour::BorderFollower;
 use decimate::{Decimator, MAX_FACTOR};
 use decode::{Reading, Sampling};
 use quad::{Candidate, Gates};
+use small::Region;
 use threshold::{MAX_WINDOWS, Thresholder};
 
 /// OpenCV's `DetectorParameters` that this detector uses, with OpenCV 5.1's defaults, and the
@@ -92,10 +96,12 @@ pub struct DetectorParams {
     /// rounded mean of a factor × factor block; the windows are the shrunk image's pixels, as
     /// OpenCV's on its resized image), the perimeter and border gates keep their full-image
     /// meaning, and the bits and corners are read in the full image. 2 thresholds and traces a
-    /// quarter of the pixels; markers whose sides are under 5 shrunk pixels (10 px at 2) are
-    /// skipped. A candidate is a marker only if the refinement finds its four edges and the
-    /// same id and rotation are read again through the refined corners (each cell's centre
-    /// alone), so the mode needs `refine_corners` (OpenCV's Aruco3 also always refines). 1,
+    /// quarter of the pixels. A candidate is a marker only if the refinement finds its four
+    /// edges and the same id and rotation are read again through the refined corners (each
+    /// cell's centre alone), so the mode needs `refine_corners` (OpenCV's Aruco3 also always
+    /// refines). A candidate with a side under 32 px that is not read so, and that no marker
+    /// found covers, is looked at again at full resolution: a crop around it traced and read
+    /// as the default mode does, so that small markers are found as by the default mode. 1,
     /// the default, is OpenCV's `ArucoDetector`. 1 to 8.
     pub decimation: usize,
 }
@@ -278,16 +284,64 @@ pub struct DetectedMarker {
 struct Scratch {
     /// The shrunk image of the decimated mode.
     decimator: Decimator,
+    tracer: Tracer,
+    candidates: Vec<Candidate>,
+    /// The decimated mode's small candidates that were not read (module `small`).
+    small_regions: Vec<Region>,
+    /// A crop of the second look, and its candidates in its own coordinates.
+    crop: GrayImage,
+    crop_candidates: Vec<Candidate>,
+    group: Vec<usize>,
+    canonical: Vec<u8>,
+    edge_points: Vec<Vector2<f64>>,
+}
+
+/// Steps 1–3 on one image: its thresholds, borders and candidates.
+#[derive(Debug, Default)]
+struct Tracer {
     thresholder: Thresholder,
     /// Up to [`MAX_WINDOWS`] thresholded images, one per bit (see `contour`).
     binary: Vec<u8>,
     borders: BorderFollower,
-    candidates: Vec<Candidate>,
-    /// The candidates of each window of a pass, appended to `candidates` in window order.
+    /// The candidates of each window of a pass, appended to the output in window order.
     window_candidates: [Vec<Candidate>; MAX_WINDOWS],
-    group: Vec<usize>,
-    canonical: Vec<u8>,
-    edge_points: Vec<Vector2<f64>>,
+}
+
+impl Tracer {
+    /// Every candidate of `image` at each of `windows` through `gates`, appended to
+    /// `candidates`.
+    fn trace(
+        &mut self,
+        image: &GrayImage,
+        windows: &[usize],
+        idelta: i32,
+        gates: &Gates,
+        candidates: &mut Vec<Candidate>,
+    ) {
+        let (w, h) = (image.width(), image.height());
+        if w == 0 || h == 0 {
+            return;
+        }
+        let Self {
+            thresholder,
+            binary,
+            borders,
+            window_candidates,
+        } = self;
+        binary.resize((w + 2) * (h + 2), 0);
+        // OpenCV's candidate order — window by window, each in raster order of its borders —
+        // is kept, as the grouping's ties depend on it.
+        for windows in windows.chunks(MAX_WINDOWS) {
+            thresholder.threshold(image, windows, idelta, binary);
+            let layers = windows.len() as u32;
+            borders.for_each_border(binary, w, h, layers, |k, border| {
+                window_candidates[k].extend(quad::candidate(border, gates));
+            });
+            for found in &mut window_candidates[..windows.len()] {
+                candidates.append(found);
+            }
+        }
+    }
 }
 
 /// The detector: a dictionary, validated parameters and reusable buffers.
@@ -336,16 +390,20 @@ impl Detector {
             return Vec::new();
         }
         self.find_candidates(image);
-        let mut found = self.identify(image);
+        let factor = self.params.decimation;
+        let mut found = self.identify(image, factor);
+        if factor > 1 {
+            self.look_closer(image, &mut found);
+        }
         found.sort_by_key(|m| m.id);
         found
     }
 
-    /// Every candidate quadrilateral of every threshold into `scratch.candidates`.
-    fn find_candidates(&mut self, image: &GrayImage) {
+    /// The gates for `image`'s size, its borders traced on an image shrunk by `factor`.
+    fn gates(&self, image: &GrayImage, factor: usize) -> Gates {
         let p = &self.params;
         let side = image.width().max(image.height()) as f64;
-        let gates = Gates {
+        Gates {
             min_perimeter: (p.min_marker_perimeter_rate * side) as usize,
             max_perimeter: (p.max_marker_perimeter_rate * side) as usize,
             approx_rate: p.polygonal_approx_accuracy_rate,
@@ -353,52 +411,84 @@ impl Detector {
             min_distance_to_border: p.min_distance_to_border as f64,
             width: image.width(),
             height: image.height(),
-            factor: p.decimation,
-        };
-        let Scratch {
-            decimator,
-            thresholder,
-            binary,
-            borders,
-            candidates,
-            window_candidates,
-            ..
-        } = &mut self.scratch;
-        candidates.clear();
-        // The image the thresholds and contours see.
-        let traced = if p.decimation > 1 {
-            decimator.shrink(image, p.decimation);
-            &decimator.image
-        } else {
-            image
-        };
-        let (w, h) = (traced.width(), traced.height());
-        if w == 0 || h == 0 {
-            return;
-        }
-        binary.resize((w + 2) * (h + 2), 0);
-        // OpenCV's integer constant: ⌊C⌋ for THRESH_BINARY_INV.
-        let idelta = p.adaptive_thresh_constant.floor() as i32;
-        // OpenCV's candidate order — window by window, each in raster order of its borders —
-        // is kept, as the grouping's ties depend on it.
-        for windows in self.windows.chunks(MAX_WINDOWS) {
-            thresholder.threshold(traced, windows, idelta, binary);
-            let layers = windows.len() as u32;
-            borders.for_each_border(binary, w, h, layers, |k, border| {
-                window_candidates[k].extend(quad::candidate(border, &gates));
-            });
-            for found in &mut window_candidates[..windows.len()] {
-                candidates.append(found);
-            }
+            factor,
         }
     }
 
+    /// OpenCV's integer constant: ⌊C⌋ for THRESH_BINARY_INV.
+    fn idelta(&self) -> i32 {
+        self.params.adaptive_thresh_constant.floor() as i32
+    }
+
+    /// Every candidate quadrilateral of every threshold into `scratch.candidates`.
+    fn find_candidates(&mut self, image: &GrayImage) {
+        let factor = self.params.decimation;
+        let gates = self.gates(image, factor);
+        let idelta = self.idelta();
+        let Scratch {
+            decimator,
+            tracer,
+            candidates,
+            ..
+        } = &mut self.scratch;
+        candidates.clear();
+        if factor > 1 {
+            decimator.shrink(image, factor);
+            tracer.trace(&decimator.image, &self.windows, idelta, &gates, candidates);
+        } else {
+            tracer.trace(image, &self.windows, idelta, &gates, candidates);
+        }
+    }
+
+    /// The decimated mode's second look (module `small`): the regions of the small candidates
+    /// that were not read and that no marker of `found` covers, traced at full resolution and
+    /// read as the default mode reads; their markers appended to `found`.
+    fn look_closer(&mut self, image: &GrayImage, found: &mut Vec<DetectedMarker>) {
+        let (w, h) = (image.width(), image.height());
+        let radius = self.windows.iter().max().map_or(0, |s| s / 2);
+        let covered: Vec<[Vector2<f64>; 4]> = found.iter().map(|m| m.corners).collect();
+        let crops = small::crops(&self.scratch.small_regions, &covered, radius, w, h);
+        if crops.is_empty() {
+            return;
+        }
+        let idelta = self.idelta();
+        let full = self.gates(image, 1);
+        let Scratch {
+            tracer,
+            candidates,
+            crop,
+            crop_candidates,
+            ..
+        } = &mut self.scratch;
+        candidates.clear();
+        for region in &crops {
+            small::copy(image, region, crop);
+            // The crop's own size for the border gate; the perimeter gates stay the image's.
+            let gates = Gates {
+                width: crop.width(),
+                height: crop.height(),
+                ..full
+            };
+            crop_candidates.clear();
+            tracer.trace(crop, &self.windows, idelta, &gates, crop_candidates);
+            small::keep_exact(crop_candidates, region, radius, w, h, candidates);
+        }
+        let closer = self.identify(image, 1);
+        // A merged crop may reach over a marker of the first look: it is not reported twice.
+        found.extend(
+            closer
+                .into_iter()
+                .filter(|m| !covered.iter().any(|q| small::inside(q, centre(&m.corners)))),
+        );
+    }
+
     /// Groups near-duplicate candidates and reads each group, largest first, until one is a
-    /// marker.
-    fn identify(&mut self, image: &GrayImage) -> Vec<DetectedMarker> {
+    /// marker; `factor` is the decimation of the image the candidates were traced on.
+    fn identify(&mut self, image: &GrayImage, factor: usize) -> Vec<DetectedMarker> {
         let p = &self.params;
         let Scratch {
             candidates,
+            small_regions,
             group,
             canonical,
             edge_points,
@@ -435,7 +525,12 @@ impl Detector {
             }
         }
         // The decimated mode's time budget: a profile every other pixel along the sides.
-        let spacing = if p.decimation > 1 { 2.0 } else { 1.0 };
+        let spacing = if factor > 1 { 2.0 } else { 1.0 };
+        let read = |corners: &[Vector2<f64>; 4], how: &Reading, canonical: &mut Vec<u8>| {
+            decode::read_bits(image, corners, how, canonical)
+                .and_then(|bits| self.dictionary.identify(bits, p.error_correction_rate))
+        };
+        small_regions.clear();
         let mut found = Vec::new();
         let mut done = vec![false; n];
         for (j, c) in candidates.iter().enumerate() {
@@ -443,37 +538,46 @@ impl Detector {
             if done[leader] {
                 continue;
             }
-            let Some(bits) = decode::read_bits(image, &c.corners, &reading, canonical) else {
-                continue;
-            };
-            let Some(m) = self.dictionary.identify(bits, p.error_correction_rate) else {
-                continue;
-            };
-            // OpenCV's std::rotate by 4 − rotation: corner 0 becomes the marker's top-left.
-            let r = m.rotation as usize;
-            let mut corners: [Vector2<f64>; 4] =
-                std::array::from_fn(|k| c.corners[(k + 4 - r) % 4]);
-            if p.refine_corners {
-                let refined = refine::refine(image, &corners, spacing, edge_points);
-                if p.decimation > 1 {
-                    // A shrunk contour's candidate is confirmed at full resolution: its four
-                    // edges found, and the same marker read through the refined corners.
-                    let Some(refined) = refined else {
-                        continue;
-                    };
-                    let again = decode::read_bits(image, &refined, &confirming, canonical)
-                        .and_then(|bits| self.dictionary.identify(bits, p.error_correction_rate));
-                    if again.is_none_or(|a| a.id != m.id || a.rotation != 0) {
-                        continue;
-                    }
+            let marker = read(&c.corners, &reading, canonical).and_then(|m| {
+                // OpenCV's std::rotate by 4 − rotation: corner 0 becomes the marker's top-left.
+                let r = m.rotation as usize;
+                let corners: [Vector2<f64>; 4] =
+                    std::array::from_fn(|k| c.corners[(k + 4 - r) % 4]);
+                if !p.refine_corners {
+                    return Some(DetectedMarker { id: m.id, corners });
                 }
-                corners = refined.unwrap_or(corners);
+                let refined = refine::refine(image, &corners, spacing, edge_points);
+                // A shrunk contour's candidate is confirmed at full resolution: its four edges
+                // found, and the same marker read through the refined corners.
+                let confirmed = |r: &[Vector2<f64>; 4], canonical: &mut Vec<u8>| {
+                    read(r, &confirming, canonical).is_some_and(|a| a.id == m.id && a.rotation == 0)
+                };
+                if factor > 1 && !refined.is_some_and(|r| confirmed(&r, canonical)) {
+                    return None;
+                }
+                Some(DetectedMarker {
+                    id: m.id,
+                    corners: refined.unwrap_or(corners),
+                })
+            });
+            match marker {
+                Some(marker) => {
+                    done[leader] = true;
+                    found.push(marker);
+                }
+                None if factor > 1 && small::is_small(&c.corners) => {
+                    small_regions.push(Region::around(&c.corners));
+                }
+                None => {}
             }
-            done[leader] = true;
-            found.push(DetectedMarker { id: m.id, corners });
         }
         found
     }
+}
+
+/// The mean of a quadrilateral's corners.
+fn centre(q: &[Vector2<f64>; 4]) -> Vector2<f64> {
+    q.iter().sum::<Vector2<f64>>() / 4.0
 }
 
 /// The root of `i` in the union–find `parent`, halving the paths on the way.

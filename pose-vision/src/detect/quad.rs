@@ -64,7 +64,10 @@ pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate>
     // OpenCV's gate, and ours: at least a pixel per cell (the contour's corners are pixel
     // centres, so a 6-pixel square has sides of 5). On small images OpenCV's perimeter gate
     // lets through quadrilaterals of a pixel or two a side, whose "cells" are read from noise.
-    let min_side = (n as f64 * gates.min_corner_distance_rate).max(MIN_SIDE_PX);
+    // A shrunk contour is held to the same full-image length (its corners are then found again
+    // at full resolution), but to at least 2 of its own pixels: below that a blob has no shape.
+    let min_side = (n as f64 * gates.min_corner_distance_rate)
+        .max((MIN_SIDE_PX / gates.factor as f64).max(2.0));
     let shortest = (0..4)
         .map(|k| (corners[k] - corners[(k + 1) % 4]).norm_squared())
         .fold(f64::INFINITY, f64::min);
