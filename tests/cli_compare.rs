@@ -112,7 +112,18 @@ fn the_default_variants_and_the_pareto_plot() {
     let png = std::fs::read(plots.join("pareto.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let svg = std::fs::read_to_string(plots.join("pareto.svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.contains("lasso-cv") && svg.contains("y_roll"));
+    assert!(svg.starts_with("<svg") && svg.contains("y_roll"));
+    // The legend names every variant, whether or not its points had room for a name.
+    for name in names
+        .iter()
+        .map(String::as_str)
+        .chain(["uncorrected estimate"])
+    {
+        assert!(
+            svg.contains(&format!("\n{name}\n</text>")),
+            "{name} is not in the plot"
+        );
+    }
 }
 
 #[test]

@@ -21,6 +21,7 @@
 //! # }
 //! ```
 
+mod labels;
 mod plot;
 mod render;
 mod stream;

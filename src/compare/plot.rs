@@ -1,12 +1,16 @@
 //! The comparison as a Pareto plot: validation MAE against nonzero coefficients, one panel per
 //! target, one point per variant, the Pareto front (no variant both sparser and more accurate)
-//! joined by a line and the uncorrected estimate's error as a dashed level.
+//! joined by a line and the uncorrected estimate's error as a dashed level; each point named
+//! beside it where there is room ([`super::labels`]), every one in the legend under the panels.
 
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sins_solvers::select::pareto_front;
 
 use super::Comparison;
+use super::labels::{Rect, place_labels};
 use crate::report::figures::{Drawing, FONT, Figure, FigureError, fail, render, span};
 
 /// Point colours, one per variant in order (cycled beyond ten): the Tableau 10 palette.
@@ -36,6 +40,17 @@ pub fn pareto_figure(comparison: &Comparison) -> Result<Figure, FigureError> {
 
 struct Pareto<'a>(&'a Comparison);
 
+/// Pixels of a point's marker radius.
+const RADIUS: i32 = 5;
+
+/// The legend's font size, row height and the gap after each entry, in pixels.
+const LEGEND_FONT: f64 = 14.0;
+const LEGEND_ROW: i32 = 24;
+const LEGEND_GAP: i32 = 28;
+
+/// Pixels of a legend entry's key (a dot or a dash) and the space before its name.
+const KEY: i32 = 26;
+
 impl Drawing for Pareto<'_> {
     fn draw<B: DrawingBackend>(&self, root: DrawingArea<B, Shift>) -> Result<(), FigureError> {
         let c = self.0;
@@ -45,17 +60,103 @@ impl Drawing for Pareto<'_> {
             c.n_train, c.n_validation
         );
         let root = root.titled(&caption, (FONT, 24)).map_err(fail)?;
+        let legend = self.legend(&root)?;
+        let height = i32::try_from(root.dim_in_pixel().1).unwrap_or(i32::MAX);
+        let (panels, strip) = root.split_vertically(height - legend.height());
         let cols = c.targets.len().min(3);
         let rows = c.targets.len().div_ceil(cols);
-        let areas = root.split_evenly((rows, cols));
+        let areas = panels.split_evenly((rows, cols));
         for (t, (area, target)) in areas.iter().zip(&c.targets).enumerate() {
             self.panel(area, t, target)?;
         }
+        legend.draw(&strip)?;
         root.present().map_err(fail)
     }
 }
 
+/// One entry of the legend: what its key is and the name beside it.
+enum Key {
+    Point(RGBColor),
+    Dashed(RGBColor),
+}
+
+/// The legend under the panels: every variant's colour and name (a point's name may not fit
+/// beside it in a crowded panel), and the uncorrected estimate's dashed level; in rows that
+/// wrap at the figure's width.
+struct Legend {
+    /// Each entry, with its top-left position in the legend's strip.
+    entries: Vec<(Key, String, (i32, i32))>,
+    rows: i32,
+}
+
+/// The dashed level's grey.
+const GREY: RGBColor = RGBColor(120, 120, 120);
+
+impl Legend {
+    fn height(&self) -> i32 {
+        self.rows * LEGEND_ROW + 8
+    }
+
+    fn draw<B: DrawingBackend>(&self, strip: &DrawingArea<B, Shift>) -> Result<(), FigureError> {
+        let font = (FONT, LEGEND_FONT)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        for (key, name, (x, y)) in &self.entries {
+            let (x, y) = (*x, *y + LEGEND_ROW / 2);
+            match key {
+                Key::Point(color) => strip
+                    .draw(&Circle::new((x + KEY / 2 - 4, y), RADIUS, color.filled()))
+                    .map_err(fail)?,
+                Key::Dashed(color) => strip
+                    .draw(&DashedPathElement::new(
+                        [(x, y), (x + KEY - 6, y)],
+                        6,
+                        4,
+                        color.stroke_width(1),
+                    ))
+                    .map_err(fail)?,
+            }
+            strip
+                .draw(&Text::new(name.clone(), (x + KEY, y), font.clone()))
+                .map_err(fail)?;
+        }
+        Ok(())
+    }
+}
+
 impl Pareto<'_> {
+    /// The legend's entries laid out in rows as wide as `root`.
+    fn legend<B: DrawingBackend>(
+        &self,
+        root: &DrawingArea<B, Shift>,
+    ) -> Result<Legend, FigureError> {
+        let font = TextStyle::from((FONT, LEGEND_FONT).into_font());
+        let width = i32::try_from(root.dim_in_pixel().0).unwrap_or(i32::MAX);
+        let keys = self
+            .0
+            .variants
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (Key::Point(PALETTE[i % PALETTE.len()]), v.name.clone()))
+            .chain([(Key::Dashed(GREY), "uncorrected estimate".to_owned())]);
+        let (mut x, mut row) = (LEGEND_GAP, 0);
+        let mut entries = Vec::new();
+        for (key, name) in keys {
+            let text = root.estimate_text_size(&name, &font).map_err(fail)?.0;
+            let w = KEY + i32::try_from(text).unwrap_or(width) + LEGEND_GAP;
+            if x + w > width && x > LEGEND_GAP {
+                (x, row) = (LEGEND_GAP, row + 1);
+            }
+            entries.push((key, name, (x, row * LEGEND_ROW)));
+            x += w;
+        }
+        Ok(Legend {
+            entries,
+            rows: row + 1,
+        })
+    }
+
     fn panel<B: DrawingBackend>(
         &self,
         area: &DrawingArea<B, Shift>,
@@ -89,21 +190,13 @@ impl Pareto<'_> {
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(fail)?;
-        let grey = RGBColor(120, 120, 120);
         chart
             .draw_series(DashedLineSeries::new(
                 [(-0.5, uncorrected), (x_max, uncorrected)],
                 6,
                 4,
-                grey.stroke_width(1),
+                GREY.stroke_width(1),
             ))
-            .map_err(fail)?;
-        chart
-            .draw_series([Text::new(
-                "uncorrected",
-                (0.0, uncorrected),
-                (FONT, 12).into_font().color(&grey),
-            )])
             .map_err(fail)?;
         let (nonzeros, errors): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
         let mut front: Vec<(f64, f64)> = pareto_front(&nonzeros, &errors)
@@ -114,13 +207,37 @@ impl Pareto<'_> {
         chart
             .draw_series(LineSeries::new(front, BLACK.mix(0.4).stroke_width(1)))
             .map_err(fail)?;
-        for (i, (v, &(x, y))) in c.variants.iter().zip(&points).enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
-            let font = (FONT, 12).into_font().color(&color);
+        let colors = |i: usize| PALETTE[i % PALETTE.len()];
+        chart
+            .draw_series(
+                points
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &p)| Circle::new(p, RADIUS, colors(i).filled())),
+            )
+            .map_err(fail)?;
+        // Names last, over the points and lines, where they cover no other name or point.
+        let font = TextStyle::from((FONT, 12).into_font());
+        let pixels: Vec<(i32, i32)> = points.iter().map(|p| chart.backend_coord(p)).collect();
+        let sizes = c
+            .variants
+            .iter()
+            .map(|v| area.estimate_text_size(&v.name, &font))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(fail)?;
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        let inside = Rect {
+            x0: xs.start,
+            y0: ys.start,
+            x1: xs.end,
+            y1: ys.end,
+        };
+        let offsets = place_labels(&pixels, &sizes, RADIUS, inside);
+        for (i, (v, offset)) in c.variants.iter().zip(offsets).enumerate() {
+            let Some(offset) = offset else { continue };
             chart
-                .draw_series([EmptyElement::at((x, y))
-                    + Circle::new((0, 0), 5, color.filled())
-                    + Text::new(v.name.clone(), (7, -14), font)])
+                .draw_series([EmptyElement::at(points[i])
+                    + Text::new(v.name.clone(), offset, font.color(&colors(i)))])
                 .map_err(fail)?;
         }
         Ok(())
