@@ -1,6 +1,6 @@
 //! NumPy input: the same data as CSV, as a `.npz` archive of columns, as one `.npy` matrix and
-//! as two (`--targets-data`) give bit-identical models and predictions; bad NumPy input is
-//! refused by name.
+//! as two (`--targets-data`), little- or big-endian, give bit-identical models and
+//! predictions; bad NumPy input is refused by name.
 
 mod common;
 
@@ -57,6 +57,24 @@ fn coefficients(f: &Fixture, name: &str, data: &str, extra: &[&str]) -> serde_js
     read_json(&model)["coefficients"].clone()
 }
 
+/// `v` as `numpy.save` writes a `'>f8'` array (C order), which ndarray-npy does not write.
+fn big_endian_npy(v: &Array2<f64>) -> Vec<u8> {
+    let mut dict = format!(
+        "{{'descr': '>f8', 'fortran_order': False, 'shape': ({}, {}), }}",
+        v.nrows(),
+        v.ncols()
+    );
+    while !(10 + dict.len() + 1).is_multiple_of(64) {
+        dict.push(' ');
+    }
+    dict.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((dict.len() as u16).to_le_bytes());
+    out.extend(dict.as_bytes());
+    out.extend(v.iter().flat_map(|x| x.to_be_bytes()));
+    out
+}
+
 #[test]
 fn numpy_and_csv_give_bit_identical_models() {
     let f = Fixture::new();
@@ -80,9 +98,16 @@ fn numpy_and_csv_give_bit_identical_models() {
         .write_npy(File::create(&y).unwrap())
         .unwrap();
 
+    let big_endian = f.path("be.npy");
+    std::fs::write(&big_endian, big_endian_npy(&v)).unwrap();
+
     let reference = coefficients(&f, "csv.json", s(&csv), &[]);
     assert_eq!(coefficients(&f, "npz.json", s(&npz), &[]), reference);
     assert_eq!(coefficients(&f, "npy.json", s(&whole), &[]), reference);
+    let be = coefficients(&f, "be.json", s(&big_endian), &[]);
+    assert_eq!(be, reference, "a big-endian .npy");
+    let be = coefficients(&f, "be_s.json", s(&big_endian), &["--stream"]);
+    assert_eq!(be, reference, "a big-endian .npy, streamed");
     let two = coefficients(&f, "two.json", s(&x), &["--targets-data", s(&y)]);
     assert_eq!(two, reference);
 

@@ -37,6 +37,7 @@ mod library;
 mod metrics;
 mod model;
 pub mod npy;
+mod npy_values;
 mod npz_rows;
 pub mod numbers;
 mod problem;

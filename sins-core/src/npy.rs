@@ -2,7 +2,7 @@
 //! one array per column, named by its key (`numpy.savez("poses.npz", x_tx=…, y_tx=…)`).
 //!
 //! Values must be `float64` or `float32` (read exactly as `f64`), in either byte order and
-//! either memory order. Every failure names the file and what is wrong with it.
+//! either memory order ([`crate::npy_values`] decodes them). Every failure names the file and what is wrong with it.
 //!
 //! A `.npy` file is memory-mapped rather than read once it is large ([`MAP_FROM_BYTES`]): the
 //! columns are copied straight from the mapping into the column-major matrix, so the file is
@@ -14,10 +14,10 @@ use std::fs::File;
 use std::io::Read;
 use std::path::Path;
 
-use ndarray::{Array2, ArrayViewD, Axis, ShapeBuilder};
-use ndarray_npy::{ViewNpyError, ViewNpyExt};
+use ndarray::{Array2, ShapeBuilder};
 
 use crate::error::{CoreError, Result};
+use crate::npy_values::Values;
 pub use crate::npz_rows::NpzRows;
 
 /// Files from this size on (bytes) are memory-mapped instead of read.
@@ -27,10 +27,10 @@ pub const MAP_FROM_BYTES: u64 = 64 << 20;
 /// that a forged size cannot make the reader allocate without bound.
 pub const MAX_MEMBER_BYTES: u64 = 16 << 30;
 
-/// A `.npy` file's bytes, 8-byte aligned so its values can be viewed in place.
+/// A `.npy` file's bytes.
 enum Bytes {
-    /// Read into memory; `u64` storage for alignment, `len` bytes of it used.
-    Owned { words: Vec<u64>, len: usize },
+    /// Read into memory.
+    Owned(Vec<u8>),
     /// Mapped from the file.
     Mapped(memmap2::Mmap),
 }
@@ -38,18 +38,12 @@ enum Bytes {
 impl Bytes {
     fn as_slice(&self) -> &[u8] {
         match self {
-            Self::Owned { words, len } => {
-                // SAFETY: any initialised u64 storage is valid as bytes, and `len` is within it.
-                let all = unsafe {
-                    std::slice::from_raw_parts(words.as_ptr().cast::<u8>(), words.len() * 8)
-                };
-                &all[..*len]
-            }
+            Self::Owned(bytes) => bytes,
             Self::Mapped(map) => map,
         }
     }
 
-    /// At most `limit` bytes of `reader` (refusing more), into aligned storage.
+    /// At most `limit` bytes of `reader` (refusing more).
     fn read(mut reader: impl Read, declared: u64, limit: u64) -> std::io::Result<Self> {
         let capacity = usize::try_from(declared.min(limit)).unwrap_or(usize::MAX);
         let mut bytes = Vec::with_capacity(capacity);
@@ -59,88 +53,7 @@ impl Bytes {
                 "it holds more than {limit} bytes, the most this reader accepts"
             )));
         }
-        let len = bytes.len();
-        let mut words = vec![0u64; len.div_ceil(8)];
-        for (word, chunk) in words.iter_mut().zip(bytes.chunks(8)) {
-            let mut b = [0u8; 8];
-            b[..chunk.len()].copy_from_slice(chunk);
-            *word = u64::from_ne_bytes(b);
-        }
-        Ok(Self::Owned { words, len })
-    }
-}
-
-/// A numeric `.npy` array viewed in place: float64 or float32, one or two dimensions.
-enum Values<'a> {
-    F64(ArrayViewD<'a, f64>),
-    F32(ArrayViewD<'a, f32>),
-}
-
-impl<'a> Values<'a> {
-    fn view(bytes: &'a [u8], source: &dyn Fn(String) -> CoreError) -> Result<Self> {
-        match ArrayViewD::<f64>::view_npy(bytes) {
-            Ok(v) => return Ok(Self::F64(v)),
-            Err(ViewNpyError::WrongDescriptor(_)) => {}
-            Err(e) => return Err(source(describe(&e))),
-        }
-        match ArrayViewD::<f32>::view_npy(bytes) {
-            Ok(v) => Ok(Self::F32(v)),
-            Err(ViewNpyError::WrongDescriptor(d)) => Err(source(wrong_type(&d.to_string()))),
-            Err(e) => Err(source(describe(&e))),
-        }
-    }
-
-    fn shape(&self) -> &[usize] {
-        match self {
-            Self::F64(v) => v.shape(),
-            Self::F32(v) => v.shape(),
-        }
-    }
-
-    /// Copies column `j` of the (rows × cols) matrix this array is, or the whole array when it
-    /// is one-dimensional, into `out`.
-    fn copy_column(&self, j: usize, out: ndarray::ArrayViewMut1<'_, f64>) {
-        self.copy_rows(j, 0..self.shape()[0], out);
-    }
-
-    /// Copies rows `rows` of column `j` (as [`Values::copy_column`]) into `out`.
-    fn copy_rows(
-        &self,
-        j: usize,
-        rows: std::ops::Range<usize>,
-        out: ndarray::ArrayViewMut1<'_, f64>,
-    ) {
-        fn copy<T: Copy + Into<f64>>(
-            v: &ArrayViewD<'_, T>,
-            j: usize,
-            rows: std::ops::Range<usize>,
-            mut out: ndarray::ArrayViewMut1<'_, f64>,
-        ) {
-            let column = if v.ndim() == 1 {
-                v.view()
-            } else {
-                v.index_axis(Axis(1), j)
-            };
-            let column = column.slice_axis(Axis(0), rows.into());
-            out.zip_mut_with(&column, |o, &x| *o = x.into());
-        }
-        match self {
-            Self::F64(v) => copy(v, j, rows, out),
-            Self::F32(v) => copy(v, j, rows, out),
-        }
-    }
-}
-
-fn describe(e: &ViewNpyError) -> String {
-    match e {
-        ViewNpyError::MissingBytes(n) => {
-            format!("it is truncated: {n} bytes of the array its header describes are missing")
-        }
-        ViewNpyError::ExtraBytes(n) => format!(
-            "{n} bytes follow the array its header describes; the file is not one .npy array"
-        ),
-        ViewNpyError::LengthOverflow => "its header describes an array too large to exist".into(),
-        e => format!("not a readable .npy file ({e})"),
+        Ok(Self::Owned(bytes))
     }
 }
 
@@ -171,15 +84,13 @@ pub fn read_matrix(path: impl AsRef<Path>) -> Result<Array2<f64>> {
         path: path.to_path_buf(),
         message,
     };
-    matrix(&Values::view(bytes.as_slice(), &npy)?, &npy)
+    matrix(&Values::parse(bytes.as_slice(), &npy)?, &npy)
 }
 
 fn matrix(values: &Values<'_>, npy: &dyn Fn(String) -> CoreError) -> Result<Array2<f64>> {
     let (rows, cols) = dims(values, npy)?;
     let mut out = Array2::<f64>::zeros((rows, cols).f());
-    for (j, column) in out.columns_mut().into_iter().enumerate() {
-        values.copy_column(j, column);
-    }
+    values.copy_rows(0..rows, out.view_mut());
     Ok(out)
 }
 
@@ -232,10 +143,7 @@ impl NpyRows {
         };
         let (rows, cols, item, row_major) = out.with_values(|v, npy| {
             let (rows, cols) = dims(v, npy)?;
-            Ok(match v {
-                Values::F64(v) => (rows, cols, 8, v.is_standard_layout()),
-                Values::F32(v) => (rows, cols, 4, v.is_standard_layout()),
-            })
+            Ok((rows, cols, v.item().size(), v.is_row_major()))
         })?;
         (out.rows, out.cols, out.item, out.row_major) = (rows, cols, item, row_major);
         Ok(out)
@@ -260,9 +168,7 @@ impl NpyRows {
         let (start, end) = (rows.start.min(self.rows), rows.end.min(self.rows));
         let out = self.with_values(|values, _| {
             let mut out = Array2::<f64>::zeros((end - start, self.cols).f());
-            for (j, column) in out.columns_mut().into_iter().enumerate() {
-                values.copy_rows(j, start..end, column);
-            }
+            values.copy_rows(start..end, out.view_mut());
             Ok(out)
         })?;
         self.release(start..end);
@@ -277,7 +183,7 @@ impl NpyRows {
             path: self.path.clone(),
             message,
         };
-        f(&Values::view(&self.map, &npy)?, &npy)
+        f(&Values::parse(&self.map, &npy)?, &npy)
     }
 
     /// Hands the pages of rows `rows` back to the system: a row-major file's rows are one
@@ -409,7 +315,7 @@ impl NpzColumns {
         let declared = member.size();
         let bytes = Bytes::read(member, declared, MAX_MEMBER_BYTES)
             .map_err(|e| npy(format!("cannot be read ({e})")))?;
-        let values = Values::view(bytes.as_slice(), &npy)?;
+        let values = Values::parse(bytes.as_slice(), &npy)?;
         if values.shape().len() != 1 {
             return Err(npy(format!(
                 "its array has shape {:?}; an .npz of columns holds one vector per column",
@@ -419,14 +325,6 @@ impl NpzColumns {
         let m = matrix(&values, &npy)?;
         Ok(m.column(0).to_owned())
     }
-}
-
-/// The message for values of NumPy type `descriptor`.
-pub(crate) fn wrong_type(descriptor: &str) -> String {
-    format!(
-        "its values are of type {descriptor}; only float64 and float32 arrays can be read \
-         (convert with numpy's .astype('float64'))"
-    )
 }
 
 /// A problem with the member `name` of the archive `path`.
@@ -547,16 +445,7 @@ mod tests {
         Array2::<f64>::zeros((0, 3)).write_npy(&mut empty).unwrap();
         assert!(err(&empty).contains("holds no data"));
         // A header that claims 10¹⁵ rows of a tiny file: refused at once, nothing allocated.
-        let mut dict =
-            "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000000, 2), }".to_owned();
-        while !(10 + dict.len() + 1).is_multiple_of(64) {
-            dict.push(' ');
-        }
-        dict.push('\n');
-        let mut forged = b"\x93NUMPY\x01\x00".to_vec();
-        forged.extend((dict.len() as u16).to_le_bytes());
-        forged.extend(dict.as_bytes());
-        forged.extend([0u8; 32]);
+        let forged = crate::npy_values::tests::npy("<f8", "(1000000000000000, 2)", false, &[0; 32]);
         assert!(err(&forged).contains("truncated"), "{}", err(&forged));
         assert!(matches!(
             read_matrix(dir.path().join("absent.npy")),

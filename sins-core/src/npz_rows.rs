@@ -14,67 +14,8 @@ use ndarray::{Array2, ShapeBuilder};
 use ndarray_npy::npy::header::Header;
 
 use crate::error::{CoreError, Result};
-use crate::npy::{member_error, missing_key, unequal_columns, wrong_type};
-
-/// How one member's values are stored.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Item {
-    F64 { big_endian: bool },
-    F32 { big_endian: bool },
-}
-
-impl Item {
-    /// Parses a NumPy type descriptor (`'<f8'`, `'>f4'`, …) as the header prints it; `None`
-    /// for any other type.
-    fn of(descriptor: &str) -> Option<Self> {
-        let text = descriptor.trim_matches('\'');
-        let (order, kind) = text.split_at_checked(1)?;
-        let big_endian = match order {
-            "<" => false,
-            ">" => true,
-            "=" => cfg!(target_endian = "big"),
-            _ => return None,
-        };
-        match kind {
-            "f8" => Some(Self::F64 { big_endian }),
-            "f4" => Some(Self::F32 { big_endian }),
-            _ => None,
-        }
-    }
-
-    fn size(self) -> usize {
-        match self {
-            Self::F64 { .. } => 8,
-            Self::F32 { .. } => 4,
-        }
-    }
-
-    /// Decodes `bytes` (whole items) into `out`.
-    fn decode(self, bytes: &[u8], out: &mut [f64]) {
-        match self {
-            Self::F64 { big_endian } => {
-                for (o, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
-                    let b: [u8; 8] = b.try_into().expect("8 bytes");
-                    *o = if big_endian {
-                        f64::from_be_bytes(b)
-                    } else {
-                        f64::from_le_bytes(b)
-                    };
-                }
-            }
-            Self::F32 { big_endian } => {
-                for (o, b) in out.iter_mut().zip(bytes.chunks_exact(4)) {
-                    let b: [u8; 4] = b.try_into().expect("4 bytes");
-                    *o = f64::from(if big_endian {
-                        f32::from_be_bytes(b)
-                    } else {
-                        f32::from_le_bytes(b)
-                    });
-                }
-            }
-        }
-    }
-}
+use crate::npy::{member_error, missing_key, unequal_columns};
+use crate::npy_values::{Item, wrong_type};
 
 /// One requested column: its member and how its values are stored.
 #[derive(Debug, Clone)]
