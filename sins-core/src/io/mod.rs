@@ -337,7 +337,9 @@ fn new_temporary(
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    let tmp = builder.tempfile_in(dir)?;
+    let tmp = builder
+        .tempfile_in(dir)
+        .map_err(|e| cannot_create_in(dir, &e))?;
     if let Some(meta) = existing {
         // The umask applied at creation may have removed bits the old file had: set them
         // exactly. Keeping the owner needs privileges; without them the new file is ours.
@@ -349,6 +351,25 @@ fn new_temporary(
         }
     }
     Ok(tmp)
+}
+
+/// Why no file can be created in `dir`, as a user can act on it. The temporary's own error
+/// names the hidden temporary (`… at path "/out/.sins-x1Y2.tmp"`), a file the user never asked
+/// for, and says nothing of the directory.
+fn cannot_create_in(dir: &Path, e: &std::io::Error) -> std::io::Error {
+    let shown = dir.display();
+    let why = match std::fs::metadata(dir) {
+        Err(_) => format!("its directory {shown} does not exist; create it first"),
+        Ok(meta) if !meta.is_dir() => format!("{shown} is not a directory"),
+        Ok(_) if e.kind() == std::io::ErrorKind::PermissionDenied => {
+            format!("no permission to create a file in the directory {shown}")
+        }
+        Ok(_) => format!(
+            "cannot create a file in the directory {shown} ({})",
+            e.kind()
+        ),
+    };
+    std::io::Error::new(e.kind(), why)
 }
 
 /// Syncs a directory so that a rename in it is durable; best effort (not every file system

@@ -37,10 +37,23 @@ fn uncommitted_output_leaves_the_destination_alone() {
 #[test]
 fn missing_directory_is_an_error_naming_the_path() {
     let err = write_output(Path::new("/nonexistent-dir-sins/x.json"), b"x").unwrap_err();
-    assert!(err.to_string().contains("/nonexistent-dir-sins/x.json"));
+    let text = err.to_string();
+    assert!(text.contains("/nonexistent-dir-sins/x.json"), "{text}");
+    // It says what to fix, and not the hidden temporary's name.
+    assert!(
+        text.contains("its directory /nonexistent-dir-sins does not exist")
+            && !text.contains(".tmp"),
+        "{text}"
+    );
     let dir = tempfile::tempdir().unwrap();
     let err = write_output(dir.path(), b"x").unwrap_err().to_string();
     assert!(err.contains("directory"), "{err}");
+    let file = dir.path().join("a.json");
+    std::fs::write(&file, "{}").unwrap();
+    let err = write_output(&file.join("b.json"), b"x")
+        .unwrap_err()
+        .to_string();
+    assert!(err.to_lowercase().contains("not a directory"), "{err}");
 }
 
 #[test]
