@@ -17,9 +17,9 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Fit a sparse model on a CSV file and save it as JSON.
+    /// Fit a sparse model on a data file (CSV, .npy or .npz) and save it as JSON.
     Fit(cli::fit::FitArgs),
-    /// Apply a saved model to a CSV file.
+    /// Apply a saved model to a data file (CSV, .npy or .npz) and write its predictions as CSV.
     Predict(cli::predict::PredictArgs),
     /// Time-series evaluation at several training fractions (the paper's Tables 1-3).
     Cv(cli::cv::CvArgs),
