@@ -1,6 +1,7 @@
 //! From pixels to pose: the paper's camera target rendered at a few poses, its ArUco markers
-//! found in each image, and its pose estimated by Levenberg–Marquardt PnP — the per-frame path
-//! of `sins pose`, in Rust, scored against the truth the renderer knows.
+//! found in each image, and its pose estimated by Levenberg–Marquardt PnP, markers out of line
+//! with the others left out — the per-frame path of `sins pose`, in Rust, scored against the
+//! truth the renderer knows.
 //!
 //! Run: `cargo run --release --example pixels_to_pose`. `sins reproduce --images` runs the same
 //! path on every frame of the simulated experiment and then fits and applies the SINS model.
@@ -53,6 +54,8 @@ struct View {
     /// PnP's position error (mm) and rotation error (degrees).
     translation_error_mm: f64,
     rotation_error_deg: f64,
+    /// Ids of the markers read but left out of PnP, out of line with the others.
+    left_out: Vec<u32>,
     detect_ms: f64,
     pnp_us: f64,
 }
@@ -118,6 +121,7 @@ fn run() -> Result<Vec<View>, Box<dyn Error>> {
             slanted_error_px: slanted,
             translation_error_mm: (pose.translation - truth.translation).norm(),
             rotation_error_deg: angular_distance(&pose.rotation, &truth.rotation).to_degrees(),
+            left_out: frame.outliers,
             detect_ms: frame.detect_seconds * 1e3,
             pnp_us: frame.pnp_seconds * 1e6,
         });
@@ -128,12 +132,12 @@ fn run() -> Result<Vec<View>, Box<dyn Error>> {
 fn main() -> Result<(), Box<dyn Error>> {
     println!(
         "view  whole markers read  read in part  misread  corner error (slanted, max)  \
-         position error  rotation error  detect   PnP"
+         position error  rotation error  detect   PnP  left out"
     );
     for (k, v) in run()?.iter().enumerate() {
         println!(
             "{k:>4}  {:>12}/{:<5}  {:>12}  {:>7}  {:>9.3} px ({:>5.2} px)  {:>11.3} mm  {:>12.4}°  \
-             {:>5.2} ms  {:>3.0} µs",
+             {:>5.2} ms  {:>3.0} µs  {:?}",
             v.read_whole,
             v.whole,
             v.read_in_part,
@@ -143,16 +147,18 @@ fn main() -> Result<(), Box<dyn Error>> {
             v.translation_error_mm,
             v.rotation_error_deg,
             v.detect_ms,
-            v.pnp_us
+            v.pnp_us,
+            v.left_out
         );
     }
     println!(
         "Corner errors are over the markers with sides of {RESOLVED_PX} px and more; in brackets \
          the worst of the steeply slanted ones. A marker read in part (its border behind an edge \
-         of the body) has its id right and its hidden corners off by a pixel or two; PnP uses \
-         it, and that costs millimetres (view 0). Most whole markers not read are slivers a few \
-         pixels wide. This is one image's error: the camera's systematic errors that SINS \
-         removes come from the rig, which `sins reproduce --images` simulates."
+         of the body) has its id right and its hidden corners off by a pixel or two; the frame \
+         solver leaves such markers, and the slanted ones, out of PnP when their corners are out \
+         of line with the others' (left out: the ids listed). Most whole markers not read are \
+         slivers a few pixels wide. This is one image's error: the camera's systematic errors \
+         that SINS removes come from the rig, which `sins reproduce --images` simulates."
     );
     Ok(())
 }
@@ -162,7 +168,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_view_is_read_without_misreads_and_posed_to_a_few_millimetres() {
+    fn every_view_is_read_without_misreads_and_posed_to_a_millimetre() {
         for (k, v) in run().unwrap().iter().enumerate() {
             assert_eq!(v.misread, 0, "view {k} misread a marker");
             assert!(v.read_whole >= 4, "view {k}: {}/{}", v.read_whole, v.whole);
@@ -172,7 +178,7 @@ mod tests {
                 v.corner_error_px
             );
             assert!(
-                v.translation_error_mm < 5.0 && v.rotation_error_deg < 0.2,
+                v.translation_error_mm < 1.0 && v.rotation_error_deg < 0.2,
                 "view {k}: {} mm, {}°",
                 v.translation_error_mm,
                 v.rotation_error_deg

@@ -129,6 +129,63 @@ fn one_image_gives_the_pose_it_was_rendered_at() {
 }
 
 #[test]
+fn markers_out_of_line_are_left_out_of_the_pose_unless_kept() {
+    // Head-on to the +z face from 1 m: the side faces' facets show with an edge of their
+    // border behind the body's, and are read with two corners off by ~1.8 px.
+    let f = Fixture::new();
+    let truth = Pose::from_rpy_deg(180.0, 0.0, 0.0, &Vector3::new(0.0, 0.0, 1000.0));
+    let rendered = render(
+        &Target::paper(),
+        &DICT_4X4_100,
+        &camera(),
+        &truth,
+        &RenderParams::default(),
+    )
+    .unwrap();
+    let image = f.path("head-on.png");
+    write_png(&image, &rendered.image);
+    let cam = camera_file(&f);
+    let solve = |extra: &[&str]| {
+        let out = f.path("p.json");
+        let mut args = vec!["pose", s(&image), "--camera", s(&cam)];
+        args.extend_from_slice(extra);
+        args.extend(["--json", s(&out)]);
+        ok(&sins(&args));
+        read_json(&out)["frames"][0].clone()
+    };
+    let ids = |r: &serde_json::Value, key: &str| -> Vec<u64> {
+        r[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect()
+    };
+    let robust = solve(&[]);
+    let outliers = ids(&robust, "outlier_ids");
+    assert!(!outliers.is_empty(), "none left out");
+    assert!(
+        outliers.iter().all(|id| [13, 21, 29, 37].contains(id)),
+        "{outliers:?}"
+    );
+    assert!(
+        ids(&robust, "used_ids")
+            .iter()
+            .all(|id| !outliers.contains(id))
+    );
+    let all = solve(&["--keep-outliers"]);
+    assert!(ids(&all, "outlier_ids").is_empty());
+    let error = |r: &serde_json::Value| (position(r) - truth.translation).norm();
+    assert!(error(&robust) < 1.0, "{} mm", error(&robust));
+    assert!(
+        error(&robust) < error(&all) / 2.0,
+        "{} mm against {} mm with every marker",
+        error(&robust),
+        error(&all)
+    );
+}
+
+#[test]
 fn a_directory_is_taken_in_name_order_and_bad_images_are_recorded() {
     let f = Fixture::new();
     let dir = f.path("run");

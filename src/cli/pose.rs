@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use ndarray::Array2;
-use pose_vision::frame::{FrameResult, FrameSolver};
+use pose_vision::frame::{FrameResult, FrameSolver, OutlierRule};
 use pose_vision::{Camera, DICT_4X4_100, Detector, DetectorParams, PnpParams, Target};
 use serde::Serialize;
 use sins_core::SparseModel;
@@ -38,7 +38,10 @@ camera is calibrated for. The camera JSON is that of `sins pnp`:
   {\"fx\", \"fy\", \"cx\", \"cy\", \"width\", \"height\", \"distortion\": [k1, k2, p1, p2, k3]}
 
 The target is the paper's camera target (DICT_4X4_100 ids 0-39, see `sins target`); markers of
-other ids are reported and not used, an id seen twice is not used. The pose is the target's in
+other ids are reported and not used, an id seen twice is not used. A marker whose corners are
+out of line with the pose the others give (its reprojection error above 3x the markers' lower
+quartile and 0.5 px: one seen nearly edge-on, or with its border partly behind the body) is
+left out of the pose and listed in outlier_ids; --keep-outliers uses every marker. The pose is the target's in
 the camera frame (p_cam = R(rvec)·p_target + tvec, mm), also as position_mm and rpy_deg
 (roll, pitch, yaw in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll)).
 
@@ -48,7 +51,7 @@ in the same frame: the frame's \"corrected\" record holds its prediction.
 
 Output (--json, written atomically; without it a line per image on stdout):
   {\"frames\": [{\"image\", \"markers\": [{\"id\", \"corners\": [[x, y] x 4]}],
-               \"used_ids\", \"foreign_ids\", \"ambiguous_ids\",
+               \"used_ids\", \"outlier_ids\", \"foreign_ids\", \"ambiguous_ids\",
                \"pose\": {\"rvec\", \"tvec\", \"position_mm\", \"rpy_deg\", \"rmse_px\",
                         \"iterations\", \"converged\"} or null,
                \"corrected\": {\"position_mm\", \"rpy_deg\"} or null (with --model),
@@ -82,6 +85,10 @@ pub struct PoseArgs {
     /// Fail if any image cannot be read or has no pose.
     #[arg(long)]
     pub strict: bool,
+    /// Solve from every matched marker, as OpenCV's pipeline does, instead of leaving out those
+    /// whose corners are out of line with the others' (`outlier_ids`).
+    #[arg(long)]
+    pub keep_outliers: bool,
     #[command(flatten)]
     pub decimate: DecimateArg,
 }
@@ -99,6 +106,7 @@ struct FrameOut {
     image: String,
     markers: Vec<pose_vision::DetectedMarker>,
     used_ids: Vec<u32>,
+    outlier_ids: Vec<u32>,
     foreign_ids: Vec<u32>,
     ambiguous_ids: Vec<u32>,
     pose: Option<PoseOut>,
@@ -165,7 +173,9 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     let solver = PnpParams::default()
         .check()
         .map_err(pose_vision::VisionError::from)?;
-    let mut frames = FrameSolver::new(detector, Target::paper(), camera, solver, min_markers)?;
+    let rule = (!args.keep_outliers).then(OutlierRule::default);
+    let mut frames = FrameSolver::new(detector, Target::paper(), camera, solver, min_markers)?
+        .with_outlier_rule(rule)?;
     let mut progress = Progress::counting("images", "images", Some(images.len()));
     let mut records = Vec::with_capacity(images.len());
     let mut seconds = 0.0;
@@ -288,7 +298,9 @@ fn frame_record(
             .markers
             .iter()
             .map(|&i| target.markers()[i].id)
+            .filter(|id| !result.outliers.contains(id))
             .collect(),
+        outlier_ids: result.outliers.clone(),
         foreign_ids: pairs.foreign.clone(),
         ambiguous_ids: pairs.ambiguous.clone(),
         markers: result.detected,
@@ -350,6 +362,7 @@ fn failed_record(path: &Path, error: &CliError) -> FrameOut {
         image: path.display().to_string(),
         markers: Vec::new(),
         used_ids: Vec::new(),
+        outlier_ids: Vec::new(),
         foreign_ids: Vec::new(),
         ambiguous_ids: Vec::new(),
         pose: None,

@@ -3,7 +3,10 @@
 //!
 //! This is the per-frame path of a real rig (and of `sins pose`): what it returns for a frame
 //! is either a pose with its reprojection error, or the reason there is none — too few
-//! markers of the target, an ambiguous id, a PnP failure — never a panic.
+//! markers of the target, an ambiguous id, a PnP failure — never a panic. Markers whose
+//! corners disagree with the pose the others give are left out of it ([`outliers`]).
+
+mod outliers;
 
 use std::time::Instant;
 
@@ -15,6 +18,7 @@ use crate::error::{Result, VisionError};
 use crate::image::GrayImage;
 use crate::pnp::{PnpResult, PnpSolver};
 use crate::target::Target;
+pub use outliers::OutlierRule;
 
 /// The detected markers of one image matched to the target: PnP's point pairs.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -82,6 +86,9 @@ pub struct FrameResult {
     pub correspondences: Correspondences,
     /// The target's pose in the camera frame (`p_cam = R·p_target + t`), or why there is none.
     pub pose: std::result::Result<PnpResult, String>,
+    /// Ids of the matched markers left out of the pose, their corners out of line with the
+    /// others' ([`OutlierRule`]), ascending.
+    pub outliers: Vec<u32>,
     /// Detection time (s).
     pub detect_seconds: f64,
     /// PnP time (s), 0 when PnP did not run.
@@ -96,6 +103,7 @@ pub struct FrameSolver {
     camera: Camera,
     solver: PnpSolver,
     min_markers: usize,
+    outliers: Option<OutlierRule>,
 }
 
 impl FrameSolver {
@@ -123,7 +131,18 @@ impl FrameSolver {
             camera,
             solver,
             min_markers,
+            outliers: Some(OutlierRule::default()),
         })
+    }
+
+    /// Leaves out of the pose the markers `rule` finds out of line (the default rule, unless
+    /// told), or, with `None`, takes every marker matched, as OpenCV's pipeline does.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for a rule [`OutlierRule::check`] refuses.
+    pub fn with_outlier_rule(mut self, rule: Option<OutlierRule>) -> Result<Self> {
+        self.outliers = rule.map(OutlierRule::check).transpose()?;
+        Ok(self)
     }
 
     /// The camera.
@@ -169,20 +188,41 @@ impl FrameSolver {
             )
         } else {
             let clock = Instant::now();
+            let (object, image) = (&correspondences.object, &correspondences.image);
             let pose = self
                 .solver
-                .solve(
-                    &self.camera,
-                    &correspondences.object,
-                    &correspondences.image,
-                )
-                .map_err(|e| format!("PnP failed: {e}"));
+                .solve(&self.camera, object, image)
+                .map_err(|e| format!("PnP failed: {e}"))
+                .map(|first| match &self.outliers {
+                    Some(rule) => outliers::refine_without_outliers(
+                        &self.solver,
+                        &self.camera,
+                        object,
+                        image,
+                        first,
+                        rule,
+                    ),
+                    None => (first, Vec::new()),
+                });
             (pose, clock.elapsed().as_secs_f64())
+        };
+        let (pose, outliers) = match pose {
+            Ok((pose, left_out)) => {
+                let markers = self.target.markers();
+                let mut ids: Vec<u32> = left_out
+                    .iter()
+                    .map(|&k| markers[correspondences.markers[k]].id)
+                    .collect();
+                ids.sort_unstable();
+                (Ok(pose), ids)
+            }
+            Err(why) => (Err(why), Vec::new()),
         };
         Ok(FrameResult {
             detected,
             correspondences,
             pose,
+            outliers,
             detect_seconds,
             pnp_seconds,
         })
