@@ -37,6 +37,7 @@ mod decode;
 mod params;
 mod quad;
 mod refine;
+mod region;
 mod small;
 mod threshold;
 
@@ -50,7 +51,7 @@ use contour::BorderFollower;
 use decimate::Decimator;
 use decode::{Reading, Sampling};
 use quad::{Candidate, Gates};
-use small::Region;
+use region::Region;
 use threshold::{MAX_WINDOWS, Thresholder};
 
 pub use params::DetectorParams;
@@ -73,8 +74,8 @@ struct Scratch {
     candidates: Vec<Candidate>,
     /// The decimated mode's small candidates that were not read (module `small`).
     small_regions: Vec<Region>,
-    /// A crop of the second look, and its candidates in its own coordinates.
-    crop: GrayImage,
+    /// The candidates of a crop of the second look, before those outside its exact zone are
+    /// left out.
     crop_candidates: Vec<Candidate>,
     group: Vec<usize>,
     canonical: Vec<u8>,
@@ -93,17 +94,19 @@ struct Tracer {
 }
 
 impl Tracer {
-    /// Every candidate of `image` at each of `windows` through `gates`, appended to
-    /// `candidates`.
+    /// Every candidate of `zone` of `image` (its thresholds the whole image's, its borders cut
+    /// at its edges) at each of `windows` through `gates`, appended to `candidates`, in
+    /// `image`'s coordinates.
     fn trace(
         &mut self,
         image: &GrayImage,
+        zone: &Region,
         windows: &[usize],
         idelta: i32,
         gates: &Gates,
         candidates: &mut Vec<Candidate>,
     ) {
-        let (w, h) = (image.width(), image.height());
+        let (w, h) = (zone.width(), zone.height());
         if w == 0 || h == 0 {
             return;
         }
@@ -117,10 +120,11 @@ impl Tracer {
         // OpenCV's candidate order — window by window, each in raster order of its borders —
         // is kept, as the grouping's ties depend on it.
         for windows in windows.chunks(MAX_WINDOWS) {
-            thresholder.threshold(image, windows, idelta, binary);
+            thresholder.threshold(image, zone, windows, idelta, binary);
             let layers = windows.len() as u32;
+            let origin = [zone.x0, zone.y0];
             borders.for_each_border(binary, w, h, layers, |k, border| {
-                window_candidates[k].extend(quad::candidate(border, gates));
+                window_candidates[k].extend(quad::candidate(border, origin, gates));
             });
             for found in &mut window_candidates[..windows.len()] {
                 candidates.append(found);
@@ -219,9 +223,12 @@ impl Detector {
         candidates.clear();
         if factor > 1 {
             decimator.shrink(image, factor);
-            tracer.trace(&decimator.image, &self.windows, idelta, &gates, candidates);
+            let shrunk = &decimator.image;
+            let whole = Region::whole(shrunk.width(), shrunk.height());
+            tracer.trace(shrunk, &whole, &self.windows, idelta, &gates, candidates);
         } else {
-            tracer.trace(image, &self.windows, idelta, &gates, candidates);
+            let whole = Region::whole(image.width(), image.height());
+            tracer.trace(image, &whole, &self.windows, idelta, &gates, candidates);
         }
     }
 
@@ -230,33 +237,24 @@ impl Detector {
     /// read as the default mode reads; their markers appended to `found`.
     fn look_closer(&mut self, image: &GrayImage, found: &mut Vec<DetectedMarker>) {
         let (w, h) = (image.width(), image.height());
-        let radius = self.windows.iter().max().map_or(0, |s| s / 2);
         let covered: Vec<[Vector2<f64>; 4]> = found.iter().map(|m| m.corners).collect();
-        let crops = small::crops(&self.scratch.small_regions, &covered, radius, w, h);
+        let crops = small::crops(&self.scratch.small_regions, &covered, w, h);
         if crops.is_empty() {
             return;
         }
         let idelta = self.idelta();
-        let full = self.gates(image, 1);
+        let gates = self.gates(image, 1);
         let Scratch {
             tracer,
             candidates,
-            crop,
             crop_candidates,
             ..
         } = &mut self.scratch;
         candidates.clear();
-        for region in &crops {
-            small::copy(image, region, crop);
-            // The crop's own size for the border gate; the perimeter gates stay the image's.
-            let gates = Gates {
-                width: crop.width(),
-                height: crop.height(),
-                ..full
-            };
+        for crop in &crops {
             crop_candidates.clear();
-            tracer.trace(crop, &self.windows, idelta, &gates, crop_candidates);
-            small::keep_exact(crop_candidates, region, radius, w, h, candidates);
+            tracer.trace(image, crop, &self.windows, idelta, &gates, crop_candidates);
+            small::keep_exact(crop_candidates, crop, w, h, candidates);
         }
         let closer = self.identify(image, 1);
         // A merged crop may reach over a marker of the first look: it is not reported twice.
@@ -351,7 +349,7 @@ impl Detector {
                     found.push(marker);
                 }
                 None if factor > 1 && small::is_small(&c.corners) => {
-                    small_regions.push(Region::around(&c.corners));
+                    small_regions.push(small::around(&c.corners));
                 }
                 None => {}
             }

@@ -48,8 +48,13 @@ pub(crate) struct Gates {
     pub factor: usize,
 }
 
-/// The candidate a border (its pixels' coordinates) makes, or `None` when a gate refuses it.
-pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate> {
+/// The candidate a border makes, or `None` when a gate refuses it: the border's pixels are
+/// coordinates in a zone of the traced image whose pixel (0, 0) is the image's `origin`.
+pub(crate) fn candidate(
+    border: &[[i32; 2]],
+    origin: [usize; 2],
+    gates: &Gates,
+) -> Option<Candidate> {
     let n = border.len();
     let perimeter = n * gates.factor;
     if perimeter < gates.min_perimeter || perimeter > gates.max_perimeter {
@@ -57,7 +62,9 @@ pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate>
     }
     let eps = n as f64 * gates.approx_rate;
     let quad = approximate_quad(border, eps)?;
-    let corners = quad.map(|p| Vector2::new(f64::from(p[0]), f64::from(p[1])));
+    // The zone's shapes are the image's, shifted: the gates before the border's are the same.
+    let at = |p: i32, o: usize| f64::from(p) + o as f64;
+    let corners = quad.map(|p| Vector2::new(at(p[0], origin[0]), at(p[1], origin[1])));
     if !is_convex(&corners) {
         return None;
     }

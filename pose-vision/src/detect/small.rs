@@ -8,16 +8,16 @@
 //! such candidates per frame cost a crop of a few thousand pixels each, against the whole
 //! frame's 307 200 at 640 × 480.
 //!
-//! A crop is the region grown by the largest threshold window's radius and a few pixels, so
-//! that inside its *exact zone* — the crop less that radius and two pixels on each side that is
-//! not the image's edge — the thresholds, and so the borders and candidates, are the full
-//! image's. Only candidates with their corners in the exact zone are kept: a crop finds what
-//! the default mode finds there, and nothing its cut edges make.
+//! A crop is the region grown by a few pixels, its threshold computed from the full image's
+//! pixels around it (module `threshold`), so that its thresholds are the full image's; only its
+//! borders are cut at its edges. Only candidates with their corners in its *exact zone* — the
+//! crop less two pixels on each side that is not the image's edge — are kept: a crop finds
+//! what the default mode finds there, and nothing its cut edges make.
 
 use nalgebra::Vector2;
 
 use super::quad::Candidate;
-use crate::image::GrayImage;
+use super::region::Region;
 
 /// A candidate with a side shorter than this many full-image pixels is small: up to about
 /// 31 px, the shrunk contour missed 5 % of the markers.
@@ -28,89 +28,43 @@ pub(crate) fn is_small(c: &[Vector2<f64>; 4]) -> bool {
     (0..4).any(|k| (c[k] - c[(k + 1) % 4]).norm_squared() < SMALL_SIDE_PX * SMALL_SIDE_PX)
 }
 
-/// Pixels beyond the exact zone on each side of a crop: the region's box comes from the shrunk
-/// image, so a marker may reach a block past it, and its border's neighbours must be exact too.
+/// Pixels beyond the exact zone on each side of a crop, and of the zone beyond the region: the
+/// region's box comes from the shrunk image, so a marker may reach a block past it, and its
+/// border's neighbours must be traced too.
 const SLACK: usize = 2;
 
-/// A rectangle of full-image pixels, `x0..x1` × `y0..y1`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Region {
-    pub x0: usize,
-    pub y0: usize,
-    pub x1: usize,
-    pub y1: usize,
-}
-
-impl Region {
-    /// The pixels of a candidate's corners' bounding box, a pixel more each side (the corners
-    /// of a shrunk contour are a block off).
-    pub(crate) fn around(c: &[Vector2<f64>; 4]) -> Self {
-        let (mut lo, mut hi) = (c[0], c[0]);
-        for p in &c[1..] {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-        // Candidates' corners are inside the image (the border gate), so not negative.
-        let at_least_0 = |v: f64| v.max(0.0) as usize;
-        Self {
-            x0: at_least_0(lo.x - 1.0),
-            y0: at_least_0(lo.y - 1.0),
-            x1: at_least_0(hi.x + 2.0),
-            y1: at_least_0(hi.y + 2.0),
-        }
+/// The pixels of a candidate's corners' bounding box, a pixel more each side (the corners of a
+/// shrunk contour are a block off).
+pub(crate) fn around(c: &[Vector2<f64>; 4]) -> Region {
+    let (mut lo, mut hi) = (c[0], c[0]);
+    for p in &c[1..] {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
     }
-
-    /// The region's centre, pixel-centre coordinates.
-    fn centre(&self) -> Vector2<f64> {
-        Vector2::new(
-            0.5 * (self.x0 + self.x1) as f64 - 0.5,
-            0.5 * (self.y0 + self.y1) as f64 - 0.5,
-        )
-    }
-
-    fn overlaps(&self, o: &Self) -> bool {
-        self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
-    }
-
-    fn union(&self, o: &Self) -> Self {
-        Self {
-            x0: self.x0.min(o.x0),
-            y0: self.y0.min(o.y0),
-            x1: self.x1.max(o.x1),
-            y1: self.y1.max(o.y1),
-        }
-    }
-
-    fn width(&self) -> usize {
-        self.x1 - self.x0
-    }
-
-    fn height(&self) -> usize {
-        self.y1 - self.y0
+    // Candidates' corners are inside the image (the border gate), so not negative.
+    let at_least_0 = |v: f64| v.max(0.0) as usize;
+    Region {
+        x0: at_least_0(lo.x - 1.0),
+        y0: at_least_0(lo.y - 1.0),
+        x1: at_least_0(hi.x + 2.0),
+        y1: at_least_0(hi.y + 2.0),
     }
 }
 
 /// The crops to trace for `regions`: those whose centre is inside none of `found` (each
-/// marker's corners, clockwise on screen), grown by `radius + SLACK` pixels and clipped to the
+/// marker's corners, clockwise on screen), grown by `2 · SLACK` pixels and clipped to the
 /// `width × height` image, overlapping ones merged (so no pixel is traced twice), in a
 /// deterministic order.
 pub(crate) fn crops(
     regions: &[Region],
     found: &[[Vector2<f64>; 4]],
-    radius: usize,
     width: usize,
     height: usize,
 ) -> Vec<Region> {
-    let grow = radius + 2 * SLACK;
     let mut crops: Vec<Region> = regions
         .iter()
         .filter(|r| !found.iter().any(|q| inside(q, r.centre())))
-        .map(|r| Region {
-            x0: r.x0.saturating_sub(grow),
-            y0: r.y0.saturating_sub(grow),
-            x1: (r.x1 + grow).min(width),
-            y1: (r.y1 + grow).min(height),
-        })
+        .map(|r| r.grown(2 * SLACK, width, height))
         .collect();
     // Merge until no two overlap: each union may overlap a crop kept before it.
     let mut merged = true;
@@ -140,54 +94,43 @@ pub(crate) fn inside(q: &[Vector2<f64>; 4], p: Vector2<f64>) -> bool {
     })
 }
 
-/// `crop`'s pixels of `image` into `out`.
-pub(crate) fn copy(image: &GrayImage, crop: &Region, out: &mut GrayImage) {
-    let w = image.width();
-    let px = image.pixels();
-    let dst = out.reshape(crop.width(), crop.height());
-    for (y, row) in dst.chunks_exact_mut(crop.width().max(1)).enumerate() {
-        let start = (crop.y0 + y) * w + crop.x0;
-        row.copy_from_slice(&px[start..start + crop.width()]);
-    }
-}
-
-/// The crop's candidates (traced in the crop's own coordinates) moved into the full image's,
-/// appended to `out`, those with a corner outside the crop's exact zone left out.
+/// The candidates of `traced` (full-image coordinates) whose corners are all in `crop`'s exact
+/// zone, appended to `out`.
 pub(crate) fn keep_exact(
     traced: &[Candidate],
     crop: &Region,
-    radius: usize,
     width: usize,
     height: usize,
     out: &mut Vec<Candidate>,
 ) {
-    let cut = (radius + SLACK) as f64;
-    // A side on the image's edge is exact: the crop's thresholds replicate the same pixels.
-    let lo_x = if crop.x0 == 0 { f64::MIN } else { cut };
-    let lo_y = if crop.y0 == 0 { f64::MIN } else { cut };
-    let hi_x = if crop.x1 == width {
-        f64::MAX
-    } else {
-        crop.width() as f64 - 1.0 - cut
+    // A side on the image's edge is exact: the crop's borders end where the image's do.
+    let inner = |lo: usize, hi: usize, size: usize| {
+        let from = if lo == 0 {
+            f64::MIN
+        } else {
+            (lo + SLACK) as f64
+        };
+        let to = if hi == size {
+            f64::MAX
+        } else {
+            (hi - 1 - SLACK) as f64
+        };
+        from..=to
     };
-    let hi_y = if crop.y1 == height {
-        f64::MAX
-    } else {
-        crop.height() as f64 - 1.0 - cut
-    };
-    let offset = Vector2::new(crop.x0 as f64, crop.y0 as f64);
-    for c in traced {
-        let exact = c
-            .corners
+    let (xs, ys) = (
+        inner(crop.x0, crop.x1, width),
+        inner(crop.y0, crop.y1, height),
+    );
+    out.extend(
+        traced
             .iter()
-            .all(|p| (lo_x..=hi_x).contains(&p.x) && (lo_y..=hi_y).contains(&p.y));
-        if exact {
-            out.push(Candidate {
-                corners: c.corners.map(|p| p + offset),
-                perimeter: c.perimeter,
-            });
-        }
-    }
+            .filter(|c| {
+                c.corners
+                    .iter()
+                    .all(|p| xs.contains(&p.x) && ys.contains(&p.y))
+            })
+            .cloned(),
+    );
 }
 
 #[cfg(test)]
@@ -204,12 +147,12 @@ mod tests {
         let marker = [v(0.0, 0.0), v(30.0, 0.0), v(30.0, 30.0), v(0.0, 30.0)];
         let regions = [
             region(10, 10, 20, 20),   // inside the marker: dropped
-            region(50, 50, 60, 60),   // grown by 3 + 4: 43..67
-            region(64, 50, 70, 60),   // 57..77: overlaps the previous one
+            region(50, 50, 60, 60),   // grown by 4: 46..64
+            region(62, 50, 70, 60),   // 58..74: overlaps the previous one
             region(90, 90, 100, 100), // clipped at the 100 × 100 image's edge
         ];
-        let crops = crops(&regions, &[marker], 3, 100, 100);
-        assert_eq!(crops, [region(43, 43, 77, 67), region(83, 83, 100, 100)]);
+        let crops = crops(&regions, &[marker], 100, 100);
+        assert_eq!(crops, [region(46, 46, 74, 64), region(86, 86, 100, 100)]);
     }
 
     #[test]
@@ -219,17 +162,17 @@ mod tests {
             corners: [v(x, y), v(x + s, y), v(x + s, y + s), v(x, y + s)],
             perimeter: 4 * s as usize,
         };
-        // A 40 × 40 crop at (10, 0) of a 100 × 100 image; radius 3: the exact zone is
-        // x 5..=34 inside the crop, and any y from the top (the image's edge) to 34.
+        // A 40 × 40 crop at (10, 0) of a 100 × 100 image: the exact zone is x 12..=47, and
+        // any y from the top (the image's edge) to 37.
         let crop = region(10, 0, 50, 40);
         let traced = [
-            square(5.0, 0.0, 10.0),
-            square(4.0, 10.0, 10.0),
-            square(20.0, 20.0, 15.0),
+            square(12.0, 0.0, 35.0),
+            square(11.0, 10.0, 10.0),
+            square(20.0, 20.0, 18.0),
         ];
         let mut kept = Vec::new();
-        keep_exact(&traced, &crop, 3, 100, 100, &mut kept);
-        assert_eq!(kept, [square(15.0, 0.0, 10.0)]);
+        keep_exact(&traced, &crop, 100, 100, &mut kept);
+        assert_eq!(kept, [square(12.0, 0.0, 35.0)]);
     }
 
     #[test]

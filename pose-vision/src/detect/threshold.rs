@@ -13,11 +13,17 @@
 //!   [`NARROW_WINDOW`] pixels, `u32` above), adding the row entering the window and
 //!   subtracting the one leaving it, which a ring of the window's last rows remembers.
 //!
+//! The threshold is computed in a [`Region`] of the image — the whole image, or a crop of the
+//! decimated mode's second look — from the image's own rows and columns around it (replicated
+//! only beyond the image's edges), so a region's bits are the whole image's there, bit for bit,
+//! and a crop costs its own rows and the largest window's radius, not a copy and its padding.
+//!
 //! All sums are exact integers, so every instruction set gives the same image; the AVX-512 BW
 //! or AVX2 copy is chosen at run time, the baseline one otherwise.
 
 use std::ops::{Add, Sub};
 
+use super::region::Region;
 use crate::image::GrayImage;
 
 /// Windows thresholded in one pass: their results are bits 0 to 3 of each output byte, and the
@@ -31,8 +37,15 @@ macro_rules! compiled_for {
         $(#[$doc])*
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feature)]
-        fn $name(&mut self, image: &GrayImage, windows: &[usize], idelta: i32, out: &mut [u8]) {
-            self.threshold_rows(image, windows, idelta, out);
+        fn $name(
+            &mut self,
+            image: &GrayImage,
+            zone: &Region,
+            windows: &[usize],
+            idelta: i32,
+            out: &mut [u8],
+        ) {
+            self.threshold_rows(image, zone, windows, idelta, out);
         }
     };
 }
@@ -40,8 +53,9 @@ macro_rules! compiled_for {
 /// The per-row buffers of the threshold, reused from one frame to the next.
 #[derive(Debug, Default)]
 pub(crate) struct Thresholder {
-    /// Level `k`: sums of `2^k` consecutive pixels of the current source row, extended by the
-    /// largest window's radius of replicated pixels each side.
+    /// Level `k`: sums of `2^k` consecutive pixels of the current source row's part under the
+    /// zone, extended by the largest window's radius each side (the row's own pixels, replicated
+    /// beyond the image's edges).
     levels: Vec<Vec<u16>>,
     /// One window's horizontal sums of the current source row.
     row_sums: Vec<u16>,
@@ -59,13 +73,15 @@ pub(crate) struct Thresholder {
 const NARROW_WINDOW: usize = 15;
 
 impl Thresholder {
-    /// Thresholds `image` with each odd `windows[k]` (at most [`MAX_WINDOWS`] of them, each
-    /// ≤ 255) and OpenCV's integer constant `idelta` into bit `k` of `out`, a `(w + 2) × (h + 2)`
-    /// image whose zero frame is kept: bit `k` is 1 where the pixel is dark for window `k`'s
-    /// neighbourhood. Every other bit of `out` is cleared.
+    /// Thresholds the `zone` of `image` (inside it) with each odd `windows[k]` (at most
+    /// [`MAX_WINDOWS`] of them, each ≤ 255) and OpenCV's integer constant `idelta` into bit `k`
+    /// of `out`, a `(w + 2) × (h + 2)` image of the zone's `w × h` pixels whose zero frame is
+    /// kept: bit `k` is 1 where the pixel is dark for window `k`'s neighbourhood in the whole
+    /// image. Every other bit of `out` is cleared.
     pub(crate) fn threshold(
         &mut self,
         image: &GrayImage,
+        zone: &Region,
         windows: &[usize],
         idelta: i32,
         out: &mut [u8],
@@ -73,14 +89,14 @@ impl Thresholder {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx512bw") {
             // SAFETY: the CPU has AVX-512 BW (checked just above).
-            return unsafe { self.threshold_avx512(image, windows, idelta, out) };
+            return unsafe { self.threshold_avx512(image, zone, windows, idelta, out) };
         }
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { self.threshold_avx2(image, windows, idelta, out) };
+            return unsafe { self.threshold_avx2(image, zone, windows, idelta, out) };
         }
-        self.threshold_rows(image, windows, idelta, out);
+        self.threshold_rows(image, zone, windows, idelta, out);
     }
 
     compiled_for!(
@@ -101,20 +117,27 @@ impl Thresholder {
     fn threshold_rows(
         &mut self,
         image: &GrayImage,
+        zone: &Region,
         windows: &[usize],
         idelta: i32,
         out: &mut [u8],
     ) {
         debug_assert!(windows.len() <= MAX_WINDOWS);
         debug_assert!(windows.iter().all(|&s| s % 2 == 1 && s <= 255));
-        let (w, h) = (image.width(), image.height());
+        debug_assert!(zone.x0 <= zone.x1 && zone.x1 <= image.width());
+        debug_assert!(zone.y0 <= zone.y1 && zone.y1 <= image.height());
+        let (iw, ih) = (image.width(), image.height());
+        let (w, h) = (zone.width(), zone.height());
+        out.fill(0);
         let Some(&largest) = windows.iter().max() else {
             return;
         };
+        if w == 0 || h == 0 {
+            return;
+        }
         let pad = largest / 2;
         let top = largest.ilog2() as usize;
         let ow = w + 2;
-        out.fill(0);
         self.levels.resize_with(top + 1, Vec::new);
         for (k, level) in self.levels.iter_mut().enumerate() {
             level.resize(w + 2 * pad + 1 - (1 << k), 0);
@@ -134,12 +157,12 @@ impl Thresholder {
             self.wide_columns[k].resize(if narrow { 0 } else { w }, 0);
         }
         let px = image.pixels();
-        let clamp_row = |i: isize| i.clamp(0, h as isize - 1) as usize;
-        // Source row `i` enters window k's sums for output row `i − r_k`; rows beyond the image
-        // are its edge rows, replicated.
+        let clamp_row = |i: isize| (zone.y0 as isize + i).clamp(0, ih as isize - 1) as usize;
+        // Source row `i` (of the zone) enters window k's sums for output row `i − r_k`; rows
+        // beyond the image are its edge rows, replicated.
         for i in -(pad as isize)..(h + pad) as isize {
-            let src = &px[clamp_row(i) * w..][..w];
-            build_levels(&mut self.levels, src, pad);
+            let src = &px[clamp_row(i) * iw..][..iw];
+            build_levels(&mut self.levels, src, zone.x0, pad);
             for (k, &window) in windows.iter().enumerate() {
                 let r = window / 2;
                 if i < -(r as isize) || i >= (h + r) as isize {
@@ -159,7 +182,8 @@ impl Thresholder {
                     let y = y as usize;
                     let area = (window * window) as i32;
                     let dst = &mut out[(y + 1) * ow + 1..][..w];
-                    let (src, bit) = (&px[y * w..][..w], 1u8 << k);
+                    let src = &px[(zone.y0 + y) * iw + zone.x0..][..w];
+                    let bit = 1u8 << k;
                     if narrow {
                         let sums = &self.narrow_columns[k];
                         mark_dark_narrow(sums, src, area, idelta, bit, dst);
@@ -172,17 +196,21 @@ impl Thresholder {
     }
 }
 
-/// `levels[k][j]`: the sum of `2^k` consecutive pixels of `src` extended by `pad` replicated
-/// pixels each side, from extended position `j`.
+/// `levels[k][j]`: the sum of `2^k` consecutive pixels of the image row `src` from column
+/// `x0 − pad + j`, each column beyond the row's ends its end pixel; level 0 is as long as the
+/// zone's width and `2·pad`.
 #[inline(always)]
-fn build_levels(levels: &mut [Vec<u16>], src: &[u8], pad: usize) {
+fn build_levels(levels: &mut [Vec<u16>], src: &[u8], x0: usize, pad: usize) {
     let Some((first, higher)) = levels.split_first_mut() else {
         return;
     };
-    let (left, rest) = first.split_at_mut(pad);
-    let (middle, right) = rest.split_at_mut(src.len());
+    // Columns `x0 − pad …` split into those left of the row, in it, and right of it.
+    let start = x0.saturating_sub(pad);
+    let end = (x0 + first.len() - pad).min(src.len());
+    let (left, rest) = first.split_at_mut(pad - (x0 - start));
+    let (middle, right) = rest.split_at_mut(end - start);
     left.fill(u16::from(src[0]));
-    for (e, &p) in middle.iter_mut().zip(src) {
+    for (e, &p) in middle.iter_mut().zip(&src[start..end]) {
         *e = u16::from(p);
     }
     right.fill(u16::from(src[src.len() - 1]));
@@ -310,8 +338,9 @@ mod tests {
                 for idelta in [7, 0, -3, 255] {
                     let size = (w + 2) * (h + 2);
                     let (mut fast, mut baseline) = (vec![0xFF; size], vec![0xFF; size]);
-                    t.threshold(&image, windows, idelta, &mut fast);
-                    t.threshold_rows(&image, windows, idelta, &mut baseline);
+                    let whole = Region::whole(w, h);
+                    t.threshold(&image, &whole, windows, idelta, &mut fast);
+                    t.threshold_rows(&image, &whole, windows, idelta, &mut baseline);
                     assert_eq!(fast, baseline, "{w} × {h}, windows {windows:?}");
                     for (k, &window) in windows.iter().enumerate() {
                         assert_eq!(
@@ -321,6 +350,62 @@ mod tests {
                         );
                     }
                     assert!(fast.iter().all(|&b| b >> windows.len() == 0));
+                }
+            }
+        }
+    }
+
+    /// A zone's threshold is the whole image's on the zone, bit for bit (both copies), on
+    /// random images and zones: inside, along one or more of the image's edges, the whole
+    /// image, one pixel, and narrower or shorter than the windows.
+    #[test]
+    fn a_zone_gives_the_whole_images_bits_there() {
+        let mut state = 2024u32;
+        let mut next = |m: usize| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (state >> 8) as usize % m
+        };
+        let mut t = Thresholder::default();
+        let sets: [&[usize]; 3] = [&[3, 13, 23], &[5, 15, 17], &[255, 3, 31, 7]];
+        for case in 0..300 {
+            let (w, h) = (1 + next(60), 1 + next(50));
+            let image = GrayImage::from_fn(w, h, |_, _| next(256) as u8);
+            let windows = sets[case % 3];
+            let idelta = [7, 0, -3][case % 3];
+            let mut whole = vec![0u8; (w + 2) * (h + 2)];
+            t.threshold(&image, &Region::whole(w, h), windows, idelta, &mut whole);
+            // Every fourth zone starts at the image's top-left, every fifth ends at its
+            // bottom-right; the others anywhere.
+            let (x0, y0) = if case % 4 == 0 {
+                (0, 0)
+            } else {
+                (next(w), next(h))
+            };
+            let (x1, y1) = if case % 5 == 0 {
+                (w, h)
+            } else {
+                (x0 + 1 + next(w - x0), y0 + 1 + next(h - y0))
+            };
+            let zone = Region { x0, y0, x1, y1 };
+            let (zw, zh) = (zone.width(), zone.height());
+            let size = (zw + 2) * (zh + 2);
+            let (mut fast, mut baseline) = (vec![0xFF; size], vec![0xFF; size]);
+            t.threshold(&image, &zone, windows, idelta, &mut fast);
+            t.threshold_rows(&image, &zone, windows, idelta, &mut baseline);
+            assert_eq!(fast, baseline, "case {case}");
+            for y in 0..zh + 2 {
+                for x in 0..zw + 2 {
+                    let inside = (1..=zw).contains(&x) && (1..=zh).contains(&y);
+                    let expected = if inside {
+                        whole[(y0 + y) * (w + 2) + x0 + x]
+                    } else {
+                        0
+                    };
+                    assert_eq!(
+                        fast[y * (zw + 2) + x],
+                        expected,
+                        "case {case}: {w} × {h}, zone {zone:?}, ({x}, {y})"
+                    );
                 }
             }
         }
