@@ -158,26 +158,64 @@ pub(crate) fn read_bits(
     Some(Bits4x4::from_fn(|r, c| white(r + 1, c + 1)))
 }
 
+/// The widest canonical image: [`GRID`] cells of at most 64 pixels (the parameters' range).
+const MAX_SIDE: usize = GRID * 64;
+
 /// `warpPerspective` with `INTER_NEAREST` and a black constant border: the `side × side`
 /// canonical image into `out`, its pixel (i, j) the image's pixel nearest to square point
-/// `(i, j) / (side − 1)` through `map`.
+/// `(i, j) / (side − 1)` through `map`. Points beyond column or row 2³¹ − 1 are outside.
 fn warp_nearest(image: &GrayImage, map: &SquareToQuad, side: usize, out: &mut Vec<u8>) {
-    let (w, h) = (image.width(), image.height());
-    let (wf, hf) = (w as f64, h as f64);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { warp_nearest_avx2(image, map, side, out) };
+    }
+    warp_rows(image, map, side, out);
+}
+
+/// [`warp_rows`] compiled for AVX2: four points' maps at a time (the same operations in the
+/// same order, so the same pixels), a third of the decimated mode's reading.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn warp_nearest_avx2(image: &GrayImage, map: &SquareToQuad, side: usize, out: &mut Vec<u8>) {
+    warp_rows(image, map, side, out);
+}
+
+/// The body of [`warp_nearest`], inlined into each instruction set's copy.
+#[inline(always)]
+fn warp_rows(image: &GrayImage, map: &SquareToQuad, side: usize, out: &mut Vec<u8>) {
+    debug_assert!((2..=MAX_SIDE).contains(&side));
+    let w = image.width();
+    let (wf, hf) = (w as f64, image.height() as f64);
+    let (wf, hf) = (wf.min(f64::from(i32::MAX)), hf.min(f64::from(i32::MAX)));
     let px = image.pixels();
     let scale = 1.0 / (side - 1) as f64;
     out.clear();
     out.resize(side * side, 0);
+    // A row's nearest pixels first, without a branch, so that the maps vectorise; −1 marks a
+    // point outside the image. Then the pixels themselves, one by one.
+    let (mut columns, mut rows) = ([0i32; MAX_SIDE], [0i32; MAX_SIDE]);
     for (j, row) in out.chunks_exact_mut(side).enumerate() {
         let v = j as f64 * scale;
-        for (i, o) in row.iter_mut().enumerate() {
-            let (x, y) = map.apply(i as f64 * scale, v);
+        for i in 0..side.min(MAX_SIDE) {
+            // From `u32`, whose conversion vectorises (`usize`'s does not): the same value.
+            let (x, y) = map.apply(f64::from(i as u32) * scale, v);
             // Nearest pixel: after `+ 0.5`, pixel k covers [k, k + 1), and truncation rounds
             // every inside value without the libm call `round` costs on baseline x86-64.
             let (x, y) = (x + 0.5, y + 0.5);
-            if x >= 0.0 && y >= 0.0 && x < wf && y < hf {
-                // Inside, so both fit `u32`, whose conversion is cheaper than `usize`'s.
-                *o = px[y as u32 as usize * w + x as u32 as usize];
+            let inside = (x >= 0.0) & (y >= 0.0) & (x < wf) & (y < hf);
+            // Clamped to the image's last column and row (an inside point's truncation
+            // unchanged, NaN to 0), so that the truncation needs no saturation, which does not
+            // vectorise.
+            let (x, y) = (x.max(0.0).min(wf - 1.0), y.max(0.0).min(hf - 1.0));
+            // SAFETY: `x` and `y` are finite and within −1..=i32::MAX (clamped just above).
+            let (x, y) = unsafe { (x.to_int_unchecked::<i32>(), y.to_int_unchecked::<i32>()) };
+            columns[i] = if inside { x } else { -1 };
+            rows[i] = y;
+        }
+        for ((o, &x), &y) in row.iter_mut().zip(&columns).zip(&rows) {
+            if x >= 0 {
+                *o = px[y as usize * w + x as usize];
             }
         }
     }
@@ -243,6 +281,51 @@ pub(crate) fn otsu(pixels: &[u8]) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Both copies of the warp (the run-time choice and the baseline body) against each
+    /// point's nearest pixel found directly (`floor`, the image's bounds), on random quads
+    /// reaching out of the image, at several canonical sizes.
+    #[test]
+    fn the_warp_takes_each_points_nearest_pixel_black_outside() {
+        let mut state = 4242u32;
+        let mut next = |m: u32| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (state >> 8) % m
+        };
+        let (w, h) = (37, 29);
+        let image = GrayImage::from_fn(w, h, |_, _| 1 + next(255) as u8);
+        let (mut fast, mut baseline) = (Vec::new(), Vec::new());
+        for case in 0..200 {
+            let corner = |next: &mut dyn FnMut(u32) -> u32| {
+                Vector2::new(
+                    f64::from(next(5700)) / 100.0 - 10.0,
+                    f64::from(next(4900)) / 100.0 - 10.0,
+                )
+            };
+            let q = [0; 4].map(|_| corner(&mut next));
+            let Some(map) = SquareToQuad::new(&q) else {
+                continue;
+            };
+            let side = [2, 24, 25, MAX_SIDE][case % 4];
+            warp_nearest(&image, &map, side, &mut fast);
+            warp_rows(&image, &map, side, &mut baseline);
+            assert_eq!(fast, baseline, "case {case}");
+            let scale = 1.0 / (side - 1) as f64;
+            for j in 0..side {
+                for i in 0..side {
+                    let (x, y) = map.apply(i as f64 * scale, j as f64 * scale);
+                    let (x, y) = ((x + 0.5).floor(), (y + 0.5).floor());
+                    let inside = x >= 0.0 && y >= 0.0 && x < w as f64 && y < h as f64;
+                    let expected = if inside {
+                        image.get(x as usize, y as usize).unwrap()
+                    } else {
+                        0
+                    };
+                    assert_eq!(fast[j * side + i], expected, "case {case}: ({i}, {j})");
+                }
+            }
+        }
+    }
 
     /// The between-class variance of splitting `pixels` at `t`, computed directly from the
     /// two classes' means.
