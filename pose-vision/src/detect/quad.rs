@@ -161,24 +161,34 @@ fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
     if a == b {
         return None;
     }
-    let mut vertices = Vec::with_capacity(5);
-    vertices.push(a);
+    let mut vertices = Vertices::default();
+    vertices.push(a)?;
     split(points, a, b, eps, &mut vertices)?;
-    vertices.push(b);
+    vertices.push(b)?;
     split(points, b, a, eps, &mut vertices)?;
-    let v: [usize; 4] = vertices.try_into().ok()?;
-    Some(v.map(|i| points[i]))
+    (vertices.len == 4).then(|| std::array::from_fn(|k| points[vertices.at[k]]))
+}
+
+/// Douglas–Peucker's vertices so far, on the stack (a `Vec` was an allocation per border): the
+/// approximation stops at the fifth.
+#[derive(Default)]
+struct Vertices {
+    at: [usize; 5],
+    len: usize,
+}
+
+impl Vertices {
+    /// Appends `i`; `None`, and nothing kept, beyond five.
+    fn push(&mut self, i: usize) -> Option<()> {
+        *self.at.get_mut(self.len)? = i;
+        self.len += 1;
+        Some(())
+    }
 }
 
 /// The vertices Douglas–Peucker keeps strictly between `from` and `to` (cyclically), in order,
 /// appended to `out`; `None` once `out` would exceed four.
-fn split(
-    points: &[[i32; 2]],
-    from: usize,
-    to: usize,
-    eps: f64,
-    out: &mut Vec<usize>,
-) -> Option<()> {
+fn split(points: &[[i32; 2]], from: usize, to: usize, eps: f64, out: &mut Vertices) -> Option<()> {
     let n = points.len();
     let len = (to + n - from) % n;
     if len < 2 {
@@ -220,10 +230,10 @@ fn split(
         return Some(());
     }
     split(points, from, best, eps, out)?;
-    if out.len() >= 4 {
+    if out.len >= 4 {
         return None;
     }
-    out.push(best);
+    out.push(best)?;
     split(points, best, to, eps, out)
 }
 
