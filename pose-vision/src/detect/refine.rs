@@ -147,8 +147,7 @@ fn edge_in_profile(
 pub(crate) fn bilinear(image: &GrayImage, p: Vector2<f64>) -> Option<f64> {
     // Below 0 (or NaN) is outside. Inside, truncation is the floor, without the libm call
     // `floor` costs on baseline x86-64, and below 2³¹ it fits `u32`, whose conversions to and
-    // from `f64` are single instructions (`usize`'s take a dozen: this was a third of the
-    // refinement's time).
+    // from `f64` are single instructions (`usize`'s take about a dozen each way).
     const LIMIT: f64 = 2_147_483_648.0;
     if !(p.x >= 0.0 && p.y >= 0.0 && p.x < LIMIT && p.y < LIMIT) {
         return None;
