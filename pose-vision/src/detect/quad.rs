@@ -48,8 +48,13 @@ pub(crate) struct Gates {
     pub factor: usize,
 }
 
-/// The candidate a border (its pixels' coordinates) makes, or `None` when a gate refuses it.
-pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate> {
+/// The candidate a border makes, or `None` when a gate refuses it: the border's pixels are
+/// coordinates in a zone of the traced image whose pixel (0, 0) is the image's `origin`.
+pub(crate) fn candidate(
+    border: &[[i32; 2]],
+    origin: [usize; 2],
+    gates: &Gates,
+) -> Option<Candidate> {
     let n = border.len();
     let perimeter = n * gates.factor;
     if perimeter < gates.min_perimeter || perimeter > gates.max_perimeter {
@@ -57,7 +62,9 @@ pub(crate) fn candidate(border: &[[i32; 2]], gates: &Gates) -> Option<Candidate>
     }
     let eps = n as f64 * gates.approx_rate;
     let quad = approximate_quad(border, eps)?;
-    let corners = quad.map(|p| Vector2::new(f64::from(p[0]), f64::from(p[1])));
+    // The zone's shapes are the image's, shifted: the gates before the border's are the same.
+    let at = |p: i32, o: usize| f64::from(p) + o as f64;
+    let corners = quad.map(|p| Vector2::new(at(p[0], origin[0]), at(p[1], origin[1])));
     if !is_convex(&corners) {
         return None;
     }
@@ -154,24 +161,34 @@ fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
     if a == b {
         return None;
     }
-    let mut vertices = Vec::with_capacity(5);
-    vertices.push(a);
+    let mut vertices = Vertices::default();
+    vertices.push(a)?;
     split(points, a, b, eps, &mut vertices)?;
-    vertices.push(b);
+    vertices.push(b)?;
     split(points, b, a, eps, &mut vertices)?;
-    let v: [usize; 4] = vertices.try_into().ok()?;
-    Some(v.map(|i| points[i]))
+    (vertices.len == 4).then(|| std::array::from_fn(|k| points[vertices.at[k]]))
+}
+
+/// Douglas–Peucker's vertices so far, on the stack (a `Vec` was an allocation per border): the
+/// approximation stops at the fifth.
+#[derive(Default)]
+struct Vertices {
+    at: [usize; 5],
+    len: usize,
+}
+
+impl Vertices {
+    /// Appends `i`; `None`, and nothing kept, beyond five.
+    fn push(&mut self, i: usize) -> Option<()> {
+        *self.at.get_mut(self.len)? = i;
+        self.len += 1;
+        Some(())
+    }
 }
 
 /// The vertices Douglas–Peucker keeps strictly between `from` and `to` (cyclically), in order,
 /// appended to `out`; `None` once `out` would exceed four.
-fn split(
-    points: &[[i32; 2]],
-    from: usize,
-    to: usize,
-    eps: f64,
-    out: &mut Vec<usize>,
-) -> Option<()> {
+fn split(points: &[[i32; 2]], from: usize, to: usize, eps: f64, out: &mut Vertices) -> Option<()> {
     let n = points.len();
     let len = (to + n - from) % n;
     if len < 2 {
@@ -213,10 +230,10 @@ fn split(
         return Some(());
     }
     split(points, from, best, eps, out)?;
-    if out.len() >= 4 {
+    if out.len >= 4 {
         return None;
     }
-    out.push(best);
+    out.push(best)?;
     split(points, best, to, eps, out)
 }
 
