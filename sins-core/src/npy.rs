@@ -2,7 +2,8 @@
 //! one array per column, named by its key (`numpy.savez("poses.npz", x_tx=…, y_tx=…)`).
 //!
 //! Values must be `float64` or `float32` (read exactly as `f64`), in either byte order and
-//! either memory order (decoded as they are copied out, by the crate's `npy_values` module). Every failure names the file and what is wrong with it.
+//! either memory order (decoded as they are copied out, by the crate's `npy_values` module).
+//! Every failure names the file and what is wrong with it.
 //!
 //! A `.npy` file is memory-mapped rather than read once it is large ([`MAP_FROM_BYTES`]): the
 //! columns are copied straight from the mapping into the column-major matrix, so the file is

@@ -4,7 +4,7 @@
 //! This is the per-frame path of a real rig (and of `sins pose`): what it returns for a frame
 //! is either a pose with its reprojection error, or the reason there is none — too few
 //! markers of the target, an ambiguous id, a PnP failure — never a panic. Markers whose
-//! corners disagree with the pose the others give are left out of it ([`outliers`]).
+//! corners disagree with the pose the others give are left out of it ([`OutlierRule`]).
 
 mod outliers;
 
