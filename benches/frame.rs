@@ -39,16 +39,7 @@ fn pose_vector(pose: &Pose) -> Array2<f64> {
 }
 
 fn bench(c: &mut Criterion) {
-    let camera = Camera::new(
-        800.0,
-        800.0,
-        322.0,
-        238.0,
-        640,
-        480,
-        [-0.05, 0.02, 0.0, 0.0, 0.0],
-    )
-    .expect("a camera");
+    let camera = Camera::bench_640x480();
     let truth = Pose::from_rpy_deg(170.0, 12.0, 20.0, &Vector3::new(30.0, -20.0, 900.0));
     let image = render(
         &Target::paper(),

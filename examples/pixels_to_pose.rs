@@ -6,9 +6,9 @@
 //! Run: `cargo run --release --example pixels_to_pose`. `sins reproduce --images` runs the same
 //! path on every frame of the simulated experiment and then fits and applies the SINS model.
 //!
-//! The camera is this example's choice, not the paper's (the paper names no focal length):
-//! f = 800 px on a 640 × 480 sensor with mild barrel distortion, the target about a metre
-//! away, so that 6–12 markers of 10–60 px show in each view.
+//! The camera is the benches' (`Camera::bench_640x480`), not the paper's (the paper names no
+//! focal length): f = 800 px on a 640 × 480 sensor with mild barrel distortion, the target
+//! about a metre away, so that 6–12 markers of 10–60 px show in each view.
 
 use std::error::Error;
 
@@ -60,21 +60,9 @@ struct View {
     pnp_us: f64,
 }
 
-fn camera() -> Result<Camera, Box<dyn Error>> {
-    Ok(Camera::new(
-        800.0,
-        800.0,
-        322.0,
-        238.0,
-        640,
-        480,
-        [-0.05, 0.02, 0.0, 0.0, 0.0],
-    )?)
-}
-
 /// Renders, detects and solves every view.
 fn run() -> Result<Vec<View>, Box<dyn Error>> {
-    let camera = camera()?;
+    let camera = Camera::bench_640x480();
     let target = Target::paper();
     let detector = Detector::new(&DICT_4X4_100, DetectorParams::default())?;
     let solver = PnpParams::default().check()?;

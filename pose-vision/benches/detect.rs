@@ -22,16 +22,7 @@ use pose_vision::{Camera, GrayImage, Pose, Target};
 const CALLS: usize = 2000;
 
 fn bench(c: &mut Criterion) {
-    let camera = Camera::new(
-        800.0,
-        800.0,
-        322.0,
-        238.0,
-        640,
-        480,
-        [-0.05, 0.02, 0.0, 0.0, 0.0],
-    )
-    .unwrap();
+    let camera = Camera::bench_640x480();
     let pose = Pose::from_rpy_deg(170.0, 12.0, 20.0, &Vector3::new(30.0, -20.0, 900.0));
     let frame = render(
         &Target::paper(),

@@ -170,6 +170,30 @@ impl Camera {
         )
     }
 
+    /// The 640×480 camera the detector's and the whole frame's benches, the detector's tests
+    /// and `examples/pixels_to_pose.rs` render with: fx = fy = 800 px, principal point
+    /// (322, 238), mild barrel distortion (k1 = −0.05, k2 = 0.02) — a fixture, not the paper's
+    /// camera (the paper names no lens). At about a metre it shows 6–12 of the target's
+    /// markers 10–60 px across, what a rig's camera watching the end effector sees.
+    ///
+    /// ```
+    /// use pose_vision::Camera;
+    /// let distortion = [-0.05, 0.02, 0.0, 0.0, 0.0];
+    /// let checked = Camera::new(800.0, 800.0, 322.0, 238.0, 640, 480, distortion).unwrap();
+    /// assert_eq!(Camera::bench_640x480(), checked);
+    /// ```
+    pub fn bench_640x480() -> Self {
+        Self {
+            fx: 800.0,
+            fy: 800.0,
+            cx: 322.0,
+            cy: 238.0,
+            width: 640,
+            height: 480,
+            distortion: [-0.05, 0.02, 0.0, 0.0, 0.0],
+        }
+    }
+
     /// A long-focus 640×480 camera: fx = fy = 1500 px, principal point at the image centre
     /// (319.5, 239.5 in pixel-centre coordinates), no distortion — a fixture for tests and
     /// benchmarks, not the paper's camera.

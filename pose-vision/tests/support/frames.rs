@@ -10,16 +10,7 @@ use std::sync::OnceLock;
 
 /// A 640 × 480 camera with f = 800 px and mild barrel distortion.
 pub fn camera() -> Camera {
-    Camera::new(
-        800.0,
-        800.0,
-        322.0,
-        238.0,
-        640,
-        480,
-        [-0.05, 0.02, 0.0, 0.0, 0.0],
-    )
-    .unwrap()
+    Camera::bench_640x480()
 }
 
 /// The poses of the rendered frames (roll, pitch, yaw in degrees; translation in mm).
