@@ -103,17 +103,8 @@ pub(super) fn refine_without_outliers(
             break;
         }
         let without: Vec<usize> = kept.iter().copied().filter(|&m| m != kept[worst]).collect();
-        let points = |p: &[Vector3<f64>]| -> Vec<Vector3<f64>> {
-            without
-                .iter()
-                .flat_map(|&m| p[4 * m..4 * m + 4].to_vec())
-                .collect()
-        };
-        let pixels: Vec<Vector2<f64>> = without
-            .iter()
-            .flat_map(|&m| image[4 * m..4 * m + 4].to_vec())
-            .collect();
-        match solver.refine(camera, &points(object), &pixels, &best.pose) {
+        let (points, pixels) = (corners_of(object, &without), corners_of(image, &without));
+        match solver.refine(camera, &points, &pixels, &best.pose) {
             Ok(refined) => {
                 left_out.push(kept[worst]);
                 kept = without;
@@ -125,6 +116,14 @@ pub(super) fn refine_without_outliers(
     }
     left_out.sort_unstable();
     (best, left_out)
+}
+
+/// The four corners of each of `markers`, in order, from every marker's corners `all`.
+fn corners_of<T: Copy>(all: &[T], markers: &[usize]) -> Vec<T> {
+    markers
+        .iter()
+        .flat_map(|&m| all[4 * m..4 * m + 4].iter().copied())
+        .collect()
 }
 
 /// Each kept marker's root-mean-square reprojection error (px) at `result`'s pose; `None` when
