@@ -9,6 +9,10 @@
 //! are formed. The first block, whose means are the shift, is formed raw and shifted after.
 //! The values are the same either way (`fl(fl(a·b) + s)` in both orders).
 //!
+//! A block of a polynomial library is formed about the inputs' shift instead
+//! ([`super::shared`]): the evaluated columns shifted as they are written, the products formed
+//! from those and left unshifted; and only the entries a [`TileList`] names are summed.
+//!
 //! The block is tall and narrow (hundreds of rows, a few dozen columns), so every entry of the
 //! product is a long dot product: the kernel keeps a tile of `MR × NR` entries in SIMD
 //! accumulators (one lane per row residue) over all the block's rows and reduces the lanes once
@@ -50,9 +54,33 @@ pub(super) struct Pass<'a> {
     pub set_shift: bool,
     /// The lower triangle of `A`, column-major, `width × width`.
     pub sums: &'a mut [f64],
+    /// `Some` for a block formed about the inputs' shift ([`super::shared`]): products formed
+    /// from shifted factors and left unshifted, and only the tiles' entries summed.
+    pub about_inputs: Option<&'a TileList>,
 }
 
 use super::plan::{ColumnPlan, Product};
+use super::tiles::TileList;
+
+/// Tiles of AVX-512 (8 lanes): 25 accumulators of its 32 registers, 5 more for a tile's columns.
+const AVX512_TILE: (usize, usize) = (5, 5);
+/// Tiles of AVX2 (4 lanes): accumulators and operands fill its 16 registers.
+const AVX2_TILE: (usize, usize) = (3, 4);
+/// Tiles of the portable kernel.
+const PORTABLE_TILE: (usize, usize) = (2, 2);
+
+/// The `(MR, NR)` tile of the kernel this CPU runs, for packing tiles ahead of it.
+pub(super) fn tile_shape() -> (usize, usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        match isa() {
+            Isa::Avx512 => return AVX512_TILE,
+            Isa::Avx2Fma => return AVX2_TILE,
+            Isa::Portable => {}
+        }
+    }
+    PORTABLE_TILE
+}
 
 /// The widest SIMD lane count any kernel uses: blocks' column lengths are multiples of it.
 pub(super) const MAX_LANES: usize = 8;
@@ -79,7 +107,7 @@ pub(super) fn accumulate(block: Block<'_>, pass: Pass<'_>, fill: &mut Fill<'_>) 
             Isa::Portable => {}
         }
     }
-    kernel::<Portable, 2, 2>(block, pass, fill);
+    kernel::<Portable, { PORTABLE_TILE.0 }, { PORTABLE_TILE.1 }>(block, pass, fill);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -108,13 +136,13 @@ fn isa() -> Isa {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn avx512(block: Block<'_>, pass: Pass<'_>, fill: &mut Fill<'_>) {
-    kernel::<x86::Avx512, 5, 5>(block, pass, fill);
+    kernel::<x86::Avx512, { AVX512_TILE.0 }, { AVX512_TILE.1 }>(block, pass, fill);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn avx2_fma(block: Block<'_>, pass: Pass<'_>, fill: &mut Fill<'_>) {
-    kernel::<x86::Avx2Fma, 3, 4>(block, pass, fill);
+    kernel::<x86::Avx2Fma, { AVX2_TILE.0 }, { AVX2_TILE.1 }>(block, pass, fill);
 }
 
 /// One SIMD register of `LANES` doubles and the three operations the kernel needs. The
@@ -245,6 +273,7 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
         neg_shift,
         set_shift,
         sums,
+        about_inputs,
     } = pass;
     assert!(
         ld.is_multiple_of(MAX_LANES)
@@ -253,54 +282,150 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
             && neg_shift.len() == width
             && sums.len() == width * width
     );
-    let mut products = plan.products().iter().peekable();
-    for (j, &shift) in neg_shift.iter().enumerate() {
-        let (earlier, later) = data.split_at_mut(j * ld);
-        let (values, padding) = later[..ld].split_at_mut(rows);
-        padding.fill(0.0);
-        // Shifted as it is written, unless it sets the shift or a later product reads it raw.
-        let shift_now = (!set_shift && j != ones && !plan.is_factor(j)).then_some(shift);
-        if j == ones {
-            values.fill(1.0);
-        } else if let Some(&Product { left, right, .. }) = products.next_if(|p| p.dst == j) {
-            assert!(left < j && right < j);
-            let factors = earlier[left * ld..][..rows]
-                .iter()
-                .zip(&earlier[right * ld..][..rows]);
-            match shift_now {
-                Some(shift) => values
-                    .iter_mut()
-                    .zip(factors)
-                    .for_each(|(v, (a, b))| *v = a * b + shift),
-                None => values
-                    .iter_mut()
-                    .zip(factors)
-                    .for_each(|(v, (a, b))| *v = a * b),
-            }
-        } else {
-            fill(j, values);
-            if let Some(shift) = shift_now {
-                values.iter_mut().for_each(|v| *v += shift);
-            }
-        }
-    }
-    // The columns left raw: every one in the first block (their means are the shift), the
-    // products' factors in the others.
-    for (j, (col, shift)) in data.chunks_exact_mut(ld).zip(neg_shift).enumerate() {
-        if j == ones || !(set_shift || plan.is_factor(j)) {
-            continue;
-        }
-        let values = &mut col[..rows];
-        if set_shift {
-            *shift = -lane_sum(values) / rows as f64;
-        }
-        let shift = *shift;
-        values.iter_mut().for_each(|v| *v += shift);
-    }
+    let columns = Columns {
+        data: &mut *data,
+        ld,
+        rows,
+        ones,
+    };
     // The rows the tiles run over: the data rounded up to whole registers (the padding is
     // zero), never past the column's end since `ld` is a multiple of every lane count.
     let steps = rows.div_ceil(S::LANES);
     assert!(steps * S::LANES <= ld);
+    match about_inputs {
+        None => {
+            columns.form_shifted(plan, neg_shift, set_shift, fill);
+            sum_triangle::<S, MR, NR>(data, ld, width, steps, sums);
+        }
+        Some(tiles) => {
+            assert_eq!(tiles.shape(), (MR, NR), "tiles packed for this kernel");
+            columns.form_about_inputs(plan, neg_shift, set_shift, fill);
+            sum_tiles::<S, MR, NR>(data, ld, width, steps, tiles, sums);
+        }
+    }
+}
+
+/// The block's columns being formed: `ld` values per column, `rows` of them data.
+struct Columns<'a> {
+    data: &'a mut [f64],
+    ld: usize,
+    rows: usize,
+    ones: usize,
+}
+
+impl Columns<'_> {
+    /// Column `j`'s data rows, its padding zeroed, and the columns before it.
+    #[inline(always)]
+    fn split(&mut self, j: usize) -> (&[f64], &mut [f64]) {
+        let (earlier, later) = self.data.split_at_mut(j * self.ld);
+        let (values, padding) = later[..self.ld].split_at_mut(self.rows);
+        padding.fill(0.0);
+        (earlier, values)
+    }
+
+    /// `z − s` for every column but the ones: products of raw factors, each column shifted by
+    /// `s` (set first from the block's means when `set_shift`).
+    #[inline(always)]
+    fn form_shifted(
+        mut self,
+        plan: &ColumnPlan,
+        neg_shift: &mut [f64],
+        set_shift: bool,
+        fill: &mut Fill<'_>,
+    ) {
+        let (ld, rows, ones) = (self.ld, self.rows, self.ones);
+        let mut products = plan.products().iter().peekable();
+        for (j, &shift) in neg_shift.iter().enumerate() {
+            let (earlier, values) = self.split(j);
+            // Shifted as it is written, unless it sets the shift or a later product reads it
+            // raw.
+            let shift_now = (!set_shift && j != ones && !plan.is_factor(j)).then_some(shift);
+            if j == ones {
+                values.fill(1.0);
+            } else if let Some(&Product { left, right, .. }) = products.next_if(|p| p.dst == j) {
+                assert!(left < j && right < j);
+                let factors = earlier[left * ld..][..rows]
+                    .iter()
+                    .zip(&earlier[right * ld..][..rows]);
+                match shift_now {
+                    Some(shift) => values
+                        .iter_mut()
+                        .zip(factors)
+                        .for_each(|(v, (a, b))| *v = a * b + shift),
+                    None => values
+                        .iter_mut()
+                        .zip(factors)
+                        .for_each(|(v, (a, b))| *v = a * b),
+                }
+            } else {
+                fill(j, values);
+                if let Some(shift) = shift_now {
+                    values.iter_mut().for_each(|v| *v += shift);
+                }
+            }
+        }
+        // The columns left raw: every one in the first block (their means are the shift), the
+        // products' factors in the others.
+        for (j, (col, shift)) in self.data.chunks_exact_mut(ld).zip(neg_shift).enumerate() {
+            if j == ones || !(set_shift || plan.is_factor(j)) {
+                continue;
+            }
+            let values = &mut col[..rows];
+            if set_shift {
+                *shift = -lane_sum(values) / rows as f64;
+            }
+            let shift = *shift;
+            values.iter_mut().for_each(|v| *v += shift);
+        }
+    }
+
+    /// The columns about the inputs' shift: every evaluated column shifted (by the block's
+    /// means when `set_shift`) as it is written, then the products of those shifted factors,
+    /// unshifted (their `neg_shift` stays 0).
+    #[inline(always)]
+    fn form_about_inputs(
+        mut self,
+        plan: &ColumnPlan,
+        neg_shift: &mut [f64],
+        set_shift: bool,
+        fill: &mut Fill<'_>,
+    ) {
+        let (ld, rows, ones) = (self.ld, self.rows, self.ones);
+        let mut products = plan.products().iter().peekable();
+        for (j, shift) in neg_shift.iter_mut().enumerate() {
+            let (earlier, values) = self.split(j);
+            if j == ones {
+                values.fill(1.0);
+            } else if let Some(&Product { left, right, .. }) = products.next_if(|p| p.dst == j) {
+                assert!(left < j && right < j);
+                let factors = earlier[left * ld..][..rows]
+                    .iter()
+                    .zip(&earlier[right * ld..][..rows]);
+                values
+                    .iter_mut()
+                    .zip(factors)
+                    .for_each(|(v, (a, b))| *v = a * b);
+            } else {
+                fill(j, values);
+                if set_shift {
+                    *shift = -lane_sum(values) / rows as f64;
+                }
+                let shift = *shift;
+                values.iter_mut().for_each(|v| *v += shift);
+            }
+        }
+    }
+}
+
+/// Adds the lower triangle of the block's `ZᵀZ` to `sums`, tile by tile.
+#[inline(always)]
+fn sum_triangle<S: Simd, const MR: usize, const NR: usize>(
+    data: &[f64],
+    ld: usize,
+    width: usize,
+    steps: usize,
+    sums: &mut [f64],
+) {
     let base = data.as_ptr();
     for j0 in (0..width).step_by(NR) {
         for i0 in (j0..width).step_by(MR) {
@@ -316,8 +441,8 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
                 // SAFETY: as above.
                 *p = unsafe { base.add((j0 + c).min(width - 1) * ld) };
             }
-            // SAFETY: the tile's columns hold `steps·LANES ≤ ld` rows (above); the entry
-            // points only run this with their instruction set.
+            // SAFETY: the tile's columns hold `steps·LANES ≤ ld` rows (the caller's check);
+            // the entry points only run this with their instruction set.
             let acc = unsafe {
                 if i0 == j0 {
                     tile::<S, MR, NR, true>(&a, &b, steps)
@@ -332,6 +457,44 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
                         // SAFETY: as above.
                         sums[i + j * width] += unsafe { S::sum(*lanes) };
                     }
+                }
+            }
+        }
+    }
+}
+
+/// Adds the entries of `tiles` (each at its place in the lower triangle) to `sums`.
+#[inline(always)]
+fn sum_tiles<S: Simd, const MR: usize, const NR: usize>(
+    data: &[f64],
+    ld: usize,
+    width: usize,
+    steps: usize,
+    tiles: &TileList,
+    sums: &mut [f64],
+) {
+    let base = data.as_ptr();
+    for packed in tiles.tiles() {
+        assert!(
+            packed.held[..MR]
+                .iter()
+                .chain(&packed.streamed[..NR])
+                .all(|&j| j < width)
+        );
+        // SAFETY: every column index is below `width` (checked), so within `data`.
+        let a: [*const f64; MR] = std::array::from_fn(|r| unsafe { base.add(packed.held[r] * ld) });
+        // SAFETY: as above.
+        let b: [*const f64; NR] =
+            std::array::from_fn(|c| unsafe { base.add(packed.streamed[c] * ld) });
+        // SAFETY: the columns hold `steps·LANES ≤ ld` rows (the caller's check); the entry
+        // points only run this with their instruction set.
+        let acc = unsafe { tile::<S, MR, NR, false>(&a, &b, steps) };
+        for (r, row) in acc.iter().enumerate() {
+            for (c, lanes) in row.iter().enumerate() {
+                if packed.wants(r, c) {
+                    let (i, j) = (packed.held[r], packed.streamed[c]);
+                    // SAFETY: as above.
+                    sums[i.max(j) + i.min(j) * width] += unsafe { S::sum(*lanes) };
                 }
             }
         }
@@ -439,6 +602,7 @@ mod tests {
         products: &[Product],
         neg_shift: &mut [f64],
         set_shift: bool,
+        about_inputs: Option<&TileList>,
     ) -> (Vec<f64>, Vec<f64>) {
         let (rows, width, ld) = shape;
         let mut sums = vec![0.0; width * width];
@@ -456,6 +620,7 @@ mod tests {
             neg_shift,
             set_shift,
             sums: &mut sums,
+            about_inputs,
         };
         kernel_of(block, pass, &mut |j, col| {
             col.copy_from_slice(&z[j * ld..][..col.len()]);
@@ -482,6 +647,7 @@ mod tests {
                     &[],
                     &mut neg_shift,
                     false,
+                    None,
                 );
                 assert_eq!(sums, expected, "width {width}, rows {rows}");
                 for j in 0..width {
@@ -531,6 +697,7 @@ mod tests {
                 &products,
                 &mut neg_shift,
                 set_shift,
+                None,
             );
             assert_eq!(neg_shift, expected_shift, "set_shift {set_shift}");
             assert_eq!(sums, expected, "set_shift {set_shift}");
@@ -549,7 +716,15 @@ mod tests {
             right: 2,
         }];
         let (mut sa, mut sb) = (vec![0.0; width], vec![0.0; width]);
-        let (fast, _) = run(accumulate, &z, (rows, width, ld), &products, &mut sa, true);
+        let (fast, _) = run(
+            accumulate,
+            &z,
+            (rows, width, ld),
+            &products,
+            &mut sa,
+            true,
+            None,
+        );
         let (portable, _) = run(
             kernel::<Portable, 2, 2>,
             &z,
@@ -557,9 +732,81 @@ mod tests {
             &products,
             &mut sb,
             true,
+            None,
         );
         for (x, y) in fast.iter().zip(&portable).chain(sa.iter().zip(&sb)) {
             assert!((x - y).abs() <= 1e-13 * x.abs().max(1.0), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn about_the_inputs_shift_every_kernel_sums_the_tiles_entries_of_the_formed_columns() {
+        // Columns 0, 1 evaluated, 2 = 0·1 and 3 = 0·0 (products of the shifted factors, left
+        // unshifted), 4 a target, 5 the ones; entries scattered over the triangle.
+        let (rows, width, ld) = (300, 6, 304);
+        let z: Vec<f64> = (0..width * ld)
+            .map(|k| 100.0 + ((k as f64) * 0.618_033_988_7).fract())
+            .collect();
+        let products = [
+            Product {
+                dst: 2,
+                left: 0,
+                right: 1,
+            },
+            Product {
+                dst: 3,
+                left: 0,
+                right: 0,
+            },
+        ];
+        let pairs = [(2, 3), (0, 1), (4, 4), (4, 0), (5, 5), (3, 5), (1, 4)];
+        for (shape, kernel_of) in [
+            (
+                tile_shape(),
+                accumulate as fn(Block<'_>, Pass<'_>, &mut Fill<'_>),
+            ),
+            (PORTABLE_TILE, kernel::<Portable, 2, 2>),
+        ] {
+            let tiles = TileList::pack(&pairs, shape);
+            let mut neg_shift = vec![0.0; width];
+            let (sums, block) = run(
+                kernel_of,
+                &z,
+                (rows, width, ld),
+                &products,
+                &mut neg_shift,
+                true,
+                Some(&tiles),
+            );
+            let col = |j: usize| &block[j * ld..][..rows];
+            for j in [0, 1, 4] {
+                let mean = z[j * ld..][..rows].iter().sum::<f64>() / rows as f64;
+                assert!((neg_shift[j] + mean).abs() < 1e-12, "shift of {j}");
+                for (v, raw) in col(j).iter().zip(&z[j * ld..]) {
+                    assert_eq!(*v, raw + neg_shift[j]);
+                }
+            }
+            assert_eq!((neg_shift[2], neg_shift[3], neg_shift[5]), (0.0, 0.0, 0.0));
+            for r in 0..rows {
+                assert_eq!(col(2)[r], col(0)[r] * col(1)[r]);
+                assert_eq!(col(3)[r], col(0)[r] * col(0)[r]);
+                assert_eq!(col(5)[r], 1.0);
+            }
+            for i in 0..width {
+                for j in 0..=i {
+                    let wanted = pairs.iter().any(|&(a, b)| (a.max(b), a.min(b)) == (i, j));
+                    let got = sums[i + j * width];
+                    if wanted {
+                        let plain: f64 = (0..rows).map(|r| col(i)[r] * col(j)[r]).sum();
+                        assert!(
+                            (got - plain).abs() <= 1e-12 * plain.abs().max(1.0),
+                            "{i},{j}"
+                        );
+                    } else {
+                        assert_eq!(got, 0.0, "{i},{j} not wanted");
+                    }
+                }
+            }
         }
     }
 }

@@ -16,6 +16,12 @@
 //! sums bit for bit, and the whole chunks of one push can be summed on several threads (rayon's
 //! pool) without the result depending on how many.
 //!
+//! **A polynomial library sums each moment once.** Its ΨᵀΨ repeats moments (the paper's 406
+//! entries hold 210), which sums of shifted columns cannot share; so each chunk of such a
+//! library is summed about a shift of its *inputs* instead, one entry per moment, and carried
+//! exactly (up to rounding) to the sums above before it is merged ([`shared`]). The paper's
+//! problem then takes 480 multiply–adds per row where the whole triangle took 630.
+//!
 //! Summed chunks combine by the pairwise update of Chan, Golub and LeVeque
 //! (`M = M_a + M_b + (m_a·m_b/m)·ddᵀ`, `d = z̄_b − z̄_a`), re-expressed about the left operand's
 //! shift. That shift is the mean of the first block of rows the left operand saw, which the
@@ -25,7 +31,9 @@ mod kernel;
 mod moments;
 mod pending;
 mod plan;
+mod shared;
 mod source;
+mod tiles;
 
 use std::cell::RefCell;
 use std::ops::Range;
@@ -203,7 +211,7 @@ impl GramAccumulator {
         self.check_targets(x.nrows(), y)?;
         self.push_rows(&Source::Inputs {
             features,
-            plan: ColumnPlan::new(features),
+            plan: ColumnPlan::new(features, self.n_targets),
             x,
             y,
         });
@@ -345,7 +353,7 @@ impl GramAccumulator {
             at = (BLOCK_ROWS - self.pending.rows()).min(m);
             self.pending.append(shape, plan, &mut filler, 0..at);
             if self.pending.rows() == BLOCK_ROWS {
-                self.pending.add_to(&mut self.open, &mut self.scratch);
+                self.pending.add_to(plan, &mut self.open, &mut self.scratch);
                 self.pending.clear();
                 self.close_full_chunk();
             }
@@ -370,7 +378,7 @@ impl GramAccumulator {
         }
         self.pending.append(shape, plan, &mut filler, at..m);
         self.tail.clone_from(&self.open);
-        self.pending.add_to(&mut self.tail, &mut self.scratch);
+        self.pending.add_to(plan, &mut self.tail, &mut self.scratch);
     }
 
     /// Merges the open chunk into the closed ones once it is full.
@@ -394,6 +402,11 @@ impl GramAccumulator {
     ) -> Vec<Moments> {
         let empty = Moments::new(self.width(), self.ones);
         let queue = ChunkQueue {
+            // A partial last chunk stays open, to be extended about its own shift.
+            open: jobs
+                .last()
+                .filter(|r| r.len() < PARALLEL_CHUNK_ROWS)
+                .map(|_| jobs.len() - 1),
             jobs: &jobs,
             next: AtomicUsize::new(0),
             done: jobs.iter().map(|_| OnceLock::new()).collect(),
@@ -432,6 +445,9 @@ impl GramAccumulator {
 /// place, so the result is in row order whoever summed what.
 struct ChunkQueue<'q> {
     jobs: &'q [Range<usize>],
+    /// The job whose sums stay as summed (the open chunk); the others are carried to the
+    /// columns' shift by the thread that summed them.
+    open: Option<usize>,
     next: AtomicUsize,
     done: Vec<OnceLock<Moments>>,
     empty: &'q Moments,
@@ -448,6 +464,9 @@ impl ChunkQueue<'_> {
             };
             let mut sums = self.empty.clone();
             add_blocks(&mut sums, scratch, self.plan, filler, rows.clone());
+            if self.open != Some(job) {
+                sums.carry_to_column_shift();
+            }
             // Each job index is taken once, so its place is empty.
             let _ = self.done[job].set(sums);
         }

@@ -1,11 +1,16 @@
 //! [`Moments`]: the sums `A = Σ(z − s)(z − s)ᵀ` of some rows of `Z = [Ψ | Y | 1]` about one
 //! provisional shift `s`, extended a block at a time, merged pairwise, and turned into
-//! [`NormalEquations`].
+//! [`NormalEquations`]. A polynomial library's chunk is summed about its inputs' shift
+//! instead ([`super::shared`]) and carried to that form before it is merged.
+
+use std::borrow::Cow;
+use std::sync::Arc;
 
 use faer::Mat;
 
 use super::kernel;
 use super::plan::ColumnPlan;
+use super::shared::SharedMoments;
 use super::{BLOCK_LD, CACHE_LINE};
 use crate::problem::NormalEquations;
 
@@ -20,6 +25,10 @@ pub(super) struct Moments {
     /// The lower triangle of `A`, column-major, width × width.
     sums: Vec<f64>,
     n_rows: usize,
+    /// `Some` while the sums are those of the library's columns about the inputs' shift (the
+    /// representatives of their shared moments only); carried to `A` by
+    /// [`Moments::carry_to_column_shift`].
+    about_inputs: Option<Arc<SharedMoments>>,
 }
 
 impl Moments {
@@ -30,6 +39,7 @@ impl Moments {
             neg_shift: vec![0.0; width],
             sums: vec![0.0; width * width],
             n_rows: 0,
+            about_inputs: None,
         }
     }
 
@@ -46,6 +56,7 @@ impl Moments {
         self.neg_shift.fill(0.0);
         self.sums.fill(0.0);
         self.n_rows = 0;
+        self.about_inputs = None;
     }
 
     fn width(&self) -> usize {
@@ -58,7 +69,9 @@ impl Moments {
     ///
     /// The kernel also sets the shift `s` if this is the first block, shifts the block by it
     /// and adds its lower-triangular `Z_bᵀZ_b` — ΨᵀΨ, YᵀΨ, yᵀy and, through the ones, the
-    /// shifted sums and the row count — to the sums.
+    /// shifted sums and the row count — to the sums. The first block of a polynomial
+    /// library's `plan` starts sums about the inputs' shift, which its later blocks extend; a
+    /// block of another library carries them to `A` first.
     pub(super) fn add_block(
         &mut self,
         scratch: &mut BlockBuffer,
@@ -67,6 +80,13 @@ impl Moments {
         fill: &mut kernel::Fill<'_>,
     ) {
         debug_assert!((1..=super::BLOCK_ROWS).contains(&rows));
+        if self.n_rows == 0 {
+            self.about_inputs = plan.shared().cloned();
+        } else if let Some(mine) = &self.about_inputs
+            && !plan.shared().is_some_and(|theirs| theirs.same_as(mine))
+        {
+            self.carry_to_column_shift();
+        }
         let width = self.width();
         let block = kernel::Block {
             data: scratch.columns(width),
@@ -80,6 +100,7 @@ impl Moments {
             neg_shift: &mut self.neg_shift,
             set_shift: self.n_rows == 0,
             sums: &mut self.sums,
+            about_inputs: self.about_inputs.as_deref().map(SharedMoments::tiles),
         };
         kernel::accumulate(block, pass, fill);
         self.n_rows += rows;
@@ -95,8 +116,11 @@ impl Moments {
         }
         if self.n_rows == 0 {
             self.clone_from(other);
+            self.carry_to_column_shift();
             return;
         }
+        self.carry_to_column_shift();
+        let other = other.about_column_shift();
         let (ma, mb) = (self.n_rows as f64, other.n_rows as f64);
         let m = ma + mb;
         let (da, db) = (self.deltas(), other.deltas());
@@ -116,17 +140,25 @@ impl Moments {
             .collect();
         let weight = ma * mb / m;
         let width = self.width();
+        // Column by column of the triangle, contiguous (so the loop vectorises): the centred
+        // sums M_a + M_b + w·ddᵀ, back about this shift.
         for j in 0..width {
-            for i in j..width {
-                self.sums[i + j * width] = if i == o || j == o {
-                    // m·δ_j; m itself on the diagonal (δ_o = 1).
-                    m * delta[i] * delta[j]
-                } else {
-                    let centred =
-                        self.centred(&da, i, j) + other.centred(&db, i, j) + weight * d[i] * d[j];
-                    centred + m * delta[i] * delta[j]
-                };
+            let below = j..width;
+            let a = &mut self.sums[j * width..][below.clone()];
+            let b = &other.sums[j * width..][below.clone()];
+            let by_row = da[below.clone()]
+                .iter()
+                .zip(&db[below.clone()])
+                .zip(d[below.clone()].iter().zip(&delta[below]));
+            for ((sa, sb), ((dai, dbi), (di, deltai))) in a.iter_mut().zip(b).zip(by_row) {
+                let centred =
+                    (*sa - ma * dai * da[j]) + (sb - mb * dbi * db[j]) + weight * di * d[j];
+                *sa = centred + m * deltai * delta[j];
             }
+        }
+        // The ones' row: m·δ_j; m itself on the diagonal (δ_o = 1).
+        for j in 0..width {
+            self.sums[o.max(j) + o.min(j) * width] = m * delta[o] * delta[j];
         }
         self.n_rows += other.n_rows;
     }
@@ -134,6 +166,32 @@ impl Moments {
     /// The normal equations of these rows (at least one), for `n` terms and `k` targets.
     pub(super) fn normal_equations(&self, n: usize, k: usize) -> NormalEquations {
         debug_assert!(self.n_rows > 0);
+        let this = self.about_column_shift();
+        this.column_shift_normal_equations(n, k)
+    }
+
+    /// Carries sums about the inputs' shift to `A` about the columns' shift; sums already
+    /// there stay as they are.
+    pub(super) fn carry_to_column_shift(&mut self) {
+        if let Some(shared) = self.about_inputs.take() {
+            (self.neg_shift, self.sums) = shared.to_column_shift(&self.sums, &self.neg_shift);
+        }
+    }
+
+    /// These sums about the columns' shift: borrowed if they are, carried in a copy if not.
+    fn about_column_shift(&self) -> Cow<'_, Self> {
+        if self.about_inputs.is_none() {
+            Cow::Borrowed(self)
+        } else {
+            let mut copy = self.clone();
+            copy.carry_to_column_shift();
+            Cow::Owned(copy)
+        }
+    }
+
+    /// [`Self::normal_equations`] of sums about the columns' shift.
+    fn column_shift_normal_equations(&self, n: usize, k: usize) -> NormalEquations {
+        debug_assert!(self.about_inputs.is_none());
         let o = self.ones;
         let m = self.n_rows as f64;
         let delta = self.deltas();

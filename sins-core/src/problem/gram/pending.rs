@@ -75,14 +75,21 @@ impl PendingBlock {
         self.rows += len;
     }
 
-    /// Adds the pending rows to `moments` as one block (formed in `scratch`).
-    pub(super) fn add_to(&self, moments: &mut Moments, scratch: &mut BlockBuffer) {
+    /// Adds the pending rows to `moments` as one block (formed in `scratch`), the kernel
+    /// forming `plan`'s products again from their factors as it would for rows of a push (about
+    /// the inputs' shift, a product of raw factors is not the one it sums).
+    pub(super) fn add_to(
+        &self,
+        plan: &ColumnPlan,
+        moments: &mut Moments,
+        scratch: &mut BlockBuffer,
+    ) {
         let rows = self.rows;
         if rows == 0 {
             return;
         }
         let data = &self.data;
-        moments.add_block(scratch, rows, &ColumnPlan::default(), &mut |j, column| {
+        moments.add_block(scratch, rows, plan, &mut |j, column| {
             column[..rows].copy_from_slice(&data[j * BLOCK_LD..][..rows]);
         });
     }

@@ -6,7 +6,10 @@
 //! SIMD width by the [`super::kernel`] — instead of an evaluation of the term from the inputs.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
+use super::kernel;
+use super::shared::SharedMoments;
 use crate::library::Features;
 use crate::term::Term;
 
@@ -19,18 +22,22 @@ pub(super) struct Product {
 }
 
 /// The columns of Ψ formed as products, in column order (so a product's factors are formed
-/// before it), and the columns some product reads.
+/// before it), the columns some product reads, and the moments the library's Gram entries
+/// share, if it is polynomial.
 #[derive(Debug, Clone, Default)]
 pub(super) struct ColumnPlan {
     products: Vec<Product>,
     /// Read by a product: the block keeps these raw until every product is formed.
     is_factor: Vec<bool>,
+    shared: Option<Arc<SharedMoments>>,
 }
 
 impl ColumnPlan {
     /// For each monomial of degree ≥ 2, the first factorisation `m = m' · x_i` in which both
-    /// `m'` and `x_i` are earlier columns of `features`; other terms are evaluated.
-    pub fn new(features: &Features) -> Self {
+    /// `m'` and `x_i` are earlier columns of `features`; other terms are evaluated. With
+    /// `n_targets` targets beside Ψ, the moments its entries share (for the kernel's tiles),
+    /// when the library is polynomial.
+    pub fn new(features: &Features, n_targets: usize) -> Self {
         let terms = features.terms();
         let mut columns: HashMap<&[(usize, u32)], usize> = HashMap::new();
         let mut products = Vec::new();
@@ -43,7 +50,13 @@ impl ColumnPlan {
             }
             columns.entry(factors.as_slice()).or_insert(dst);
         }
-        Self::from_products(terms.len(), products)
+        let mut plan = Self::from_products(terms.len(), products);
+        let is_product: Vec<bool> = (0..terms.len())
+            .map(|j| plan.products.iter().any(|p| p.dst == j))
+            .collect();
+        plan.shared = SharedMoments::new(features, n_targets, &is_product, kernel::tile_shape())
+            .map(Arc::new);
+        plan
     }
 
     /// The plan forming `products` (in column order, each from earlier columns) among
@@ -58,12 +71,18 @@ impl ColumnPlan {
         Self {
             products,
             is_factor,
+            shared: None,
         }
     }
 
     /// The products, in column order.
     pub fn products(&self) -> &[Product] {
         &self.products
+    }
+
+    /// The moments the library's Gram entries share, when it is polynomial.
+    pub fn shared(&self) -> Option<&Arc<SharedMoments>> {
+        self.shared.as_ref()
     }
 
     /// Whether column `j` is a factor of some product.
@@ -123,7 +142,7 @@ mod tests {
             Features::new(terms, n).unwrap()
         };
         let f = library(3);
-        let plan = ColumnPlan::new(&f);
+        let plan = ColumnPlan::new(&f, 1);
         // 1, x0, x1, x2, x0², x0x1, x0x2, x1², x1x2, x2², x0²x1, x2³.
         let expected = [
             (4, 1, 1),
@@ -162,7 +181,7 @@ mod tests {
                 degrees: false,
             },
         ];
-        let plan = ColumnPlan::new(&Features::new(terms, 2).unwrap());
+        let plan = ColumnPlan::new(&Features::new(terms, 2).unwrap(), 1);
         assert!(plan.products().is_empty());
     }
 }

@@ -3,21 +3,36 @@ use crate::term::Term;
 use ndarray::{Array2, s};
 use proptest::prelude::*;
 
-/// Every monomial of degree ≤ 2 in `n_inputs` inputs, the constant first.
-fn quadratic(n_inputs: usize) -> Features {
+/// Every monomial of degree ≤ `degree` in `n_inputs` inputs, by degree, the constant first
+/// (each degree's in lexicographic order: x0², x0x1, …, x1², …).
+pub(super) fn polynomial(n_inputs: usize, degree: u32) -> Features {
     let mut terms = vec![Term::Constant];
-    terms.extend((0..n_inputs).map(Term::linear));
-    for i in 0..n_inputs {
-        for j in i..n_inputs {
-            let factors = if i == j {
-                vec![(i, 2)]
-            } else {
-                vec![(i, 1), (j, 1)]
-            };
-            terms.push(Term::Monomial { factors });
+    let mut last: Vec<Vec<u32>> = vec![vec![0; n_inputs]];
+    for _ in 0..degree {
+        let mut next = Vec::new();
+        for p in &last {
+            let from = p.iter().rposition(|&k| k > 0).unwrap_or(0);
+            for i in from..n_inputs {
+                let mut q = p.clone();
+                q[i] += 1;
+                next.push(q);
+            }
         }
+        terms.extend(next.iter().map(|p| {
+            Term::Monomial {
+                factors: (0..n_inputs)
+                    .filter(|&i| p[i] > 0)
+                    .map(|i| (i, p[i]))
+                    .collect(),
+            }
+        }));
+        last = next;
     }
     Features::new(terms, n_inputs).unwrap()
+}
+
+fn quadratic(n_inputs: usize) -> Features {
+    polynomial(n_inputs, 2)
 }
 
 /// Positions near 1000 mm with a spread of ~10 mm (and drifting), an angle near 0: the
@@ -162,8 +177,22 @@ fn parts(f: &Features, x: &Array2<f64>, y: &Array2<f64>, cuts: &[usize]) -> Vec<
 
 #[test]
 fn centred_moments_match_a_compensated_two_pass_reference_after_merges() {
+    // The paper's kind of library, a cubic one (moments shared up to degree 6) and one no
+    // moment is shared in (x0² before x0: not formed from earlier columns).
+    let mut reordered = quadratic(3).terms().to_vec();
+    reordered.swap(1, 4);
+    for f in [
+        quadratic(3),
+        polynomial(3, 3),
+        Features::new(reordered, 3).unwrap(),
+    ] {
+        against_the_reference(&f);
+    }
+}
+
+fn against_the_reference(f: &Features) {
     let (x, y) = offset_data(5000);
-    let f = quadratic(3);
+    let f = f.clone();
     let cols = columns(&f, &x, &y);
     let m = x.nrows() as f64;
     let means: Vec<f64> = cols
@@ -193,10 +222,14 @@ fn centred_moments_match_a_compensated_two_pass_reference_after_merges() {
             let scale = (moment(i, i) * moment(j, j)).sqrt().max(f64::MIN_POSITIVE);
             worst = worst.max((centred_entry(ne, i, j) - reference).abs() / scale);
         }
-        // ε·|μ|/σ ≈ 2e-16·10⁶/10⁴ for the products of positions: ~1e-14 expected.
+        // ε·|μ|/σ ≈ 2e-16·10⁶/10⁴ for the products of positions, formed as columns: ~1e-14
+        // expected; a few ε about the inputs' shift (3.6e-16 and 9.4e-16 measured).
         assert!(worst < 1e-11, "centred moments off by {worst:e}");
         for (j, mean) in ne.means().iter().enumerate() {
-            let error = (mean - means[j]).abs() / means[j].abs().max(1.0);
+            // Relative to the mean or, where it is small against the column's spread (x0²·x2
+            // with x2 about 0), to the spread.
+            let spread = (moment(j, j) / m).sqrt();
+            let error = (mean - means[j]).abs() / means[j].abs().max(spread).max(1.0);
             // Summation over 5000 rows: a few ε·√m.
             assert!(error < 1e-13, "mean {j} off by {error:e}");
         }
@@ -233,10 +266,27 @@ fn the_design_path_equals_the_features_path() {
     let by_features = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
     let by_design = NormalEquations::from_design(psi.view(), y.view()).unwrap();
     assert!(worst_difference(&by_design, &by_features) < 1e-12);
-    // The design's constant column can serve as the ones (the same sums exactly).
+    // The design's constant column can serve as the ones.
     let mut acc = GramAccumulator::new(f.n_terms(), 2, Some(0)).unwrap();
     acc.push_design(psi.view(), y.view()).unwrap();
-    assert_eq!(acc.finish().unwrap().gram(), by_features.gram());
+    assert!(worst_difference(&acc.finish().unwrap(), &by_features) < 1e-12);
+}
+
+#[test]
+fn rows_of_a_design_extend_sums_begun_from_inputs() {
+    // A push of inputs that ends inside a chunk and a block, then the next rows as a design
+    // (no moments shared): the open sums are carried to the columns' shift and extended.
+    let (x, y) = offset_data(PARALLEL_CHUNK_ROWS + 1500);
+    let f = quadratic(3);
+    let psi = f.eval(x.view()).unwrap();
+    let cut = PARALLEL_CHUNK_ROWS + 700;
+    let mut acc = GramAccumulator::for_features(&f, 2);
+    acc.push(&f, rows(&x, 0..cut), rows(&y, 0..cut)).unwrap();
+    let m = x.nrows();
+    acc.push_design(rows(&psi, cut..m), rows(&y, cut..m))
+        .unwrap();
+    let all = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
+    assert!(worst_difference(&acc.finish().unwrap(), &all) < 1e-12);
 }
 
 #[test]
