@@ -294,12 +294,12 @@ fn kernel<S: Simd, const MR: usize, const NR: usize>(
     assert!(steps * S::LANES <= ld);
     match about_inputs {
         None => {
-            columns.form_shifted(plan, neg_shift, set_shift, fill);
+            columns.form(plan, (neg_shift, set_shift), false, fill);
             sum_triangle::<S, MR, NR>(data, ld, width, steps, sums);
         }
         Some(tiles) => {
             assert_eq!(tiles.shape(), (MR, NR), "tiles packed for this kernel");
-            columns.form_about_inputs(plan, neg_shift, set_shift, fill);
+            columns.form(plan, (neg_shift, set_shift), true, fill);
             sum_tiles::<S, MR, NR>(data, ld, width, steps, tiles, sums);
         }
     }
@@ -323,46 +323,45 @@ impl Columns<'_> {
         (earlier, values)
     }
 
-    /// `z − s` for every column but the ones: products of raw factors, each column shifted by
-    /// `s` (set first from the block's means when `set_shift`).
+    /// Writes the block's columns: the ones, the products, the rest through `fill`, shifted.
+    ///
+    /// About the columns' shift, `z − s` for every column but the ones: products of raw
+    /// factors, each column shifted by `s` (set first from the block's means when
+    /// `set_shift`) — as it is written, unless it sets the shift or a later product reads it
+    /// raw. About the inputs' shift, every evaluated column is shifted (by its own mean in the
+    /// first block) as it is written, and the products of those shifted factors are left
+    /// unshifted (their `neg_shift` stays 0).
     #[inline(always)]
-    fn form_shifted(
+    fn form(
         mut self,
         plan: &ColumnPlan,
-        neg_shift: &mut [f64],
-        set_shift: bool,
+        (neg_shift, set_shift): (&mut [f64], bool),
+        about_inputs: bool,
         fill: &mut Fill<'_>,
     ) {
         let (ld, rows, ones) = (self.ld, self.rows, self.ones);
         let mut products = plan.products().iter().peekable();
-        for (j, &shift) in neg_shift.iter().enumerate() {
+        for (j, shift) in neg_shift.iter_mut().enumerate() {
             let (earlier, values) = self.split(j);
-            // Shifted as it is written, unless it sets the shift or a later product reads it
-            // raw.
-            let shift_now = (!set_shift && j != ones && !plan.is_factor(j)).then_some(shift);
+            let deferred = !about_inputs && (set_shift || plan.is_factor(j));
             if j == ones {
                 values.fill(1.0);
-            } else if let Some(&Product { left, right, .. }) = products.next_if(|p| p.dst == j) {
-                assert!(left < j && right < j);
-                let factors = earlier[left * ld..][..rows]
-                    .iter()
-                    .zip(&earlier[right * ld..][..rows]);
-                match shift_now {
-                    Some(shift) => values
-                        .iter_mut()
-                        .zip(factors)
-                        .for_each(|(v, (a, b))| *v = a * b + shift),
-                    None => values
-                        .iter_mut()
-                        .zip(factors)
-                        .for_each(|(v, (a, b))| *v = a * b),
-                }
+            } else if let Some(product) = products.next_if(|p| p.dst == j) {
+                let shift = (!about_inputs && !deferred).then_some(*shift);
+                write_product(values, earlier, ld, product, shift);
             } else {
                 fill(j, values);
-                if let Some(shift) = shift_now {
+                if !deferred {
+                    if about_inputs && set_shift {
+                        *shift = -lane_sum(values) / rows as f64;
+                    }
+                    let shift = *shift;
                     values.iter_mut().for_each(|v| *v += shift);
                 }
             }
+        }
+        if about_inputs {
+            return;
         }
         // The columns left raw: every one in the first block (their means are the shift), the
         // products' factors in the others.
@@ -378,42 +377,32 @@ impl Columns<'_> {
             values.iter_mut().for_each(|v| *v += shift);
         }
     }
+}
 
-    /// The columns about the inputs' shift: every evaluated column shifted (by the block's
-    /// means when `set_shift`) as it is written, then the products of those shifted factors,
-    /// unshifted (their `neg_shift` stays 0).
-    #[inline(always)]
-    fn form_about_inputs(
-        mut self,
-        plan: &ColumnPlan,
-        neg_shift: &mut [f64],
-        set_shift: bool,
-        fill: &mut Fill<'_>,
-    ) {
-        let (ld, rows, ones) = (self.ld, self.rows, self.ones);
-        let mut products = plan.products().iter().peekable();
-        for (j, shift) in neg_shift.iter_mut().enumerate() {
-            let (earlier, values) = self.split(j);
-            if j == ones {
-                values.fill(1.0);
-            } else if let Some(&Product { left, right, .. }) = products.next_if(|p| p.dst == j) {
-                assert!(left < j && right < j);
-                let factors = earlier[left * ld..][..rows]
-                    .iter()
-                    .zip(&earlier[right * ld..][..rows]);
-                values
-                    .iter_mut()
-                    .zip(factors)
-                    .for_each(|(v, (a, b))| *v = a * b);
-            } else {
-                fill(j, values);
-                if set_shift {
-                    *shift = -lane_sum(values) / rows as f64;
-                }
-                let shift = *shift;
-                values.iter_mut().for_each(|v| *v += shift);
-            }
-        }
+/// Writes `product`'s column into `values`: its two factors (columns of `earlier`, `ld` values
+/// each) multiplied, plus `shift` if given.
+#[inline(always)]
+fn write_product(
+    values: &mut [f64],
+    earlier: &[f64],
+    ld: usize,
+    &Product { dst, left, right }: &Product,
+    shift: Option<f64>,
+) {
+    assert!(left < dst && right < dst);
+    let rows = values.len();
+    let factors = earlier[left * ld..][..rows]
+        .iter()
+        .zip(&earlier[right * ld..][..rows]);
+    match shift {
+        Some(shift) => values
+            .iter_mut()
+            .zip(factors)
+            .for_each(|(v, (a, b))| *v = a * b + shift),
+        None => values
+            .iter_mut()
+            .zip(factors)
+            .for_each(|(v, (a, b))| *v = a * b),
     }
 }
 
@@ -564,6 +553,10 @@ unsafe fn tile<S: Simd, const MR: usize, const NR: usize, const DIAGONAL: bool>(
 mod tests {
     use super::*;
 
+    fn product(dst: usize, left: usize, right: usize) -> Product {
+        Product { dst, left, right }
+    }
+
     /// Small integers in the data rows (exact products and sums) and ones in the last column,
     /// garbage below them that the kernel must clear.
     fn block_data(rows: usize, width: usize, ld: usize) -> Vec<f64> {
@@ -663,18 +656,7 @@ mod tests {
         // means of 8 small integers are multiples of 1/8).
         let (rows, width, ld) = (8, 5, 8);
         let z = block_data(rows, width, ld);
-        let products = [
-            Product {
-                dst: 2,
-                left: 0,
-                right: 1,
-            },
-            Product {
-                dst: 3,
-                left: 2,
-                right: 0,
-            },
-        ];
+        let products = [product(2, 0, 1), product(3, 2, 0)];
         let mut expected_z = z.clone();
         for r in 0..rows {
             expected_z[2 * ld + r] = z[r] * z[ld + r];
@@ -710,11 +692,7 @@ mod tests {
         let z: Vec<f64> = (0..width * ld)
             .map(|k| ((k as f64) * 0.618_033_988_7).fract() - 0.5)
             .collect();
-        let products = [Product {
-            dst: 7,
-            left: 1,
-            right: 2,
-        }];
+        let products = [product(7, 1, 2)];
         let (mut sa, mut sb) = (vec![0.0; width], vec![0.0; width]);
         let (fast, _) = run(
             accumulate,
@@ -747,18 +725,7 @@ mod tests {
         let z: Vec<f64> = (0..width * ld)
             .map(|k| 100.0 + ((k as f64) * 0.618_033_988_7).fract())
             .collect();
-        let products = [
-            Product {
-                dst: 2,
-                left: 0,
-                right: 1,
-            },
-            Product {
-                dst: 3,
-                left: 0,
-                right: 0,
-            },
-        ];
+        let products = [product(2, 0, 1), product(3, 0, 0)];
         let pairs = [(2, 3), (0, 1), (4, 4), (4, 0), (5, 5), (3, 5), (1, 4)];
         for (shape, kernel_of) in [
             (
