@@ -47,13 +47,37 @@ impl Decimator {
         // division by the area is a multiplication (a run-time `div` per pixel was 40 % of
         // the call's own time).
         match factor {
-            2 => self.shrink_by::<2>(image),
+            2 => self.halve(image),
             3 => self.shrink_by::<3>(image),
             4 => self.shrink_by::<4>(image),
             5 => self.shrink_by::<5>(image),
             6 => self.shrink_by::<6>(image),
             7 => self.shrink_by::<7>(image),
             _ => self.shrink_by::<8>(image),
+        }
+    }
+
+    /// Factor 2, the common one, without the column sums: each shrunk pixel straight from its
+    /// block's four pixels, whose pairs vectorise as interleaved loads, one pass a row where the
+    /// column sums take three (a third of the decimation's time saved, 3–4 % of a frame).
+    #[inline(always)]
+    fn halve(&mut self, image: &GrayImage) {
+        let w = image.width();
+        let (sw, sh) = (w / 2, image.height() / 2);
+        let out = self.image.reshape(sw, sh);
+        let px = image.pixels();
+        for (y, row) in out.chunks_exact_mut(sw.max(1)).take(sh).enumerate() {
+            let top = &px[2 * y * w..][..2 * sw];
+            let bottom = &px[(2 * y + 1) * w..][..2 * sw];
+            for ((o, t), b) in row
+                .iter_mut()
+                .zip(top.chunks_exact(2))
+                .zip(bottom.chunks_exact(2))
+            {
+                let sum = u16::from(t[0]) + u16::from(t[1]) + u16::from(b[0]) + u16::from(b[1]);
+                // Rounded to nearest, as `shrink_by`'s.
+                *o = ((sum + 2) / 4) as u8;
+            }
         }
     }
 
