@@ -228,22 +228,30 @@ fn build_levels(levels: &mut [Vec<u16>], src: &[u8], x0: usize, pad: usize) {
 /// `out`: the levels of `window`'s binary digits, one after the other.
 #[inline(always)]
 fn horizontal_sums(levels: &[Vec<u16>], window: usize, start: usize, out: &mut [u16]) {
-    let mut offset = start;
-    let mut first = true;
-    for k in (0..levels.len()).rev() {
-        if window & (1 << k) == 0 {
-            continue;
-        }
-        let part = &levels[k][offset..][..out.len()];
-        if first {
-            out.copy_from_slice(part);
-            first = false;
-        } else {
-            for (o, &p) in out.iter_mut().zip(part) {
-                *o += p;
+    let (mut offset, len) = (start, out.len());
+    let mut parts = (0..levels.len())
+        .rev()
+        .filter(|&k| window & (1 << k) != 0)
+        .map(|k| {
+            let part = &levels[k][offset..][..len];
+            offset += 1 << k;
+            part
+        });
+    // The first two parts added straight into `out` (copying the first one over was a pass
+    // of its own per window).
+    match (parts.next(), parts.next()) {
+        (Some(first), Some(second)) => {
+            for ((o, &a), &b) in out.iter_mut().zip(first).zip(second) {
+                *o = a + b;
             }
         }
-        offset += 1 << k;
+        (Some(only), None) => out.copy_from_slice(only),
+        _ => return,
+    }
+    for part in parts {
+        for (o, &p) in out.iter_mut().zip(part) {
+            *o += p;
+        }
     }
 }
 
