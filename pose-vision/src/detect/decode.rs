@@ -8,7 +8,7 @@
 
 use nalgebra::Vector2;
 
-use super::refine::bilinear;
+use super::bilinear::bilinear;
 use crate::aruco::Bits4x4;
 use crate::image::GrayImage;
 

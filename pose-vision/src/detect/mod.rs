@@ -31,6 +31,7 @@
 //! assert!((found[0].corners[0] - nalgebra::Vector2::new(19.5, 19.5)).norm() < 0.1);
 //! ```
 
+mod bilinear;
 mod contour;
 mod decimate;
 mod decode;

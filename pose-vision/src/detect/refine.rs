@@ -15,6 +15,7 @@
 
 use nalgebra::Vector2;
 
+use super::bilinear;
 use crate::image::GrayImage;
 
 /// Smallest contrast, in gray levels, between the profile's ends for it to count.
@@ -127,9 +128,7 @@ fn edge_in_profile(
 ) -> Option<f64> {
     let mut profile = [0.0f64; 20];
     let profile = profile.get_mut(..=steps)?;
-    for (k, v) in profile.iter_mut().enumerate() {
-        *v = bilinear(image, base + n * (k as f64 * PROFILE_STEP))?;
-    }
+    bilinear::profile(image, base, n, PROFILE_STEP, profile)?;
     let dark = 0.5 * (profile[0] + profile[1]);
     let bright = 0.5 * (profile[steps] + profile[steps - 1]);
     let contrast = bright - dark;
@@ -140,31 +139,6 @@ fn edge_in_profile(
     let inner: f64 = profile[1..steps].iter().map(|&v| f(v)).sum();
     let area = PROFILE_STEP * (0.5 * (f(profile[0]) + f(profile[steps])) + inner);
     Some(steps as f64 * PROFILE_STEP - area)
-}
-
-/// Bilinear interpolation at `p` (pixel-centre coordinates), `None` outside the pixel centres
-/// (and from column or row 2³¹ on).
-pub(crate) fn bilinear(image: &GrayImage, p: Vector2<f64>) -> Option<f64> {
-    // Below 0 (or NaN) is outside. Inside, truncation is the floor, without the libm call
-    // `floor` costs on baseline x86-64, and below 2³¹ it fits `u32`, whose conversions to and
-    // from `f64` are single instructions (`usize`'s take about a dozen each way).
-    const LIMIT: f64 = 2_147_483_648.0;
-    if !(p.x >= 0.0 && p.y >= 0.0 && p.x < LIMIT && p.y < LIMIT) {
-        return None;
-    }
-    let (x, y) = (p.x as u32, p.y as u32);
-    let (fx, fy) = (p.x - f64::from(x), p.y - f64::from(y));
-    let (x, y, w) = (x as usize, y as usize, image.width());
-    if x + 1 >= w || y + 1 >= image.height() {
-        return None;
-    }
-    // The two rows' pixels from (x, y), one slice so that one bounds check covers the four.
-    let i = y * w + x;
-    let px = image.pixels().get(i..i + w + 2)?;
-    let at = |k: usize| f64::from(px[k]);
-    let top = at(0) + fx * (at(1) - at(0));
-    let bottom = at(w) + fx * (at(w + 1) - at(w));
-    Some(top + fy * (bottom - top))
 }
 
 /// The total-least-squares line through `points`: centroid and principal direction; `None`
@@ -201,48 +175,4 @@ fn intersect(
     let r = p2 - p1;
     let t = (r.x * d2.y - r.y * d2.x) / cross;
     Some(p1 + d1 * t)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Against the four weights written out, on random points inside, on and beyond the box of
-    /// pixel centres with a right and a lower neighbour: the same value (to rounding), `None`
-    /// exactly outside it, and each pixel's own level at its centre.
-    #[test]
-    fn bilinear_weights_the_four_neighbours_inside_the_pixel_centres() {
-        let mut state = 77u32;
-        let mut next = |m: u32| {
-            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
-            (state >> 8) % m
-        };
-        let (w, h) = (13, 9);
-        let image = GrayImage::from_fn(w, h, |_, _| next(256) as u8);
-        let level = |x: usize, y: usize| f64::from(image.get(x, y).unwrap());
-        for _ in 0..5000 {
-            let p = Vector2::new(
-                f64::from(next(1700)) / 100.0 - 2.0,
-                f64::from(next(1300)) / 100.0 - 2.0,
-            );
-            let inside = p.x >= 0.0 && p.y >= 0.0 && p.x < (w - 1) as f64 && p.y < (h - 1) as f64;
-            let got = bilinear(&image, p);
-            assert_eq!(got.is_some(), inside, "{p:?}");
-            if let Some(v) = got {
-                let (x, y) = (p.x.floor() as usize, p.y.floor() as usize);
-                let (fx, fy) = (p.x - x as f64, p.y - y as f64);
-                let expected = (1.0 - fx) * (1.0 - fy) * level(x, y)
-                    + fx * (1.0 - fy) * level(x + 1, y)
-                    + (1.0 - fx) * fy * level(x, y + 1)
-                    + fx * fy * level(x + 1, y + 1);
-                assert!((v - expected).abs() < 1e-9, "{p:?}: {v} vs {expected}");
-            }
-        }
-        for (x, y) in [(0, 0), (11, 7), (5, 3)] {
-            let centre = Vector2::new(x as f64, y as f64);
-            assert_eq!(bilinear(&image, centre), Some(level(x, y)));
-        }
-        assert_eq!(bilinear(&image, Vector2::new(f64::NAN, 1.0)), None);
-        assert_eq!(bilinear(&image, Vector2::new(1e300, 1.0)), None);
-    }
 }
