@@ -135,16 +135,21 @@ unsafe fn profile_avx2(
 mod tests {
     use super::*;
 
+    /// A seeded linear congruential generator: `next(m)` is in `0..m`.
+    fn random(seed: u32) -> impl FnMut(u32) -> u32 {
+        let mut state = seed;
+        move |m| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (state >> 8) % m
+        }
+    }
+
     /// Against the four weights written out, on random points inside, on and beyond the box of
     /// pixel centres with a right and a lower neighbour: the same value (to rounding), `None`
     /// exactly outside it, and each pixel's own level at its centre.
     #[test]
     fn bilinear_weights_the_four_neighbours_inside_the_pixel_centres() {
-        let mut state = 77u32;
-        let mut next = |m: u32| {
-            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
-            (state >> 8) % m
-        };
+        let mut next = random(77);
         let (w, h) = (13, 9);
         let image = GrayImage::from_fn(w, h, |_, _| next(256) as u8);
         let level = |x: usize, y: usize| f64::from(image.get(x, y).unwrap());
@@ -179,11 +184,7 @@ mod tests {
     /// onto its last two rows (where the AVX2 copy is not taken), of 1 to 20 points.
     #[test]
     fn a_profile_is_bilinear_at_each_point_bit_for_bit() {
-        let mut state = 31u32;
-        let mut next = |m: u32| {
-            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
-            (state >> 8) % m
-        };
+        let mut next = random(31);
         let (w, h) = (23, 17);
         let image = GrayImage::from_fn(w, h, |_, _| next(256) as u8);
         let mut out = [0.0f64; 20];
