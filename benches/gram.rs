@@ -12,6 +12,10 @@
 //! - `gram_parallel/{serial,parallel}/{70,10M}`: `push` on a pool of one thread against two
 //!   (its chunks of `PARALLEL_CHUNK_ROWS` rows summed on the pool's threads; the same sums) at
 //!   the 70 % split and at 10⁷ synthetic rows;
+//! - `gram_sharing/{moments,columns}/70`: one thread, the paper's library (each moment of ΨᵀΨ
+//!   summed once, about the inputs' shift) against the same 28 terms with x_0² placed before
+//!   x_0, which the pass cannot form as a product, so nothing is shared (the whole triangle,
+//!   about the columns' shift): what sharing the moments gives;
 //! - `qr_accumulator/push_70`: the cost of `--stable` against `gram_accumulator/push_70`: one
 //!   `QrAccumulator` push of the 70 % split and `finish` (the TSQR of `[Ψ | Y]`, its normal
 //!   equations and its R in term order).
@@ -123,6 +127,24 @@ fn bench(c: &mut Criterion) {
             black_box(acc.finish().expect("rows"))
         })
     });
+    group.finish();
+
+    // x_0² (term 7) before x_0 (term 1): evaluated, not a product, so no moment is shared.
+    let mut reordered = features.terms().to_vec();
+    reordered.swap(1, 7);
+    let unshared = Features::new(reordered, INPUTS).expect("the same 28 terms");
+    let serial = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    let mut group = c.benchmark_group("gram_sharing");
+    for (name, library) in [("moments", &features), ("columns", &unshared)] {
+        group.bench_function(BenchmarkId::new(name, "70"), |b| {
+            b.iter(|| {
+                serial.install(|| black_box(accumulated(library, black_box(xt), black_box(yt))))
+            })
+        });
+    }
     group.finish();
 
     let (xl, yl) = synthetic(10_000_000);
