@@ -35,10 +35,9 @@ mod shared;
 mod source;
 mod tiles;
 
-use std::cell::RefCell;
 use std::ops::Range;
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
@@ -121,13 +120,12 @@ pub struct GramAccumulator {
     tail: Moments,
     /// Scratch for one block of `Z`.
     scratch: BlockBuffer,
+    /// Block scratch for the helper threads, allocated by this thread: from memory the process
+    /// already holds (a first touch costs ~5 µs a page on a VM, and a helper's own allocator
+    /// arena starts empty: its first chunk took twice as long as its later ones).
+    helper_scratch: Vec<BlockBuffer>,
     /// Whether a push's chunks may be summed on rayon's threads too.
     parallel: bool,
-}
-
-thread_local! {
-    /// Each worker thread's block scratch for the chunks it sums, kept across pushes.
-    static WORKER_SCRATCH: RefCell<BlockBuffer> = RefCell::default();
 }
 
 impl GramAccumulator {
@@ -160,6 +158,7 @@ impl GramAccumulator {
             pending: PendingBlock::default(),
             tail: empty,
             scratch: BlockBuffer::default(),
+            helper_scratch: Vec::new(),
             parallel: true,
         })
     }
@@ -400,7 +399,8 @@ impl GramAccumulator {
         filler: &mut Filler<'_>,
         jobs: Vec<Range<usize>>,
     ) -> Vec<Moments> {
-        let empty = Moments::new(self.width(), self.ones);
+        let width = self.width();
+        let empty = Moments::new(width, self.ones);
         let queue = ChunkQueue {
             // A partial last chunk stays open, to be extended about its own shift.
             open: jobs
@@ -409,8 +409,8 @@ impl GramAccumulator {
                 .map(|_| jobs.len() - 1),
             jobs: &jobs,
             next: AtomicUsize::new(0),
-            done: jobs.iter().map(|_| OnceLock::new()).collect(),
-            empty: &empty,
+            // Every job's sums allocated here, for the reason of `helper_scratch`.
+            done: jobs.iter().map(|_| Mutex::new(empty.clone())).collect(),
             plan: source.plan(),
         };
         let helpers = if self.parallel {
@@ -420,23 +420,23 @@ impl GramAccumulator {
         } else {
             0
         };
+        if self.helper_scratch.len() < helpers {
+            self.helper_scratch
+                .resize_with(helpers, BlockBuffer::default);
+        }
+        let (scratch, helper_scratch) = (&mut self.scratch, &mut self.helper_scratch);
         rayon::in_place_scope(|scope| {
-            for _ in 0..helpers {
-                scope.spawn(|_| {
-                    let mut filler = source.filler();
-                    WORKER_SCRATCH.with(|scratch| match scratch.try_borrow_mut() {
-                        Ok(mut scratch) => queue.work(&mut filler, &mut scratch),
-                        // Borrowed by a job this thread left to run this one: scratch of its own.
-                        Err(_) => queue.work(&mut filler, &mut BlockBuffer::default()),
-                    });
-                });
+            for buffer in helper_scratch.iter_mut().take(helpers) {
+                buffer.columns(width);
+                let queue = &queue;
+                scope.spawn(move |_| queue.work(&mut source.filler(), buffer));
             }
-            queue.work(filler, &mut self.scratch);
+            queue.work(filler, scratch);
         });
         queue
             .done
             .into_iter()
-            .map(|sums| sums.into_inner().expect("the scope waits for every job"))
+            .map(|sums| sums.into_inner().unwrap_or_else(PoisonError::into_inner))
             .collect()
     }
 }
@@ -449,8 +449,9 @@ struct ChunkQueue<'q> {
     /// columns' shift by the thread that summed them.
     open: Option<usize>,
     next: AtomicUsize,
-    done: Vec<OnceLock<Moments>>,
-    empty: &'q Moments,
+    /// Each job's sums, empty until its thread sums them (each job is taken once, so no lock
+    /// is ever contended).
+    done: Vec<Mutex<Moments>>,
     plan: &'q ColumnPlan,
 }
 
@@ -462,13 +463,13 @@ impl ChunkQueue<'_> {
             let Some(rows) = self.jobs.get(job) else {
                 return;
             };
-            let mut sums = self.empty.clone();
+            let mut sums = self.done[job]
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
             add_blocks(&mut sums, scratch, self.plan, filler, rows.clone());
             if self.open != Some(job) {
                 sums.carry_to_column_shift();
             }
-            // Each job index is taken once, so its place is empty.
-            let _ = self.done[job].set(sums);
         }
     }
 }
