@@ -223,7 +223,8 @@ fn against_the_reference(f: &Features) {
             worst = worst.max((centred_entry(ne, i, j) - reference).abs() / scale);
         }
         // ε·|μ|/σ ≈ 2e-16·10⁶/10⁴ for the products of positions, formed as columns: ~1e-14
-        // expected; a few ε about the inputs' shift (3.6e-16 and 9.4e-16 measured).
+        // at worst; measured, a few ε either way (about the inputs' shift 3.6e-16 and
+        // 9.4e-16, once and merged; about the columns' 3.7e-16 and 8.3e-16).
         assert!(worst < 1e-11, "centred moments off by {worst:e}");
         for (j, mean) in ne.means().iter().enumerate() {
             // Relative to the mean or, where it is small against the column's spread (x0²·x2
