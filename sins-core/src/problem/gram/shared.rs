@@ -13,7 +13,8 @@
 //! column shift `s_t = c^{α_t}`: `x^α − c^α = Σ_{0 < β ≤ α} C(α, β)·c^{α−β}·u^β` is a fixed
 //! combination of the block's columns (every `u^β` is one: the library must be closed under
 //! division), so `A = Lᵀ W L` for a sparse `L`. No large constant is cancelled on the way: `u`
-//! is small, and `L` only adds positive multiples of the spread. The mean of the first block
+//! is small, and `L` has no constant row (the `β = 0` term is what `s` removes), so `A` is made
+//! of sums of the spread alone (measured as accurate as the column shift). The mean of the first block
 //! about `s` is `mean(u^α)`-sized against the spread `|∂x^α/∂x|·σ`, so the bound of
 //! [`super`] on the centring's cancellation holds within a small factor.
 
