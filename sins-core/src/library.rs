@@ -7,6 +7,7 @@ use ndarray::{Array2, ArrayView1, ArrayView2, ShapeBuilder, s};
 
 use crate::custom::CustomRegistry;
 use crate::error::{CoreError, Result};
+use crate::problem::PlanCache;
 use crate::term::Term;
 
 /// Rows per block of [`Features::eval`]: the shared factors of a block stay in cache.
@@ -52,6 +53,8 @@ pub struct Features {
     n_inputs: usize,
     columns: Vec<Column>,
     factors: Vec<Term>,
+    /// The Gram pass's column plans for these terms, built once.
+    gram_plans: PlanCache,
 }
 
 impl Features {
@@ -134,6 +137,7 @@ impl Features {
             n_inputs,
             columns,
             factors,
+            gram_plans: PlanCache::default(),
         })
     }
 
@@ -158,6 +162,11 @@ impl Features {
     /// Number of inputs the terms read.
     pub fn n_inputs(&self) -> usize {
         self.n_inputs
+    }
+
+    /// The Gram pass's plans of these terms' columns, built on first use.
+    pub(crate) fn gram_plans(&self) -> &PlanCache {
+        &self.gram_plans
     }
 
     /// The column names, built from the input names.

@@ -35,6 +35,7 @@ use ndarray::ArrayView2;
 use crate::error::{CoreError, Result};
 use crate::library::Features;
 pub use design::Design;
+pub(crate) use gram::PlanCache;
 pub use gram::{GramAccumulator, PARALLEL_CHUNK_ROWS};
 pub use qr::{QrAccumulator, QrFactor};
 

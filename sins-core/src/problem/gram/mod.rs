@@ -37,7 +37,7 @@ mod tiles;
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
@@ -47,6 +47,7 @@ use crate::library::Features;
 use moments::{BlockBuffer, Moments};
 use pending::PendingBlock;
 use plan::ColumnPlan;
+pub(crate) use plan::PlanCache;
 pub(super) use source::copy_into;
 use source::{Filler, Source};
 
@@ -210,7 +211,7 @@ impl GramAccumulator {
         self.check_targets(x.nrows(), y)?;
         self.push_rows(&Source::Inputs {
             features,
-            plan: ColumnPlan::new(features, self.n_targets),
+            plan: features.gram_plans().get(features, self.n_targets),
             x,
             y,
         });
@@ -247,7 +248,7 @@ impl GramAccumulator {
             ));
         }
         self.push_rows(&Source::Design {
-            plan: ColumnPlan::default(),
+            plan: Arc::default(),
             psi,
             y,
         });

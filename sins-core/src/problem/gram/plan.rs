@@ -6,7 +6,7 @@
 //! SIMD width by the [`super::kernel`] — instead of an evaluation of the term from the inputs.
 
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 
 use super::kernel;
 use super::shared::SharedMoments;
@@ -88,6 +88,53 @@ impl ColumnPlan {
     /// Whether column `j` is a factor of some product.
     pub fn is_factor(&self, j: usize) -> bool {
         self.is_factor.get(j).copied().unwrap_or(false)
+    }
+}
+
+/// The plans built for one library ([`Features`] owns one cache), by target count.
+///
+/// A plan depends on the library and the target count alone, yet building the moment sharing
+/// and packing its tiles costs tens of µs — as much as summing a few thousand rows. Every push
+/// of the same features (a streamed file's chunks, cross-validation's folds, a λ path's refits,
+/// `compare`'s variants of one library) takes the plan from here instead of building it again.
+#[derive(Default)]
+pub(crate) struct PlanCache(Mutex<Vec<(usize, Arc<ColumnPlan>)>>);
+
+impl PlanCache {
+    /// The plan of `features` (the cache's owner) with `n_targets` targets, built on first use.
+    pub(super) fn get(&self, features: &Features, n_targets: usize) -> Arc<ColumnPlan> {
+        let mut plans = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some((_, plan)) = plans.iter().find(|(n, _)| *n == n_targets) {
+            return Arc::clone(plan);
+        }
+        let plan = Arc::new(ColumnPlan::new(features, n_targets));
+        plans.push((n_targets, Arc::clone(&plan)));
+        plan
+    }
+}
+
+impl Clone for PlanCache {
+    /// A copy of the library is the same library: it shares what was built.
+    fn clone(&self) -> Self {
+        Self(Mutex::new(
+            self.0
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .clone(),
+        ))
+    }
+}
+
+impl PartialEq for PlanCache {
+    /// Derived data only: two equal libraries are equal whatever either has built.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for PlanCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlanCache").finish_non_exhaustive()
     }
 }
 
@@ -183,5 +230,25 @@ mod tests {
         ];
         let plan = ColumnPlan::new(&Features::new(terms, 2).unwrap(), 1);
         assert!(plan.products().is_empty());
+    }
+
+    #[test]
+    fn a_library_builds_its_plan_once_per_target_count() {
+        let f = crate::problem::gram::tests::polynomial(3, 2);
+        let first = f.gram_plans().get(&f, 2);
+        assert!(Arc::ptr_eq(&first, &f.gram_plans().get(&f, 2)));
+        let other = f.gram_plans().get(&f, 3);
+        assert!(!Arc::ptr_eq(&first, &other));
+        // A copy of the library shares what was built; the cache takes no part in equality.
+        let copy = f.clone();
+        assert!(Arc::ptr_eq(&first, &copy.gram_plans().get(&copy, 2)));
+        assert_eq!(copy, crate::problem::gram::tests::polynomial(3, 2));
+        // The cached plan is the one a fresh build gives.
+        let fresh = ColumnPlan::new(&f, 2);
+        assert_eq!(first.products(), fresh.products());
+        assert_eq!(
+            format!("{:?}", first.shared()),
+            format!("{:?}", fresh.shared())
+        );
     }
 }

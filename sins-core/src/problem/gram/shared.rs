@@ -50,7 +50,8 @@ impl SharedMoments {
     /// The sharing for `features` with `n_targets` targets and the kernel's tile `shape`, or
     /// `None` when the library is not polynomial in the way sharing needs: every term a
     /// monomial (one of them the constant), every monomial's divisors terms too, exactly the
-    /// terms of degree ≥ 2 formed by the plan as products (`is_product`, per column).
+    /// terms of degree ≥ 2 formed by the plan as products (`is_product`, per column), and few
+    /// enough inputs, powers and terms to be keyed (see [`PAIR_BITS`]).
     pub fn new(
         features: &Features,
         n_targets: usize,
@@ -70,42 +71,60 @@ impl SharedMoments {
             .map(|i| keys.column(keys.unit(i)))
             .collect();
         let width = n + n_targets;
+        let mut coefficients = vec![(1.0, 0)];
         let mut expansion = Vec::with_capacity(width);
+        let mut divisors = Vec::new();
         for (t, &alpha) in keys.of_term.iter().enumerate() {
             if t == ones {
-                expansion.push(vec![(t, 1.0, 0)]);
+                expansion.push(vec![(t, 0)]);
                 continue;
             }
-            let mut terms = Vec::new();
-            for beta in keys.divisors(alpha).into_iter().filter(|&beta| beta != 0) {
-                terms.push((keys.column(beta)?, keys.binomial(alpha, beta), alpha - beta));
+            keys.divisors_into(alpha, &mut divisors);
+            let mut terms = Vec::with_capacity(divisors.len() - 1);
+            for &beta in divisors.iter().filter(|&&beta| beta != 0) {
+                coefficients.push((keys.binomial(alpha, beta), alpha - beta));
+                terms.push((keys.column(beta)?, coefficients.len() - 1));
             }
             expansion.push(terms);
         }
-        expansion.extend((n..width).map(|t| vec![(t, 1.0, 0)]));
+        // The ones' and the targets' columns are themselves: coefficient 0 is C = 1, c^0.
+        expansion.extend((n..width).map(|t| vec![(t, 0)]));
         // One sum per moment of two terms: the product split into its lower and upper half
         // (both terms, in a library closed under division, when degrees allow), held and
         // streamed; every entry with a target is its own, the term held (the paper's library
         // packs into 40 tiles of AVX2's 3 × 4 this way, 42 with the target held).
-        let mut products: Vec<(Monomial, usize, usize)> = (0..n)
-            .flat_map(|j| (j..n).map(move |i| (i, j)))
-            .map(|(i, j)| (keys.of_term[i] + keys.of_term[j], i, j))
-            .collect();
-        products.sort_unstable_by_key(|&(key, i, j)| (key, j, i));
-        let mut representative: Vec<u32> = (0..width * width)
-            .map(|k| lower(k % width, k / width, width) as u32)
-            .collect();
+        // Each product as one integer, (moment, j, i) from the high bits down, so that one
+        // plain sort groups the entries of a moment, ordered by (j, i) within it.
+        let mut products: Vec<u128> = Vec::with_capacity(n * (n + 1) / 2);
+        for j in 0..n {
+            for i in j..n {
+                let key = keys.of_term[i] + keys.of_term[j];
+                products.push(key << PAIR_BITS | (j as u128) << (PAIR_BITS / 2) | i as u128);
+            }
+        }
+        products.sort_unstable();
+        let pair = |p: u128| {
+            let half = (1 << (PAIR_BITS / 2)) - 1;
+            ((p & half) as usize, (p >> (PAIR_BITS / 2) & half) as usize)
+        };
+        let mut representative = vec![0u32; width * width];
+        for j in 0..width {
+            for i in 0..width {
+                representative[i + j * width] = lower(i, j, width) as u32;
+            }
+        }
         let mut pairs = Vec::with_capacity(products.len() + n_targets * width);
-        for same in products.chunk_by(|a, b| a.0 == b.0) {
-            let (product, i, j) = same[0];
+        for same in products.chunk_by(|a, b| a >> PAIR_BITS == b >> PAIR_BITS) {
+            let product = same[0] >> PAIR_BITS;
             let lo = keys.lower_half(product);
             let (held, streamed) = keys
                 .column(lo)
                 .zip(keys.column(product - lo))
-                .unwrap_or((i, j));
+                .unwrap_or_else(|| pair(same[0]));
             pairs.push((held, streamed));
             let at = lower(held, streamed, width) as u32;
-            for &(_, i, j) in same {
+            for &p in same {
+                let (i, j) = pair(p);
                 representative[i + j * width] = at;
                 representative[j + i * width] = at;
             }
@@ -114,19 +133,6 @@ impl SharedMoments {
             pairs.extend((0..n).map(|j| (j, k)));
             pairs.extend((n..=k).map(|j| (k, j)));
         }
-        let mut coefficients = Vec::new();
-        let expansion = expansion
-            .into_iter()
-            .map(|terms| {
-                terms
-                    .into_iter()
-                    .map(|(p, binomial, rest)| {
-                        coefficients.push((binomial, rest));
-                        (p, coefficients.len() - 1)
-                    })
-                    .collect()
-            })
-            .collect();
         Some(Self {
             width,
             ones,
@@ -226,6 +232,11 @@ impl SharedMoments {
 /// difference.
 type Monomial = u128;
 
+/// Low bits of a sorted product word that hold its pair of terms (16 bits each), below the
+/// moment's key: the keys use at most the remaining 96 bits (16 inputs at a product power
+/// of 63, 32 inputs at 7), and the libraries with more terms than 16 bits hold do not share.
+const PAIR_BITS: u32 = 32;
+
 /// The terms' monomials, and the first column of each.
 #[derive(Debug, Clone)]
 struct Keys {
@@ -258,7 +269,9 @@ impl Keys {
             .max()
             .unwrap_or(0);
         let bits = (2 * highest + 1).ilog2() + 1;
-        if bits as usize * n_inputs > Monomial::BITS as usize {
+        if bits as usize * n_inputs > (Monomial::BITS - PAIR_BITS) as usize
+            || monomials.len() >= 1 << (PAIR_BITS / 2)
+        {
             return None;
         }
         let of_term: Vec<Monomial> = monomials
@@ -302,13 +315,18 @@ impl Keys {
     }
 
     /// Every divisor of `key`, the constant among them.
-    fn divisors(&self, key: Monomial) -> Vec<Monomial> {
-        (0..self.n_inputs).fold(vec![0], |all, i| {
-            let unit = self.unit(i);
-            (0..=self.power(key, i))
-                .flat_map(|k| all.iter().map(move |d| d + Monomial::from(k) * unit))
-                .collect()
-        })
+    /// The divisors of `key` into `out` (replacing its contents), the constant first.
+    fn divisors_into(&self, key: Monomial, out: &mut Vec<Monomial>) {
+        out.clear();
+        out.push(0);
+        for i in 0..self.n_inputs {
+            let (unit, below) = (self.unit(i), out.len());
+            for k in 1..=self.power(key, i) {
+                for d in 0..below {
+                    out.push(out[d] + Monomial::from(k) * unit);
+                }
+            }
+        }
     }
 
     /// `C(α, β)`, input by input: exact for the small powers of a library.
@@ -442,7 +460,10 @@ mod tests {
         assert_eq!(keys.binomial(key([4, 0, 3]), key([2, 0, 1])), 18.0);
         assert_eq!(keys.lower_half(key([1, 2, 1])), key([1, 1, 0]));
         assert_eq!(keys.lower_half(key([0, 3, 0])), key([0, 2, 0]));
-        assert_eq!(keys.divisors(key([1, 0, 2])).len(), 6);
+        let mut divisors = Vec::new();
+        keys.divisors_into(key([1, 0, 2]), &mut divisors);
+        assert_eq!(divisors.len(), 6);
+        assert_eq!(divisors[0], 0);
         assert_eq!(keys.degree(key([1, 2, 1])), 4);
     }
 }

@@ -2,6 +2,7 @@
 //! evaluated design; and how a block's columns of `[Ψ | Y]` are written from them.
 
 use std::ops::Range;
+use std::sync::Arc;
 
 use ndarray::{ArrayView1, ArrayView2, s};
 
@@ -13,13 +14,13 @@ pub(super) enum Source<'a> {
     /// Inputs `x`, Ψ(x) evaluated through `features`, and targets `y`.
     Inputs {
         features: &'a Features,
-        plan: ColumnPlan,
+        plan: Arc<ColumnPlan>,
         x: ArrayView2<'a, f64>,
         y: ArrayView2<'a, f64>,
     },
     /// An evaluated design `psi` and targets `y` (no products).
     Design {
-        plan: ColumnPlan,
+        plan: Arc<ColumnPlan>,
         psi: ArrayView2<'a, f64>,
         y: ArrayView2<'a, f64>,
     },

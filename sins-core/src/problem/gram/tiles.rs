@@ -44,56 +44,65 @@ impl TileList {
         assert!((1..=MAX_SIDE).contains(&mr) && (1..=MAX_SIDE).contains(&nr));
         let columns = pairs.iter().map(|&(h, s)| h.max(s) + 1).max().unwrap_or(0);
         let words = columns.div_ceil(64);
-        // Each held column's partners, as bits.
-        let mut partners: Vec<(usize, Vec<u64>)> = Vec::new();
+        // Each held column's partners, as bits: row k of `sets` (`words` words) for `held[k]`.
+        let mut held: Vec<usize> = Vec::new();
+        let mut sets: Vec<u64> = Vec::new();
         let mut slot = vec![usize::MAX; columns];
-        for &(held, streamed) in pairs {
-            if slot[held] == usize::MAX {
-                slot[held] = partners.len();
-                partners.push((held, vec![0; words]));
+        for &(h, streamed) in pairs {
+            if slot[h] == usize::MAX {
+                slot[h] = held.len();
+                held.push(h);
+                sets.resize(sets.len() + words, 0);
             }
-            let set = &mut partners[slot[held]].1;
+            let set = &mut sets[slot[h] * words..][..words];
             let (word, bit) = (streamed / 64, 1u64 << (streamed % 64));
-            assert!(set[word] & bit == 0, "pair ({held}, {streamed}) twice");
+            assert!(set[word] & bit == 0, "pair ({h}, {streamed}) twice");
             set[word] |= bit;
         }
-        let count = |set: &[u64]| set.iter().map(|w| w.count_ones() as usize).sum::<usize>();
-        // Most partners first, then lower index.
-        partners.sort_by_key(|(h, set)| (usize::MAX - count(set), *h));
+        let set = |k: usize| &sets[k * words..][..words];
+        let count: Vec<usize> = (0..held.len())
+            .map(|k| set(k).iter().map(|w| w.count_ones() as usize).sum())
+            .collect();
+        let mut left: Vec<usize> = (0..held.len()).collect();
+        let mut union = vec![0u64; words];
         let mut tiles = Vec::new();
-        while !partners.is_empty() {
-            let mut group = vec![partners.remove(0)];
-            let mut union = group[0].1.clone();
-            while group.len() < mr && !partners.is_empty() {
-                let best = (0..partners.len())
-                    .min_by_key(|&k| {
-                        let (held, set) = &partners[k];
-                        let new: usize = set
+        while !left.is_empty() {
+            // The group starts from the most partners (ties: lower index).
+            let first = (0..left.len())
+                .min_by_key(|&a| (usize::MAX - count[left[a]], held[left[a]]))
+                .expect("not empty");
+            let mut group = vec![left.swap_remove(first)];
+            union.copy_from_slice(set(group[0]));
+            while group.len() < mr && !left.is_empty() {
+                let best = (0..left.len())
+                    .min_by_key(|&a| {
+                        let k = left[a];
+                        let new: usize = set(k)
                             .iter()
                             .zip(&union)
                             .map(|(s, u)| (s & !u).count_ones() as usize)
                             .sum();
-                        (new, usize::MAX - count(set), *held)
+                        (new, usize::MAX - count[k], held[k])
                     })
                     .expect("not empty");
-                let next = partners.remove(best);
-                union.iter_mut().zip(&next.1).for_each(|(u, s)| *u |= s);
+                let next = left.swap_remove(best);
+                union.iter_mut().zip(set(next)).for_each(|(u, s)| *u |= s);
                 group.push(next);
             }
-            let union: Vec<usize> = (0..columns)
+            let streamed: Vec<usize> = (0..columns)
                 .filter(|&j| union[j / 64] >> (j % 64) & 1 == 1)
                 .collect();
-            for run in union.chunks(nr) {
+            for run in streamed.chunks(nr) {
                 let mut tile = Tile {
-                    held: [group[group.len() - 1].0; MAX_SIDE],
+                    held: [held[group[group.len() - 1]]; MAX_SIDE],
                     streamed: [run[run.len() - 1]; MAX_SIDE],
                     wanted: 0,
                 };
                 tile.streamed[..run.len()].copy_from_slice(run);
-                for (r, (held, set)) in group.iter().enumerate() {
-                    tile.held[r] = *held;
-                    for (c, &streamed) in run.iter().enumerate() {
-                        if set[streamed / 64] >> (streamed % 64) & 1 == 1 {
+                for (r, &k) in group.iter().enumerate() {
+                    tile.held[r] = held[k];
+                    for (c, &j) in run.iter().enumerate() {
+                        if set(k)[j / 64] >> (j % 64) & 1 == 1 {
                             tile.wanted |= 1 << (r * MAX_SIDE + c);
                         }
                     }
