@@ -3,7 +3,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{self, LltRegularization};
-use faer::{Mat, MatMut, Par};
+use faer::{Mat, Par};
 
 use super::condition::one_norm_estimate;
 
@@ -15,7 +15,7 @@ pub(super) const SMALL_SUPPORT: usize = 64;
 /// Factors the symmetric matrix `a` (lower triangle read) as `L·Lᵀ` in place, `L` in the lower
 /// triangle. Returns `false` at a non-positive or non-finite pivot (the contents of `a` are then
 /// unspecified).
-pub(super) fn factor_in_place(mut a: MatMut<'_, f64>) -> bool {
+pub(super) fn factor_in_place(a: &mut Mat<f64>) -> bool {
     let n = a.nrows();
     if n > SMALL_SUPPORT {
         let par = Par::Seq;
@@ -41,21 +41,26 @@ pub(super) fn factor_in_place(mut a: MatMut<'_, f64>) -> bool {
         }
     } else {
         // Right-looking, column by column: column j is final once the updates of columns < j
-        // have been applied to it.
+        // have been applied to it. Column j's tail is copied out so that the updates of the
+        // later columns run on contiguous slices (they vectorise; each entry still takes its
+        // updates in the same order, so the factor is the same to the bit).
+        let mut lj = [0.0; SMALL_SUPPORT];
         for j in 0..n {
-            let pivot = a[(j, j)];
+            let col = a.col_as_slice_mut(j);
+            let pivot = col[j];
             if !(pivot > 0.0 && pivot.is_finite()) {
                 return false;
             }
             let ljj = pivot.sqrt();
-            a[(j, j)] = ljj;
-            for i in (j + 1)..n {
-                a[(i, j)] /= ljj;
+            col[j] = ljj;
+            for v in &mut col[j + 1..] {
+                *v /= ljj;
             }
+            lj[j + 1..n].copy_from_slice(&col[j + 1..]);
             for c in (j + 1)..n {
-                let lcj = a[(c, j)];
-                for i in c..n {
-                    a[(i, c)] -= a[(i, j)] * lcj;
+                let lcj = lj[c];
+                for (v, &lij) in a.col_as_slice_mut(c)[c..].iter_mut().zip(&lj[c..n]) {
+                    *v -= lij * lcj;
                 }
             }
         }
@@ -102,7 +107,7 @@ mod tests {
         // A = [[4, 2], [2, 3]]: L = [[2, 0], [1, √2]], A⁻¹ = [[3, −2], [−2, 4]]/8, so
         // ‖A‖₁ = 6, ‖A⁻¹‖₁ = 6/8 and rcond₁ = 1/4.5 exactly (the estimator is exact for n = 2).
         let mut a = Mat::from_fn(2, 2, |i, j| [[4.0, 2.0], [2.0, 3.0]][i][j]);
-        assert!(factor_in_place(a.as_mut()));
+        assert!(factor_in_place(&mut a));
         assert!((a[(0, 0)] - 2.0).abs() < 1e-15 && (a[(1, 1)] - 2f64.sqrt()).abs() < 1e-15);
         let mut z = vec![8.0, 4.0];
         solve_in_place(&a, &mut z);
@@ -116,7 +121,7 @@ mod tests {
         for n in [3, SMALL_SUPPORT + 5] {
             // Ones everywhere: rank 1, the second pivot is 0.
             let mut a = Mat::from_fn(n, n, |_, _| 1.0);
-            assert!(!factor_in_place(a.as_mut()), "n = {n}");
+            assert!(!factor_in_place(&mut a), "n = {n}");
         }
     }
 }

@@ -178,7 +178,7 @@ mod tests {
     fn distance_to_fresh_factor(f: &IncrementalCholesky, a: &Mat<f64>) -> f64 {
         let m = f.members();
         let mut fresh = Mat::from_fn(m.len(), m.len(), |i, j| a[(m[i], m[j])]);
-        assert!(factor_in_place(fresh.as_mut()), "A_MM is positive definite");
+        assert!(factor_in_place(&mut fresh), "A_MM is positive definite");
         let n = f.stride();
         let mut worst = 0.0_f64;
         for i in 0..m.len() {

@@ -153,7 +153,24 @@ pub struct LeastSquares<'s, 'p, 'a> {
     /// Supports (as term masks) with their ridge α that passed the condition estimate.
     well_conditioned: Vec<(f64, Vec<bool>)>,
     factored: Option<FactoredSupport>,
+    /// The last few trusted Cholesky factors: every target's first solve is on the full
+    /// support, whose factor does not depend on the target.
+    trusted: Vec<TrustedFactor>,
 }
+
+/// A Cholesky factor that passed, with what it was built from.
+#[derive(Debug)]
+struct TrustedFactor {
+    support: Vec<usize>,
+    alpha: f64,
+    /// The equilibration `E` of the support.
+    e: Vec<f64>,
+    /// `L` of `E·(G[S,S] + α·I)·E` in the lower triangle.
+    l: Mat<f64>,
+}
+
+/// How many trusted factors a kernel keeps (the full support's and the latest few).
+const TRUSTED_FACTORS: usize = 4;
 
 impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
     /// The kernel on `system`.
@@ -162,6 +179,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
             system,
             well_conditioned: Vec::new(),
             factored: None,
+            trusted: Vec::new(),
         }
     }
 
@@ -223,6 +241,14 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         }
         let system = self.system;
         let (g, b) = (system.gram(), system.xty());
+        // A stable problem solves from R whenever it has one: no Cholesky.
+        let stable = system.problem().is_stable() && system.r_factor().is_some();
+        if !stable && let Some(coef) = self.solve_with_trusted(target, support, alpha)? {
+            return Ok(SupportFit {
+                coef,
+                diagnostic: None,
+            });
+        }
         // Equilibration E and the scaled system A z = c.
         let e: Vec<f64> = support
             .iter()
@@ -236,10 +262,17 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
             })
             .collect();
         let scaled_gram = || {
-            Mat::from_fn(k, k, |r, c| {
-                let ridge = if r == c { alpha } else { 0.0 };
-                e[r] * (g[(support[r], support[c])] + ridge) * e[c]
-            })
+            let mut a = Mat::zeros(k, k);
+            for (c, (&jc, &ec)) in support.iter().zip(&e).enumerate() {
+                let g_col = g.col(jc).try_as_col_major().map(|col| col.as_slice());
+                let column = a.col_as_slice_mut(c);
+                for (r, ((v, &jr), &er)) in column.iter_mut().zip(support).zip(&e).enumerate() {
+                    let ridge = if r == c { alpha } else { 0.0 };
+                    let gv = g_col.map_or_else(|| g[(jr, jc)], |col| col[jr]);
+                    *v = er * (gv + ridge) * ec;
+                }
+            }
+            a
         };
         let a = scaled_gram();
         let rhs: Vec<f64> = support
@@ -250,13 +283,8 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         if !rhs.iter().all(|v| v.is_finite())
             || !(0..k).all(|c| a.col_as_slice(c).iter().all(|v| v.is_finite()))
         {
-            return Err(CoreError::Numerical(format!(
-                "the normal equations of target {target} hold non-finite values (overflow in \
-                 the library columns?); scale the inputs or use a lower degree"
-            )));
+            return Err(non_finite_system(target));
         }
-        // A stable problem solves from R whenever it has one: no Cholesky.
-        let stable = system.problem().is_stable() && system.r_factor().is_some();
         // Inside a support that passed, rcond₂ is at least that one's (interlacing): no estimate,
         // and no ‖A‖₁ for it (taken before the factorisation overwrites A).
         let inside = self.inside_well_conditioned(support, alpha);
@@ -322,7 +350,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         rhs: &[f64],
         e: &[f64],
     ) -> Option<Vec<f64>> {
-        let trusted = cholesky::factor_in_place(a.as_mut())
+        let trusted = cholesky::factor_in_place(&mut a)
             && match a_norm {
                 None => true,
                 Some(norm) => self.passes_estimate(support, alpha, &a, norm),
@@ -333,8 +361,59 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         let mut z = rhs.to_vec();
         cholesky::solve_in_place(&a, &mut z);
         let coef: Vec<f64> = z.iter().zip(e).map(|(zi, ei)| zi * ei).collect();
+        if self.trusted.len() == TRUSTED_FACTORS {
+            // Keep the first (the full support, shared by every target) and the latest.
+            self.trusted.remove(1);
+        }
+        self.trusted.push(TrustedFactor {
+            support: support.to_vec(),
+            alpha,
+            e: e.to_vec(),
+            l: a,
+        });
         coef.iter().all(|v| v.is_finite()).then_some(coef)
     }
+
+    /// The coefficients of `support` for `target` from a trusted factor of that support and α
+    /// built for an earlier target, if there is one: the same factor the solve would build, so
+    /// the same bits. `None` also when they are not finite (the full solve then decides).
+    ///
+    /// # Errors
+    /// [`CoreError::Numerical`] for a non-finite right-hand side, as the full solve.
+    fn solve_with_trusted(
+        &self,
+        target: usize,
+        support: &[usize],
+        alpha: f64,
+    ) -> Result<Option<Vec<f64>>> {
+        let Some(f) = self
+            .trusted
+            .iter()
+            .find(|f| f.alpha == alpha && f.support == support)
+        else {
+            return Ok(None);
+        };
+        let b = self.system.xty();
+        let mut z: Vec<f64> = support
+            .iter()
+            .zip(&f.e)
+            .map(|(&j, &ej)| ej * b[(j, target)])
+            .collect();
+        if !z.iter().all(|v| v.is_finite()) {
+            return Err(non_finite_system(target));
+        }
+        cholesky::solve_in_place(&f.l, &mut z);
+        let coef: Vec<f64> = z.iter().zip(&f.e).map(|(zi, ei)| zi * ei).collect();
+        Ok(coef.iter().all(|v| v.is_finite()).then_some(coef))
+    }
+}
+
+/// The error for normal equations of `target` that hold non-finite values.
+fn non_finite_system(target: usize) -> CoreError {
+    CoreError::Numerical(format!(
+        "the normal equations of target {target} hold non-finite values (overflow in the \
+         library columns?); scale the inputs or use a lower degree"
+    ))
 }
 
 #[cfg(test)]

@@ -287,7 +287,7 @@ fn condition_estimate_is_not_the_diagonal_ratio() {
     let a = Mat::from_fn(3, 3, |i, j| g[(i, j)] / (g[(i, i)] * g[(j, j)]).sqrt());
     let norm = condition::one_norm(a.as_ref());
     let mut l = a.clone();
-    assert!(cholesky::factor_in_place(l.as_mut()));
+    assert!(cholesky::factor_in_place(&mut l));
     let estimate = cholesky::reciprocal_condition(&l, norm);
     let diagonal = (0..3)
         .map(|i| l[(i, i)])
@@ -332,4 +332,62 @@ fn alpha_is_checked() {
         let err = check_ridge_alpha("alpha", bad).unwrap_err().to_string();
         assert!(err.contains("`alpha`"), "{err}");
     }
+}
+
+#[test]
+fn a_factor_shared_by_targets_gives_each_the_fresh_solve() {
+    // Three targets on one Gram: the kernel factors the full support once for the first and
+    // reuses it for the others, which must get what a fresh kernel computes, to the bit.
+    let psi = array![
+        [1.0, 0.5, 0.0, 2.0],
+        [1.0, -1.0, 1.0, 0.5],
+        [1.0, 2.0, 2.0, -1.0],
+        [1.0, 0.0, 5.0, 3.0],
+        [1.0, 1.5, -2.0, 0.0],
+        [1.0, -0.5, 0.5, 1.0]
+    ];
+    let y = array![
+        [1.0, 0.0, 3.0],
+        [2.0, 1.0, -1.0],
+        [0.5, -2.0, 0.0],
+        [1.0, 4.0, 2.0],
+        [-1.0, 0.0, 1.0],
+        [0.0, 1.0, 0.5]
+    ];
+    let p = from_design(&psi, &y);
+    let s = ScaledProblem::new(&p, false);
+    let mut kernel = LeastSquares::new(&s);
+    for (support, alpha) in [(vec![0, 1, 2, 3], 0.0), (vec![3, 1], 0.25)] {
+        for target in 0..3 {
+            let shared = kernel.solve(target, &support, alpha).unwrap();
+            let fresh = solve(&s, target, &support, alpha).unwrap();
+            assert_eq!(shared, fresh, "target {target}, support {support:?}");
+        }
+    }
+    assert_eq!(kernel.trusted.len(), 2);
+    // Another α or order of the support is another system.
+    assert!(kernel.solve(0, &[1, 3], 0.25).is_ok());
+    assert!(kernel.solve(0, &[0, 1, 2, 3], 0.5).is_ok());
+    assert_eq!(kernel.trusted.len(), 4);
+    // Full: the first factor stays, the oldest of the others goes.
+    kernel.solve(1, &[0, 2], 0.0).unwrap();
+    let kept: Vec<&[usize]> = kernel
+        .trusted
+        .iter()
+        .map(|f| f.support.as_slice())
+        .collect();
+    assert_eq!(kept, [&[0, 1, 2, 3][..], &[1, 3], &[0, 1, 2, 3], &[0, 2]]);
+}
+
+#[test]
+fn a_shared_factor_still_refuses_a_non_finite_target() {
+    let psi = array![[1.0, 2.0], [3.0, 4.0], [5.0, 7.0]];
+    let y = array![[1.0, 1.0], [0.0, f64::INFINITY], [2.0, 0.0]];
+    let p = from_design(&psi, &y);
+    let s = ScaledProblem::new(&p, false);
+    let mut kernel = LeastSquares::new(&s);
+    assert!(kernel.solve(0, &[0, 1], 0.0).is_ok());
+    assert_eq!(kernel.trusted.len(), 1);
+    let err = kernel.solve(1, &[0, 1], 0.0).unwrap_err();
+    assert!(err.to_string().contains("non-finite"), "{err}");
 }
