@@ -448,6 +448,13 @@ mod tests {
         // An input no term reads is no obstacle.
         let unused = Features::new(vec![Term::Constant, Term::linear(1)], 3).unwrap();
         assert!(SharedMoments::new(&unused, 1, &[false, false], (3, 4)).is_some());
+        // Keys of 3 bits an input (products of quadratics): 32 inputs fill the 96 bits above
+        // the pair, 33 do not fit and take the column shift.
+        for (inputs, shares) in [(32, true), (33, false)] {
+            let f = polynomial(inputs, 2);
+            let shared = SharedMoments::new(&f, 1, &is_product(&f), (3, 4));
+            assert_eq!(shared.is_some(), shares, "{inputs} inputs");
+        }
     }
 
     #[test]
