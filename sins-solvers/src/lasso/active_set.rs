@@ -12,10 +12,12 @@
 //! 1. if the active coefficients satisfy their KKT conditions, the zero coefficient that
 //!    violates `|g_j| ≤ λ_j` most (g = c − Qθ) is activated with the sign of `g_j`; if none does,
 //!    θ is optimal;
-//! 2. the pattern's linear system is solved (a Cholesky factor, one step of iterative
-//!    refinement), and a discrete line search from θ towards that solution takes whichever of
-//!    the solution and the points where an active coefficient crosses zero has the least
-//!    objective, so the objective never increases and coefficients leave the pattern exactly.
+//! 2. the pattern's linear system is solved (a Cholesky factor), and a discrete line search
+//!    from θ towards that solution takes whichever of the solution and the points where an
+//!    active coefficient crosses zero has the least objective, so the objective never increases
+//!    and coefficients leave the pattern exactly. Only a step that lands on the solution with
+//!    the pattern's own signs — the only kind that can end the search — gets a step of
+//!    iterative refinement.
 //!
 //! Every step lowers the objective on a new pattern, so the search ends in a finite number of
 //! steps; from a good warm start it takes one or two. It reports failure (and leaves θ alone)
@@ -29,9 +31,10 @@
 //! (a forward substitution), O(s²) per change instead of the O(s³) of a fresh factorisation —
 //! the fresh factorisations were about a third of the solve on `sins fit --solver lasso
 //! --normalize rms`. The systems are at most p × p (27 for the paper's library), small enough
-//! that plain loops beat faer's setup; and the line search prices each candidate step in O(s)
-//! from the objective's exact quadratic along the search direction, not by evaluating the
-//! objective (O(p·s)) at every candidate.
+//! that plain loops beat faer's setup; the products with the pattern's columns of Q run down
+//! whole contiguous columns (they vectorise, a gather of the pattern's rows does not); and the
+//! line search prices every candidate step in one sweep over the sorted zero crossings, from
+//! the objective's exact quadratic along the search direction and its piecewise-linear L1 part.
 
 use super::Subproblem;
 use super::workspace::Workspace;
@@ -64,6 +67,8 @@ impl Subproblem<'_> {
             rhs,
             z,
             residual: d,
+            product: w,
+            crossings: breakpoints,
             ..
         } = ws;
         x.copy_from_slice(theta);
@@ -98,7 +103,7 @@ impl Subproblem<'_> {
                     _ => {}
                 }
             }
-            // The pattern's solution z.
+            // The pattern's solution z, and the direction d = z − x towards it.
             if !self.factor_pattern(sigma, factor) {
                 return None;
             }
@@ -109,68 +114,113 @@ impl Subproblem<'_> {
             }
             z[..s].copy_from_slice(&rhs[..s]);
             factor.solve_in_place(&mut z[..s]);
-            // One step of iterative refinement: the Gram matrix of raw-unit data is ill
-            // conditioned, and the KKT test downstream is strict.
-            self.pattern_residual(support, &rhs[..s], &z[..s], &mut d[..s]);
-            factor.solve_in_place(&mut d[..s]);
-            for a in 0..s {
-                z[a] += d[a];
-            }
             if !z[..s].iter().all(|v| v.is_finite()) {
                 return None;
             }
-            // Discrete line search over t = 1 and the zero crossings of x + t·d, d = z − x: the
-            // smooth part changes by t·slope + ½t²·curvature (exactly: it is quadratic), the L1
-            // part is summed over the pattern (x is zero off it).
             let mut slope = 0.0;
             for (a, &j) in support.iter().enumerate() {
                 d[a] = z[a] - x[j];
                 slope += d[a] * (self.mu[j] * x[j] - g[j]);
             }
-            let curvature = self.pattern_curvature(support, &d[..s]);
-            let change = |t: f64, zeroed: Option<usize>| {
-                let mut v = t * slope + 0.5 * t * t * curvature;
-                for (a, &j) in support.iter().enumerate() {
-                    let new = if zeroed == Some(a) {
-                        0.0
-                    } else {
-                        x[j] + t * d[a]
-                    };
-                    v += self.lambda[j] * (new.abs() - x[j].abs());
-                }
-                v
-            };
-            let mut best = (change(1.0, None), 1.0, None);
-            for (a, &j) in support.iter().enumerate() {
-                let (xj, zj) = (x[j], z[a]);
-                if xj != 0.0 && (zj == 0.0 || zj.signum() != xj.signum()) {
-                    let t = xj / (xj - zj);
-                    let v = change(t, Some(a));
-                    if v < best.0 {
-                        best = (v, t, Some(a));
-                    }
-                }
-            }
-            let (fb, t, zeroed) = best;
+            let curvature = self.pattern_curvature(support, &d[..s], w);
+            let (fb, t, zeroed) = self.line_search(
+                support,
+                x,
+                &z[..s],
+                &d[..s],
+                (slope, curvature),
+                breakpoints,
+            );
             // Rounding can make a step at the optimum look a hair worse; a real increase means
             // the search has stalled.
             if fb.is_nan() || fb > 1e-12 * f.abs().max(1e-300) {
                 return None;
             }
-            for (a, &j) in support.iter().enumerate() {
-                x[j] = if zeroed == Some(a) {
-                    0.0
-                } else if t == 1.0 {
-                    z[a]
-                } else {
-                    x[j] + t * d[a]
-                };
-            }
             // Landing on z with the pattern's own signs solves the pattern: the next test of its
-            // KKT conditions can fail only by rounding.
-            full_step = zeroed.is_none() && support.iter().all(|&j| x[j] * sigma[j] > 0.0);
+            // KKT conditions can fail only by rounding. Only such a z can be the result, so only
+            // it gets the step of iterative refinement the strict KKT test needs on an
+            // ill-conditioned Gram matrix; a step to a zero crossing only needs the direction.
+            full_step = t == 1.0
+                && zeroed.is_none()
+                && support
+                    .iter()
+                    .zip(&z[..s])
+                    .all(|(&j, &za)| za * sigma[j] > 0.0);
+            if full_step {
+                self.pattern_residual(support, &rhs[..s], &z[..s], w, &mut d[..s]);
+                factor.solve_in_place(&mut d[..s]);
+                for (a, &j) in support.iter().enumerate() {
+                    x[j] = z[a] + d[a];
+                }
+                full_step = support.iter().all(|&j| x[j] * sigma[j] > 0.0);
+            } else {
+                for (a, &j) in support.iter().enumerate() {
+                    x[j] = if zeroed == Some(a) {
+                        0.0
+                    } else if t == 1.0 {
+                        z[a]
+                    } else {
+                        x[j] + t * d[a]
+                    };
+                }
+            }
         }
         None
+    }
+
+    /// The discrete line search from x along d = z − x (`support` in the factor's order, x
+    /// zero off it): of t = 1 and the zero crossings of x + t·d in (0, 1], the step with the
+    /// least objective, as (objective change, t, the coordinate that crosses zero there).
+    ///
+    /// The smooth part changes by `t·slope + ½t²·curvature` (exactly: it is quadratic). The L1
+    /// part is piecewise linear in t with a kink at each crossing, so it is priced at every
+    /// candidate in one sweep over the crossings sorted by t — O(s log s) rather than a sum
+    /// over the pattern per candidate, which cost O(s²) at the first steps from a warm start
+    /// with many wrong signs.
+    fn line_search(
+        &self,
+        support: &[usize],
+        x: &[f64],
+        z: &[f64],
+        d: &[f64],
+        (slope, curvature): (f64, f64),
+        crossings: &mut Vec<(f64, usize)>,
+    ) -> (f64, f64, Option<usize>) {
+        crossings.clear();
+        // The L1 part's slope at t = 0⁺: a coordinate moves away from zero (|d_a|) or along
+        // its sign.
+        let mut l1_slope = 0.0;
+        for (a, &j) in support.iter().enumerate() {
+            let (xj, za) = (x[j], z[a]);
+            if xj == 0.0 {
+                l1_slope += self.lambda[j] * d[a].abs();
+            } else {
+                l1_slope += self.lambda[j] * xj.signum() * d[a];
+                if za == 0.0 || za.signum() != xj.signum() {
+                    crossings.push((xj / (xj - za), a));
+                }
+            }
+        }
+        crossings.sort_unstable_by(|u, v| u.0.total_cmp(&v.0));
+        let smooth = |t: f64| t * slope + 0.5 * t * t * curvature;
+        let (mut l1, mut at) = (0.0, 0.0);
+        let mut best = (f64::INFINITY, 1.0, None);
+        for &(t, a) in crossings.iter() {
+            l1 += l1_slope * (t - at);
+            at = t;
+            let v = smooth(t) + l1;
+            if v < best.0 {
+                best = (v, t, Some(a));
+            }
+            // Past its crossing the coordinate moves away from zero again.
+            l1_slope += 2.0 * self.lambda[support[a]] * d[a].abs();
+        }
+        let full = smooth(1.0) + l1 + l1_slope * (1.0 - at);
+        if full <= best.0 {
+            (full, 1.0, None)
+        } else {
+            best
+        }
     }
 
     /// Brings `factor` to the Cholesky factor of `Q_SS + diag μ_S` for the pattern S of σ (in
@@ -195,29 +245,41 @@ impl Subproblem<'_> {
         true
     }
 
-    /// `rhs − (Q_SS + diag μ_S)·z` into `out`.
-    fn pattern_residual(&self, support: &[usize], rhs: &[f64], z: &[f64], out: &mut [f64]) {
-        for (a, &i) in support.iter().enumerate() {
-            let col = self.q.col_as_slice(i);
-            let mut v = rhs[a] - self.mu[i] * z[a];
-            for (b, &j) in support.iter().enumerate() {
-                v -= col[j] * z[b];
+    /// `w ← Q_{·S}·v` (every row of Q, v in the factor's order): a sum of the pattern's columns,
+    /// contiguous and independent row by row, so it vectorises — the pattern's rows gathered
+    /// entry by entry ran at one dependent multiply-add per entry, and this product is needed
+    /// twice per step.
+    fn pattern_product(&self, support: &[usize], v: &[f64], w: &mut [f64]) {
+        w.fill(0.0);
+        for (&j, &vj) in support.iter().zip(v) {
+            for (wi, &qi) in w.iter_mut().zip(self.q.col_as_slice(j)) {
+                *wi += qi * vj;
             }
-            out[a] = v;
         }
     }
 
-    /// `dᵀ(Q_SS + diag μ_S)d`.
-    fn pattern_curvature(&self, support: &[usize], d: &[f64]) -> f64 {
-        let mut total = 0.0;
+    /// `rhs − (Q_SS + diag μ_S)·z` into `out`, `w` the scratch for `Q_{·S}·z`.
+    fn pattern_residual(
+        &self,
+        support: &[usize],
+        rhs: &[f64],
+        z: &[f64],
+        w: &mut [f64],
+        out: &mut [f64],
+    ) {
+        self.pattern_product(support, z, w);
         for (a, &i) in support.iter().enumerate() {
-            let col = self.q.col_as_slice(i);
-            let mut v = self.mu[i] * d[a];
-            for (b, &j) in support.iter().enumerate() {
-                v += col[j] * d[b];
-            }
-            total += d[a] * v;
+            out[a] = rhs[a] - self.mu[i] * z[a] - w[i];
         }
-        total
+    }
+
+    /// `dᵀ(Q_SS + diag μ_S)d`, `w` the scratch for `Q_{·S}·d`.
+    fn pattern_curvature(&self, support: &[usize], d: &[f64], w: &mut [f64]) -> f64 {
+        self.pattern_product(support, d, w);
+        support
+            .iter()
+            .zip(d)
+            .map(|(&i, &da)| da * (w[i] + self.mu[i] * da))
+            .sum()
     }
 }

@@ -24,6 +24,10 @@ pub(crate) struct Workspace {
     pub(super) rhs: Vec<f64>,
     pub(super) z: Vec<f64>,
     pub(super) residual: Vec<f64>,
+    /// A product of the pattern's columns of Q with a vector (every row of Q).
+    pub(super) product: Vec<f64>,
+    /// The line search's zero crossings (step, position in the factor).
+    pub(super) crossings: Vec<(f64, usize)>,
 }
 
 impl Workspace {
@@ -40,6 +44,8 @@ impl Workspace {
             rhs: vec![0.0; p],
             z: vec![0.0; p],
             residual: vec![0.0; p],
+            product: vec![0.0; p],
+            crossings: Vec::with_capacity(p),
         }
     }
 }

@@ -76,10 +76,9 @@ impl IncrementalCholesky {
         // Forward substitution L·l = A_Mj, row by row on contiguous slices.
         for (b, &i) in self.members.iter().enumerate() {
             let above = &done[b * n..=b * n + b];
-            let dot: f64 = row[..b].iter().zip(&above[..b]).map(|(u, v)| u * v).sum();
-            row[b] = (entry(i) - dot) / above[b];
+            row[b] = (entry(i) - dot(&row[..b], &above[..b])) / above[b];
         }
-        let pivot = entry(j) - row[..k].iter().map(|v| v * v).sum::<f64>();
+        let pivot = entry(j) - dot(&row[..k], &row[..k]);
         if !pivot.is_finite() || pivot <= 0.0 {
             return false;
         }
@@ -126,12 +125,8 @@ impl IncrementalCholesky {
         let (k, n) = (self.members.len(), self.stride());
         debug_assert_eq!(b.len(), k);
         for i in 0..k {
-            let row = &self.l[i * n..i * n + i];
-            let mut v = b[i];
-            for (m, &lm) in row.iter().enumerate() {
-                v -= lm * b[m];
-            }
-            b[i] = v / self.l[i * n + i];
+            let row = &self.l[i * n..=i * n + i];
+            b[i] = (b[i] - dot(&row[..i], &b[..i])) / row[i];
         }
         // Lᵀ's columns are L's rows: the backward sweep subtracts row i times z_i from the
         // entries above it (an axpy on contiguous memory, each entry independent) instead of
@@ -145,6 +140,26 @@ impl IncrementalCholesky {
             }
         }
     }
+}
+
+/// `Σ a_i·b_i` with four independent partial sums: the forward substitutions are chains of
+/// these dot products, and one running sum would wait out a floating-point add's latency per
+/// term instead of letting the terms vectorise.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(u, v)| u * v)
+        .sum();
+    let mut acc = [0.0; 4];
+    for (u, v) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += u[l] * v[l];
+        }
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
 #[cfg(test)]
