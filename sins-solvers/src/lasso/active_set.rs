@@ -225,8 +225,19 @@ impl Subproblem<'_> {
 
     /// Brings `factor` to the Cholesky factor of `Q_SS + diag μ_S` for the pattern S of σ (in
     /// the factor's order): the members off the pattern leave, then the pattern's other
-    /// coordinates join in index order. `false` when the system is not positive definite.
+    /// coordinates join in index order — or, from an empty factor to the whole set, a copy of
+    /// the shared [`whole_factor`](Self::whole_factor), which is that same factorisation. `false`
+    /// when the system is not positive definite.
     fn factor_pattern(&self, sigma: &[f64], factor: &mut IncrementalCholesky) -> bool {
+        if factor.members().is_empty() && sigma.iter().all(|&s| s != 0.0) {
+            return match self.whole_factor() {
+                Some(whole) => {
+                    factor.copy_from(whole);
+                    true
+                }
+                None => false,
+            };
+        }
         // From the back, so the positions still to visit stay put.
         for r in (0..factor.members().len()).rev() {
             if sigma[factor.members()[r]] == 0.0 {
@@ -234,15 +245,68 @@ impl Subproblem<'_> {
             }
         }
         for (j, &sj) in sigma.iter().enumerate() {
-            if sj != 0.0 && !factor.contains(j) {
-                let col = self.q.col_as_slice(j);
-                let entry = |i: usize| if i == j { col[i] + self.mu[j] } else { col[i] };
-                if !factor.push(j, entry) {
-                    return false;
-                }
+            if sj != 0.0 && !factor.contains(j) && !self.push_coordinate(factor, j) {
+                return false;
             }
         }
         true
+    }
+
+    /// Adds coordinate j to `factor` (column j of `Q + diag μ`); `false` when that leaves the
+    /// system not positive definite.
+    fn push_coordinate(&self, factor: &mut IncrementalCholesky, j: usize) -> bool {
+        let col = self.q.col_as_slice(j);
+        factor.push(j, |i| if i == j { col[i] + self.mu[j] } else { col[i] })
+    }
+
+    /// The Cholesky factor of the whole free system `Q + diag μ` (coordinates in index order),
+    /// `None` when it is not positive definite. Q and μ do not depend on the target, so the
+    /// targets of one α share it: it is factored once, by the first target that asks.
+    fn whole_factor(&self) -> Option<&IncrementalCholesky> {
+        self.whole
+            .get_or_init(|| {
+                let p = self.c.len();
+                let mut factor = IncrementalCholesky::new(p);
+                (0..p)
+                    .all(|j| self.push_coordinate(&mut factor, j))
+                    .then_some(factor)
+            })
+            .as_ref()
+    }
+
+    /// Runs the polish from the minimiser of the smooth part, `(Q + diag μ)⁻¹c` (least squares,
+    /// ridge for the elastic net), when its objective is below that of `theta` (gradient `g`);
+    /// on success `theta` holds the optimum and the result is `true`, otherwise `theta` is
+    /// unchanged.
+    ///
+    /// At a small α the solution is dense and close to that minimiser: the search from it
+    /// follows the solution path from α = 0 and crosses only that path's events, while coordinate
+    /// descent's point after a few sweeps has about every sign of a correlated library wrong
+    /// (on `sins fit --solver lasso --alpha 0.00169 --normalize rms`, 41 polish steps for the
+    /// 6 targets against 61, and no sweeps). A sparse warm start (a large α, or the previous
+    /// point of a path) has the lower objective and keeps coordinate descent.
+    pub(super) fn polish_from_smooth_minimiser(
+        &self,
+        theta: &mut [f64],
+        g: &[f64],
+        ws: &mut Workspace,
+    ) -> bool {
+        let Some(whole) = self.whole_factor() else {
+            return false;
+        };
+        let mut start = std::mem::take(&mut ws.start);
+        start.copy_from_slice(self.c);
+        whole.solve_in_place(&mut start);
+        let better = start.iter().all(|v| v.is_finite()) && {
+            self.gradient_into(&start, &mut ws.gx);
+            self.objective_at(&start, &ws.gx) < self.objective_at(theta, g)
+        };
+        let solved = better && self.polish(&mut start, ws).is_some();
+        if solved {
+            theta.copy_from_slice(&start);
+        }
+        ws.start = start;
+        solved
     }
 
     /// `w ← Q_{·S}·v` (every row of Q, v in the factor's order): a sum of the pattern's columns,

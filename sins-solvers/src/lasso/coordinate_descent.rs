@@ -14,6 +14,10 @@
 //! The rule is a heuristic, so it is checked: once W meets the KKT conditions, every screened
 //! coordinate is tested, the violators join W and descent resumes. The result therefore
 //! satisfies the full problem's KKT conditions whatever the rule discarded.
+//!
+//! Before the first sweep from such a start, the exact polish is tried from the smooth part's
+//! minimiser when that point's objective is lower (a dense solution at a small α, see
+//! `Subproblem::polish_from_smooth_minimiser`); a solve it finishes reports 0 sweeps.
 
 use super::workspace::Workspace;
 use super::{Outcome, Subproblem};
@@ -176,6 +180,17 @@ impl Subproblem<'_> {
         if self.kkt_violation(theta, &ws.g) <= self.control.tol {
             self.finish(theta, ws);
             return converged(0);
+        }
+        // A start that solves some α' ≥ α (θ = 0, a path's previous point) may be further from
+        // the solution than the smooth part's minimiser; an unknown one (an interior point's
+        // approximation, which Clarabel polishes itself) is kept.
+        if matches!(warm, WarmStart::SolutionAt { .. }) {
+            let g = std::mem::take(&mut ws.g);
+            let shortcut = self.polish_from_smooth_minimiser(theta, &g, ws);
+            ws.g = g;
+            if shortcut {
+                return converged(0);
+            }
         }
         self.screen(theta, warm, ws);
         // The polish is tried once the sign pattern has held for `wait` sweeps; each failure

@@ -40,6 +40,8 @@ mod coordinate_descent;
 mod reduced;
 mod workspace;
 
+use std::cell::OnceCell;
+
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use sins_core::{
@@ -350,6 +352,8 @@ struct TargetSolve<'r, 's, 'p, 'a> {
     lambda: Vec<f64>,
     mu: Vec<f64>,
     penalised: Vec<bool>,
+    /// The factor of the whole free system, shared by the targets (see `Subproblem::whole`).
+    whole: OnceCell<Option<linalg::IncrementalCholesky>>,
     kernel: linalg::LeastSquares<'s, 'p, 'a>,
     workspace: Workspace,
 }
@@ -375,6 +379,7 @@ impl<'r, 's, 'p, 'a> TargetSolve<'r, 's, 'p, 'a> {
             lambda: reduced.scale.iter().map(|s| l1 * s).collect(),
             mu: reduced.scale.iter().map(|s| l2 * s * s).collect(),
             penalised,
+            whole: OnceCell::new(),
             kernel: linalg::LeastSquares::new(working),
             workspace: Workspace::new(reduced.n_free()),
         })
@@ -383,7 +388,7 @@ impl<'r, 's, 'p, 'a> TargetSolve<'r, 's, 'p, 'a> {
     /// Solves target `t`, starting from and updating its warm start.
     fn run(&mut self, t: usize, warm: &mut Warm) -> Result<TargetSolution> {
         let (reduced, params) = (self.reduced, self.params);
-        let sub = reduced.target(t, params, &self.lambda, &self.mu);
+        let sub = reduced.target(t, params, &self.lambda, &self.mu, &self.whole);
         let theta = &mut warm.theta;
         let outcome = match params.method {
             LassoMethod::CoordinateDescent => {
@@ -491,13 +496,15 @@ impl Reduced {
         Solution::from_targets(self.n_terms, targets)
     }
 
-    /// The subproblem of target `t` with the penalty weights `lambda` and `mu`.
+    /// The subproblem of target `t` with the penalty weights `lambda` and `mu`, sharing the
+    /// factor `whole` of the whole free system with the other targets.
     fn target<'s>(
         &'s self,
         t: usize,
         params: &LassoParams,
         lambda: &'s [f64],
         mu: &'s [f64],
+        whole: &'s OnceCell<Option<linalg::IncrementalCholesky>>,
     ) -> Subproblem<'s> {
         let y_scale = self.y_scale[t];
         Subproblem {
@@ -505,6 +512,7 @@ impl Reduced {
             c: self.c.col_as_slice(t),
             lambda,
             mu,
+            whole,
             control: CdControl {
                 tol: params.tol * y_scale,
                 max_sweeps: params.max_iter,
@@ -566,6 +574,9 @@ pub(crate) struct Subproblem<'a> {
     c: &'a [f64],
     lambda: &'a [f64],
     mu: &'a [f64],
+    /// The Cholesky factor of `Q + diag μ` (`None`: not positive definite), computed on first
+    /// use and shared by every target at this α.
+    whole: &'a OnceCell<Option<linalg::IncrementalCholesky>>,
     control: CdControl,
     y_scale: f64,
 }

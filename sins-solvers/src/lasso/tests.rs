@@ -122,7 +122,7 @@ fn strong_rule_screening_changes_no_solution_along_a_path() {
         for &alpha in &grid {
             let params = base.clone().alpha(alpha);
             let solve = TargetSolve::new(&reduced, &working, &params).unwrap();
-            let sub = reduced.target(t, &params, &solve.lambda, &solve.mu);
+            let sub = reduced.target(t, &params, &solve.lambda, &solve.mu, &solve.whole);
             let start = match previous {
                 Some(a) => WarmStart::SolutionAt { ratio: a / alpha },
                 None => WarmStart::SolutionAt {
@@ -154,4 +154,76 @@ fn strong_rule_screening_changes_no_solution_along_a_path() {
     }
     assert!(screened_out > 0, "the strong rule never screened");
     assert!(growths >= 4, "the active set grew at only {growths} points");
+}
+
+/// Plain cyclic coordinate descent on `½θᵀQθ − cᵀθ + Σ λ_j|θ_j|`, without screening, starts
+/// or polish, until no coordinate moves by more than 1e-15: an independent reference.
+fn reference_coordinate_descent(q: &Mat<f64>, c: &[f64], lambda: &[f64]) -> Vec<f64> {
+    let p = c.len();
+    let mut theta = vec![0.0; p];
+    for _ in 0..1_000_000 {
+        let mut moved = 0.0_f64;
+        for j in 0..p {
+            let others: f64 = (0..p)
+                .filter(|&i| i != j)
+                .map(|i| q[(j, i)] * theta[i])
+                .sum();
+            let z = c[j] - others;
+            let new = z.signum() * (z.abs() - lambda[j]).max(0.0) / q[(j, j)];
+            moved = moved.max((new - theta[j]).abs());
+            theta[j] = new;
+        }
+        if moved <= 1e-15 {
+            break;
+        }
+    }
+    theta
+}
+
+#[test]
+fn every_start_reaches_the_reference_solution_along_a_path() {
+    // Cold solves (θ = 0) over α_max·[1, 10⁻⁴]: the small α start the polish from the smooth
+    // part's minimiser (no sweeps), the large ones sweep; every one equals plain coordinate
+    // descent run to convergence, supports included.
+    let problem = correlated_problem();
+    let base = LassoParams::new(1.0).method(LassoMethod::CoordinateDescent);
+    let reduced = Reduced::of(&problem, &base).unwrap();
+    let working = ScaledProblem::new(&problem, base.normalize);
+    let p = reduced.n_free();
+    let (mut shortcuts, mut sweeps) = (0, 0);
+    for t in 0..problem.n_targets() {
+        let alpha_max = reduced.alpha_max(t, 1.0);
+        for alpha in crate::path::log_spaced(alpha_max, alpha_max * 1e-4, 30) {
+            let params = base.clone().alpha(alpha);
+            let solve = TargetSolve::new(&reduced, &working, &params).unwrap();
+            let sub = reduced.target(t, &params, &solve.lambda, &solve.mu, &solve.whole);
+            let mut theta = vec![0.0; p];
+            let start = WarmStart::SolutionAt {
+                ratio: sub.zero_solution_ratio(),
+            };
+            let outcome = sub.coordinate_descent(&mut theta, start, &mut Workspace::new(p));
+            assert!(outcome.converged);
+            if outcome.iterations == 0 {
+                shortcuts += 1;
+            } else {
+                sweeps += 1;
+            }
+            let want = reference_coordinate_descent(&reduced.q, sub.c, &solve.lambda);
+            for (a, b) in theta.iter().zip(&want) {
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "target {t}, α = {alpha:e}: {a} vs {b}"
+                );
+                assert_eq!(
+                    *a == 0.0,
+                    *b == 0.0,
+                    "target {t}, α = {alpha:e}: {a} vs {b}"
+                );
+            }
+        }
+    }
+    assert!(
+        shortcuts > 0 && sweeps > 0,
+        "{shortcuts} shortcuts, {sweeps} swept"
+    );
 }

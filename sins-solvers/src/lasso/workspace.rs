@@ -28,6 +28,8 @@ pub(crate) struct Workspace {
     pub(super) product: Vec<f64>,
     /// The line search's zero crossings (step, position in the factor).
     pub(super) crossings: Vec<(f64, usize)>,
+    /// The polish's alternative start, the smooth part's minimiser.
+    pub(super) start: Vec<f64>,
 }
 
 impl Workspace {
@@ -46,6 +48,7 @@ impl Workspace {
             residual: vec![0.0; p],
             product: vec![0.0; p],
             crossings: Vec::with_capacity(p),
+            start: vec![0.0; p],
         }
     }
 }

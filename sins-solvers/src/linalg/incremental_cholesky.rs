@@ -57,6 +57,15 @@ impl IncrementalCholesky {
         self.is_member[j]
     }
 
+    /// Makes this factor a copy of `other`, a factor for the same n, without allocating.
+    pub(crate) fn copy_from(&mut self, other: &Self) {
+        debug_assert_eq!(self.stride(), other.stride());
+        let used = other.members.len() * other.stride();
+        self.l[..used].copy_from_slice(&other.l[..used]);
+        self.members.clone_from(&other.members);
+        self.is_member.copy_from_slice(&other.is_member);
+    }
+
     /// Removes every member.
     pub(crate) fn clear(&mut self) {
         for &j in &self.members {
