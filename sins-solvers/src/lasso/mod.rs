@@ -59,8 +59,8 @@ use workspace::Workspace;
 /// The algorithm that solves the (reduced, scaled) problem of each target.
 ///
 /// Both give the same coefficients (the shared active-set polish solves the final sign pattern
-/// exactly); coordinate descent, the default, is about ten times faster on the paper's
-/// workload (~0.1 ms against ~1.5 ms for 6 targets of 27 free terms) and warm-starts along a
+/// exactly); coordinate descent, the default, is about twenty times faster on the paper's
+/// workload (70–100 µs against ~2 ms for 6 targets of 27 free terms) and warm-starts along a
 /// path, which an interior point cannot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
