@@ -227,8 +227,9 @@ impl Fit<'_> {
 enum How<'a> {
     /// At a fixed level.
     Fixed(&'a dyn Solver),
-    /// At the levels the cross-validation on the training rows chooses.
-    CrossValidated(&'a PathFamily, FoldedPath<'a>),
+    /// At the levels the cross-validation on the training rows chooses (boxed: the folds'
+    /// library and sums are hundreds of bytes beside a reference).
+    CrossValidated(&'a PathFamily, Box<FoldedPath<'a>>),
 }
 
 /// What a variant needs of the passes.
@@ -275,7 +276,7 @@ impl<'a> Plan<'a> {
             SolverChoice::Fixed(solver) => How::Fixed(solver.as_ref()),
             SolverChoice::CrossValidated(family) => How::CrossValidated(
                 family,
-                FoldedPath::new(
+                Box::new(FoldedPath::new(
                     stream,
                     library,
                     family,
@@ -284,7 +285,7 @@ impl<'a> Plan<'a> {
                     options.folds,
                     options.gap,
                     form,
-                )?,
+                )?),
             ),
         };
         let features = Features::from_library(library, inputs.len())?;
@@ -359,7 +360,7 @@ impl<'a> Plan<'a> {
                 Step::Solved(Box::new(Solved {
                     fit: self.fit,
                     family,
-                    cv,
+                    cv: *cv,
                     path,
                     sums: fit_sums,
                     seconds: summing + start.elapsed().as_secs_f64(),
