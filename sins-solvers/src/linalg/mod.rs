@@ -95,7 +95,7 @@ mod eigen;
 mod incremental_cholesky;
 mod qr;
 
-use faer::Mat;
+use faer::{Mat, MatRef};
 use sins_core::{CoreError, Diagnostic, Result};
 
 use crate::normalize::ScaledProblem;
@@ -275,11 +275,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
             a
         };
         let a = scaled_gram();
-        let rhs: Vec<f64> = support
-            .iter()
-            .zip(&e)
-            .map(|(&j, &ej)| ej * b[(j, target)])
-            .collect();
+        let rhs = equilibrated_rhs(b, target, support, &e);
         if !rhs.iter().all(|v| v.is_finite())
             || !(0..k).all(|c| a.col_as_slice(c).iter().all(|v| v.is_finite()))
         {
@@ -322,7 +318,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
             }
         };
         // Both solved for the equilibrated columns (QR's are the working space's Ψ·D times E).
-        let coef: Vec<f64> = z.iter().zip(&e).map(|(zi, ei)| zi * ei).collect();
+        let coef = unequilibrated(&z, &e);
         if !coef.iter().all(|v| v.is_finite()) {
             return Err(CoreError::Numerical(format!(
                 "the least-squares fallback ({fallback}) of target {target} gave non-finite \
@@ -358,9 +354,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         if !trusted {
             return None;
         }
-        let mut z = rhs.to_vec();
-        cholesky::solve_in_place(&a, &mut z);
-        let coef: Vec<f64> = z.iter().zip(e).map(|(zi, ei)| zi * ei).collect();
+        let coef = solve_factor(&a, e, rhs.to_vec());
         if self.trusted.len() == TRUSTED_FACTORS {
             // Keep the first (the full support, shared by every target) and the latest.
             self.trusted.remove(1);
@@ -371,7 +365,7 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
             e: e.to_vec(),
             l: a,
         });
-        coef.iter().all(|v| v.is_finite()).then_some(coef)
+        coef
     }
 
     /// The coefficients of `support` for `target` from a trusted factor of that support and α
@@ -393,19 +387,34 @@ impl<'s, 'p, 'a> LeastSquares<'s, 'p, 'a> {
         else {
             return Ok(None);
         };
-        let b = self.system.xty();
-        let mut z: Vec<f64> = support
-            .iter()
-            .zip(&f.e)
-            .map(|(&j, &ej)| ej * b[(j, target)])
-            .collect();
-        if !z.iter().all(|v| v.is_finite()) {
+        let rhs = equilibrated_rhs(self.system.xty(), target, support, &f.e);
+        if !rhs.iter().all(|v| v.is_finite()) {
             return Err(non_finite_system(target));
         }
-        cholesky::solve_in_place(&f.l, &mut z);
-        let coef: Vec<f64> = z.iter().zip(&f.e).map(|(zi, ei)| zi * ei).collect();
-        Ok(coef.iter().all(|v| v.is_finite()).then_some(coef))
+        Ok(solve_factor(&f.l, &f.e, rhs))
     }
+}
+
+/// `E·b[S, target]`, the right-hand side of the equilibrated system of `support`.
+fn equilibrated_rhs(b: MatRef<'_, f64>, target: usize, support: &[usize], e: &[f64]) -> Vec<f64> {
+    support
+        .iter()
+        .zip(e)
+        .map(|(&j, &ej)| ej * b[(j, target)])
+        .collect()
+}
+
+/// The coefficients `E·z` of the equilibrated solution `z`.
+fn unequilibrated(z: &[f64], e: &[f64]) -> Vec<f64> {
+    z.iter().zip(e).map(|(zi, ei)| zi * ei).collect()
+}
+
+/// The coefficients from Cholesky's factor `l` of the equilibrated system (equilibration `e`)
+/// and its right-hand side `rhs`, when they are finite.
+fn solve_factor(l: &Mat<f64>, e: &[f64], mut rhs: Vec<f64>) -> Option<Vec<f64>> {
+    cholesky::solve_in_place(l, &mut rhs);
+    let coef = unequilibrated(&rhs, e);
+    coef.iter().all(|v| v.is_finite()).then_some(coef)
 }
 
 /// The error for normal equations of `target` that hold non-finite values.
