@@ -44,6 +44,7 @@ mod problem;
 mod report;
 mod solver;
 pub mod split;
+mod standby;
 pub mod stream;
 mod table;
 mod term;

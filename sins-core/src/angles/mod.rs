@@ -15,7 +15,9 @@
 use std::borrow::Cow;
 use std::ops::Range;
 
-use ndarray::{ArrayView1, ArrayView2, ArrayViewMut2, Axis, CowArray, Ix2, s};
+use ndarray::{
+    Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, CowArray, Ix2, ShapeBuilder, s,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -286,20 +288,37 @@ fn angle_columns<'a>(
         .collect()
 }
 
+/// `m` with the columns of `centres` unwrapped about them, as a column-major copy; `m` itself
+/// when no value moves. The columns are checked and copied in parallel: one pass over the
+/// data, and the fit's helper threads kept busy up to its normal equations (a helper left idle
+/// that long was often woken late for them, on a virtual machine by milliseconds).
 fn unwrap_columns<'a>(
     centres: &[AngleCentre],
     m: ArrayView2<'a, f64>,
     names: &[String],
 ) -> CowArray<'a, f64, Ix2> {
-    let moves = |(j, c): &(usize, f64)| m.column(*j).iter().any(|&x| unwrap_about(x, *c) != x);
     let columns = positions(centres, names).unwrap_or_default();
-    if !columns.iter().any(moves) {
+    let moves = |&(j, c): &(usize, f64)| m.column(j).iter().any(|&x| unwrap_about(x, c) != x);
+    if !columns.par_iter().any(moves) {
         return CowArray::from(m);
     }
-    let mut out = crate::dataset::to_column_major(m.to_owned());
-    for (j, c) in columns {
-        out.column_mut(j).mapv_inplace(|x| unwrap_about(x, c));
-    }
+    let mut out = Array2::zeros(m.dim().f());
+    let Some(slice) = out.as_slice_memory_order_mut() else {
+        unreachable!("a new column-major array is contiguous")
+    };
+    slice
+        .par_chunks_mut(m.nrows().max(1))
+        .enumerate()
+        .for_each(|(j, to)| {
+            let from = m.column(j);
+            match columns.iter().find(|(k, _)| *k == j) {
+                Some(&(_, c)) => to
+                    .iter_mut()
+                    .zip(from)
+                    .for_each(|(t, &x)| *t = unwrap_about(x, c)),
+                None => to.iter_mut().zip(from).for_each(|(t, &x)| *t = x),
+            }
+        });
     CowArray::from(out)
 }
 

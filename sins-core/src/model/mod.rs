@@ -22,6 +22,10 @@ mod file;
 
 pub use file::{FORMAT, FORMAT_VERSION, RESIDUAL_FORMAT_VERSION};
 
+/// How long a fit keeps rayon's workers from parking between its preparation and its normal
+/// equations ([`crate::standby`]): some hundred microseconds of serial work lie between them.
+const STANDBY: std::time::Duration = std::time::Duration::from_millis(2);
+
 /// How a fit went: timing, iterations, sparsity and diagnostics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
@@ -136,6 +140,9 @@ impl SparseModel {
             .transpose()?;
         let targets = residual.as_ref().map_or(y, |e| e.view());
         let prepare_seconds = prepare.elapsed().as_secs_f64();
+        // The unwrapping above ran on every core; the normal equations below do too, after a
+        // serial stretch (the column plan, the buffers) long enough for idle workers to park.
+        crate::standby::keep_awake(STANDBY);
         let start = Instant::now();
         let problem = LinearProblem::new(&features, x, targets)?.stable(options.stable);
         let solution = solver.solve(&problem)?;
