@@ -5,19 +5,20 @@
 //! as preempted, not idle, so the worker is often queued behind the thread that woke it and
 //! runs when that thread is done. A fresh `sins fit` lost its second core that way in about
 //! half the runs: the unwrapped data's normal equations were summed on one thread (≈ 2.7 ms
-//! against ≈ 1.7 ms on two). [`keep_awake`] bridges such a stretch: each other worker spins in
-//! a job that runs the next parallel work itself the moment it is posted.
+//! against ≈ 1.7 ms on two). [`keep_awake`] bridges such a stretch: as many workers as the
+//! next parallel work will use spin in a job that runs it the moment it is posted.
 
 use std::time::{Duration, Instant};
 
-/// Keeps every rayon worker but one busy until it has run a job posted after this call, or
+/// Keeps `workers` of rayon's workers busy until each has run a job posted after this call, or
 /// `limit` has passed. Call it as a parallel stretch ends, before serial work whose end posts
-/// parallel jobs: the workers are still awake then, and take those jobs without being woken.
+/// parallel jobs for that many workers: they are still awake then, and take those jobs without
+/// being woken.
 ///
-/// The cost is at most `limit` of spinning on the other cores, and nothing when the parallel
-/// work comes at once; the results do not change (the jobs run as they would, just sooner).
-pub(crate) fn keep_awake(limit: Duration) {
-    for _ in 1..rayon::current_num_threads() {
+/// The cost is at most `limit` of spinning on `workers` cores, and next to nothing when the
+/// parallel work comes; the results do not change (the jobs run as they would, just sooner).
+pub(crate) fn keep_awake(workers: usize, limit: Duration) {
+    for _ in 0..workers {
         rayon::spawn(move || spin_until_work(limit));
     }
 }
@@ -46,7 +47,7 @@ mod tests {
             .build()
             .unwrap();
         pool.install(|| {
-            keep_awake(Duration::from_millis(200));
+            keep_awake(2, Duration::from_millis(200));
             // The jobs posted after the call run (some inside the standby), exactly once each.
             let ran = AtomicUsize::new(0);
             rayon::scope(|s| {
@@ -59,7 +60,7 @@ mod tests {
             assert_eq!(ran.load(Ordering::Relaxed), 8);
         });
         // With no work the standby gives up after its limit: the pool is free again.
-        pool.install(|| keep_awake(Duration::from_millis(1)));
+        pool.install(|| keep_awake(2, Duration::from_millis(1)));
         let start = Instant::now();
         assert_eq!(pool.install(|| rayon::join(|| 1, || 2)), (1, 2));
         assert!(start.elapsed() < Duration::from_secs(5));

@@ -140,9 +140,10 @@ impl SparseModel {
             .transpose()?;
         let targets = residual.as_ref().map_or(y, |e| e.view());
         let prepare_seconds = prepare.elapsed().as_secs_f64();
-        // The unwrapping above ran on every core; the normal equations below do too, after a
-        // serial stretch (the column plan, the buffers) long enough for idle workers to park.
-        crate::standby::keep_awake(STANDBY);
+        // The unwrapping above ran on every core (when there are angle columns), and the normal
+        // equations below do too when the rows fill several chunks, after a serial stretch (the
+        // column plan, the buffers) long enough for idle workers to park.
+        crate::standby::keep_awake(crate::problem::helpers_for(x.nrows()), STANDBY);
         let start = Instant::now();
         let problem = LinearProblem::new(&features, x, targets)?.stable(options.stable);
         let solution = solver.solve(&problem)?;

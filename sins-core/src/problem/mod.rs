@@ -35,8 +35,8 @@ use ndarray::ArrayView2;
 use crate::error::{CoreError, Result};
 use crate::library::Features;
 pub use design::Design;
-pub(crate) use gram::PlanCache;
 pub use gram::{GramAccumulator, PARALLEL_CHUNK_ROWS};
+pub(crate) use gram::{PlanCache, helpers_for};
 pub use qr::{QrAccumulator, QrFactor};
 
 /// ΨᵀΨ, ΨᵀY and the diagonal of YᵀY for m rows, raw and centred, and the column means.

@@ -415,9 +415,7 @@ impl GramAccumulator {
             plan: source.plan(),
         };
         let helpers = if self.parallel {
-            rayon::current_num_threads()
-                .min(jobs.len())
-                .saturating_sub(1)
+            helpers(jobs.len())
         } else {
             0
         };
@@ -493,6 +491,18 @@ fn chunks(from: usize, to: usize) -> Vec<Range<usize>> {
         jobs.push(start..start + blocks);
     }
     jobs
+}
+
+/// How many of rayon's workers, besides the caller, a fresh accumulator's first push of `rows`
+/// rows sums with: one per chunk after the caller's, as many as the pool has.
+pub(crate) fn helpers_for(rows: usize) -> usize {
+    let partial = usize::from(whole_blocks(rows % PARALLEL_CHUNK_ROWS) > 0);
+    helpers(rows / PARALLEL_CHUNK_ROWS + partial)
+}
+
+/// The workers besides the caller for `jobs` chunks.
+fn helpers(jobs: usize) -> usize {
+    rayon::current_num_threads().min(jobs).saturating_sub(1)
 }
 
 /// Adds the rows `rows` of a push (whole blocks) to `sums`, a block at a time.

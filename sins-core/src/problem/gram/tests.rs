@@ -411,3 +411,27 @@ proptest! {
         prop_assert!(worst_difference(&merged, &once) < 1e-12);
     }
 }
+
+#[test]
+fn the_helpers_counted_ahead_are_those_a_first_push_sums_with() {
+    // keep_awake is told this count before the push; a wrong count either spins workers for
+    // nothing (small fits) or leaves one to park.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        for rows in [
+            0, 1, 511, 512, 4095, 4096, 4607, 4608, 8192, 8704, 44_485, 100_000,
+        ] {
+            assert_eq!(
+                helpers_for(rows),
+                helpers(chunks(0, rows).len()),
+                "{rows} rows"
+            );
+        }
+        assert_eq!(helpers_for(4096 + 511), 0);
+        assert_eq!(helpers_for(4096 + 512), 1);
+        assert_eq!(helpers_for(44_485), 2);
+    });
+}
