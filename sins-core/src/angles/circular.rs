@@ -73,6 +73,37 @@ impl CircularSum {
         self.n += 1;
     }
 
+    /// Adds `degrees` in order: the same sums as adding them one at a time, bit for bit, with
+    /// the sines and cosines taken four at a time in one AVX2 vector where the CPU has it.
+    pub fn add_all(&mut self, degrees: &[f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { self.add_all_avx2(degrees) };
+            return;
+        }
+        degrees.iter().for_each(|&d| self.add(d));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn add_all_avx2(&mut self, degrees: &[f64]) {
+        let mut chunks = degrees.chunks_exact(4);
+        for chunk in &mut chunks {
+            if chunk.iter().all(|d| d.abs() < DIRECT_REDUCTION_LIMIT) {
+                let (sin, cos) = avx2::sin_cos_degrees_4(chunk);
+                for (s, c) in sin.into_iter().zip(cos) {
+                    self.sin += s;
+                    self.cos += c;
+                }
+                self.n += 4;
+            } else {
+                chunk.iter().for_each(|&d| self.add(d));
+            }
+        }
+        chunks.remainder().iter().for_each(|&d| self.add(d));
+    }
+
     /// The circular mean of the angles added, as [`circular_mean`].
     pub fn mean(&self) -> Option<f64> {
         let (s, c, n) = (self.sin, self.cos, self.n);
@@ -158,6 +189,61 @@ pub fn sin_cos_degrees(degrees: f64) -> (f64, f64) {
         1 => (cos, -sin),
         2 => (-sin, -cos),
         _ => (-cos, sin),
+    }
+}
+
+/// [`sin_cos_degrees`] four lanes at a time: the same operations in the same order, each lane
+/// rounded as the scalar code rounds it (no fused multiply–adds), so the same bits.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{C1, C2, C3, C4, C5, C6, ROUNDING_SHIFT, S1, S2, S3, S4, S5, S6};
+    use std::arch::x86_64::*;
+
+    /// The sines and cosines of the four angles of `degrees`, each below
+    /// `DIRECT_REDUCTION_LIMIT` in magnitude.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn sin_cos_degrees_4(degrees: &[f64]) -> ([f64; 4], [f64; 4]) {
+        assert_eq!(degrees.len(), 4);
+        let k = _mm256_set1_pd;
+        let (add, sub, mul) = (_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd);
+        // SAFETY: four doubles, checked above (an unaligned load).
+        let d = unsafe { _mm256_loadu_pd(degrees.as_ptr()) };
+        let shifted = add(mul(d, k(1.0 / 90.0)), k(ROUNDING_SHIFT));
+        let quadrant = sub(shifted, k(ROUNDING_SHIFT));
+        let t = mul(
+            sub(d, mul(k(90.0), quadrant)),
+            k(std::f64::consts::PI / 180.0),
+        );
+        let z = mul(t, t);
+        let horner = |coefficients: [f64; 6]| {
+            coefficients[..5]
+                .iter()
+                .rev()
+                .fold(k(coefficients[5]), |p, &c| add(k(c), mul(z, p)))
+        };
+        let sin = add(t, mul(mul(z, t), horner([S1, S2, S3, S4, S5, S6])));
+        let r = mul(z, horner([C1, C2, C3, C4, C5, C6]));
+        let half = mul(k(0.5), z);
+        let w = sub(k(1.0), half);
+        let cos = add(w, add(sub(sub(k(1.0), w), half), mul(z, r)));
+        // The quadrant's two low bits: an odd one swaps sine and cosine, the sine is negated
+        // in quadrants 2 and 3, the cosine in 1 and 2 (sign flips, exact).
+        let bits = _mm256_castpd_si256(shifted);
+        let low = _mm256_and_si256(bits, _mm256_set1_epi64x(1));
+        let high = _mm256_srli_epi64::<1>(_mm256_and_si256(bits, _mm256_set1_epi64x(2)));
+        let odd = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(low));
+        let sin_sign = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(high));
+        let cos_sign = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(_mm256_xor_si256(low, high)));
+        let out_sin = _mm256_xor_pd(_mm256_blendv_pd(sin, cos, odd), sin_sign);
+        let out_cos = _mm256_xor_pd(_mm256_blendv_pd(cos, sin, odd), cos_sign);
+        let (mut s, mut c) = ([0.0; 4], [0.0; 4]);
+        // SAFETY: four doubles each (unaligned stores).
+        unsafe {
+            _mm256_storeu_pd(s.as_mut_ptr(), out_sin);
+            _mm256_storeu_pd(c.as_mut_ptr(), out_cos);
+        }
+        (s, c)
     }
 }
 
@@ -299,6 +385,60 @@ mod tests {
             // And the unwrapped value is a whole number of turns from x.
             let turns = (x - u) / 360.0;
             prop_assert!((turns - turns.round()).abs() < 1e-12);
+        }
+    }
+
+    /// Angles of every kind: near multiples of 45° (where quadrants change and the reduction
+    /// rounds), small, large, past the direct reduction's limit, and signed zeros.
+    fn any_angle() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -1e6..1e6f64,
+            (-40i32..40, -1e-9..1e-9f64).prop_map(|(k, e)| 45.0 * f64::from(k) + e),
+            -1e-300..1e-300f64,
+            prop_oneof![Just(0.0), Just(-0.0), Just(1e15), Just(-3e20), Just(2e44)],
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+        #[test]
+        fn add_all_gives_the_sums_of_one_at_a_time_bit_for_bit(
+            values in proptest::collection::vec(any_angle(), 0..40)
+        ) {
+            let mut one_by_one = CircularSum::default();
+            values.iter().for_each(|&d| one_by_one.add(d));
+            let mut all = CircularSum::default();
+            all.add_all(&values);
+            prop_assert_eq!(all.n, one_by_one.n);
+            prop_assert_eq!(all.sin.to_bits(), one_by_one.sin.to_bits());
+            prop_assert_eq!(all.cos.to_bits(), one_by_one.cos.to_bits());
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_four_lane_sine_and_cosine_are_the_scalar_ones_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Every quadrant, both signs and the quadrant edges, lane by lane.
+        let mut values: Vec<f64> = (-2000..2000).map(|i| f64::from(i) * 0.7331).collect();
+        values.extend((-16..16).flat_map(|k| {
+            let edge = 45.0 * f64::from(k);
+            [edge, edge.next_up(), edge.next_down(), -0.0, 0.0]
+        }));
+        values.truncate(values.len() / 4 * 4);
+        for chunk in values.chunks_exact(4) {
+            // SAFETY: the CPU has AVX2, checked above.
+            let (sin, cos) = unsafe { avx2::sin_cos_degrees_4(chunk) };
+            for (l, &d) in chunk.iter().enumerate() {
+                let (s, c) = sin_cos_degrees(d);
+                assert_eq!(
+                    (sin[l].to_bits(), cos[l].to_bits()),
+                    (s.to_bits(), c.to_bits()),
+                    "{d}"
+                );
+            }
         }
     }
 }

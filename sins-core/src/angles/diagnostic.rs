@@ -138,13 +138,28 @@ impl ColumnSums {
     pub fn push(&mut self, values: ArrayView1<'_, f64>) {
         self.n_rows += values.len();
         if let Some((centre, shifted, low, high)) = &mut self.crossing {
-            for &x in values {
+            // Four running extremes and counts, merged at the end: the same smallest and largest
+            // value and the same count as one pass (minimum, maximum and sum of integers do not
+            // depend on the order), without one chain of dependent comparisons through every row.
+            let (mut lows, mut highs, mut moved) = ([*low; 4], [*high; 4], [0usize; 4]);
+            let mut add = |lane: usize, x: f64| {
                 let u = unwrap_about(x, *centre);
-                if u != x {
-                    *shifted += 1;
+                moved[lane] += usize::from(u != x);
+                (lows[lane], highs[lane]) = (lows[lane].min(u), highs[lane].max(u));
+            };
+            match values.as_slice() {
+                Some(values) => {
+                    let mut chunks = values.chunks_exact(4);
+                    for chunk in &mut chunks {
+                        chunk.iter().enumerate().for_each(|(lane, &x)| add(lane, x));
+                    }
+                    chunks.remainder().iter().for_each(|&x| add(0, x));
                 }
-                (*low, *high) = (low.min(u), high.max(u));
+                None => values.iter().for_each(|&x| add(0, x)),
             }
+            *shifted += moved.iter().sum::<usize>();
+            *low = lows.into_iter().fold(*low, f64::min);
+            *high = highs.into_iter().fold(*high, f64::max);
         }
         if self.pitch {
             let distance = |x: f64| (wrap(x).abs() - 90.0).abs();
@@ -188,5 +203,48 @@ impl ColumnSums {
             });
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{Array2, s};
+
+    #[test]
+    fn contiguous_and_strided_columns_give_the_same_diagnostics() {
+        // A pitch near gimbal lock crossing ±180° now and then: both checks, both paths (a
+        // contiguous column is read four lanes at a time, a strided one value by value), and
+        // lengths that leave every remainder.
+        let m = Array2::from_shape_fn((1003, 2), |(i, j)| {
+            let t = i as f64 * 0.37;
+            if j == 0 {
+                wrap(175.0 + 20.0 * t.sin())
+            } else {
+                89.0 + t.cos()
+            }
+        });
+        for rows in [0, 1, 2, 3, 4, 5, 998, 1003] {
+            for j in 0..2 {
+                let strided = m.slice(s![..rows, j]);
+                let contiguous = strided.to_owned();
+                let mut a = ColumnSums::new("x_pitch", Some(170.0));
+                a.push(strided);
+                let mut b = ColumnSums::new("x_pitch", Some(170.0));
+                b.push(contiguous.view());
+                assert_eq!(a.finish(), b.finish(), "{rows} rows of column {j}");
+                assert_eq!(
+                    (a.crossing, a.near, a.closest),
+                    (b.crossing, b.near, b.closest)
+                );
+            }
+        }
+        // Non-vacuous: the full columns cross and come near the lock.
+        let mut full = ColumnSums::new("x_pitch", Some(170.0));
+        full.push(m.column(0));
+        assert!(matches!(
+            full.finish()[0],
+            AngleDiagnostic::CrossesWrap { .. }
+        ));
     }
 }

@@ -140,7 +140,15 @@ impl AngleTransform {
             .into_par_iter()
             .map(|(col, name)| AngleCentre {
                 column: name.clone(),
-                centre: circular_mean(col.slice(s![rows.clone()]).iter().copied()).unwrap_or(0.0),
+                centre: {
+                    let values = col.slice_move(s![rows.clone()]);
+                    let mut sum = CircularSum::default();
+                    match values.as_slice() {
+                        Some(contiguous) => sum.add_all(contiguous),
+                        None => values.iter().for_each(|&x| sum.add(x)),
+                    }
+                    sum.mean().unwrap_or(0.0)
+                },
             })
             .collect();
         let targets = centres.split_off(n_inputs);
