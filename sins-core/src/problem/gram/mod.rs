@@ -424,9 +424,11 @@ impl GramAccumulator {
                 .resize_with(helpers, BlockBuffer::default);
         }
         let (scratch, helper_scratch) = (&mut self.scratch, &mut self.helper_scratch);
+        scratch.prepare_carry(queue.plan);
         rayon::in_place_scope(|scope| {
             for buffer in helper_scratch.iter_mut().take(helpers) {
                 buffer.columns(width);
+                buffer.prepare_carry(queue.plan);
                 let queue = &queue;
                 scope.spawn(move |_| queue.work(&mut source.filler(), buffer));
             }
@@ -467,7 +469,7 @@ impl ChunkQueue<'_> {
                 .unwrap_or_else(PoisonError::into_inner);
             add_blocks(&mut sums, scratch, self.plan, filler, rows.clone());
             if self.open != Some(job) {
-                sums.carry_to_column_shift();
+                sums.carry_with(&mut scratch.carry);
             }
         }
     }

@@ -10,7 +10,7 @@ use faer::Mat;
 
 use super::kernel;
 use super::plan::ColumnPlan;
-use super::shared::SharedMoments;
+use super::shared::{CarryScratch, SharedMoments};
 use super::{BLOCK_LD, CACHE_LINE};
 use crate::problem::NormalEquations;
 
@@ -173,8 +173,16 @@ impl Moments {
     /// Carries sums about the inputs' shift to `A` about the columns' shift; sums already
     /// there stay as they are.
     pub(super) fn carry_to_column_shift(&mut self) {
+        self.carry_with(&mut CarryScratch::default());
+    }
+
+    /// [`Moments::carry_to_column_shift`] in `scratch`'s buffers (a thread's, from chunk to
+    /// chunk), which get this sums' old buffers back.
+    pub(super) fn carry_with(&mut self, scratch: &mut CarryScratch) {
         if let Some(shared) = self.about_inputs.take() {
-            (self.neg_shift, self.sums) = shared.to_column_shift(&self.sums, &self.neg_shift);
+            shared.carry(&self.sums, &self.neg_shift, scratch);
+            std::mem::swap(&mut self.sums, &mut scratch.sums);
+            std::mem::swap(&mut self.neg_shift, &mut scratch.shift);
         }
     }
 
@@ -244,6 +252,8 @@ impl Moments {
 #[derive(Debug, Default)]
 pub(super) struct BlockBuffer {
     data: Vec<f64>,
+    /// The buffers of carrying the chunks this thread sums ([`Moments::carry_with`]).
+    pub(super) carry: CarryScratch,
 }
 
 /// Scratch holds nothing worth keeping: a copy starts without it (copies of accumulators are
@@ -255,6 +265,16 @@ impl Clone for BlockBuffer {
 }
 
 impl BlockBuffer {
+    /// Sizes the carry's buffers for `plan` ahead of the first chunk, so that a helper thread
+    /// given this buffer allocates none itself.
+    pub(super) fn prepare_carry(&mut self, plan: &ColumnPlan) {
+        if let Some(shared) = plan.shared()
+            && self.carry.sums.capacity() == 0
+        {
+            self.carry = shared.carry_scratch();
+        }
+    }
+
     /// The block's `width` columns, each `BLOCK_LD` doubles, the first on a cache line.
     pub(super) fn columns(&mut self, width: usize) -> &mut [f64] {
         let len = BLOCK_LD * width;

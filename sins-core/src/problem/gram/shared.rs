@@ -157,45 +157,65 @@ impl SharedMoments {
             && self.keys.of_term == other.keys.of_term
     }
 
+    /// Empty buffers for [`SharedMoments::carry`], sized for this library.
+    pub fn carry_scratch(&self) -> CarryScratch {
+        let width = self.width;
+        let inputs = self.linear.len();
+        CarryScratch {
+            c: Vec::with_capacity(inputs),
+            table: Vec::with_capacity(inputs * (self.keys.highest as usize + 1)),
+            coefficient: Vec::with_capacity(self.coefficients.len()),
+            whole: Vec::with_capacity(width * width),
+            wl: Vec::with_capacity(width * width),
+            sums: Vec::with_capacity(width * width),
+            shift: Vec::with_capacity(width),
+        }
+    }
+
     /// Carries the sums `w` about the inputs' shift (the representatives' entries of the lower
     /// triangle, `neg_shift` holding `−c` at the linear columns and `−s` at the targets') to the
-    /// sums about the columns' shift `s_t = c^{α_t}`: returns that `−s` and the full lower
-    /// triangle of `A = Lᵀ W L`.
-    pub fn to_column_shift(&self, w: &[f64], neg_shift: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    /// sums about the columns' shift `s_t = c^{α_t}`: leaves that `−s` in `out.shift` and the
+    /// full lower triangle of `A = Lᵀ W L` in `out.sums`.
+    pub fn carry(&self, w: &[f64], neg_shift: &[f64], out: &mut CarryScratch) {
         let width = self.width;
+        let CarryScratch {
+            c,
+            table,
+            coefficient,
+            whole,
+            wl,
+            sums,
+            shift,
+        } = out;
         // An input no term reads has no column, and no power of it is taken but the zeroth.
-        let c: Vec<f64> = self
-            .linear
-            .iter()
-            .map(|j| j.map_or(0.0, |j| -neg_shift[j]))
-            .collect();
+        refill(
+            c,
+            self.linear.iter().map(|j| j.map_or(0.0, |j| -neg_shift[j])),
+        );
         // c_i^k for every power of the library, by repeated products.
         let highest = self.keys.highest as usize;
-        let table: Vec<f64> = c
-            .iter()
-            .flat_map(|&ci| {
+        refill(
+            table,
+            c.iter().flat_map(|&ci| {
                 std::iter::successors(Some(1.0), move |p| Some(p * ci)).take(highest + 1)
-            })
-            .collect();
+            }),
+        );
         let power = |key: Monomial| -> f64 {
             (0..c.len())
                 .map(|i| table[i * (highest + 1) + self.keys.power(key, i) as usize])
                 .product()
         };
-        let coefficient: Vec<f64> = self
-            .coefficients
-            .iter()
-            .map(|&(binomial, rest)| binomial * power(rest))
-            .collect();
+        refill(
+            coefficient,
+            self.coefficients
+                .iter()
+                .map(|&(binomial, rest)| binomial * power(rest)),
+        );
         // W L, all of it (W is symmetric: each entry from its moment's place), then the lower
         // triangle of Lᵀ (W L): two passes of |L| per column, not |L|² per entry, which for
         // wide libraries is many times fewer.
-        let whole: Vec<f64> = self
-            .representative
-            .iter()
-            .map(|&at| w[at as usize])
-            .collect();
-        let mut wl = vec![0.0; width * width];
+        refill(whole, self.representative.iter().map(|&at| w[at as usize]));
+        refill(wl, std::iter::repeat_n(0.0, width * width));
         for (b, terms) in self.expansion.iter().enumerate() {
             let out = &mut wl[b * width..][..width];
             for &(q, k) in terms {
@@ -205,7 +225,7 @@ impl SharedMoments {
                     .for_each(|(v, w)| *v += w * l);
             }
         }
-        let mut sums = vec![0.0; width * width];
+        refill(sums, std::iter::repeat_n(0.0, width * width));
         for b in 0..width {
             let column = &wl[b * width..][..width];
             for a in b..width {
@@ -216,15 +236,38 @@ impl SharedMoments {
             }
         }
         let n = self.keys.of_term.len();
-        let shift: Vec<f64> = (0..width)
-            .map(|t| match t {
+        refill(
+            shift,
+            (0..width).map(|t| match t {
                 _ if t == self.ones => 0.0,
                 _ if t < n => -power(self.keys.of_term[t]),
                 _ => neg_shift[t],
-            })
-            .collect();
-        (shift, sums)
+            }),
+        );
     }
+}
+
+/// The buffers of one thread's carries ([`SharedMoments::carry`]), kept from one chunk to the
+/// next so that carrying allocates nothing. A rayon worker allocating them for itself drew
+/// fresh pages from its own allocator arena (a first touch costs ~5.5 µs a page on the VM):
+/// its carries took 20–60 µs where the caller's took 6–13.
+#[derive(Debug, Default)]
+pub(in crate::problem::gram) struct CarryScratch {
+    c: Vec<f64>,
+    table: Vec<f64>,
+    coefficient: Vec<f64>,
+    whole: Vec<f64>,
+    wl: Vec<f64>,
+    /// The carried sums, swapped into the moments carried (whose old sums come back here).
+    pub(super) sums: Vec<f64>,
+    /// The carried shift, swapped likewise.
+    pub(super) shift: Vec<f64>,
+}
+
+/// `buffer` holding `values`, in its own storage while it has room.
+fn refill(buffer: &mut Vec<f64>, values: impl Iterator<Item = f64>) {
+    buffer.clear();
+    buffer.extend(values);
 }
 
 /// A monomial as an integer: a field of [`Keys::bits`] bits per input holding its power, so
