@@ -498,8 +498,7 @@ fn chunks(from: usize, to: usize) -> Vec<Range<usize>> {
 /// How many of rayon's workers, besides the caller, a fresh accumulator's first push of `rows`
 /// rows sums with: one per chunk after the caller's, as many as the pool has.
 pub(crate) fn helpers_for(rows: usize) -> usize {
-    let partial = usize::from(whole_blocks(rows % PARALLEL_CHUNK_ROWS) > 0);
-    helpers(rows / PARALLEL_CHUNK_ROWS + partial)
+    helpers(chunks(0, rows).len())
 }
 
 /// The workers besides the caller for `jobs` chunks.
