@@ -35,6 +35,7 @@ mod bilinear;
 mod contour;
 mod decimate;
 mod decode;
+mod farthest;
 mod params;
 mod quad;
 mod refine;

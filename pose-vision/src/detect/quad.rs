@@ -13,6 +13,7 @@
 use nalgebra::Vector2;
 
 use super::decimate::to_full;
+use super::farthest::{Measure, Ties, farthest, later};
 
 /// Shortest side of a candidate in contour pixels, whatever the image size (our gate).
 pub(crate) const MIN_SIDE_PX: f64 = 5.0;
@@ -147,17 +148,12 @@ fn is_convex(c: &[Vector2<f64>; 4]) -> bool {
 /// border; the split stops as soon as a fifth vertex appears.
 fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
     let n = points.len();
-    let dist2 = |a: [i32; 2], b: [i32; 2]| {
-        let (dx, dy) = (i64::from(a[0] - b[0]), i64::from(a[1] - b[1]));
-        dx * dx + dy * dy
+    // The last of the farthest points (`max_by_key`'s choice, as this was first written).
+    let farthest_from = |from: usize| {
+        farthest(points, 0..n, points[from], Measure::Distance, Ties::Last).map_or(from, |f| f.0)
     };
-    let farthest = |from: usize| {
-        (0..n)
-            .max_by_key(|&i| dist2(points[i], points[from]))
-            .unwrap_or(from)
-    };
-    let a = farthest(0);
-    let b = farthest(a);
+    let a = farthest_from(0);
+    let b = farthest_from(a);
     if a == b {
         return None;
     }
@@ -195,36 +191,27 @@ fn split(points: &[[i32; 2]], from: usize, to: usize, eps: f64, out: &mut Vertic
         return Some(());
     }
     let (p, q) = (points[from], points[to]);
-    let (dx, dy) = (i64::from(q[0] - p[0]), i64::from(q[1] - p[1]));
-    let norm2 = dx * dx + dy * dy;
+    let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
     // The farthest point from the chord's line by its exact integer cross product (the
     // distance times the chord's length, a constant), or from its end when the chord has no
-    // length; one square root and division for the best point only.
-    let (mut best, mut best_m) = (from, 0i64);
-    for k in 1..len {
-        // Cyclically, without a division per point.
-        let i = if from + k >= n {
-            from + k - n
-        } else {
-            from + k
-        };
-        let (rx, ry) = (
-            i64::from(points[i][0] - p[0]),
-            i64::from(points[i][1] - p[1]),
-        );
-        let m = if norm2 > 0 {
-            (dx * ry - dy * rx).abs()
-        } else {
-            rx * rx + ry * ry
-        };
-        if m > best_m {
-            (best, best_m) = (i, m);
-        }
-    }
-    let best_d = if norm2 > 0 {
-        best_m as f64 / (norm2 as f64).sqrt()
+    // length; the first of equally far points. One square root and division for that point
+    // only. The points strictly between the ends run cyclically: to the curve's end, then on
+    // from its start.
+    let measure = if dx == 0 && dy == 0 {
+        Measure::Distance
     } else {
-        (best_m as f64).sqrt()
+        Measure::Line { dx, dy }
+    };
+    let end = from + len;
+    let first = farthest(points, from + 1..end.min(n), p, measure, Ties::First);
+    let wrapped = farthest(points, 0..end.saturating_sub(n), p, measure, Ties::First);
+    let (best, best_m) = later(first, wrapped, Ties::First).unwrap_or((from, 0));
+    let best_d = match measure {
+        Measure::Line { .. } => {
+            let norm2 = i64::from(dx).pow(2) + i64::from(dy).pow(2);
+            best_m as f64 / (norm2 as f64).sqrt()
+        }
+        Measure::Distance => (best_m as f64).sqrt(),
     };
     if best_d <= eps {
         return Some(());
