@@ -5,7 +5,6 @@
 //! one multiplication of two earlier columns of the same block — done at the machine's full
 //! SIMD width by the [`super::kernel`] — instead of an evaluation of the term from the inputs.
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use super::kernel;
@@ -39,21 +38,34 @@ impl ColumnPlan {
     /// when the library is polynomial.
     pub fn new(features: &Features, n_targets: usize) -> Self {
         let terms = features.terms();
-        let mut columns: HashMap<&[(usize, u32)], usize> = HashMap::new();
+        // The first column of each monomial, sorted by its factors, for binary searches that
+        // take only columns before the one being formed (hashing the factor lists and
+        // allocating each cofactor cost more: a few µs warm, tens in a fresh process).
+        let mut columns: Vec<(&[(usize, u32)], usize)> = terms
+            .iter()
+            .enumerate()
+            .filter_map(|(j, term)| match term {
+                Term::Monomial { factors } => Some((factors.as_slice(), j)),
+                _ => None,
+            })
+            .collect();
+        columns.sort_unstable();
+        columns.dedup_by_key(|&mut (factors, _)| factors);
+        let mut cofactor = Vec::new();
         let mut products = Vec::new();
         for (dst, term) in terms.iter().enumerate() {
             let Term::Monomial { factors } = term else {
                 continue;
             };
-            if let Some((left, right)) = factorisation(factors, &columns) {
+            if let Some((left, right)) = factorisation(factors, dst, &columns, &mut cofactor) {
                 products.push(Product { dst, left, right });
             }
-            columns.entry(factors.as_slice()).or_insert(dst);
+        }
+        let mut is_product = vec![false; terms.len()];
+        for p in &products {
+            is_product[p.dst] = true;
         }
         let mut plan = Self::from_products(terms.len(), products);
-        let is_product: Vec<bool> = (0..terms.len())
-            .map(|j| plan.products.iter().any(|p| p.dst == j))
-            .collect();
         plan.shared = SharedMoments::new(features, n_targets, &is_product, kernel::tile_shape())
             .map(Arc::new);
         plan
@@ -138,25 +150,34 @@ impl std::fmt::Debug for PlanCache {
     }
 }
 
-/// `(m', x_i)` columns with `m'·x_i = m`, for a monomial `m` of degree ≥ 2.
+/// `(m', x_i)` columns before column `dst` with `m'·x_i = m`, for a monomial `m` of degree ≥ 2:
+/// the first input of `m` (in its factors' order) whose column and cofactor's column both come
+/// before `dst` (`columns`: each monomial's first column, sorted by factors; `cofactor` is
+/// scratch).
 fn factorisation(
     factors: &[(usize, u32)],
-    columns: &HashMap<&[(usize, u32)], usize>,
+    dst: usize,
+    columns: &[(&[(usize, u32)], usize)],
+    cofactor: &mut Vec<(usize, u32)>,
 ) -> Option<(usize, usize)> {
     let degree: u32 = factors.iter().map(|&(_, p)| p).sum();
     if degree < 2 {
         return None;
     }
+    let earlier = |key: &[(usize, u32)]| {
+        let at = columns.binary_search_by(|&(k, _)| k.cmp(key)).ok()?;
+        Some(columns[at].1).filter(|&j| j < dst)
+    };
     factors.iter().enumerate().find_map(|(k, &(input, power))| {
-        let linear = *columns.get([(input, 1)].as_slice())?;
-        let mut rest = factors.to_vec();
+        let linear = earlier(&[(input, 1)])?;
+        cofactor.clear();
+        cofactor.extend_from_slice(factors);
         if power == 1 {
-            rest.remove(k);
+            cofactor.remove(k);
         } else {
-            rest[k].1 -= 1;
+            cofactor[k].1 -= 1;
         }
-        let left = *columns.get(rest.as_slice())?;
-        Some((left, linear))
+        Some((earlier(cofactor)?, linear))
     })
 }
 

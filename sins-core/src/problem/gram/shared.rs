@@ -357,8 +357,7 @@ impl Keys {
         Some(self.columns[at].1)
     }
 
-    /// Every divisor of `key`, the constant among them.
-    /// The divisors of `key` into `out` (replacing its contents), the constant first.
+    /// Every divisor of `key` into `out` (replacing its contents), the constant first.
     fn divisors_into(&self, key: Monomial, out: &mut Vec<Monomial>) {
         out.clear();
         out.push(0);
