@@ -3,9 +3,9 @@
 //! A fresh process runs the same normal equations and solve more slowly than a warm loop (cold
 //! code, caches and predictors, a pool whose second worker has just started), and it is the
 //! figure `sins fit` reports, so it is measured here as a user gets it: each run is a new
-//! process of the release binary on the paper's simulated data (63 551 samples, seed 1,
-//! the CSV `sins simulate --samples 63551 --seed 1` writes), and its model's `fit.seconds` and `fit.prepare_seconds`
-//! are read back. Configurations, both on the first 70 % of the rows:
+//! process of the release binary on the paper's simulated data (63 551 samples, seed 1: the CSV
+//! `sins simulate --samples 63551 --seed 1` writes), and its model's `fit.seconds` and
+//! `fit.prepare_seconds` are read back. Configurations, both on the first 70 % of the rows:
 //! - `stlsq`: the paper's (degree 2, λ = 0.001);
 //! - `lasso`: `--solver lasso --alpha 0.00169 --normalize rms`.
 //!
@@ -106,12 +106,7 @@ fn main() {
     for (b, (label, _)) in binaries.iter().enumerate() {
         for (c, (name, _)) in CONFIGURATIONS.iter().enumerate() {
             let runs = &results[b * CONFIGURATIONS.len() + c];
-            let ms = |f: fn(&Run) -> f64| -> Vec<f64> {
-                let mut v: Vec<f64> = runs.iter().map(|r| f(r) * 1e3).collect();
-                v.sort_by(f64::total_cmp);
-                v
-            };
-            let fit = ms(|r| r.fit_seconds);
+            let fit = sorted_ms(runs, |r| r.fit_seconds);
             println!(
                 "{label:<11} {name:<10} {:>6.3}ms {:>7.3}–{:<6.3}ms {:>6.3}ms {:>6.3}ms {:>8.2}ms {:>7.1}ms",
                 quantile(&fit, 0.5),
@@ -119,8 +114,8 @@ fn main() {
                 quantile(&fit, 0.75),
                 fit[0],
                 fit[fit.len() - 1],
-                quantile(&ms(|r| r.prepare_seconds), 0.5),
-                quantile(&ms(|r| r.wall_seconds), 0.5),
+                quantile(&sorted_ms(runs, |r| r.prepare_seconds), 0.5),
+                quantile(&sorted_ms(runs, |r| r.wall_seconds), 0.5),
             );
         }
     }
@@ -131,11 +126,7 @@ fn main() {
         );
     }
     if let Some(python) = std::env::var_os("SINS_FRESH_PYTHON") {
-        let ours = {
-            let mut v: Vec<f64> = results[0].iter().map(|r| r.fit_seconds * 1e3).collect();
-            v.sort_by(f64::total_cmp);
-            quantile(&v, 0.5)
-        };
+        let ours = quantile(&sorted_ms(&results[0], |r| r.fit_seconds), 0.5);
         pysindy(Path::new(&python), &data, runs.min(10), ours);
     }
 }
@@ -213,6 +204,13 @@ fn fit(binary: &Path, data: &Path, extra: &[&str], model: &Path) -> Run {
         prepare_seconds: seconds("prepare_seconds"),
         wall_seconds,
     }
+}
+
+/// One figure of every run, in ms, sorted.
+fn sorted_ms(runs: &[Run], figure: fn(&Run) -> f64) -> Vec<f64> {
+    let mut ms: Vec<f64> = runs.iter().map(|r| figure(r) * 1e3).collect();
+    ms.sort_by(f64::total_cmp);
+    ms
 }
 
 /// The `q` quantile of sorted `values`, linearly interpolated.
