@@ -1,7 +1,7 @@
 //! The border point farthest from a point or from a line: the scans that Douglas–Peucker
 //! (module `quad`) repeats over every candidate border, four points at a time with AVX2.
 //!
-//! A border of `n` pixels is scanned about five times, and the gates of module `quad` took
+//! A border of `n` pixels is scanned about six times, and the gates of module `quad` took
 //! ≈ 0.2 ms of the default detector's 1.0 ms on the bench frame, most of it in these scans.
 //! A scalar scan's running maximum is a chain of dependent compares; the AVX2 copy keeps
 //! eight running maxima (two registers of four lanes) and reduces them at the end, which pays
@@ -31,17 +31,9 @@ pub(super) enum Measure {
     },
 }
 
-/// Which of several equally far points a scan returns.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Ties {
-    /// The first in scan order (a running maximum replaced only by a larger value).
-    First,
-    /// The last (`Iterator::max_by_key`'s rule).
-    Last,
-}
-
 /// The farthest point of `points[range]` from `origin` by `measure`, as its index in `points`
-/// and its measure; `None` for an empty range. Inlined, so that a short scan is the plain loop
+/// and its measure, the first of equally far points (a running maximum replaced only by a
+/// larger value, as OpenCV's scans are); `None` for an empty range. Inlined, so that a short scan is the plain loop
 /// its call site would have written.
 #[inline(always)]
 pub(super) fn farthest(
@@ -49,7 +41,6 @@ pub(super) fn farthest(
     range: Range<usize>,
     origin: [i32; 2],
     measure: Measure,
-    ties: Ties,
 ) -> Option<(usize, i64)> {
     #[cfg(target_arch = "x86_64")]
     if range.len() >= VECTOR_SCAN
@@ -60,25 +51,17 @@ pub(super) fn farthest(
         // SAFETY: the CPU has AVX2 and FMA (checked just above), and `whole` is inside
         // `points` and a multiple of eight long.
         let vector = unsafe {
-            match (measure, ties) {
-                (Measure::Distance, Ties::First) => {
-                    farthest_avx2::<false, false>(points, whole.clone(), origin, 0, 0)
-                }
-                (Measure::Distance, Ties::Last) => {
-                    farthest_avx2::<false, true>(points, whole.clone(), origin, 0, 0)
-                }
-                (Measure::Line { dx, dy }, Ties::First) => {
-                    farthest_avx2::<true, false>(points, whole.clone(), origin, dx, dy)
-                }
-                (Measure::Line { dx, dy }, Ties::Last) => {
-                    farthest_avx2::<true, true>(points, whole.clone(), origin, dx, dy)
+            match measure {
+                Measure::Distance => farthest_avx2::<false>(points, whole.clone(), origin, 0, 0),
+                Measure::Line { dx, dy } => {
+                    farthest_avx2::<true>(points, whole.clone(), origin, dx, dy)
                 }
             }
         };
-        let tail = farthest_scalar(points, whole.end..range.end, origin, measure, ties);
-        return later(vector, tail, ties);
+        let tail = farthest_scalar(points, whole.end..range.end, origin, measure);
+        return later(vector, tail);
     }
-    farthest_scalar(points, range, origin, measure, ties)
+    farthest_scalar(points, range, origin, measure)
 }
 
 /// The shortest scan worth the AVX2 copy: below it, its set-up and final reduction of eight
@@ -92,58 +75,38 @@ const VECTOR_SCAN: usize = 64;
 pub(super) fn later(
     earlier: Option<(usize, i64)>,
     after: Option<(usize, i64)>,
-    ties: Ties,
 ) -> Option<(usize, i64)> {
     match (earlier, after) {
-        (Some(e), Some(a)) => Some(if beats(a.1, e.1, ties) { a } else { e }),
+        (Some(e), Some(a)) => Some(if a.1 > e.1 { a } else { e }),
         (e, a) => e.or(a),
     }
 }
 
-/// Whether a later point of measure `m` replaces the running maximum `best`.
-#[inline(always)]
-fn beats(m: i64, best: i64, ties: Ties) -> bool {
-    match ties {
-        Ties::First => m > best,
-        Ties::Last => m >= best,
-    }
-}
-
 /// [`farthest`] one point at a time (the reference, the short scans and the AVX2 copy's
-/// tails), one loop per measure and rule.
+/// tails), one loop per measure.
 #[inline(always)]
 fn farthest_scalar(
     points: &[[i32; 2]],
     range: Range<usize>,
     origin: [i32; 2],
     measure: Measure,
-    ties: Ties,
 ) -> Option<(usize, i64)> {
-    let first = |m, best| beats(m, best, Ties::First);
-    let last = |m, best| beats(m, best, Ties::Last);
-    let distance = |rx: i64, ry: i64| rx * rx + ry * ry;
-    match (measure, ties) {
-        (Measure::Distance, Ties::First) => scan(points, range, origin, distance, first),
-        (Measure::Distance, Ties::Last) => scan(points, range, origin, distance, last),
-        (Measure::Line { dx, dy }, ties) => {
+    match measure {
+        Measure::Distance => scan(points, range, origin, |rx, ry| rx * rx + ry * ry),
+        Measure::Line { dx, dy } => {
             let (dx, dy) = (i64::from(dx), i64::from(dy));
-            let line = |rx: i64, ry: i64| (dx * ry - dy * rx).abs();
-            match ties {
-                Ties::First => scan(points, range, origin, line, first),
-                Ties::Last => scan(points, range, origin, line, last),
-            }
+            scan(points, range, origin, |rx, ry| (dx * ry - dy * rx).abs())
         }
     }
 }
 
-/// The running maximum of `measure(rx, ry)` over `points[range]`, replaced where `beats`.
+/// The first maximum of `measure(rx, ry)` over `points[range]`.
 #[inline(always)]
 fn scan(
     points: &[[i32; 2]],
     range: Range<usize>,
     origin: [i32; 2],
     measure: impl Fn(i64, i64) -> i64,
-    beats: impl Fn(i64, i64) -> bool,
 ) -> Option<(usize, i64)> {
     let at = |i: usize| {
         let p = points[i];
@@ -154,7 +117,7 @@ fn scan(
     let mut best = (start, at(start));
     for i in range {
         let m = at(i);
-        if beats(m, best.1) {
+        if m > best.1 {
             best = (i, m);
         }
     }
@@ -165,7 +128,7 @@ fn scan(
 /// inside `points`, a multiple of eight long and not empty.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn farthest_avx2<const LINE: bool, const LAST: bool>(
+unsafe fn farthest_avx2<const LINE: bool>(
     points: &[[i32; 2]],
     range: Range<usize>,
     origin: [i32; 2],
@@ -197,11 +160,7 @@ unsafe fn farthest_avx2<const LINE: bool, const LAST: bool>(
         }
     };
     let update = |best: &mut __m256d, index: &mut __m256d, m: __m256d, at: __m256d| {
-        let wins = if LAST {
-            _mm256_cmp_pd::<_CMP_GE_OQ>(m, *best)
-        } else {
-            _mm256_cmp_pd::<_CMP_GT_OQ>(m, *best)
-        };
+        let wins = _mm256_cmp_pd::<_CMP_GT_OQ>(m, *best);
         *best = _mm256_blendv_pd(*best, m, wins);
         *index = _mm256_blendv_pd(*index, at, wins);
     };
@@ -226,15 +185,15 @@ unsafe fn farthest_avx2<const LINE: bool, const LAST: bool>(
         _mm256_storeu_pd(indices.as_mut_ptr(), index_a);
         _mm256_storeu_pd(indices.as_mut_ptr().add(4), index_b);
     }
-    // Each slot holds the first (or last) maximum of its own points; of the slots at the
-    // overall maximum, the lowest (or highest) index is the scan's.
+    // Each slot holds the first maximum of its own points; of the slots at the overall
+    // maximum, the lowest index is the scan's.
     let top = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let at_top = indices
         .iter()
         .zip(&values)
         .filter(|&(_, &v)| v == top)
         .map(|(&i, _)| i as usize);
-    let index = if LAST { at_top.max() } else { at_top.min() }?;
+    let index = at_top.min()?;
     Some((index, top as i64))
 }
 
@@ -272,31 +231,23 @@ mod tests {
             };
             let start = next(n as u64) as usize;
             let end = start + next((n - start) as u64 + 1) as usize;
-            for ties in [Ties::First, Ties::Last] {
-                let expected = farthest_scalar(&points, start..end, origin, measure, ties);
-                let got = farthest(&points, start..end, origin, measure, ties);
-                assert_eq!(
-                    got, expected,
-                    "case {case}: {start}..{end} {measure:?} {ties:?}"
-                );
-            }
+            let expected = farthest_scalar(&points, start..end, origin, measure);
+            let got = farthest(&points, start..end, origin, measure);
+            assert_eq!(got, expected, "case {case}: {start}..{end} {measure:?}");
         }
     }
 
     #[test]
-    fn ties_go_to_the_first_or_the_last_point() {
-        // Sixteen points at distance² 25 from the origin, and one nearer.
-        let mut points = vec![[3, 4]; 16];
+    fn ties_go_to_the_first_point() {
+        // Eighty points at distance² 25 from the origin, one nearer: long enough for AVX2.
+        let mut points = vec![[3, 4]; 80];
         points[5] = [1, 1];
-        let scan = |ties| farthest(&points, 0..16, [0, 0], Measure::Distance, ties);
-        assert_eq!(scan(Ties::First), Some((0, 25)));
-        assert_eq!(scan(Ties::Last), Some((15, 25)));
+        let first = |range| farthest(&points, range, [0, 0], Measure::Distance);
+        assert_eq!(first(0..80), Some((0, 25)));
+        assert_eq!(first(5..80), Some((6, 25)));
         // The line y = x through the origin: [3, 4] is |1·4 − 1·3| = 1 from it.
         let line = Measure::Line { dx: 1, dy: 1 };
-        assert_eq!(
-            farthest(&points, 2..16, [0, 0], line, Ties::First),
-            Some((2, 1))
-        );
-        assert_eq!(farthest(&points, 3..3, [0, 0], line, Ties::First), None);
+        assert_eq!(farthest(&points, 2..16, [0, 0], line), Some((2, 1)));
+        assert_eq!(farthest(&points, 3..3, [0, 0], line), None);
     }
 }

@@ -13,7 +13,7 @@
 use nalgebra::Vector2;
 
 use super::decimate::to_full;
-use super::farthest::{Measure, Ties, farthest, later};
+use super::farthest::{Measure, farthest, later};
 
 /// Shortest side of a candidate in contour pixels, whatever the image size (our gate).
 pub(crate) const MIN_SIDE_PX: f64 = 5.0;
@@ -142,91 +142,228 @@ fn is_convex(c: &[Vector2<f64>; 4]) -> bool {
     t.iter().all(|&x| x > 0.0) || t.iter().all(|&x| x < 0.0)
 }
 
-/// Douglas–Peucker on the closed curve `points` with tolerance `eps`, when it gives exactly
-/// four vertices. The curve is first split at two far-apart points (the farthest from the
-/// first point, and the farthest from that one), which are vertices of any quadrilateral-like
-/// border; the split stops as soon as a fifth vertex appears.
+/// OpenCV's `approxPolyDP(points, eps, closed = true)` (imgproc's `approxPolyDP_`), when it
+/// gives exactly four vertices: those, in the order OpenCV returns them.
+///
+/// Its steps, each as OpenCV takes them, because ties and rounding decide which border pixels
+/// become a candidate's corners:
+/// 1. three rounds of "the farthest point from the last one", from point 0, scanning on
+///    cyclically from the last one (the first of equally far points); the curve is split at
+///    the last two, `b` and `c`, unless all of it lies within `eps` of `b`;
+/// 2. Douglas–Peucker on `b → c` and `c → b`: a part is split at its point farthest from the
+///    chord's line (the first of ties) unless `max² ≤ eps²·|chord|²` in `f64`; a chord of no
+///    length is never split;
+/// 3. the vertices written from `b` on in curve order, then one pass that drops a vertex lying
+///    within `eps/√2` of the line through its neighbours, between them, when that line is
+///    neither horizontal nor vertical.
+///
+/// That pass removes at most every other vertex, so no more than nine vertices can end as
+/// four: the split stops at the tenth.
 fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
-    let n = points.len();
-    // The last of the farthest points (`max_by_key`'s choice, as this was first written).
-    let farthest_from = |from: usize| {
-        farthest(points, 0..n, points[from], Measure::Distance, Ties::Last).map_or(from, |f| f.0)
-    };
-    let a = farthest_from(0);
-    let b = farthest_from(a);
-    if a == b {
+    let eps2 = eps * eps;
+    // Step 1: from point 0, three times the farthest point from the last one; only the last
+    // round's distance is compared with `eps`, as OpenCV does.
+    let (mut b, mut c, mut distance) = (0, 0, 0);
+    for _ in 0..3 {
+        b = c;
+        let (far, d) = farthest_from(points, b)?;
+        if d == 0 {
+            // Every point is `b`'s pixel.
+            return None;
+        }
+        (c, distance) = (far, d);
+    }
+    if distance as f64 <= eps2 {
         return None;
     }
     let mut vertices = Vertices::default();
-    vertices.push(a)?;
-    split(points, a, b, eps, &mut vertices)?;
-    vertices.push(b)?;
-    split(points, b, a, eps, &mut vertices)?;
-    (vertices.len == 4).then(|| std::array::from_fn(|k| points[vertices.at[k]]))
+    vertices.push(points[b])?;
+    split(points, b, c, eps2, &mut vertices)?;
+    vertices.push(points[c])?;
+    split(points, c, b, eps2, &mut vertices)?;
+    let kept = remove_straight_vertices(&mut vertices.at[..vertices.len], eps2);
+    (kept == 4).then(|| std::array::from_fn(|k| vertices.at[k]))
 }
 
-/// Douglas–Peucker's vertices so far, on the stack (a `Vec` was an allocation per border): the
-/// approximation stops at the fifth.
+/// The point of the closed curve `points` farthest from point `from`, scanning on from just
+/// after it cyclically: its index and squared distance, the first of equally far points
+/// (`None` for a curve of one point or none).
+fn farthest_from(points: &[[i32; 2]], from: usize) -> Option<(usize, i64)> {
+    let origin = *points.get(from)?;
+    let on = farthest(points, from + 1..points.len(), origin, Measure::Distance);
+    let wrapped = farthest(points, 0..from, origin, Measure::Distance);
+    later(on, wrapped)
+}
+
+/// The most vertices Douglas–Peucker may find for the approximation to end with four (the
+/// last pass removes at most every other one).
+const MAX_VERTICES: usize = 9;
+
+/// Douglas–Peucker's vertices so far, on the stack (a `Vec` was an allocation per border).
 #[derive(Default)]
 struct Vertices {
-    at: [usize; 5],
+    at: [[i32; 2]; MAX_VERTICES],
     len: usize,
 }
 
 impl Vertices {
-    /// Appends `i`; `None`, and nothing kept, beyond five.
-    fn push(&mut self, i: usize) -> Option<()> {
-        *self.at.get_mut(self.len)? = i;
+    /// Appends `p`; `None`, and nothing kept, beyond [`MAX_VERTICES`].
+    fn push(&mut self, p: [i32; 2]) -> Option<()> {
+        *self.at.get_mut(self.len)? = p;
         self.len += 1;
         Some(())
     }
 }
 
 /// The vertices Douglas–Peucker keeps strictly between `from` and `to` (cyclically), in order,
-/// appended to `out`; `None` once `out` would exceed four.
-fn split(points: &[[i32; 2]], from: usize, to: usize, eps: f64, out: &mut Vertices) -> Option<()> {
+/// appended to `out`; `None` once `out` would exceed [`MAX_VERTICES`].
+fn split(points: &[[i32; 2]], from: usize, to: usize, eps2: f64, out: &mut Vertices) -> Option<()> {
     let n = points.len();
     let len = (to + n - from) % n;
-    if len < 2 {
-        return Some(());
-    }
     let (p, q) = (points[from], points[to]);
     let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
-    // The farthest point from the chord's line by its exact integer cross product (the
-    // distance times the chord's length, a constant), or from its end when the chord has no
-    // length; the first of equally far points. One square root and division for that point
-    // only. The points strictly between the ends run cyclically: to the curve's end, then on
-    // from its start.
-    let measure = if dx == 0 && dy == 0 {
-        Measure::Distance
-    } else {
-        Measure::Line { dx, dy }
-    };
-    let end = from + len;
-    let first = farthest(points, from + 1..end.min(n), p, measure, Ties::First);
-    let wrapped = farthest(points, 0..end.saturating_sub(n), p, measure, Ties::First);
-    let (best, best_m) = later(first, wrapped, Ties::First).unwrap_or((from, 0));
-    let best_d = match measure {
-        Measure::Line { .. } => {
-            let norm2 = i64::from(dx).pow(2) + i64::from(dy).pow(2);
-            best_m as f64 / (norm2 as f64).sqrt()
-        }
-        Measure::Distance => (best_m as f64).sqrt(),
-    };
-    if best_d <= eps {
+    // A chord of no length measures every point at 0: OpenCV keeps it whole.
+    if len < 2 || (dx == 0 && dy == 0) {
         return Some(());
     }
-    split(points, from, best, eps, out)?;
-    if out.len >= 4 {
-        return None;
+    // The points strictly between the ends run cyclically: to the curve's end, then on from
+    // its start. The cross products are exact integers, as OpenCV's doubles are.
+    let measure = Measure::Line { dx, dy };
+    let end = from + len;
+    let on = farthest(points, from + 1..end.min(n), p, measure);
+    let wrapped = farthest(points, 0..end.saturating_sub(n), p, measure);
+    let (best, best_m) = later(on, wrapped)?;
+    let (dx, dy) = (f64::from(dx), f64::from(dy));
+    let best_m = best_m as f64;
+    if best_m * best_m <= eps2 * (dx * dx + dy * dy) {
+        return Some(());
     }
-    out.push(best)?;
-    split(points, best, to, eps, out)
+    split(points, from, best, eps2, out)?;
+    out.push(points[best])?;
+    split(points, best, to, eps2, out)
+}
+
+/// OpenCV's last pass over the closed approximation `v` (in place): from the last vertex on,
+/// a vertex within `eps/√2` of the line through its neighbours (`dist² ≤ ½·eps²·|chord|²`),
+/// between them, on a chord neither horizontal nor vertical, is dropped and the next one
+/// skipped. Returns how many vertices are left, in `v`'s first places.
+fn remove_straight_vertices(v: &mut [[i32; 2]], eps2: f64) -> usize {
+    let count = v.len();
+    if count == 0 {
+        return 0;
+    }
+    let next = |i: usize| if i + 1 >= count { 0 } else { i + 1 };
+    let mut left = count;
+    let mut read = count - 1;
+    let mut start = v[read];
+    read = next(read);
+    let mut write = read;
+    let mut pt = v[read];
+    read = next(read);
+    let mut i = 0;
+    while i < count && left > 2 {
+        let end = v[read];
+        read = next(read);
+        let (dx, dy) = (f64::from(end[0] - start[0]), f64::from(end[1] - start[1]));
+        let (rx, ry) = (pt[0] - start[0], pt[1] - start[1]);
+        let dist = (f64::from(rx) * dy - f64::from(ry) * dx).abs();
+        let ahead =
+            i64::from(rx) * i64::from(end[0] - pt[0]) + i64::from(ry) * i64::from(end[1] - pt[1]);
+        if dist * dist <= 0.5 * eps2 * (dx * dx + dy * dy) && dx != 0.0 && dy != 0.0 && ahead >= 0 {
+            left -= 1;
+            start = end;
+            v[write] = end;
+            write = next(write);
+            pt = v[read];
+            read = next(read);
+            i += 2;
+        } else {
+            start = pt;
+            v[write] = pt;
+            write = next(write);
+            pt = end;
+            i += 1;
+        }
+    }
+    left
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::aruco::DICT_4X4_100;
+    use crate::detect::contour::BorderFollower;
+    use crate::detect::region::Region;
+    use crate::detect::threshold::Thresholder;
+    use crate::render::{RenderParams, render};
+    use crate::{Camera, Pose, Target};
+    use nalgebra::Vector3;
+
+    /// The borders OpenCV's gates would approximate (19 to 2 560 pixels) on four rendered
+    /// 640 × 480 frames of the paper's target (the last one noisy), at the default windows, in
+    /// the order the border follower finds them.
+    fn rendered_borders() -> Vec<Vec<[i32; 2]>> {
+        let camera = Camera::bench_640x480();
+        let poses = [
+            (170.0, 12.0, 20.0, [30.0, -20.0, 900.0]),
+            (160.0, -20.0, 40.0, [-50.0, 20.0, 1200.0]),
+            (180.0, 30.0, -10.0, [0.0, 0.0, 700.0]),
+            (150.0, 35.0, 60.0, [80.0, 40.0, 1500.0]),
+        ];
+        let mut borders = Vec::new();
+        for (k, (r, p, y, t)) in poses.into_iter().enumerate() {
+            let pose = Pose::from_rpy_deg(r, p, y, &Vector3::from(t));
+            let params = RenderParams {
+                noise_sigma: if k == 3 {
+                    6.0
+                } else {
+                    RenderParams::default().noise_sigma
+                },
+                ..RenderParams::default()
+            };
+            let image = render(&Target::paper(), &DICT_4X4_100, &camera, &pose, &params)
+                .unwrap()
+                .image;
+            let (w, h) = (image.width(), image.height());
+            let mut binary = vec![0u8; (w + 2) * (h + 2)];
+            let whole = Region::whole(w, h);
+            Thresholder::default().threshold(&image, &whole, &[3, 13, 23], 7, &mut binary);
+            BorderFollower::default().for_each_border(&mut binary, w, h, 3, |_, border| {
+                if (19..=2560).contains(&border.len()) {
+                    borders.push(border.to_vec());
+                }
+            });
+        }
+        borders
+    }
+
+    /// OpenCV's `approxPolyDP(contour, 0.03·n, closed)` on those borders, as cv2 4.14 and 5.1
+    /// both return it (`quad_opencv.txt`: the place of each border it approximates by four
+    /// vertices, and the vertices in its order). Ours gives the same four vertices in the same
+    /// order on all of them but two of the 845, and no quadrilateral where OpenCV gives none
+    /// but one. The two differ in cv2 from OpenCV's published `approxPolyDP_` (which ours
+    /// follows, and agrees with there): border 368, a non-convex quadrilateral in cv2 and five
+    /// vertices in the published algorithm; border 500, a thin shape traced there and back,
+    /// five vertices in cv2 and four here. The function it replaced (two rounds of the
+    /// farthest point, no last pass) differed on 22 of them.
+    #[test]
+    fn four_vertex_approximations_are_opencvs() {
+        let mut expected = std::collections::HashMap::new();
+        for line in include_str!("quad_opencv.txt").lines() {
+            let v: Vec<i32> = line.split(' ').map(|t| t.parse().unwrap()).collect();
+            let quad: [[i32; 2]; 4] = std::array::from_fn(|k| [v[1 + 2 * k], v[2 + 2 * k]]);
+            expected.insert(v[0] as usize, quad);
+        }
+        let borders = rendered_borders();
+        assert_eq!(borders.len(), 845);
+        let differing: Vec<usize> = borders
+            .iter()
+            .enumerate()
+            .filter(|(i, b)| approximate_quad(b, b.len() as f64 * 0.03) != expected.get(i).copied())
+            .map(|(i, _)| i)
+            .collect();
+        assert_eq!(differing, [368, 500]);
+    }
 
     /// The pixels of the outline of an axis-aligned square, clockwise on screen from (x0, y0).
     fn square(x0: i32, y0: i32, side: i32) -> Vec<[i32; 2]> {
