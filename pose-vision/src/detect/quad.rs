@@ -160,13 +160,16 @@ fn is_convex(c: &[Vector2<f64>; 4]) -> bool {
 /// That pass removes at most every other vertex, so no more than nine vertices can end as
 /// four: the split stops at the tenth.
 fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
+    if points.is_empty() {
+        return None;
+    }
     let eps2 = eps * eps;
     // Step 1: from point 0, three times the farthest point from the last one; only the last
     // round's distance is compared with `eps`, as OpenCV does.
     let (mut b, mut c, mut distance) = (0, 0, 0);
     for _ in 0..3 {
         b = c;
-        let (far, d) = farthest_from(points, b)?;
+        let (far, d) = farthest_after(points, b, points.len() - 1, points[b], Measure::Distance)?;
         if d == 0 {
             // Every point is `b`'s pixel.
             return None;
@@ -185,13 +188,19 @@ fn approximate_quad(points: &[[i32; 2]], eps: f64) -> Option<[[i32; 2]; 4]> {
     (kept == 4).then(|| std::array::from_fn(|k| vertices.at[k]))
 }
 
-/// The point of the closed curve `points` farthest from point `from`, scanning on from just
-/// after it cyclically: its index and squared distance, the first of equally far points
-/// (`None` for a curve of one point or none).
-fn farthest_from(points: &[[i32; 2]], from: usize) -> Option<(usize, i64)> {
-    let origin = *points.get(from)?;
-    let on = farthest(points, from + 1..points.len(), origin, Measure::Distance);
-    let wrapped = farthest(points, 0..from, origin, Measure::Distance);
+/// The farthest from `origin` by `measure` of the `count` points that follow point `from` of
+/// the closed curve `points` (cyclically, `count` below the curve's length): its index and
+/// measure, the first of equally far points in that order; `None` when `count` is 0.
+fn farthest_after(
+    points: &[[i32; 2]],
+    from: usize,
+    count: usize,
+    origin: [i32; 2],
+    measure: Measure,
+) -> Option<(usize, i64)> {
+    let (n, end) = (points.len(), from + 1 + count);
+    let on = farthest(points, from + 1..end.min(n), origin, measure);
+    let wrapped = farthest(points, 0..end.saturating_sub(n), origin, measure);
     later(on, wrapped)
 }
 
@@ -226,13 +235,9 @@ fn split(points: &[[i32; 2]], from: usize, to: usize, eps2: f64, out: &mut Verti
     if len < 2 || (dx == 0 && dy == 0) {
         return Some(());
     }
-    // The points strictly between the ends run cyclically: to the curve's end, then on from
-    // its start. The cross products are exact integers, as OpenCV's doubles are.
-    let measure = Measure::Line { dx, dy };
-    let end = from + len;
-    let on = farthest(points, from + 1..end.min(n), p, measure);
-    let wrapped = farthest(points, 0..end.saturating_sub(n), p, measure);
-    let (best, best_m) = later(on, wrapped)?;
+    // The points strictly between the ends, cyclically; the cross products are exact
+    // integers, as OpenCV's doubles are.
+    let (best, best_m) = farthest_after(points, from, len - 1, p, Measure::Line { dx, dy })?;
     let (dx, dy) = (f64::from(dx), f64::from(dy));
     let best_m = best_m as f64;
     if best_m * best_m <= eps2 * (dx * dx + dy * dy) {
