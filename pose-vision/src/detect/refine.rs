@@ -21,13 +21,22 @@ use crate::image::GrayImage;
 /// Smallest contrast, in gray levels, between the profile's ends for it to count.
 const MIN_CONTRAST: f64 = 20.0;
 
-/// Profile samples per pixel across a side.
+/// Pixels between profile samples across a side.
 const PROFILE_STEP: f64 = 0.5;
 
+/// Pixels a profile keeps from the adjacent sides: a bilinear sample reads the pixels within
+/// one pixel of it, and each pixel sees half a pixel around its centre.
+const CLEARANCE: f64 = 1.5;
+
+/// Profiles wanted on a side however short it is (the spacing shrinks to fit them, down to
+/// [`PROFILE_STEP`]).
+const MIN_PROFILES: usize = 5;
+
 /// The corners (clockwise on screen, each side black inside and white outside) refined, or
-/// `None` when the first pass fails: a side shows no usable edge or a corner would move by
-/// more than half a cell and a pixel. When only the second pass fails, the first's corners.
-/// The profiles are `spacing` pixels apart along each side.
+/// `None` when the first pass fails: a side shows no usable edge or its line would pass more
+/// than half a cell and a pixel from the side's corners. When only the second pass fails, the
+/// first's corners. The profiles are `spacing` pixels apart along each side (closer on short
+/// sides, so that each has a few).
 pub(crate) fn refine(
     image: &GrayImage,
     corners: &[Vector2<f64>; 4],
@@ -37,31 +46,37 @@ pub(crate) fn refine(
     let mut current = *corners;
     for (pass, offset) in [0.5, 0.0].into_iter().enumerate() {
         let failed = (pass > 0).then_some(current);
-        let Some(next) = refine_once(image, &current, offset, spacing, points) else {
+        let Some(lines) = side_lines(image, &current, offset, spacing, points) else {
             return failed;
         };
         let cell = (0..4)
             .map(|k| (current[(k + 1) % 4] - current[k]).norm())
             .fold(f64::INFINITY, f64::min)
             / 6.0;
-        // A side shifted by δ moves a corner of angle θ by δ / sin θ: the bound is loose so
-        // that markers seen at a slant keep their refinement.
-        if (0..4).any(|k| (next[k] - current[k]).norm() > 0.5 * cell + 1.0 + offset) {
+        // Each side's line is bounded, not each corner: a corner between sides that meet at
+        // a sharp angle (a marker seen at a slant) moves by a side's shift over the angle's
+        // sine, and the contour's corner of such an angle is pixels inside the true one.
+        let bound = 0.5 * cell + 1.0 + offset;
+        let strayed = (0..4).any(|k| {
+            distance(lines[k], current[k]) > bound
+                || distance(lines[k], current[(k + 1) % 4]) > bound
+        });
+        let Some(next) = corners_of(&lines).filter(|_| !strayed) else {
             return failed;
-        }
+        };
         current = next;
     }
     Some(current)
 }
 
 /// One pass: the four sides' lines from profiles centred `offset` pixels outside `c`.
-fn refine_once(
+fn side_lines(
     image: &GrayImage,
     c: &[Vector2<f64>; 4],
     offset: f64,
     spacing: f64,
     points: &mut Vec<Vector2<f64>>,
-) -> Option<[Vector2<f64>; 4]> {
+) -> Option<[Line; 4]> {
     let mut lines = [(Vector2::zeros(), Vector2::zeros()); 4];
     for (k, line) in lines.iter_mut().enumerate() {
         // A cell across side k is a sixth of the shorter adjacent side (foreshortening makes
@@ -69,9 +84,19 @@ fn refine_once(
         let across = (c[k] - c[(k + 3) % 4])
             .norm()
             .min((c[(k + 2) % 4] - c[(k + 1) % 4]).norm());
-        let (a, b) = (c[k], c[(k + 1) % 4]);
-        *line = side_line(image, a, b, across / 6.0, offset, spacing, points)?;
+        let side = Side {
+            before: c[(k + 3) % 4],
+            a: c[k],
+            b: c[(k + 1) % 4],
+            after: c[(k + 2) % 4],
+        };
+        *line = side_line(image, &side, across / 6.0, offset, spacing, points)?;
     }
+    Some(lines)
+}
+
+/// The corners where adjacent lines meet, `None` when two are (nearly) parallel.
+fn corners_of(lines: &[Line; 4]) -> Option<[Vector2<f64>; 4]> {
     let mut out = [Vector2::zeros(); 4];
     for (k, corner) in out.iter_mut().enumerate() {
         *corner = intersect(lines[(k + 3) % 4], lines[k])?;
@@ -79,17 +104,27 @@ fn refine_once(
     Some(out)
 }
 
-/// The line (a point and a unit direction) through the edge points of side `a → b`, whose
-/// cells are `cell` pixels across it.
-fn side_line(
-    image: &GrayImage,
+/// A line: a point on it and its unit direction.
+type Line = (Vector2<f64>, Vector2<f64>);
+
+/// Side `a → b` of a quadrilateral, with the corners before `a` and after `b`.
+struct Side {
+    before: Vector2<f64>,
     a: Vector2<f64>,
     b: Vector2<f64>,
+    after: Vector2<f64>,
+}
+
+/// The line through the edge points of `side`, whose cells are `cell` pixels across it.
+fn side_line(
+    image: &GrayImage,
+    side: &Side,
     cell: f64,
     offset: f64,
     spacing: f64,
     points: &mut Vec<Vector2<f64>>,
-) -> Option<(Vector2<f64>, Vector2<f64>)> {
+) -> Option<Line> {
+    let (a, b) = (side.a, side.b);
     let length = (b - a).norm();
     if !(length.is_finite() && length > 0.0) {
         return None;
@@ -100,11 +135,20 @@ fn side_line(
     // Half a cell each way stays within the black frame and the white margin.
     let reach = (0.5 * cell).clamp(1.5, 4.0);
     let steps = (2.0 * reach / PROFILE_STEP).round() as usize;
-    // Far enough from the corners that the profile does not cross the adjacent side.
-    let keep_off = reach + 1.5;
+    // The profiles' inner halves keep clear of the adjacent sides.
+    let depth = reach - offset;
+    let start = clearance(d, -n, outward_normal(side.before, a), depth);
+    let end = length - clearance(-d, -n, outward_normal(b, side.after), depth);
+    // (A side of zero length before or after gives NaN: no profile either.)
+    if start.is_nan() || end.is_nan() || end < start {
+        return None;
+    }
+    let spacing = spacing
+        .min((end - start) / (MIN_PROFILES - 1) as f64)
+        .max(PROFILE_STEP);
     points.clear();
-    let mut s = keep_off;
-    while s <= length - keep_off {
+    let mut s = start;
+    while s <= end {
         let base = a + d * s + n * (offset - reach);
         if let Some(e) = edge_in_profile(image, base, n, steps) {
             points.push(base + n * e);
@@ -116,6 +160,26 @@ fn side_line(
     // remain.
     points.retain(|p| distance(line, *p) < 0.5);
     Some(fit_line(points).unwrap_or(line))
+}
+
+/// How far from a corner, along a side leaving it in direction `along`, a profile must lie for
+/// its inner half (up to `depth` pixels in direction `inward`) to keep [`CLEARANCE`] pixels
+/// inside the corner's other side, whose unit outward normal is `normal`. Infinite for sides
+/// that meet at a nearly flat or reflex angle.
+fn clearance(along: Vector2<f64>, inward: Vector2<f64>, normal: Vector2<f64>, depth: f64) -> f64 {
+    // A point `s` along and `t` inward lies `s·sin θ − t·(inward · normal)` inside the other
+    // side, θ the angle between the sides.
+    let sin = -along.dot(&normal);
+    if sin < 0.1 {
+        return f64::INFINITY;
+    }
+    (CLEARANCE + depth * inward.dot(&normal).max(0.0)) / sin
+}
+
+/// The outward unit normal of side `p → q` of a quadrilateral clockwise on screen.
+fn outward_normal(p: Vector2<f64>, q: Vector2<f64>) -> Vector2<f64> {
+    let d = (q - p).normalize();
+    Vector2::new(d.y, -d.x)
 }
 
 /// The edge's distance from `base` along `n` by the area rule, or `None` for a profile
@@ -143,7 +207,7 @@ fn edge_in_profile(
 
 /// The total-least-squares line through `points`: centroid and principal direction; `None`
 /// for fewer than three points.
-fn fit_line(points: &[Vector2<f64>]) -> Option<(Vector2<f64>, Vector2<f64>)> {
+fn fit_line(points: &[Vector2<f64>]) -> Option<Line> {
     if points.len() < 3 {
         return None;
     }
@@ -158,16 +222,14 @@ fn fit_line(points: &[Vector2<f64>]) -> Option<(Vector2<f64>, Vector2<f64>)> {
     Some((m, Vector2::new(angle.cos(), angle.sin())))
 }
 
-fn distance((p, d): (Vector2<f64>, Vector2<f64>), q: Vector2<f64>) -> f64 {
+/// The distance of `q` from a line.
+fn distance((p, d): Line, q: Vector2<f64>) -> f64 {
     let r = q - p;
     (r.x * d.y - r.y * d.x).abs()
 }
 
 /// The intersection of two lines, `None` when (nearly) parallel.
-fn intersect(
-    (p1, d1): (Vector2<f64>, Vector2<f64>),
-    (p2, d2): (Vector2<f64>, Vector2<f64>),
-) -> Option<Vector2<f64>> {
+fn intersect((p1, d1): Line, (p2, d2): Line) -> Option<Vector2<f64>> {
     let cross = d1.x * d2.y - d1.y * d2.x;
     if cross.abs() < 1e-6 {
         return None;
