@@ -11,6 +11,7 @@
 //! (see [`Dictionary::min_distance`]), at most one marker lies within 1 bit of any grid.
 
 use super::bits::Bits4x4;
+use super::cells::CellRead;
 
 /// OpenCV's default `DetectorParameters::errorCorrectionRate`.
 pub const OPENCV_ERROR_CORRECTION_RATE: f64 = 0.6;
@@ -139,16 +140,22 @@ impl Dictionary {
     /// assert!(DICT_4X4_100.identify(seen.flipped(1, 2), OPENCV_ERROR_CORRECTION_RATE).is_none());
     /// ```
     pub fn identify(&self, bits: Bits4x4, rate: f64) -> Option<Identified> {
+        self.identify_cells(CellRead::certain(bits), rate)
+    }
+
+    /// [`Dictionary::identify`] of cells that may read as neither colour (OpenCV's `identify`
+    /// over cell ratios, see [`CellRead`]): each such cell is an error against every marker.
+    pub fn identify_cells(&self, cells: CellRead, rate: f64) -> Option<Identified> {
         let bound = self.max_correction_at(rate);
         // A turn moves cells without changing them, so marker turned r against the read grid
         // differs as the marker does against the grid turned back by r: four turns of the read
         // grid, once, instead of four of each of the dictionary's markers.
-        let turned_back: [Bits4x4; 4] = std::array::from_fn(|r| bits.rotated((4 - r as u32) % 4));
+        let turned_back: [CellRead; 4] = std::array::from_fn(|r| cells.rotated((4 - r as u32) % 4));
         self.codes.iter().zip(0u32..).find_map(|(&code, id)| {
             let marker = Bits4x4::from_code(code);
             // The first rotation reaching the smallest distance, as OpenCV's strict `<`.
             let (distance, rotation) = (0..4)
-                .map(|r| (marker.hamming(turned_back[r as usize]), r))
+                .map(|r| (turned_back[r as usize].distance(marker), r))
                 .min()?;
             (distance <= bound).then_some(Identified {
                 id,

@@ -7,9 +7,11 @@
 //! counter-clockwise.
 
 pub mod bits;
+pub mod cells;
 pub mod dictionary;
 pub mod marker_image;
 
 pub use bits::Bits4x4;
+pub use cells::CellRead;
 pub use dictionary::{DICT_4X4_100, Dictionary, Identified};
 pub use marker_image::{marker_image, nearest_source_index};

@@ -1,7 +1,8 @@
-//! Reading a candidate's cells as OpenCV's `_extractBits` does: the quadrilateral warped to a
-//! square of `6 · pixels_per_cell` pixels by nearest-neighbour sampling (`warpPerspective`
-//! with `INTER_NEAREST`, black outside the image), refused when nearly uniform, binarised by
-//! Otsu's threshold, each cell white when more than half its pixels inside the margin are.
+//! Reading a candidate's cells as OpenCV's `_extractCellPixelRatio` does: the quadrilateral
+//! warped to a square of `6 · pixels_per_cell` pixels by nearest-neighbour sampling
+//! (`warpPerspective` with `INTER_NEAREST`, black outside the image), refused when nearly
+//! uniform, binarised by Otsu's threshold; each cell's fraction of white pixels inside the
+//! margin then judged against `validBitIdThreshold` (see [`CellRead`]).
 //!
 //! The decimated mode's second reading, through refined corners, samples less
 //! ([`Sampling::CellCentres`]): each cell's centre, 36 points instead of the whole square.
@@ -9,7 +10,7 @@
 use nalgebra::Vector2;
 
 use super::bilinear::bilinear;
-use crate::aruco::Bits4x4;
+use crate::aruco::{Bits4x4, CellRead};
 use crate::image::GrayImage;
 
 /// Cells along a side of a 4 × 4 marker with its one-cell black border.
@@ -26,6 +27,9 @@ pub(crate) struct Reading {
     pub min_std_dev: f64,
     /// Most white cells allowed in the black border.
     pub max_border_errors: usize,
+    /// OpenCV's `validBitIdThreshold`: a cell whose white fraction is above it is not black,
+    /// one whose black fraction is above it is not white.
+    pub valid_bit_threshold: f32,
     /// Which points of the quadrilateral are read.
     pub sampling: Sampling,
 }
@@ -85,15 +89,15 @@ impl SquareToQuad {
     }
 }
 
-/// The inner 4 × 4 bits of the candidate `corners` (clockwise), or `None` when the canonical
-/// image is nearly uniform or the border has too many white cells. `canonical` is the caller's
-/// buffer.
+/// The inner 4 × 4 cells of the candidate `corners` (clockwise), or `None` when the canonical
+/// image is nearly uniform or the border has too many cells that are not black. `canonical` is
+/// the caller's buffer.
 pub(crate) fn read_bits(
     image: &GrayImage,
     corners: &[Vector2<f64>; 4],
     reading: &Reading,
     canonical: &mut Vec<u8>,
-) -> Option<Bits4x4> {
+) -> Option<CellRead> {
     let map = SquareToQuad::new(corners)?;
     // The samples as a square image of `cell` pixels a cell, and the pixels of each cell's
     // sides left out of its count.
@@ -130,7 +134,10 @@ pub(crate) fn read_bits(
     }
     let t = otsu(canonical);
     let inner = cell - 2 * margin;
-    let white = |row: usize, col: usize| {
+    // In f32, as OpenCV's ratios and threshold, so that a cell on the threshold falls as
+    // OpenCV's does.
+    let area = (inner * inner) as f32;
+    let white_fraction = |row: usize, col: usize| {
         let (y0, x0) = (row * cell + margin, col * cell + margin);
         let n: usize = (y0..y0 + inner)
             .map(|y| {
@@ -140,14 +147,15 @@ pub(crate) fn read_bits(
                     .count()
             })
             .sum();
-        n > inner * inner / 2
+        n as f32 / area
     };
-    // OpenCV's `_getBorderErrors`: white cells in the frame that should be black.
+    let threshold = reading.valid_bit_threshold;
+    // OpenCV's `_getBorderErrors`: cells of the frame that are not black.
     let mut errors = 0;
     for r in 0..GRID {
         for c in 0..GRID {
             let on_border = r == 0 || c == 0 || r == GRID - 1 || c == GRID - 1;
-            if on_border && white(r, c) {
+            if on_border && white_fraction(r, c) > threshold {
                 errors += 1;
             }
         }
@@ -155,7 +163,16 @@ pub(crate) fn read_bits(
     if errors > reading.max_border_errors {
         return None;
     }
-    Some(Bits4x4::from_fn(|r, c| white(r + 1, c + 1)))
+    let mut fractions = [[0f32; 4]; 4];
+    for (r, row) in fractions.iter_mut().enumerate() {
+        for (c, f) in row.iter_mut().enumerate() {
+            *f = white_fraction(r + 1, c + 1);
+        }
+    }
+    Some(CellRead::new(
+        Bits4x4::from_fn(|r, c| (fractions[r][c] - 1.0).abs() <= threshold),
+        Bits4x4::from_fn(|r, c| fractions[r][c] <= threshold),
+    ))
 }
 
 /// The widest canonical image: [`GRID`] cells of at most 64 pixels (the parameters' range).

@@ -285,6 +285,7 @@ impl Detector {
             margin: (p.perspective_remove_ignored_margin_per_cell * cell as f64) as usize,
             min_std_dev: p.min_otsu_std_dev,
             max_border_errors: (16.0 * p.max_erroneous_bits_in_border_rate) as usize,
+            valid_bit_threshold: p.valid_bit_id_threshold as f32,
             sampling: Sampling::Warp,
         };
         // The decimated mode's second reading, through refined corners: those are exact enough
@@ -312,8 +313,10 @@ impl Detector {
         // The decimated mode's time budget: a profile every other pixel along the sides.
         let spacing = if factor > 1 { 2.0 } else { 1.0 };
         let read = |corners: &[Vector2<f64>; 4], how: &Reading, canonical: &mut Vec<u8>| {
-            decode::read_bits(image, corners, how, canonical)
-                .and_then(|bits| self.dictionary.identify(bits, p.error_correction_rate))
+            decode::read_bits(image, corners, how, canonical).and_then(|cells| {
+                self.dictionary
+                    .identify_cells(cells, p.error_correction_rate)
+            })
         };
         small_regions.clear();
         let mut found = Vec::new();

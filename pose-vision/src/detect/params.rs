@@ -43,6 +43,12 @@ pub struct DetectorParams {
     pub min_otsu_std_dev: f64,
     /// OpenCV's `errorCorrectionRate` (0 to 1; see [`Dictionary::identify`](crate::aruco::Dictionary::identify)).
     pub error_correction_rate: f64,
+    /// OpenCV's `validBitIdThreshold` (0 to 1): a cell counts as white when at most this
+    /// fraction of its pixels is black, as black when at most this fraction is white, and as
+    /// neither in between (see [`CellRead`](crate::aruco::CellRead)); a border cell whose
+    /// white fraction is above it is an error. OpenCV's default 0.49 makes a cell exactly half
+    /// white undecided.
+    pub valid_bit_id_threshold: f64,
     /// Sub-pixel corners (module `refine`); `false` gives OpenCV's `CORNER_REFINE_NONE` corners.
     pub refine_corners: bool,
     /// The decimated mode (OpenCV's "Aruco3" idea, `useAruco3Detection`, by our rule): above 1
@@ -78,6 +84,8 @@ impl Default for DetectorParams {
             max_erroneous_bits_in_border_rate: 0.35,
             min_otsu_std_dev: 5.0,
             error_correction_rate: 0.6,
+            // OpenCV's 0.49f, widened to f64 (it is narrowed back to f32 where it is used).
+            valid_bit_id_threshold: f64::from(0.49f32),
             refine_corners: true,
             decimation: 1,
         }
@@ -115,7 +123,7 @@ impl DetectorParams {
                 "at least 1 pixel",
             ));
         }
-        let ranges: [(&str, f64, f64, f64); 10] = [
+        let ranges: [(&str, f64, f64, f64); 11] = [
             (
                 "adaptive_thresh_constant",
                 self.adaptive_thresh_constant,
@@ -168,6 +176,12 @@ impl DetectorParams {
             (
                 "error_correction_rate",
                 self.error_correction_rate,
+                0.0,
+                1.0,
+            ),
+            (
+                "valid_bit_id_threshold",
+                self.valid_bit_id_threshold,
                 0.0,
                 1.0,
             ),

@@ -332,10 +332,13 @@ mod tests {
     }
 
     #[test]
-    fn the_detector_reads_the_facets_the_rule_gives_up_on() {
+    fn the_detector_reads_side_views_the_rule_gives_up_on() {
         // fx = 400 at 1 m head on to a face: its 60° facets span 30·cos 60°·400/1000 = 6.0 px
-        // along their tilt, at the edge of the rule's 1 px-per-cell gate, and the rule counts
-        // only the 4 planar markers, one plane; the detector reads the facets too.
+        // along their tilt, one pixel a cell. The rule's gate gives them up, and so does the
+        // detector, which (as OpenCV's `validBitIdThreshold`) takes a cell half white for
+        // neither colour: both count the 4 planar markers, one plane. Seen from the side
+        // (90° from the axis) the rule still counts one face's markers, one plane; the
+        // detector reads markers of two or more planes from each of the four sides.
         let params = VisibilityParams {
             step_deg: 90.0,
             distances_mm: vec![1000.0],
@@ -354,19 +357,18 @@ mod tests {
         let cell = &report.cameras[0].cells[0];
         let m = cell.measured.as_ref().unwrap();
         assert!(!cell.claim_holds);
-        assert!(m.claim_holds);
+        // Head on, one plane for both: the claim fails either way.
+        assert!(!m.claim_holds);
+        assert_eq!(m.min_distinct_planes, 1);
         assert_eq!(m.agreement.views, 1 + 4);
-        assert_eq!(m.agreement.measured_only, 5);
-        assert_eq!(m.disagreements.len(), 5);
-        assert_eq!(
-            (
-                m.disagreements[0].rule_markers,
-                m.disagreements[0].rule_planes
-            ),
-            (4, 1)
-        );
-        assert!(m.disagreements[0].distinct_planes >= 2);
-        assert_eq!(report.measured.as_ref().unwrap().cells_agreeing, 0);
+        assert_eq!((m.agreement.agree, m.agreement.measured_only), (1, 4));
+        assert_eq!(m.disagreements.len(), 4);
+        for d in &m.disagreements {
+            assert_eq!(d.at.angle_from_axis_deg, 90.0);
+            assert_eq!((d.rule_markers, d.rule_planes), (4, 1));
+            assert!(d.distinct_planes >= 2, "{d:?}");
+        }
+        assert_eq!(report.measured.as_ref().unwrap().cells_agreeing, 1);
         // The same report, bit for bit, however the views were shared out.
         assert_eq!(run(), report);
         let bad = MeasureParams {
