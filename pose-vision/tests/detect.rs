@@ -514,6 +514,10 @@ fn parameters_out_of_range_are_named() {
             perspective_remove_pixel_per_cell: 0,
             ..DetectorParams::default()
         },
+        DetectorParams {
+            valid_bit_id_threshold: 1.5,
+            ..DetectorParams::default()
+        },
     ];
     let names = [
         "adaptive_thresh_win_size_min",
@@ -522,6 +526,7 @@ fn parameters_out_of_range_are_named() {
         "error_correction_rate",
         "max_marker_perimeter_rate",
         "perspective_remove_pixel_per_cell",
+        "valid_bit_id_threshold",
     ];
     for (p, name) in bad.into_iter().zip(names) {
         let e = Detector::new(&DICT_4X4_100, p).unwrap_err().to_string();

@@ -344,6 +344,59 @@ mod tests {
         }
     }
 
+    /// Marker `id` drawn 4 px a cell at (10, 10) with `half` grid cell (row, column) made half
+    /// white (its left two pixel columns white, the rest black), and its cells read through
+    /// the corners that map the 24 px canonical square onto it pixel for pixel.
+    fn read_with_half_cell(id: u32, half: (usize, usize), threshold: f32) -> Option<CellRead> {
+        let bits = crate::aruco::DICT_4X4_100.bits(id).unwrap();
+        let image = GrayImage::from_fn(44, 44, |x, y| {
+            let (Some(u), Some(v)) = (x.checked_sub(10), y.checked_sub(10)) else {
+                return 255;
+            };
+            let (col, row) = (u / 4, v / 4);
+            if col >= GRID || row >= GRID {
+                255
+            } else if (row, col) == half {
+                if u % 4 < 2 { 255 } else { 0 }
+            } else if (1..5).contains(&row) && (1..5).contains(&col) && bits.get(row - 1, col - 1)
+            {
+                255
+            } else {
+                0
+            }
+        });
+        let corners = [(10.0, 10.0), (33.0, 10.0), (33.0, 33.0), (10.0, 33.0)]
+            .map(|(x, y)| Vector2::new(x, y));
+        let reading = Reading {
+            pixels_per_cell: 4,
+            margin: 0,
+            min_std_dev: 5.0,
+            max_border_errors: 0,
+            valid_bit_threshold: threshold,
+            sampling: Sampling::Warp,
+        };
+        read_bits(&image, &corners, &reading, &mut Vec::new())
+    }
+
+    /// OpenCV's rule (4.11 and later) with its default 0.49: a cell 8 of 16 pixels white is
+    /// neither colour, so no marker matches it exactly, and a border cell so is an error;
+    /// at 0.5 the same cell matches either colour and the border cell is not an error.
+    #[test]
+    fn a_cell_half_white_is_undecided_at_opencvs_threshold() {
+        let dictionary = crate::aruco::DICT_4X4_100;
+        let whole = read_with_half_cell(7, (9, 9), 0.49).unwrap();
+        assert_eq!(whole, CellRead::certain(dictionary.bits(7).unwrap()));
+        // Inner cell (1, 1) of the grid, data cell (0, 0).
+        let undecided = read_with_half_cell(7, (1, 1), 0.49).unwrap();
+        assert!(!undecided.white().get(0, 0));
+        assert!(dictionary.identify_cells(undecided, 0.6).is_none());
+        let either = read_with_half_cell(7, (1, 1), 0.5).unwrap();
+        assert_eq!(dictionary.identify_cells(either, 0.6).unwrap().id, 7);
+        // A border cell.
+        assert!(read_with_half_cell(7, (0, 2), 0.49).is_none());
+        assert!(read_with_half_cell(7, (0, 2), 0.5).is_some());
+    }
+
     /// The between-class variance of splitting `pixels` at `t`, computed directly from the
     /// two classes' means.
     fn between_class_variance(pixels: &[u8], t: u8) -> f64 {
