@@ -358,8 +358,7 @@ mod tests {
                 255
             } else if (row, col) == half {
                 if u % 4 < 2 { 255 } else { 0 }
-            } else if (1..5).contains(&row) && (1..5).contains(&col) && bits.get(row - 1, col - 1)
-            {
+            } else if (1..5).contains(&row) && (1..5).contains(&col) && bits.get(row - 1, col - 1) {
                 255
             } else {
                 0

@@ -6,8 +6,10 @@
 //! 2. `contour`: border following on each window's thresholded image (one scan for all).
 //! 3. `quad`: OpenCV's geometric gates and corner order; near-duplicates across thresholds
 //!    are grouped, the largest of a group read first.
-//! 4. `decode`: the cells through the perspective, Otsu's threshold, the border check and
-//!    [`Dictionary::identify`]; the corners rotated so that corner 0 is the marker's top-left.
+//! 4. `decode`: the cells through the perspective, Otsu's threshold, each cell's white
+//!    fraction against `validBitIdThreshold`, the border check and
+//!    [`Dictionary::identify_cells`]; the corners rotated so that corner 0 is the marker's
+//!    top-left.
 //! 5. `refine`: corners from lines fitted to sub-pixel edge points of the four sides.
 //!
 //! [`DetectorParams::decimation`] above 1 is the decimated mode (module `decimate`, OpenCV's
