@@ -15,7 +15,7 @@ use std::error::Error;
 use nalgebra::Vector3;
 use pose_vision::frame::FrameSolver;
 use pose_vision::pose::angular_distance;
-use pose_vision::render::{RenderParams, render};
+use pose_vision::render::{RenderParams, Verdict, render, score};
 use pose_vision::{Camera, DICT_4X4_100, Detector, DetectorParams, PnpParams, Pose, Target};
 
 /// The views: roll, pitch, yaw (degrees) of the target in the camera frame and its position
@@ -28,9 +28,10 @@ const VIEWS: [([f64; 3], [f64; 3]); 5] = [
     ([150.0, 5.0, 120.0], [-40.0, -60.0, 950.0]),
 ];
 
-/// Markers whose sides are all at least this long (px) are well resolved: their corners come
-/// out within a few hundredths of a pixel. A marker seen within some 20° of edge-on has sides
-/// of 8–10 px across its slant, and its corners are off by tenths of a pixel to two pixels.
+/// Markers at least this large (px, `render::marker_size_px`: the shortest side and the
+/// smallest height) are well resolved: their corners come out within a few hundredths of a
+/// pixel. A marker seen within some 20° of edge-on is 8–10 px across its slant, and its
+/// corners are off by tenths of a pixel to two pixels.
 const RESOLVED_PX: f64 = 15.0;
 
 /// What one view gave, against the truth.
@@ -43,10 +44,10 @@ struct View {
     /// Markers read that the renderer shows only in part (an edge of the body or a facet's
     /// wedge in front of their border): their ids are right but the hidden corners are off.
     read_in_part: usize,
-    /// Ids read that the target does not carry at all (misreads).
+    /// Misreads: ids the target does not carry, or read away from their marker.
     misread: usize,
     /// Mean distance of the whole markers' corners from their true image positions (px), for
-    /// the markers whose every side is at least [`RESOLVED_PX`] long.
+    /// the markers of at least [`RESOLVED_PX`].
     corner_error_px: f64,
     /// The largest corner error of the other whole markers read, the steeply slanted ones
     /// (px; 0 when there are none).
@@ -80,23 +81,18 @@ fn run() -> Result<Vec<View>, Box<dyn Error>> {
         let frame = frames.solve(&rendered.image)?;
         let (mut errors, mut slanted, mut read_whole) = (Vec::new(), 0.0_f64, 0);
         let (mut read_in_part, mut misread) = (0, 0);
-        for seen in &frame.detected {
-            match rendered.markers.iter().find(|m| m.id == seen.id) {
-                Some(shown) => {
+        for scored in score(&frame.detected, &rendered, &target, &camera, &truth) {
+            match scored.verdict {
+                Verdict::Whole { errors_px, size_px } => {
                     read_whole += 1;
-                    let c = &shown.corners;
-                    let shortest = (0..4)
-                        .map(|k| (c[k] - c[(k + 1) % 4]).norm())
-                        .fold(f64::INFINITY, f64::min);
-                    let off = seen.corners.iter().zip(c).map(|(a, b)| (a - b).norm());
-                    if shortest >= RESOLVED_PX {
-                        errors.extend(off);
+                    if size_px >= RESOLVED_PX {
+                        errors.extend(errors_px);
                     } else {
-                        slanted = off.fold(slanted, f64::max);
+                        slanted = errors_px.into_iter().fold(slanted, f64::max);
                     }
                 }
-                None if target.markers().iter().any(|m| m.id == seen.id) => read_in_part += 1,
-                None => misread += 1,
+                Verdict::InPart { .. } => read_in_part += 1,
+                Verdict::Misread => misread += 1,
             }
         }
         let pose = frame.pose.map_err(|why| format!("no pose: {why}"))?.pose;
@@ -140,7 +136,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         );
     }
     println!(
-        "Corner errors are over the markers with sides of {RESOLVED_PX} px and more; in brackets \
+        "Corner errors are over the markers of {RESOLVED_PX} px and more; in brackets \
          the worst of the steeply slanted ones. A marker read in part (its border behind an edge \
          of the body) has its id right and its hidden corners off by a pixel or two; the frame \
          solver leaves such markers, and the slanted ones, out of PnP when their corners are out \

@@ -10,6 +10,8 @@
 //!   coordinates, projection with analytic Jacobians, undistortion, JSON.
 //! - [`detect`]: an ArUco detector with OpenCV's pipeline and defaults, sub-pixel corners
 //!   ([`Detector`]).
+//! - [`accuracy`]: the detector measured on rendered frames at seeded poses, each detection
+//!   scored against the renderer's truth (corner errors, markers read in part, misreads).
 //! - [`detectability`]: which markers OpenCV's ArUco detector finds in an image, by its geometric
 //!   gates ([`DetectionRule`]).
 //! - [`frame`]: one image to the target's pose: detection, markers matched to the target by id,
@@ -17,7 +19,7 @@
 //! - [`render`]: the grayscale image of the target at a pose through the camera model, by
 //!   supersampled ray casting (wedges included), with the true image position of every visible
 //!   corner; gain, lighting gradient, blur, noise and textured backdrops; marker-free clutter
-//!   images for detector tests.
+//!   images for detector tests; detections scored against its truth ([`render::score`]).
 //! - [`sheet`]: print-ready SVG sheets of the target's faces at true scale in mm.
 //! - [`target`]: the paper's camera target (5 faces × 8 DICT_4X4_100 markers, 4 of them on 60°
 //!   facets) built by code, and [`TargetBuilder`] for other designs.
@@ -28,6 +30,7 @@
 //! Units: mm and degrees at file and CLI boundaries, radians inside the geometry.
 #![warn(missing_docs)]
 
+pub mod accuracy;
 pub mod aruco;
 pub mod camera;
 pub mod detect;

@@ -29,6 +29,7 @@ pub mod clutter;
 mod effects;
 mod params;
 mod scene;
+mod score;
 mod texture;
 
 use nalgebra::{Vector2, Vector3};
@@ -43,6 +44,7 @@ use crate::target::Target;
 pub use clutter::{Clutter, clutter_image, clutter_kinds};
 pub use params::{Backdrop, Gradient, RenderParams};
 use scene::{Scene, Surface};
+pub use score::{Scored, Verdict, marker_size_px, score};
 use texture::ValueNoise;
 
 /// A marker whose four corners are all visible, with their true image positions.

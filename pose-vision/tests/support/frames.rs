@@ -4,7 +4,7 @@
 use nalgebra::{Vector2, Vector3};
 use pose_vision::aruco::DICT_4X4_100;
 use pose_vision::detect::DetectedMarker;
-use pose_vision::render::{RenderParams, Rendered, render};
+use pose_vision::render::{RenderParams, Rendered, Verdict, render, score};
 use pose_vision::{Camera, Pose, Target};
 use std::sync::OnceLock;
 
@@ -46,34 +46,32 @@ pub fn shortest_side(c: &[Vector2<f64>; 4]) -> f64 {
 
 /// The corner errors of the found markers that the renderer lists (all four corners visible)
 /// with sides of at least `min_side` px, after checking that each of those is found and that
-/// every other detection is a marker of the target facing the camera (partly hidden, too
-/// slanted).
+/// no detection is a misread ([`Verdict::Misread`]: every other detection is a marker of the
+/// target facing the camera, partly hidden or too slanted to be listed).
 pub fn corner_errors(
     r: &Rendered,
     pose: &Pose,
     found: &[DetectedMarker],
     min_side: f64,
 ) -> Vec<f64> {
+    let scored = score(found, r, &Target::paper(), &camera(), pose);
+    assert!(
+        scored.iter().all(|s| s.verdict != Verdict::Misread),
+        "{scored:?}"
+    );
     let ids: Vec<u32> = found.iter().map(|m| m.id).collect();
-    let target = Target::paper();
-    for f in found {
-        let m = target.marker(f.id).expect("a marker of the target");
-        let centre = pose.transform_point(&(m.corners.iter().sum::<Vector3<f64>>() / 4.0));
-        assert!(
-            (pose.rotation * m.normal).dot(&centre) < 0.0,
-            "marker {} faces away",
-            f.id
-        );
-    }
     let mut errors = Vec::new();
     for m in r
         .markers
         .iter()
         .filter(|m| shortest_side(&m.corners) >= min_side)
     {
-        let f = found.iter().find(|f| f.id == m.id);
-        let f = f.unwrap_or_else(|| panic!("marker {} missed: {ids:?}", m.id));
-        errors.extend((0..4).map(|k| (m.corners[k] - f.corners[k]).norm()));
+        let whole = scored.iter().find_map(|s| match &s.verdict {
+            Verdict::Whole { errors_px, .. } if s.id == m.id => Some(errors_px),
+            _ => None,
+        });
+        let whole = whole.unwrap_or_else(|| panic!("marker {} missed: {ids:?}", m.id));
+        errors.extend(whole);
     }
     errors
 }
