@@ -193,3 +193,43 @@ fn the_factor_is_one_by_default_and_at_most_eight() {
         assert!(e.contains("decimation"), "{e}");
     }
 }
+
+#[test]
+fn small_markers_turned_in_the_image_are_read_as_by_the_default_mode() {
+    // Markers of 18–24 px at every 5° from upright to 85°, at sub-pixel shifts: the shrunk
+    // contour of a turned marker has its corners rounded off by the shrinking.
+    let mut d = decimated(2);
+    let mut default = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
+    let (mut read, mut read_by_default, mut views) = (0, 0, 0);
+    for side in [18.0, 20.0, 22.0, 24.0] {
+        for degrees in (0..18).map(|k| 5.0 * f64::from(k)) {
+            for id in (0..100).step_by(7) {
+                let shift = 0.37 * f64::from(id) % 2.0;
+                let (s, c) = f64::to_radians(degrees).sin_cos();
+                let half = 0.5 * side;
+                let quad =
+                    [[-half, -half], [half, -half], [half, half], [-half, half]].map(|[x, y]| {
+                        let (u, v) = (c * x - s * y, s * x + c * y);
+                        nalgebra::Vector2::new(63.0 + shift + u, 55.0 + 0.7 * shift + v)
+                    });
+                let image = warp::view(id, &quad);
+                let found = d.detect(&image);
+                let by_default = default.detect(&image).len();
+                let at = format!("{side} px, {degrees}°, id {id}");
+                assert!(found.iter().all(|m| m.id == id), "{at}: {found:?}");
+                assert!(found.len() >= by_default, "{at}: missed");
+                if let Some(m) = found.first() {
+                    let worst = (0..4)
+                        .map(|k| (m.corners[k] - quad[k]).norm())
+                        .fold(0.0, f64::max);
+                    assert!(worst < 0.25, "{at}: a corner {worst} px off");
+                }
+                (read, read_by_default, views) =
+                    (read + found.len(), read_by_default + by_default, views + 1);
+            }
+        }
+    }
+    eprintln!("turned 18-24 px: decimated by 2 read {read}, default {read_by_default} of {views}");
+    // One view is missed by both modes: 18 px at 85°, id 0.
+    assert!(read + 1 >= views, "{read} of {views}");
+}

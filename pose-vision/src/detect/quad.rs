@@ -18,6 +18,22 @@ use super::farthest::{Measure, farthest, later};
 /// Shortest side of a candidate in contour pixels, whatever the image size (our gate).
 pub(crate) const MIN_SIDE_PX: f64 = 5.0;
 
+/// The least Douglas–Peucker tolerance for a border traced on a shrunk image, in its pixels.
+/// OpenCV's tolerance, 3 % of the border, is under a pixel for a border of fewer than 34
+/// pixels; on a shrunk image that is a marker of up to some 16 px at full resolution, whose
+/// corners the shrinking has rounded off by about a shrunk pixel, so the approximation kept
+/// five or six vertices and the marker was never a candidate (at 45° to the image axes, 18–22
+/// px markers were missed; 1.25 px is the least tolerance that made them quadrilaterals).
+/// Full-resolution borders keep OpenCV's tolerance, so the default mode is unchanged.
+const MIN_SHRUNK_TOLERANCE_PX: f64 = 1.25;
+
+/// Shrunk borders shorter than this (shapes under 6 px a side) keep OpenCV's tolerance: 1.25
+/// px is a fifth of their side, enough to make quadrilaterals of blobs whose reads then fail
+/// and send them to the second look at full resolution (with every border, the bench frame's
+/// detection went 0.42 → 0.54 ms; from 24 pixels up it stays at 0.42 ms, and the markers of
+/// 18 px and more are found as with every border).
+const MIN_SHRUNK_TOLERANCE_BORDER: usize = 24;
+
 /// A convex quadrilateral found in a thresholded image.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Candidate {
@@ -62,6 +78,11 @@ pub(crate) fn candidate(
         return None;
     }
     let eps = n as f64 * gates.approx_rate;
+    let eps = if gates.factor > 1 && n >= MIN_SHRUNK_TOLERANCE_BORDER {
+        eps.max(MIN_SHRUNK_TOLERANCE_PX)
+    } else {
+        eps
+    };
     let quad = approximate_quad(border, eps)?;
     // The zone's shapes are the image's, shifted: the gates before the border's are the same.
     let at = |p: i32, o: usize| f64::from(p) + o as f64;

@@ -43,6 +43,16 @@ fn apply(h: &Matrix3<f64>, p: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(q.x / q.z, q.y / q.z)
 }
 
+/// Marker `id` mapped so that its black square's corners, clockwise from its top-left, land
+/// on `quad` of the canvas; anti-aliased by 4 × 4 samples per pixel.
+#[allow(dead_code)] // Not every test file that includes this module uses it.
+pub fn view(id: u32, quad: &[Vector2<f64>; 4]) -> GrayImage {
+    let marker = marker_image(&DICT_4X4_100, id, SIDE, 1)
+        .unwrap()
+        .with_margin(MARGIN, 255);
+    warped(&marker, quad)
+}
+
 /// The marker image (with its margin) mapped so that the black square's corners, clockwise
 /// from the marker's top-left, land on `quad`; anti-aliased by 4 × 4 samples per pixel.
 fn warped(marker: &GrayImage, quad: &[Vector2<f64>; 4]) -> GrayImage {
