@@ -55,7 +55,10 @@ fn rendered_frames_give_every_visible_marker_with_sub_pixel_corners() {
 }
 
 #[test]
-fn rendered_frames_give_the_default_modes_markers_from_18_px() {
+fn rendered_frames_give_the_default_modes_markers() {
+    // Every marker of the three frames, the small and slanted ones too: until the shrunk
+    // borders got their least Douglas–Peucker tolerance (module `quad`), a 13.7 px marker of
+    // the steepest frame was found by the default mode only.
     let mut default = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
     let mut d = decimated(2);
     for (k, (r, _)) in frames::frames().iter().enumerate() {
@@ -63,25 +66,7 @@ fn rendered_frames_give_the_default_modes_markers_from_18_px() {
             found.into_iter().map(|m| m.id).collect::<Vec<_>>()
         };
         let (by_default, by_decimated) = (ids(default.detect(&r.image)), ids(d.detect(&r.image)));
-        assert!(
-            by_decimated.iter().all(|id| by_default.contains(id)),
-            "frame {k}"
-        );
-        // Frame 1 is the benches' view: its marker 6, 8 px across at a slant, is found by the
-        // second look (the shrunk contour alone missed it).
-        if k == 1 {
-            assert_eq!(by_decimated, by_default);
-        }
-        for m in &r.markers {
-            let side = frames::shortest_side(&m.corners);
-            if by_default.contains(&m.id) && !by_decimated.contains(&m.id) {
-                eprintln!(
-                    "frame {k}: marker {} ({side:.1} px) by the default mode only",
-                    m.id
-                );
-                assert!(side < 18.0, "frame {k}: marker {} ({side:.1} px)", m.id);
-            }
-        }
+        assert_eq!(by_decimated, by_default, "frame {k}");
     }
 }
 
