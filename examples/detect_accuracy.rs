@@ -11,7 +11,8 @@
 use std::error::Error;
 
 use pose_vision::accuracy::{
-    AccuracyReport, Condition, GROSS_PX, OFF_PX, RESOLVED_PX, StudyParams, Tally, measure_accuracy,
+    AccuracyReport, Condition, GROSS_PX, MIN_MARKERS, OFF_PX, PosePath, RESOLVED_PX, StudyParams,
+    Tally, measure_accuracy,
 };
 use pose_vision::{Camera, DetectorParams, Target};
 
@@ -42,6 +43,23 @@ fn print(mode: &str, report: &AccuracyReport) {
         row(mode, &format!("{condition:?}").to_lowercase(), tally);
     }
     row(mode, "all", &report.total());
+}
+
+fn print_poses(mode: &str, report: &AccuracyReport) {
+    let total = report.total();
+    for (path, e) in PosePath::ALL.iter().zip(&total.pose) {
+        println!(
+            "{mode:<11} {:<13} {:>6} {:>8.3} {:>8.3} {:>9.2} {:>9.4} {:>9.4} {:>9.3}",
+            format!("{path:?}"),
+            e.translation_mm.len(),
+            e.translation_quantile_mm(0.5),
+            e.translation_quantile_mm(0.95),
+            e.translation_quantile_mm(1.0),
+            e.rotation_quantile_deg(0.5),
+            e.rotation_quantile_deg(0.95),
+            e.rotation_quantile_deg(1.0),
+        );
+    }
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -80,6 +98,19 @@ fn main() -> Result<(), Box<dyn Error>> {
          of them have a corner more than {OFF_PX} px off. Misread: an id the target does not \
          carry, or read away from its marker. ms/frame: the mean detection call, frames detected \
          one after another (not a benchmark: see `cargo bench -p pose-vision --bench detect`)."
+    );
+    println!();
+    println!(
+        "mode        pose path     frames   median mm   95 % mm    max mm  median °    95 % °     max °"
+    );
+    print_poses("default", &reports[0]);
+    print_poses("decimated 2", &reports[1]);
+    println!(
+        "Pose errors of the frames all three paths could pose (at least {MIN_MARKERS} markers): \
+         OutlierRule is the frame solver's path (markers out of line with the others left out, \
+         as `sins pose` does); AllMarkers takes every marker detected (OpenCV's pipeline); \
+         WholeMarkers only the markers the renderer shows whole (what skipping every partly \
+         hidden marker would give). Corner errors alone: the true camera and target."
     );
     Ok(())
 }

@@ -1,6 +1,8 @@
 //! The detector's accuracy measured on rendered frames: the target rendered at seeded poses
 //! under three imaging conditions, detected by one or more detector configurations, and each
-//! detection scored against the renderer's truth ([`crate::render::score`]).
+//! detection scored against the renderer's truth ([`crate::render::score`]); then the pose
+//! estimated from the detections by three paths ([`PosePath`]) and scored against the true
+//! pose, so that what the corners' errors cost the pose is measured too.
 //!
 //! The poses are ours, chosen to cover what a camera watching the paper's target sees: roll
 //! 180 ± 30° (the target's +z face toward the camera), pitch ± 30°, any yaw, the target's
@@ -25,8 +27,6 @@
 //! # Ok::<(), pose_vision::VisionError>(())
 //! ```
 
-use std::time::Instant;
-
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,8 +34,10 @@ use serde::Serialize;
 
 use crate::aruco::DICT_4X4_100;
 use crate::camera::Camera;
-use crate::detect::{Detector, DetectorParams};
+use crate::detect::{DetectedMarker, Detector, DetectorParams};
 use crate::error::{Result, VisionError};
+use crate::frame::FrameSolver;
+use crate::pnp::PnpParams;
 use crate::pose::Pose;
 use crate::render::{RenderParams, Verdict, marker_size_px, render, score};
 use crate::target::Target;
@@ -55,6 +57,9 @@ pub const GROSS_PX: f64 = 4.0;
 /// every one. (OpenCV's default gates pass markers of a few pixels, but cells of a pixel or
 /// two are not read reliably by it or by ours.)
 pub const RESOLVED_PX: f64 = 18.0;
+
+/// Fewest markers a frame's pose is estimated from (as `sins pose` asks by default).
+pub const MIN_MARKERS: usize = 2;
 
 /// What the study renders.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -171,6 +176,62 @@ pub fn study_frames(study: &StudyParams) -> Result<Vec<StudyFrame>> {
         .collect())
 }
 
+/// How a frame's pose is estimated from its detections (PnP with the true camera and
+/// target, [`PnpParams::default`], at least [`MIN_MARKERS`] markers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PosePath {
+    /// Every marker detected, those out of line with the others left out
+    /// ([`crate::frame::OutlierRule`]'s default): the frame solver's path, `sins pose`'s.
+    OutlierRule,
+    /// Every marker detected, none left out: OpenCV's pipeline.
+    AllMarkers,
+    /// Only the detections of markers the renderer shows whole, none left out: what a
+    /// detector that skipped every partly hidden marker would give.
+    WholeMarkers,
+}
+
+impl PosePath {
+    /// The three paths, in the order of [`Tally::pose`].
+    pub const ALL: [PosePath; 3] = [
+        PosePath::OutlierRule,
+        PosePath::AllMarkers,
+        PosePath::WholeMarkers,
+    ];
+}
+
+/// The pose errors of a set of frames, one entry per frame, in frame order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PoseErrors {
+    /// Distance of the estimated position from the true one, mm.
+    pub translation_mm: Vec<f64>,
+    /// Angle between the estimated and the true rotation, degrees.
+    pub rotation_deg: Vec<f64>,
+}
+
+impl PoseErrors {
+    /// The `q`-quantile (0 to 1, nearest rank) of the position errors, mm; NaN when empty.
+    pub fn translation_quantile_mm(&self, q: f64) -> f64 {
+        quantile(&self.translation_mm, q)
+    }
+
+    /// The `q`-quantile (0 to 1, nearest rank) of the rotation errors, degrees; NaN when
+    /// empty.
+    pub fn rotation_quantile_deg(&self, q: f64) -> f64 {
+        quantile(&self.rotation_deg, q)
+    }
+}
+
+/// The nearest-rank `q`-quantile of `values` (NaN when empty).
+fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let rank = (q.clamp(0.0, 1.0) * sorted.len() as f64).ceil() as usize;
+    sorted
+        .get(rank.saturating_sub(1))
+        .copied()
+        .unwrap_or(f64::NAN)
+}
+
 /// Counts and sums over a set of frames.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Tally {
@@ -202,6 +263,9 @@ pub struct Tally {
     pub misread: usize,
     /// Time spent detecting, s (the calls alone, one after another on one thread).
     pub detect_seconds: f64,
+    /// The pose errors of each [`PosePath`] (in [`PosePath::ALL`]'s order), over the frames
+    /// that all three paths could pose, so that they compare on the same frames.
+    pub pose: [PoseErrors; 3],
 }
 
 impl Tally {
@@ -247,6 +311,10 @@ impl Tally {
         self.in_part_off += other.in_part_off;
         self.misread += other.misread;
         self.detect_seconds += other.detect_seconds;
+        for (mine, theirs) in self.pose.iter_mut().zip(&other.pose) {
+            mine.translation_mm.extend(&theirs.translation_mm);
+            mine.rotation_deg.extend(&theirs.rotation_deg);
+        }
     }
 
     /// Counts one verdict.
@@ -296,13 +364,14 @@ impl AccuracyReport {
 }
 
 /// Renders the frames of `study` (`target` seen by `camera`, markers of DICT_4X4_100), runs
-/// each of `detectors` on each, and scores them.
+/// each of `detectors` on each, scores the detections, and estimates and scores the pose by
+/// each [`PosePath`].
 ///
 /// Each frame is rendered once and detected by every configuration in turn, so the reports
 /// compare the configurations on the same images.
 ///
 /// # Errors
-/// As [`StudyParams::check`], [`Detector::new`] and [`render`].
+/// As [`StudyParams::check`], [`Detector::new`], [`render`] and [`FrameSolver::new`].
 pub fn measure_accuracy(
     target: &Target,
     camera: &Camera,
@@ -310,9 +379,21 @@ pub fn measure_accuracy(
     detectors: &[DetectorParams],
 ) -> Result<Vec<AccuracyReport>> {
     let frames = study_frames(study)?;
+    let pnp = || PnpParams::default().check().map_err(VisionError::from);
+    let solver = |params: &DetectorParams, rule: bool| -> Result<FrameSolver> {
+        let detector = Detector::new(&DICT_4X4_100, params.clone())?;
+        let frames = FrameSolver::new(detector, target.clone(), *camera, pnp()?, MIN_MARKERS)?;
+        if rule {
+            Ok(frames)
+        } else {
+            frames.with_outlier_rule(None)
+        }
+    };
+    // Per configuration: the frame solver with the outlier rule (which also detects), and one
+    // without it.
     let mut runs = detectors
         .iter()
-        .map(|params| Detector::new(&DICT_4X4_100, params.clone()))
+        .map(|params| Ok((solver(params, true)?, solver(params, false)?)))
         .collect::<Result<Vec<_>>>()?;
     let mut reports: Vec<AccuracyReport> = detectors
         .iter()
@@ -324,10 +405,8 @@ pub fn measure_accuracy(
     for (k, frame) in frames.iter().enumerate() {
         let params = frame.condition.render_params(frame.noise_seed);
         let rendered = render(target, &DICT_4X4_100, camera, &frame.pose, &params)?;
-        for (detector, report) in runs.iter_mut().zip(&mut reports) {
-            let start = Instant::now();
-            let found = detector.detect(&rendered.image);
-            let seconds = start.elapsed().as_secs_f64();
+        for ((with_rule, without_rule), report) in runs.iter_mut().zip(&mut reports) {
+            let result = with_rule.solve(&rendered.image)?;
             let tally = &mut report.by_condition[k % 3];
             tally.frames += 1;
             tally.listed += rendered.markers.len();
@@ -336,9 +415,33 @@ pub fn measure_accuracy(
                 .iter()
                 .filter(|m| marker_size_px(&m.corners) >= RESOLVED_PX)
                 .count();
-            tally.detect_seconds += seconds;
-            for scored in score(&found, &rendered, target, camera, &frame.pose) {
-                tally.count(&scored.verdict);
+            tally.detect_seconds += result.detect_seconds;
+            let scored = score(&result.detected, &rendered, target, camera, &frame.pose);
+            for s in &scored {
+                tally.count(&s.verdict);
+            }
+            let whole: Vec<DetectedMarker> = result
+                .detected
+                .iter()
+                .zip(&scored)
+                .filter(|(_, s)| matches!(s.verdict, Verdict::Whole { .. }))
+                .map(|(m, _)| m.clone())
+                .collect();
+            let poses = [
+                result.pose,
+                without_rule.solve_detected(result.detected).pose,
+                without_rule.solve_detected(whole).pose,
+            ];
+            if let [Ok(a), Ok(b), Ok(c)] = &poses {
+                for (errors, estimate) in tally.pose.iter_mut().zip([a, b, c]) {
+                    let pose = &estimate.pose;
+                    errors
+                        .translation_mm
+                        .push((pose.translation - frame.pose.translation).norm());
+                    errors
+                        .rotation_deg
+                        .push(pose.angular_distance_deg(&frame.pose));
+                }
             }
         }
     }
@@ -461,5 +564,26 @@ mod tests {
         assert!((total.mean_corner_error_px() - 4.0 / 48.0).abs() < 1e-15);
         assert_eq!(total.max_corner_error_px, 0.9);
         assert!((total.recall() - 12.0 / 14.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn pose_errors_merge_and_give_nearest_rank_quantiles() {
+        let errors = |mm: &[f64]| PoseErrors {
+            translation_mm: mm.to_vec(),
+            rotation_deg: mm.iter().map(|v| v / 10.0).collect(),
+        };
+        let mut a = Tally::default();
+        a.pose[1] = errors(&[4.0, 1.0]);
+        let mut b = Tally::default();
+        b.pose[1] = errors(&[3.0, 2.0, 5.0]);
+        a.add(&b);
+        let e = &a.pose[1];
+        assert_eq!(e.translation_mm, [4.0, 1.0, 3.0, 2.0, 5.0]);
+        assert_eq!(e.translation_quantile_mm(0.5), 3.0);
+        assert_eq!(e.translation_quantile_mm(0.0), 1.0);
+        assert_eq!(e.translation_quantile_mm(0.8), 4.0);
+        assert_eq!(e.translation_quantile_mm(1.0), 5.0);
+        assert!((e.rotation_quantile_deg(1.0) - 0.5).abs() < 1e-15);
+        assert!(a.pose[0].translation_quantile_mm(0.5).is_nan());
     }
 }

@@ -1,6 +1,6 @@
 //! The detector on 30 frames of the accuracy study (`pose_vision::accuracy`: seeded poses of
 //! the paper's target, clean, noisy and blurred), both modes, scored against the renderer's
-//! truth. `cargo run --release --example detect_accuracy` prints the same figures on 150.
+//! truth, and the poses PnP makes of the detections. `cargo run --release --example detect_accuracy` prints the same figures on 150.
 
 use pose_vision::accuracy::{StudyParams, measure_accuracy};
 use pose_vision::{Camera, DetectorParams, Target};
@@ -49,6 +49,24 @@ fn the_study_frames_are_read_without_misreads_to_a_tenth_of_a_pixel() {
         // crossed by a wedge's edge; OpenCV 5.1 does not read it either.
         assert!(t.found_resolved + 1 >= t.listed_resolved, "{mode}");
         assert!(t.listed_resolved >= 90, "{mode}");
+        // The pose: leaving out the markers out of line with the others (the markers read in
+        // part among them) halves the median error of taking every marker (30 frames: 0.32
+        // against 1.06 mm by default, 0.47 against 0.79 mm decimated), to near what only the
+        // whole markers give (0.29, 0.28 mm).
+        let [rule, all, whole] = &t.pose;
+        eprintln!(
+            "{mode}: {} frames posed, median position error {:.3} mm with the outlier rule, \
+             {:.3} mm with every marker, {:.3} mm with the whole ones",
+            rule.translation_mm.len(),
+            rule.translation_quantile_mm(0.5),
+            all.translation_quantile_mm(0.5),
+            whole.translation_quantile_mm(0.5)
+        );
+        assert!(rule.translation_mm.len() >= 25, "{mode}");
+        assert!(rule.translation_quantile_mm(0.5) < 0.7 * all.translation_quantile_mm(0.5));
+        assert!(whole.translation_quantile_mm(0.5) < 0.7 * all.translation_quantile_mm(0.5));
+        assert!(rule.translation_quantile_mm(1.0) < 5.0, "{mode}");
+        assert!(rule.rotation_quantile_deg(1.0) < 0.5, "{mode}");
     }
     // The decimated mode reads every resolved marker, the 45° ones too (their shrunk contours
     // were not quadrilaterals under OpenCV's tolerance).

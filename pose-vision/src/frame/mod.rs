@@ -176,6 +176,15 @@ impl FrameSolver {
         let clock = Instant::now();
         let detected = self.detector.detect(image);
         let detect_seconds = clock.elapsed().as_secs_f64();
+        Ok(FrameResult {
+            detect_seconds,
+            ..self.solve_detected(detected)
+        })
+    }
+
+    /// PnP on markers found beforehand (by this pipeline's detector or another), as
+    /// [`solve`](Self::solve) runs it after detecting; [`FrameResult::detect_seconds`] is 0.
+    pub fn solve_detected(&self, detected: Vec<DetectedMarker>) -> FrameResult {
         let correspondences = Correspondences::match_target(&self.target, &detected);
         let found = correspondences.markers.len();
         let (pose, pnp_seconds) = if found < self.min_markers {
@@ -218,14 +227,14 @@ impl FrameSolver {
             }
             Err(why) => (Err(why), Vec::new()),
         };
-        Ok(FrameResult {
+        FrameResult {
             detected,
             correspondences,
             pose,
             outliers,
-            detect_seconds,
+            detect_seconds: 0.0,
             pnp_seconds,
-        })
+        }
     }
 }
 

@@ -60,6 +60,15 @@ fn a_rendered_frame_gives_the_true_pose() {
     assert!(angle_deg < 0.05, "{angle_deg}°");
     assert!(pnp.rmse_px < 0.2, "{} px", pnp.rmse_px);
     assert!(result.correspondences.foreign.is_empty());
+    // The same detections solved on their own give the same pose and pairs, bit for bit.
+    let again = frame.solve_detected(result.detected.clone());
+    assert_eq!(again.pose.unwrap().pose, pnp.pose);
+    assert_eq!(again.correspondences, result.correspondences);
+    assert_eq!(again.outliers, result.outliers);
+    assert_eq!(again.detect_seconds, 0.0);
+    // Too few of them: no pose, and why.
+    let one = solver(2).solve_detected(result.detected[..1].to_vec());
+    assert!(one.pose.unwrap_err().contains("1 of"));
 }
 
 #[test]
