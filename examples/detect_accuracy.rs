@@ -12,9 +12,9 @@ use std::error::Error;
 
 use pose_vision::accuracy::{
     AccuracyReport, Condition, GROSS_PX, MIN_MARKERS, OFF_PX, PosePath, RESOLVED_PX, StudyParams,
-    Tally, measure_accuracy,
+    Tally, default_and_decimated, measure_accuracy,
 };
-use pose_vision::{Camera, DetectorParams, Target};
+use pose_vision::{Camera, Target};
 
 fn row(mode: &str, condition: &str, t: &Tally) {
     println!(
@@ -71,13 +71,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     if let Some(seed) = args.next() {
         study.seed = seed.parse()?;
     }
-    let detectors = [
-        DetectorParams::default(),
-        DetectorParams {
-            decimation: 2,
-            ..DetectorParams::default()
-        },
-    ];
+    let detectors = default_and_decimated();
     let reports = measure_accuracy(
         &Target::paper(),
         &Camera::bench_640x480(),

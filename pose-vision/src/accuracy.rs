@@ -363,6 +363,18 @@ impl AccuracyReport {
     }
 }
 
+/// The two configurations the README's figures compare: the default detector and the one
+/// decimated by 2.
+pub fn default_and_decimated() -> [DetectorParams; 2] {
+    [
+        DetectorParams::default(),
+        DetectorParams {
+            decimation: 2,
+            ..DetectorParams::default()
+        },
+    ]
+}
+
 /// Renders the frames of `study` (`target` seen by `camera`, markers of DICT_4X4_100), runs
 /// each of `detectors` on each, scores the detections, and estimates and scores the pose by
 /// each [`PosePath`].

@@ -2,8 +2,8 @@
 //! the paper's target, clean, noisy and blurred), both modes, scored against the renderer's
 //! truth, and the poses PnP makes of the detections. `cargo run --release --example detect_accuracy` prints the same figures on 150.
 
-use pose_vision::accuracy::{StudyParams, measure_accuracy};
-use pose_vision::{Camera, DetectorParams, Target};
+use pose_vision::accuracy::{StudyParams, default_and_decimated, measure_accuracy};
+use pose_vision::{Camera, Target};
 
 #[test]
 fn the_study_frames_are_read_without_misreads_to_a_tenth_of_a_pixel() {
@@ -11,13 +11,7 @@ fn the_study_frames_are_read_without_misreads_to_a_tenth_of_a_pixel() {
         frames: 30,
         ..StudyParams::default()
     };
-    let detectors = [
-        DetectorParams::default(),
-        DetectorParams {
-            decimation: 2,
-            ..DetectorParams::default()
-        },
-    ];
+    let detectors = default_and_decimated();
     let reports = measure_accuracy(
         &Target::paper(),
         &Camera::bench_640x480(),
