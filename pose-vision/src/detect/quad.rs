@@ -20,8 +20,9 @@ pub(crate) const MIN_SIDE_PX: f64 = 5.0;
 
 /// The least Douglas–Peucker tolerance for a border traced on a shrunk image, in its pixels.
 /// OpenCV's tolerance, 3 % of the border, is under a pixel for a border of fewer than 34
-/// pixels; on a shrunk image that is a marker of up to some 16 px at full resolution, whose
-/// corners the shrinking has rounded off by about a shrunk pixel, so the approximation kept
+/// pixels; on an image shrunk by 2 that is a marker of up to some 17 px at full resolution, or
+/// 24 px at 45° (a diagonal border has a pixel per √2 of its length), whose corners the
+/// shrinking has rounded off by about a shrunk pixel, so the approximation kept
 /// five or six vertices and the marker was never a candidate (at 45° to the image axes, 18–22
 /// px markers were missed; 1.25 px is the least tolerance that made them quadrilaterals).
 /// Full-resolution borders keep OpenCV's tolerance, so the default mode is unchanged.
