@@ -101,8 +101,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     print_poses("decimated 2", &reports[1]);
     println!(
         "Pose errors of the frames all three paths could pose (at least {MIN_MARKERS} markers): \
-         OutlierRule is the frame solver's path (markers out of line with the others left out, \
-         as `sins pose` does); AllMarkers takes every marker detected (OpenCV's pipeline); \
+         OutlierRule is the frame solver's path (markers with a strip of their frame hidden, \
+         and those out of line with the others, left out, as `sins pose` does); AllMarkers takes every marker detected (OpenCV's pipeline); \
          WholeMarkers only the markers the renderer shows whole (what skipping every partly \
          hidden marker would give). Corner errors alone: the true camera and target."
     );

@@ -160,8 +160,10 @@ pub fn measure_accuracy(
                 .collect();
             let poses = [
                 result.pose,
-                without_rule.solve_detected(result.detected).pose,
-                without_rule.solve_detected(whole).pose,
+                without_rule
+                    .solve_detected(&rendered.image, result.detected)
+                    .pose,
+                without_rule.solve_detected(&rendered.image, whole).pose,
             ];
             if let [Ok(a), Ok(b), Ok(c)] = &poses {
                 for (errors, estimate) in tally.pose.iter_mut().zip([a, b, c]) {

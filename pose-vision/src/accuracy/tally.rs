@@ -10,8 +10,9 @@ use crate::render::Verdict;
 /// target, [`crate::pnp::PnpParams::default`], at least [`super::MIN_MARKERS`] markers).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum PosePath {
-    /// Every marker detected, those out of line with the others left out
-    /// ([`crate::frame::OutlierRule`]'s default): the frame solver's path, `sins pose`'s.
+    /// Every marker detected, those with a strip of their frame hidden and those out of line
+    /// with the others left out ([`crate::frame::OutlierRule`]'s default): the frame solver's
+    /// path, `sins pose`'s.
     OutlierRule,
     /// Every marker detected, none left out: OpenCV's pipeline.
     AllMarkers,

@@ -38,6 +38,7 @@ mod contour;
 mod decimate;
 mod decode;
 mod farthest;
+mod hidden_strip;
 mod params;
 mod quad;
 mod refine;
@@ -58,6 +59,7 @@ use quad::{Candidate, Gates};
 use region::Region;
 use threshold::{MAX_WINDOWS, Thresholder};
 
+pub use hidden_strip::{HiddenStrip, hidden_strip};
 pub use params::DetectorParams;
 
 /// A marker found in an image.
@@ -161,6 +163,11 @@ impl Detector {
             params,
             scratch: Scratch::default(),
         })
+    }
+
+    /// The dictionary the markers are read from.
+    pub fn dictionary(&self) -> &Dictionary {
+        &self.dictionary
     }
 
     /// The parameters.

@@ -13,7 +13,7 @@ use std::time::Instant;
 use nalgebra::{Vector2, Vector3};
 
 use crate::camera::Camera;
-use crate::detect::{DetectedMarker, Detector};
+use crate::detect::{DetectedMarker, Detector, hidden_strip};
 use crate::error::{Result, VisionError};
 use crate::image::GrayImage;
 use crate::pnp::{PnpResult, PnpSolver};
@@ -178,13 +178,15 @@ impl FrameSolver {
         let detect_seconds = clock.elapsed().as_secs_f64();
         Ok(FrameResult {
             detect_seconds,
-            ..self.solve_detected(detected)
+            ..self.solve_detected(image, detected)
         })
     }
 
-    /// PnP on markers found beforehand (by this pipeline's detector or another), as
+    /// PnP on markers found beforehand in `image` (by this pipeline's detector or another), as
     /// [`solve`](Self::solve) runs it after detecting; [`FrameResult::detect_seconds`] is 0.
-    pub fn solve_detected(&self, detected: Vec<DetectedMarker>) -> FrameResult {
+    /// The image is where the outlier rule measures each marker's frame
+    /// ([`OutlierRule::hidden_strip_cells`]).
+    pub fn solve_detected(&self, image: &GrayImage, detected: Vec<DetectedMarker>) -> FrameResult {
         let correspondences = Correspondences::match_target(&self.target, &detected);
         let found = correspondences.markers.len();
         let (pose, pnp_seconds) = if found < self.min_markers {
@@ -197,19 +199,25 @@ impl FrameSolver {
             )
         } else {
             let clock = Instant::now();
-            let (object, image) = (&correspondences.object, &correspondences.image);
+            let kept = self.markers_with_whole_frames(image, &correspondences);
+            let (object, pixels) = (&correspondences.object, &correspondences.image);
             let pose = self
                 .solver
-                .solve(&self.camera, object, image)
+                .solve(
+                    &self.camera,
+                    &outliers::corners_of(object, &kept),
+                    &outliers::corners_of(pixels, &kept),
+                )
                 .map_err(|e| format!("PnP failed: {e}"))
                 .map(|first| match &self.outliers {
                     Some(rule) => outliers::refine_without_outliers(
                         &self.solver,
                         &self.camera,
                         object,
-                        image,
+                        pixels,
                         first,
                         rule,
+                        kept,
                     ),
                     None => (first, Vec::new()),
                 });
@@ -234,6 +242,34 @@ impl FrameSolver {
             outliers,
             detect_seconds: 0.0,
             pnp_seconds,
+        }
+    }
+
+    /// The positions (in `pairs.markers`) of the markers PnP starts from: all of them, less
+    /// those whose frame the outlier rule finds cut ([`OutlierRule::hidden_strip_cells`])
+    /// when enough others remain.
+    fn markers_with_whole_frames(&self, image: &GrayImage, pairs: &Correspondences) -> Vec<usize> {
+        let all: Vec<usize> = (0..pairs.markers.len()).collect();
+        let Some(rule) = &self.outliers else {
+            return all;
+        };
+        let dictionary = self.detector.dictionary();
+        let whole: Vec<usize> = all
+            .iter()
+            .copied()
+            .filter(|&k| {
+                let id = self.target.markers()[pairs.markers[k]].id;
+                let corners: [Vector2<f64>; 4] = std::array::from_fn(|c| pairs.image[4 * k + c]);
+                let strip = dictionary
+                    .bits(id)
+                    .and_then(|bits| hidden_strip(image, &corners, bits));
+                !strip.is_some_and(|t| outliers::is_hidden_in_part(rule, t))
+            })
+            .collect();
+        if whole.len() >= rule.min_kept.max(self.min_markers) {
+            whole
+        } else {
+            all
         }
     }
 }

@@ -12,6 +12,7 @@
 use nalgebra::{Vector2, Vector3};
 
 use crate::camera::Camera;
+use crate::detect::HiddenStrip;
 use crate::error::{Result, VisionError};
 use crate::pnp::{PnpResult, PnpSolver};
 
@@ -29,6 +30,19 @@ pub struct OutlierRule {
     pub floor_px: f64,
     /// Fewest markers kept (default 3): with fewer, the quartile says nothing.
     pub min_kept: usize,
+    /// A marker along one side of whose black frame a strip seems hidden
+    /// ([`crate::detect::hidden_strip`]: its corners then lie on the occluder's edge), wider
+    /// than this fraction of a cell and than [`hidden_strip_px`](Self::hidden_strip_px), is
+    /// left out before the first solve, if at least `min_kept` markers remain (default 0.1;
+    /// infinite: never). On the accuracy study's 150 frames (default detector) the defaults
+    /// flag 54 of the 63 markers read in part with a corner more than 0.5 px off and none of
+    /// those within 0.5 px, and 16 of the 1264 whole markers, 14 of them with a corner more
+    /// than 0.5 px off and none of the 528 well resolved (18 px and more). A marker image
+    /// scaled by nearest neighbour to a size that is not a multiple of 6 px has a frame side up
+    /// to a pixel narrower than a cell, and may be flagged too.
+    pub hidden_strip_cells: f64,
+    /// See [`hidden_strip_cells`](Self::hidden_strip_cells) (default 0.4 px).
+    pub hidden_strip_px: f64,
 }
 
 impl Default for OutlierRule {
@@ -37,6 +51,8 @@ impl Default for OutlierRule {
             factor: 3.0,
             floor_px: 0.5,
             min_kept: 3,
+            hidden_strip_cells: 0.1,
+            hidden_strip_px: 0.4,
         }
     }
 }
@@ -46,7 +62,7 @@ impl OutlierRule {
     ///
     /// # Errors
     /// [`VisionError::InvalidParameter`] for a factor below 1, a negative or non-finite floor,
-    /// or fewer than 2 markers kept.
+    /// fewer than 2 markers kept, or a negative or NaN frame tolerance.
     pub fn check(self) -> Result<Self> {
         if !(self.factor.is_finite() && self.factor >= 1.0) {
             return Err(VisionError::invalid(
@@ -62,6 +78,18 @@ impl OutlierRule {
                 "finite and ≥ 0 px",
             ));
         }
+        for (name, value) in [
+            ("hidden_strip_cells", self.hidden_strip_cells),
+            ("hidden_strip_px", self.hidden_strip_px),
+        ] {
+            if value.is_nan() || value < 0.0 {
+                return Err(VisionError::invalid(
+                    name,
+                    value,
+                    "≥ 0 (infinite to never leave a marker out for its frame)",
+                ));
+            }
+        }
         if self.min_kept < 2 {
             return Err(VisionError::invalid(
                 "min_kept",
@@ -73,9 +101,15 @@ impl OutlierRule {
     }
 }
 
-/// The pose from `first` (PnP on every marker, four points each in `object` and `image`) with
-/// the markers `rule` finds out of line left out, one at a time, the worst first; and the
-/// positions (in marker order) of those left out.
+/// Whether `rule` leaves out a marker with `strip` of its frame hidden.
+pub(super) fn is_hidden_in_part(rule: &OutlierRule, strip: HiddenStrip) -> bool {
+    strip.width_px > rule.hidden_strip_px
+        && strip.width_px > rule.hidden_strip_cells * strip.cell_px
+}
+
+/// The pose from `first` (PnP on the markers `kept`, four points each in `object` and `image`)
+/// with the markers `rule` finds out of line left out, one at a time, the worst first; and the
+/// positions (in marker order) of those left out, the ones not in `kept` among them.
 pub(super) fn refine_without_outliers(
     solver: &PnpSolver,
     camera: &Camera,
@@ -83,10 +117,12 @@ pub(super) fn refine_without_outliers(
     image: &[Vector2<f64>],
     first: PnpResult,
     rule: &OutlierRule,
+    mut kept: Vec<usize>,
 ) -> (PnpResult, Vec<usize>) {
-    let mut kept: Vec<usize> = (0..object.len() / 4).collect();
     let mut best = first;
-    let mut left_out = Vec::new();
+    let mut left_out: Vec<usize> = (0..object.len() / 4)
+        .filter(|m| !kept.contains(m))
+        .collect();
     while kept.len() > rule.min_kept {
         let Some(errors) = marker_errors(camera, &best, object, image, &kept) else {
             break;
@@ -119,7 +155,7 @@ pub(super) fn refine_without_outliers(
 }
 
 /// The four corners of each of `markers`, in order, from every marker's corners `all`.
-fn corners_of<T: Copy>(all: &[T], markers: &[usize]) -> Vec<T> {
+pub(super) fn corners_of<T: Copy>(all: &[T], markers: &[usize]) -> Vec<T> {
     markers
         .iter()
         .flat_map(|&m| all[4 * m..4 * m + 4].iter().copied())
@@ -153,6 +189,11 @@ mod tests {
     use crate::pose::Pose;
     use crate::target::Target;
     use nalgebra::Vector3;
+
+    /// Every marker of `object` (four corners each).
+    fn all(object: &[Vector3<f64>]) -> Vec<usize> {
+        (0..object.len() / 4).collect()
+    }
 
     /// The paper target's corners of markers `ids` projected at `truth`, with a small
     /// deterministic jitter (a detector's), and `shift` px added to the last two corners of the
@@ -195,8 +236,15 @@ mod tests {
         let (object, image) = pairs(&camera, &truth, &IDS, &[6, 13], 2.0);
         let first = solver.solve(&camera, &object, &image).unwrap();
         let rule = OutlierRule::default().check().unwrap();
-        let (refined, left_out) =
-            refine_without_outliers(&solver, &camera, &object, &image, first.clone(), &rule);
+        let (refined, left_out) = refine_without_outliers(
+            &solver,
+            &camera,
+            &object,
+            &image,
+            first.clone(),
+            &rule,
+            all(&object),
+        );
         assert_eq!(left_out, [5, 7], "positions of ids 6 and 13");
         let error = |r: &PnpResult| (r.pose.translation - truth.translation).norm();
         assert!(error(&refined) < 0.1, "{} mm", error(&refined));
@@ -215,10 +263,55 @@ mod tests {
         let (object, image) = pairs(&camera, &truth, &IDS, &[], 0.0);
         let first = solver.solve(&camera, &object, &image).unwrap();
         let rule = OutlierRule::default();
-        let (refined, left_out) =
-            refine_without_outliers(&solver, &camera, &object, &image, first.clone(), &rule);
+        let (refined, left_out) = refine_without_outliers(
+            &solver,
+            &camera,
+            &object,
+            &image,
+            first.clone(),
+            &rule,
+            all(&object),
+        );
         assert!(left_out.is_empty());
         assert_eq!(refined, first);
+    }
+
+    #[test]
+    fn markers_left_out_before_the_first_solve_are_reported() {
+        // Ids 6 and 13 two pixels off; 6 left out beforehand (as for a hidden strip): the
+        // rule then finds 13 alone, and both are reported.
+        let (camera, truth, solver) = setting();
+        let (object, image) = pairs(&camera, &truth, &IDS, &[6, 13], 2.0);
+        let kept: Vec<usize> = all(&object).into_iter().filter(|&m| m != 5).collect();
+        let first = solver
+            .solve(
+                &camera,
+                &corners_of(&object, &kept),
+                &corners_of(&image, &kept),
+            )
+            .unwrap();
+        let rule = OutlierRule::default();
+        let (refined, left_out) =
+            refine_without_outliers(&solver, &camera, &object, &image, first, &rule, kept);
+        assert_eq!(left_out, [5, 7]);
+        assert!((refined.pose.translation - truth.translation).norm() < 0.1);
+    }
+
+    #[test]
+    fn a_hidden_strip_counts_when_wider_than_both_tolerances() {
+        let rule = OutlierRule::default();
+        let strip = |width_px, cell_px| HiddenStrip { width_px, cell_px };
+        // 0.1 of a cell and 0.4 px: the wider of the two applies.
+        assert!(is_hidden_in_part(&rule, strip(0.45, 3.0)));
+        assert!(!is_hidden_in_part(&rule, strip(0.35, 3.0)));
+        assert!(!is_hidden_in_part(&rule, strip(0.9, 10.0)));
+        assert!(is_hidden_in_part(&rule, strip(1.1, 10.0)));
+        let never = OutlierRule {
+            hidden_strip_cells: f64::INFINITY,
+            ..rule
+        };
+        assert!(never.check().is_ok());
+        assert!(!is_hidden_in_part(&never, strip(100.0, 3.0)));
     }
 
     #[test]
@@ -228,8 +321,15 @@ mod tests {
         let (object, image) = pairs(&camera, &truth, &ids, &[2, 3], 3.0);
         let first = solver.solve(&camera, &object, &image).unwrap();
         let rule = OutlierRule::default();
-        let (_, left_out) =
-            refine_without_outliers(&solver, &camera, &object, &image, first, &rule);
+        let (_, left_out) = refine_without_outliers(
+            &solver,
+            &camera,
+            &object,
+            &image,
+            first,
+            &rule,
+            all(&object),
+        );
         assert!(left_out.len() <= 1, "{left_out:?}");
     }
 
@@ -246,5 +346,17 @@ mod tests {
             .contains("floor_px")
         );
         assert!(bad(OutlierRule { min_kept: 1, ..d }).contains("min_kept"));
+        for value in [-0.1, f64::NAN] {
+            let cells = OutlierRule {
+                hidden_strip_cells: value,
+                ..d
+            };
+            assert!(bad(cells).contains("hidden_strip_cells"));
+            let px = OutlierRule {
+                hidden_strip_px: value,
+                ..d
+            };
+            assert!(bad(px).contains("hidden_strip_px"));
+        }
     }
 }

@@ -61,13 +61,13 @@ fn a_rendered_frame_gives_the_true_pose() {
     assert!(pnp.rmse_px < 0.2, "{} px", pnp.rmse_px);
     assert!(result.correspondences.foreign.is_empty());
     // The same detections solved on their own give the same pose and pairs, bit for bit.
-    let again = frame.solve_detected(result.detected.clone());
+    let again = frame.solve_detected(&rendered.image, result.detected.clone());
     assert_eq!(again.pose.unwrap().pose, pnp.pose);
     assert_eq!(again.correspondences, result.correspondences);
     assert_eq!(again.outliers, result.outliers);
     assert_eq!(again.detect_seconds, 0.0);
     // Too few of them: no pose, and why.
-    let one = solver(2).solve_detected(result.detected[..1].to_vec());
+    let one = solver(2).solve_detected(&rendered.image, result.detected[..1].to_vec());
     assert!(one.pose.unwrap_err().contains("1 of"));
 }
 
@@ -133,4 +133,51 @@ fn twice_seen_and_foreign_ids_are_not_used() {
     assert!(pairs.markers.is_empty() && pairs.object.is_empty());
     assert_eq!(pairs.ambiguous, vec![id]);
     assert_eq!(pairs.foreign, vec![foreign]);
+}
+
+#[test]
+fn markers_read_with_a_strip_of_their_frame_hidden_are_left_out() {
+    // Frame 2 of the accuracy study: the top face's edge hides a strip of three ramp markers'
+    // lower edges (ids 13, 21, 37: corners 2 and 3 some 2–3 px off).
+    use crate::accuracy::{StudyParams, study_frames};
+    let study = StudyParams {
+        frames: 3,
+        ..StudyParams::default()
+    };
+    let frame = &study_frames(&study).unwrap()[2];
+    let camera = Camera::bench_640x480();
+    let params = frame.condition.render_params(frame.noise_seed);
+    let rendered = render(
+        &Target::paper(),
+        &DICT_4X4_100,
+        &camera,
+        &frame.pose,
+        &params,
+    )
+    .unwrap();
+    let detector = Detector::new(&DICT_4X4_100, DetectorParams::default()).unwrap();
+    let pnp = PnpParams::default().check().unwrap();
+    let mut frames = FrameSolver::new(detector, Target::paper(), camera, pnp, 2).unwrap();
+    let result = frames.solve(&rendered.image).unwrap();
+    for id in [13, 21, 37] {
+        assert!(result.detected.iter().any(|m| m.id == id), "{id} read");
+        assert!(
+            rendered.markers.iter().all(|m| m.id != id),
+            "{id} shown in part"
+        );
+        assert!(result.outliers.contains(&id), "{id}: {:?}", result.outliers);
+    }
+    let error = |r: &FrameResult| {
+        let pose = &r.pose.as_ref().unwrap().pose;
+        (pose.translation - frame.pose.translation).norm()
+    };
+    // Without the check, as OpenCV's pipeline takes them, the pose is worse.
+    let every = frames.with_outlier_rule(None).unwrap();
+    let all = every.solve_detected(&rendered.image, result.detected.clone());
+    eprintln!(
+        "{:.3} mm without them, {:.3} mm with them",
+        error(&result),
+        error(&all)
+    );
+    assert!(error(&result) < 0.5 * error(&all));
 }
