@@ -17,6 +17,7 @@ use nalgebra::Vector2;
 
 use super::bilinear;
 use super::decode::SquareToQuad;
+use super::refine::edge_by_area;
 use crate::aruco::Bits4x4;
 use crate::image::GrayImage;
 
@@ -33,9 +34,6 @@ const MIN_CELL_PX: f64 = 2.0;
 
 /// How deep a side's edge is looked for: the first white cell within this many cells of it.
 const MAX_DEPTH: usize = 2;
-
-/// Smallest contrast, gray levels, between a profile's ends for it to count.
-const MIN_CONTRAST: f64 = 20.0;
 
 /// The widest strip of a marker's frame that seems hidden, along one of its sides.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,22 +131,17 @@ pub fn hidden_strip(
 }
 
 /// The distance from `start` along `n` of the dark-to-bright edge within `length` pixels, by
-/// the area rule, or `None` for too little contrast or a profile outside the image.
+/// the area rule (module `refine`), or `None` for too little contrast or a profile outside the
+/// image.
 fn edge(image: &GrayImage, start: Vector2<f64>, n: Vector2<f64>, length: f64) -> Option<f64> {
     let steps = ((length / STEP_PX).round() as usize).max(4);
     let step = length / steps as f64;
     let mut buffer = [0.0f64; 2 * (REACH_PX / STEP_PX) as usize + 1];
     let profile = buffer.get_mut(..=steps)?;
     bilinear::profile(image, start, n, step, profile)?;
-    let (dark, bright) = (profile[0], profile[steps]);
-    let contrast = bright - dark;
-    if contrast < MIN_CONTRAST {
-        return None;
-    }
-    let f = |v: f64| ((v - dark) / contrast).clamp(0.0, 1.0);
-    let inner: f64 = profile[1..steps].iter().map(|&v| f(v)).sum();
-    let area = step * (0.5 * (f(profile[0]) + f(profile[steps])) + inner);
-    Some(length - area)
+    // Single samples for the plateaus: the profile spans only a cell, and a sample a pixel
+    // into it would still see the edge's blur.
+    edge_by_area(profile, profile[0], profile[steps], step)
 }
 
 #[cfg(test)]

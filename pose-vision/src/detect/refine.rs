@@ -195,14 +195,22 @@ fn edge_in_profile(
     bilinear::profile(image, base, n, PROFILE_STEP, profile)?;
     let dark = 0.5 * (profile[0] + profile[1]);
     let bright = 0.5 * (profile[steps] + profile[steps - 1]);
+    edge_by_area(profile, dark, bright, PROFILE_STEP)
+}
+
+/// The area rule on `profile` (samples `step` pixels apart, dark to bright, with plateau levels
+/// `dark` and `bright`): the edge's distance from the first sample, where the normalised
+/// profile has as much area before it as missing after it; `None` below [`MIN_CONTRAST`].
+pub(super) fn edge_by_area(profile: &[f64], dark: f64, bright: f64, step: f64) -> Option<f64> {
+    let steps = profile.len().checked_sub(1).filter(|&n| n > 0)?;
     let contrast = bright - dark;
     if contrast < MIN_CONTRAST {
         return None;
     }
     let f = |v: f64| ((v - dark) / contrast).clamp(0.0, 1.0);
     let inner: f64 = profile[1..steps].iter().map(|&v| f(v)).sum();
-    let area = PROFILE_STEP * (0.5 * (f(profile[0]) + f(profile[steps])) + inner);
-    Some(steps as f64 * PROFILE_STEP - area)
+    let area = step * (0.5 * (f(profile[0]) + f(profile[steps])) + inner);
+    Some(steps as f64 * step - area)
 }
 
 /// The total-least-squares line through `points`: centroid and principal direction; `None`
