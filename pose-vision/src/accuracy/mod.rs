@@ -43,7 +43,8 @@ use serde::Serialize;
 pub use study::{Condition, StudyFrame, StudyParams, study_frames};
 pub use tally::{PoseErrors, PosePath, Tally};
 
-/// At most this many frames a study (about 3 minutes of rendering on two cores).
+/// At most this many frames a study (some 100 minutes of rendering on two cores: 150 frames
+/// take about 1.5 minutes).
 pub const MAX_FRAMES: usize = 10_000;
 
 /// A corner farther than this from its true position (px) counts as off.
@@ -59,7 +60,8 @@ pub const GROSS_PX: f64 = 4.0;
 /// two are not read reliably by it or by ours.)
 pub const RESOLVED_PX: f64 = 18.0;
 
-/// Fewest markers a frame's pose is estimated from (as `sins pose` asks by default).
+/// Fewest markers a frame's pose is estimated from, as in `examples/pixels_to_pose.rs` (one
+/// marker alone can give either of two mirrored poses; `sins pose` asks for 1 by default).
 pub const MIN_MARKERS: usize = 2;
 
 /// One detector configuration's results.

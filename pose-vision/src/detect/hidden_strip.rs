@@ -21,7 +21,7 @@ use super::refine::edge_by_area;
 use crate::aruco::Bits4x4;
 use crate::image::GrayImage;
 
-/// Profile samples per pixel.
+/// Pixels between profile samples.
 const STEP_PX: f64 = 0.25;
 
 /// Farthest a profile reaches from the expected edge, each way, pixels (the plateaus of a
