@@ -518,6 +518,10 @@ fn parameters_out_of_range_are_named() {
             valid_bit_id_threshold: 1.5,
             ..DetectorParams::default()
         },
+        DetectorParams {
+            min_group_distance: -0.1,
+            ..DetectorParams::default()
+        },
     ];
     let names = [
         "adaptive_thresh_win_size_min",
@@ -527,6 +531,7 @@ fn parameters_out_of_range_are_named() {
         "max_marker_perimeter_rate",
         "perspective_remove_pixel_per_cell",
         "valid_bit_id_threshold",
+        "min_group_distance",
     ];
     for (p, name) in bad.into_iter().zip(names) {
         let e = Detector::new(&DICT_4X4_100, p).unwrap_err().to_string();

@@ -4,8 +4,8 @@
 //! 1. `threshold`: adaptive mean threshold at window sizes 3, 13, 23 (constant 7), all three
 //!    in one pass from running box sums, each window one bit of one image.
 //! 2. `contour`: border following on each window's thresholded image (one scan for all).
-//! 3. `quad`: OpenCV's geometric gates and corner order; near-duplicates across thresholds
-//!    are grouped, the largest of a group read first.
+//! 3. `quad`: OpenCV's geometric gates and corner order; `group`: near-duplicates across
+//!    thresholds grouped as OpenCV groups them, the largest of a group read first.
 //! 4. `decode`: the cells through the perspective, Otsu's threshold, each cell's white
 //!    fraction against `validBitIdThreshold`, the border check and
 //!    [`Dictionary::identify_cells`]; the corners rotated so that corner 0 is the marker's
@@ -38,6 +38,7 @@ mod contour;
 mod decimate;
 mod decode;
 mod farthest;
+mod group;
 mod hidden_strip;
 mod params;
 mod quad;
@@ -55,6 +56,7 @@ use crate::image::GrayImage;
 use contour::BorderFollower;
 use decimate::Decimator;
 use decode::{Reading, Sampling};
+use group::Grouper;
 use quad::{Candidate, Gates};
 use region::Region;
 use threshold::{MAX_WINDOWS, Thresholder};
@@ -83,7 +85,7 @@ struct Scratch {
     /// The candidates of a crop of the second look, before those outside its exact zone are
     /// left out.
     crop_candidates: Vec<Candidate>,
-    group: Vec<usize>,
+    grouper: Grouper,
     canonical: Vec<u8>,
     edge_points: Vec<Vector2<f64>>,
 }
@@ -283,7 +285,7 @@ impl Detector {
         let Scratch {
             candidates,
             small_regions,
-            group,
+            grouper,
             canonical,
             edge_points,
             ..
@@ -304,21 +306,11 @@ impl Detector {
             sampling: Sampling::CellCentres,
             ..reading
         };
-        // Largest first, so that each group's first member is its largest.
-        candidates.sort_by_key(|c| std::cmp::Reverse(c.perimeter));
-        let n = candidates.len();
-        // Groups are the transitive closure of "too close", as OpenCV's: a union–find whose
-        // roots are the groups' largest candidates (the smaller index always becomes the root).
-        group.clear();
-        group.extend(0..n);
-        for j in 1..n {
-            for i in 0..j {
-                if too_close(&candidates[i], &candidates[j], p.min_marker_distance_rate) {
-                    let (ri, rj) = (root(group, i), root(group, j));
-                    group[ri.max(rj)] = ri.min(rj);
-                }
-            }
-        }
+        // Largest first, as OpenCV's stable sort by outline (f32, never NaN: corners are
+        // finite), so that each group's first member is its largest.
+        candidates.sort_by(|a, b| b.perimeter.total_cmp(&a.perimeter));
+        let groups =
+            grouper.reading_orders(candidates, p.min_marker_distance_rate, p.min_group_distance);
         // The decimated mode's time budget: a profile every other pixel along the sides.
         let spacing = if factor > 1 { 2.0 } else { 1.0 };
         let read = |corners: &[Vector2<f64>; 4], how: &Reading, canonical: &mut Vec<u8>| {
@@ -327,15 +319,8 @@ impl Detector {
                     .identify_cells(cells, p.error_correction_rate)
             })
         };
-        small_regions.clear();
-        let mut found = Vec::new();
-        let mut done = vec![false; n];
-        for (j, c) in candidates.iter().enumerate() {
-            let leader = root(group, j);
-            if done[leader] {
-                continue;
-            }
-            let marker = read(&c.corners, &reading, canonical).and_then(|m| {
+        let read_marker = |c: &Candidate, canonical: &mut Vec<u8>, edge_points: &mut Vec<_>| {
+            read(&c.corners, &reading, canonical).and_then(|m| {
                 // OpenCV's std::rotate by 4 − rotation: corner 0 becomes the marker's top-left.
                 let r = m.rotation as usize;
                 let corners: [Vector2<f64>; 4] =
@@ -356,16 +341,19 @@ impl Detector {
                     id: m.id,
                     corners: refined.unwrap_or(corners),
                 })
-            });
-            match marker {
-                Some(marker) => {
-                    done[leader] = true;
+            })
+        };
+        small_regions.clear();
+        let mut found = Vec::new();
+        for group in groups {
+            for c in group.iter().map(|&i| &candidates[i]) {
+                if let Some(marker) = read_marker(c, canonical, edge_points) {
                     found.push(marker);
+                    break;
                 }
-                None if factor > 1 && small::is_small(&c.corners) => {
+                if factor > 1 && small::is_small(&c.corners) {
                     small_regions.push(small::around(&c.corners));
                 }
-                None => {}
             }
         }
         found
@@ -375,34 +363,4 @@ impl Detector {
 /// The mean of a quadrilateral's corners.
 fn centre(q: &[Vector2<f64>; 4]) -> Vector2<f64> {
     q.iter().sum::<Vector2<f64>>() / 4.0
-}
-
-/// The root of `i` in the union–find `parent`, halving the paths on the way.
-fn root(parent: &mut [usize], mut i: usize) -> usize {
-    while parent[i] != i {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    i
-}
-
-/// OpenCV's test of two candidates being one marker: the mean squared distance of their
-/// corners, over the four cyclic matchings, below `(rate · shorter border)²`.
-fn too_close(a: &Candidate, b: &Candidate, rate: f64) -> bool {
-    let limit = rate * a.perimeter.min(b.perimeter) as f64;
-    // Cheap refusal first: if corner 0 of `a` is farther than 2·limit from every corner of
-    // `b`, every matching's mean squared distance is above limit².
-    if b.corners
-        .iter()
-        .all(|c| (a.corners[0] - c).norm_squared() > 4.0 * limit * limit)
-    {
-        return false;
-    }
-    (0..4).any(|shift| {
-        let d2: f64 = (0..4)
-            .map(|k| (a.corners[(k + shift) % 4] - b.corners[k]).norm_squared())
-            .sum::<f64>()
-            / 4.0;
-        d2 < limit * limit
-    })
 }

@@ -32,6 +32,14 @@ pub struct DetectorParams {
     /// Candidates whose corners are closer (root mean square, best of the four cyclic
     /// matchings) than this fraction of the shorter border are the same marker.
     pub min_marker_distance_rate: f64,
+    /// OpenCV's `minGroupDistance`, in cells (0 to 6): when a group's largest candidate is no
+    /// marker, its other candidates are read in turn, except those no farther than this from
+    /// the last one tried (root mean square corner distance), such as the same border traced
+    /// at another window. OpenCV's 0.21 makes the unrefined corners OpenCV's (all 2960
+    /// markers both find in 600 scenes warped by cv2, `benches/reference/cv_warped_scenes.py`);
+    /// 0 skips only identical quadrilaterals and reads a few more small markers (6 more of the
+    /// 1264 found in the accuracy study, 1 of 3028 in those scenes), for 1–3 % more time.
+    pub min_group_distance: f64,
     /// Pixels per cell of the image the cells are read in (1 to 64).
     pub perspective_remove_pixel_per_cell: usize,
     /// Fraction of a cell ignored at each of its sides when reading it (0 to 0.5).
@@ -79,6 +87,8 @@ impl Default for DetectorParams {
             min_corner_distance_rate: 0.05,
             min_distance_to_border: 3,
             min_marker_distance_rate: 0.125,
+            // OpenCV's 0.21f, widened to f64.
+            min_group_distance: f64::from(0.21f32),
             perspective_remove_pixel_per_cell: 4,
             perspective_remove_ignored_margin_per_cell: 0.13,
             max_erroneous_bits_in_border_rate: 0.35,
@@ -123,7 +133,7 @@ impl DetectorParams {
                 "at least 1 pixel",
             ));
         }
-        let ranges: [(&str, f64, f64, f64); 11] = [
+        let ranges: [(&str, f64, f64, f64); 12] = [
             (
                 "adaptive_thresh_constant",
                 self.adaptive_thresh_constant,
@@ -160,6 +170,7 @@ impl DetectorParams {
                 0.0,
                 1.0,
             ),
+            ("min_group_distance", self.min_group_distance, 0.0, 6.0),
             (
                 "perspective_remove_ignored_margin_per_cell",
                 self.perspective_remove_ignored_margin_per_cell,

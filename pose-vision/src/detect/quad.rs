@@ -40,9 +40,23 @@ const MIN_SHRUNK_TOLERANCE_BORDER: usize = 24;
 pub(crate) struct Candidate {
     /// Corners clockwise on screen (y down), as OpenCV orders them before decoding.
     pub corners: [Vector2<f64>; 4],
-    /// Pixels of the border it came from (OpenCV's "perimeter"), in full-image pixels: the
-    /// shrunk border's times the decimation factor.
-    pub perimeter: usize,
+    /// The length of its outline, as OpenCV measures it to sort and group candidates (the sum
+    /// of its sides in `f32`, in full-image pixels). Not the border's pixel count, which the
+    /// perimeter gate uses: a jagged border has more pixels than a straight one around the
+    /// same square, so sorting by that count read a noisy inner border of a marker's frame
+    /// before its outer one, and the marker's corners came out half a cell inside.
+    pub perimeter: f32,
+}
+
+/// OpenCV's `MarkerCandidateTree::perimeter` of clockwise corners: `f32` sides summed from
+/// side 0 → 1 on, so that candidates sort and tie as OpenCV's do.
+fn outline(corners: &[Vector2<f64>; 4]) -> f32 {
+    (0..4)
+        .map(|k| {
+            let d = corners[k].cast::<f32>() - corners[(k + 1) % 4].cast::<f32>();
+            (d.x * d.x + d.y * d.y).sqrt()
+        })
+        .sum()
 }
 
 /// The thresholds of the gates, in full-image pixels, for one image size.
@@ -119,7 +133,10 @@ pub(crate) fn candidate(
     } else {
         corners
     };
-    Some(Candidate { corners, perimeter })
+    Some(Candidate {
+        perimeter: outline(&corners),
+        corners,
+    })
 }
 
 /// The quadrilateral (clockwise on screen) whose sides are `delta` outside `c`'s, or `None`

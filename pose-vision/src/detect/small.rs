@@ -160,7 +160,7 @@ mod tests {
         let v = |x: f64, y: f64| Vector2::new(x, y);
         let square = |x: f64, y: f64, s: f64| Candidate {
             corners: [v(x, y), v(x + s, y), v(x + s, y + s), v(x, y + s)],
-            perimeter: 4 * s as usize,
+            perimeter: 4.0 * s as f32,
         };
         // A 40 × 40 crop at (10, 0) of a 100 × 100 image: the exact zone is x 12..=47, and
         // any y from the top (the image's edge) to 37.
