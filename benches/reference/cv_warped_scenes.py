@@ -73,7 +73,7 @@ def draw(n, seed, folder):
             a = cover.astype(np.float32) / 255
             big = big * (1 - a) + warped.astype(np.float32) * a
             corners = cv2.perspectiveTransform(outer.reshape(-1, 1, 2), h).reshape(-1, 2)
-            markers.append({"id": mid, "corners": corners.tolist(), "size": size})
+            markers.append({"id": mid, "corners": corners.tolist(), "size": size, "quiet": margin > 0})
             discs.append((cx, cy, r))
         img = cv2.resize(big, (W, H), interpolation=cv2.INTER_AREA)
         if kind == 3:
@@ -155,7 +155,7 @@ def main():
         e = np.array(errors[k] or [0.0])
         print(f"{k:11s} found {found[k]:5d}  wrong {len(wrong[k]):3d}  corner error mean {e.mean():.3f}"
               f"  95 % {np.percentile(e, 95):.3f}  max {e.max():.3f} px  {wrong[k][:6]}")
-    print(f"found by sins alone: {len(alone['sins'])}, by cv2 alone: {len(alone['cv2'])} {alone['cv2'][:10]}")
+    print(f"found by sins alone: {len(alone['sins'])}, by cv2 alone: {len(alone['cv2'])} {alone['cv2'][:40]}")
     print(f"unrefined corners equal to cv2's: {same} of {same + differ}")
 
 
