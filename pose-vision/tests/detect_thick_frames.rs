@@ -45,7 +45,9 @@ fn view(id: u32, side: f64, degrees: f64, sd: f64, seed: u64) -> (GrayImage, [Ve
                 80.0
             };
         }
-        (sum / 16.0 + noise.sample(&mut rng)).round().clamp(0.0, 255.0) as u8
+        (sum / 16.0 + noise.sample(&mut rng))
+            .round()
+            .clamp(0.0, 255.0) as u8
     });
     (image, corners)
 }
