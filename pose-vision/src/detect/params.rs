@@ -30,7 +30,8 @@ pub struct DetectorParams {
     /// Closest a corner may be to the image's edge, pixels.
     pub min_distance_to_border: usize,
     /// Candidates whose corners are closer (root mean square, best of the four cyclic
-    /// matchings) than this fraction of the shorter border are the same marker.
+    /// matchings) than this fraction of the smaller outline (the sum of its sides) are the
+    /// same marker.
     pub min_marker_distance_rate: f64,
     /// OpenCV's `minGroupDistance`, in cells (0 to 6): when a group's largest candidate is no
     /// marker, its other candidates are read in turn, except those no farther than this from
