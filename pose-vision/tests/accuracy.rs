@@ -44,9 +44,10 @@ fn the_study_frames_are_read_without_misreads_to_a_tenth_of_a_pixel() {
         assert!(t.found_resolved + 1 >= t.listed_resolved, "{mode}");
         assert!(t.listed_resolved >= 90, "{mode}");
         // The pose: leaving out the markers with a strip of their frame hidden and those out of
-        // line with the others cuts the median error of taking every marker by 55–70 % (30
-        // frames: 0.31 against 1.06 mm by default, 0.36 against 0.79 mm decimated); only the
-        // whole markers give 0.29 and 0.28 mm.
+        // line with the others cuts the median error of taking every marker by 65–85 % (30
+        // frames: 0.15 against 1.08 mm by default, 0.26 against 0.79 mm decimated), and does
+        // better than only the whole markers (0.26 and 0.28 mm): it also leaves out whole
+        // markers with bad corners.
         let [rule, all, whole] = &t.pose;
         eprintln!(
             "{mode}: {} frames posed, median position error {:.3} mm with the outlier rule, \
@@ -59,6 +60,7 @@ fn the_study_frames_are_read_without_misreads_to_a_tenth_of_a_pixel() {
         assert!(rule.translation_mm.len() >= 25, "{mode}");
         assert!(rule.translation_quantile_mm(0.5) < 0.5 * all.translation_quantile_mm(0.5));
         assert!(whole.translation_quantile_mm(0.5) < 0.7 * all.translation_quantile_mm(0.5));
+        assert!(rule.translation_quantile_mm(0.5) < whole.translation_quantile_mm(0.5));
         assert!(rule.translation_quantile_mm(1.0) < 5.0, "{mode}");
         assert!(rule.rotation_quantile_deg(1.0) < 0.5, "{mode}");
     }

@@ -40,7 +40,7 @@ camera is calibrated for. The camera JSON is that of `sins pnp`:
 The target is the paper's camera target (DICT_4X4_100 ids 0-39, see `sins target`); markers of
 other ids are reported and not used, an id seen twice is not used. A marker whose corners are
 out of line with the pose the others give (its reprojection error above 3x the markers' lower
-quartile and 0.5 px: one seen nearly edge-on, or with its border partly behind the body) is
+quartile and 0.2 px: one seen nearly edge-on, or with its border partly behind the body) is
 left out of the pose and listed in outlier_ids; --keep-outliers uses every marker. The pose is the target's in
 the camera frame (p_cam = R(rvec)·p_target + tvec, mm), also as position_mm and rpy_deg
 (roll, pitch, yaw in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll)).

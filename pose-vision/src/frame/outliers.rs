@@ -25,8 +25,13 @@ use crate::pnp::{PnpResult, PnpSolver};
 pub struct OutlierRule {
     /// Times the lower quartile of the markers' errors (default 3).
     pub factor: f64,
-    /// Pixels below which no marker is left out, however small the median (default 0.5 px:
-    /// above the 0.1–0.3 px a sub-pixel detector leaves on real images).
+    /// Pixels below which no marker is left out, however small the lower quartile (default
+    /// 0.2 px). It only matters on clean images: with the 0.1–0.3 px of noise a sub-pixel
+    /// detector leaves on real ones, 3 × the quartile is the larger. At 0.5 px it kept small
+    /// markers read in part (two corners 0.5–0.8 px off): on the accuracy study's 150 frames
+    /// the 95th percentile of the position error was 2.39 mm, against 1.52 mm with 0.2 px
+    /// (median 0.163 → 0.139 mm; on another 150 frames, seed 11: 1.36 → 1.24 mm, median
+    /// 0.197 → 0.168 mm).
     pub floor_px: f64,
     /// Fewest markers kept (default 3): with fewer, the quartile says nothing.
     pub min_kept: usize,
@@ -34,7 +39,8 @@ pub struct OutlierRule {
     /// ([`crate::detect::hidden_strip`]: its corners then lie on the occluder's edge), wider
     /// than this fraction of a cell and than [`hidden_strip_px`](Self::hidden_strip_px), is
     /// left out before the first solve, if at least `min_kept` markers remain (default 0.1;
-    /// infinite: never). On the accuracy study's 150 frames (default detector) the defaults
+    /// infinite: never). On the accuracy study's 150 frames (default detector, before the
+    /// candidates were sorted by outline) the defaults
     /// flag 54 of the 63 markers read in part with a corner more than 0.5 px off and none of
     /// those within 0.5 px, and 16 of the 1264 whole markers, 14 of them with a corner more
     /// than 0.5 px off and none of the 528 well resolved (18 px and more). A marker image
@@ -49,7 +55,7 @@ impl Default for OutlierRule {
     fn default() -> Self {
         Self {
             factor: 3.0,
-            floor_px: 0.5,
+            floor_px: 0.2,
             min_kept: 3,
             hidden_strip_cells: 0.1,
             hidden_strip_px: 0.4,
@@ -255,6 +261,50 @@ mod tests {
         );
         // What was left in agrees with the pose: the rule stops there.
         assert!(refined.rmse_px < 0.1, "{} px", refined.rmse_px);
+    }
+
+    #[test]
+    fn a_marker_half_a_pixel_off_is_left_out_but_a_detector_s_noise_is_not() {
+        let (camera, truth, solver) = setting();
+        let rule = OutlierRule::default();
+        let error = |r: &PnpResult| (r.pose.translation - truth.translation).norm();
+        // Two corners of id 13 0.7 px off (a small marker read in part): 0.49 px root mean
+        // square over its four corners, less after the first solve leans toward them — under
+        // the old floor of 0.5 px, which kept it — and ten times the others'.
+        let (object, image) = pairs(&camera, &truth, &IDS, &[13], 0.6);
+        let first = solver.solve(&camera, &object, &image).unwrap();
+        let (refined, left_out) = refine_without_outliers(
+            &solver,
+            &camera,
+            &object,
+            &image,
+            first.clone(),
+            &rule,
+            all(&object),
+        );
+        assert_eq!(left_out, [7], "the position of id 13");
+        assert!(error(&refined) < error(&first) / 2.0);
+        // Every corner up to 0.3 px off in each coordinate: the lower quartile rises with the
+        // noise, and the factor, not the floor, keeps every marker.
+        let (object, image) = pairs(&camera, &truth, &IDS, &[], 0.0);
+        let wobble = |i: usize, m: usize, d: f64| ((i * m) % 13) as f64 / d - 1.0;
+        let noisy: Vec<Vector2<f64>> = image
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p + 0.3 * Vector2::new(wobble(i, 7, 6.0), wobble(i, 5, 6.0)))
+            .collect();
+        let first = solver.solve(&camera, &object, &noisy).unwrap();
+        assert!(first.rmse_px > 0.15, "{} px", first.rmse_px);
+        let (_, left_out) = refine_without_outliers(
+            &solver,
+            &camera,
+            &object,
+            &noisy,
+            first,
+            &rule,
+            all(&object),
+        );
+        assert!(left_out.is_empty(), "{left_out:?}");
     }
 
     #[test]
