@@ -201,6 +201,17 @@ mod tests {
         (0..object.len() / 4).collect()
     }
 
+    /// The rule run from `first` on every marker: the refined pose and the markers left out.
+    fn run(
+        solver: &PnpSolver,
+        camera: &Camera,
+        (object, image): (&[Vector3<f64>], &[Vector2<f64>]),
+        first: PnpResult,
+        rule: &OutlierRule,
+    ) -> (PnpResult, Vec<usize>) {
+        refine_without_outliers(solver, camera, object, image, first, rule, all(object))
+    }
+
     /// The paper target's corners of markers `ids` projected at `truth`, with a small
     /// deterministic jitter (a detector's), and `shift` px added to the last two corners of the
     /// markers in `bad`.
@@ -242,15 +253,7 @@ mod tests {
         let (object, image) = pairs(&camera, &truth, &IDS, &[6, 13], 2.0);
         let first = solver.solve(&camera, &object, &image).unwrap();
         let rule = OutlierRule::default().check().unwrap();
-        let (refined, left_out) = refine_without_outliers(
-            &solver,
-            &camera,
-            &object,
-            &image,
-            first.clone(),
-            &rule,
-            all(&object),
-        );
+        let (refined, left_out) = run(&solver, &camera, (&object, &image), first.clone(), &rule);
         assert_eq!(left_out, [5, 7], "positions of ids 6 and 13");
         let error = |r: &PnpResult| (r.pose.translation - truth.translation).norm();
         assert!(error(&refined) < 0.1, "{} mm", error(&refined));
@@ -273,15 +276,7 @@ mod tests {
         // the old floor of 0.5 px, which kept it — and ten times the others'.
         let (object, image) = pairs(&camera, &truth, &IDS, &[13], 0.6);
         let first = solver.solve(&camera, &object, &image).unwrap();
-        let (refined, left_out) = refine_without_outliers(
-            &solver,
-            &camera,
-            &object,
-            &image,
-            first.clone(),
-            &rule,
-            all(&object),
-        );
+        let (refined, left_out) = run(&solver, &camera, (&object, &image), first.clone(), &rule);
         assert_eq!(left_out, [7], "the position of id 13");
         assert!(error(&refined) < error(&first) / 2.0);
         // Every corner up to 0.3 px off in each coordinate: the lower quartile rises with the
@@ -295,15 +290,7 @@ mod tests {
             .collect();
         let first = solver.solve(&camera, &object, &noisy).unwrap();
         assert!(first.rmse_px > 0.15, "{} px", first.rmse_px);
-        let (_, left_out) = refine_without_outliers(
-            &solver,
-            &camera,
-            &object,
-            &noisy,
-            first,
-            &rule,
-            all(&object),
-        );
+        let (_, left_out) = run(&solver, &camera, (&object, &noisy), first, &rule);
         assert!(left_out.is_empty(), "{left_out:?}");
     }
 
@@ -313,15 +300,7 @@ mod tests {
         let (object, image) = pairs(&camera, &truth, &IDS, &[], 0.0);
         let first = solver.solve(&camera, &object, &image).unwrap();
         let rule = OutlierRule::default();
-        let (refined, left_out) = refine_without_outliers(
-            &solver,
-            &camera,
-            &object,
-            &image,
-            first.clone(),
-            &rule,
-            all(&object),
-        );
+        let (refined, left_out) = run(&solver, &camera, (&object, &image), first.clone(), &rule);
         assert!(left_out.is_empty());
         assert_eq!(refined, first);
     }
@@ -371,15 +350,7 @@ mod tests {
         let (object, image) = pairs(&camera, &truth, &ids, &[2, 3], 3.0);
         let first = solver.solve(&camera, &object, &image).unwrap();
         let rule = OutlierRule::default();
-        let (_, left_out) = refine_without_outliers(
-            &solver,
-            &camera,
-            &object,
-            &image,
-            first,
-            &rule,
-            all(&object),
-        );
+        let (_, left_out) = run(&solver, &camera, (&object, &image), first, &rule);
         assert!(left_out.len() <= 1, "{left_out:?}");
     }
 
