@@ -271,3 +271,57 @@ fn an_image_without_markers_gives_an_empty_list() {
     let json = read_json(&out);
     assert_eq!(json["markers"].as_array().unwrap().len(), 0);
 }
+
+/// Two crops of scenes cv2 draws (`benches/reference/cv_warped_scenes.py`, seed 1, scenes 377
+/// and 342): markers of 110–120 px on textured or noisy backgrounds whose contour runs past a
+/// sharp corner, so that OpenCV's polygon fit (and ours, the same) puts that corner 10–12 px
+/// off. Two passes of the refinement left it 3.7 px off; passes until the corners settle
+/// bring it within a few tenths. The truth is the warp cv2 drew the marker with, less the
+/// crop's origin.
+#[test]
+fn a_sharp_corner_the_polygon_fit_misses_is_refined_onto_the_truth() {
+    let cases: [(&str, u64, [[f64; 2]; 4]); 2] = [
+        (
+            "cv2_sharp_corner_a.png",
+            50,
+            [
+                [157.9579, 43.2221],
+                [149.3816, 157.4678],
+                [30.9767, 153.5134],
+                [39.0904, 30.4866],
+            ],
+        ),
+        (
+            "cv2_sharp_corner_b.png",
+            15,
+            [
+                [151.8865, 30.3775],
+                [172.0923, 118.8755],
+                [91.0994, 171.8026],
+                [30.6672, 58.0883],
+            ],
+        ),
+    ];
+    let f = Fixture::new();
+    let out = f.path("d.json");
+    for decimate in ["1", "2"] {
+        for (file, id, truth) in cases {
+            let image = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
+            ok(&sins(&[
+                "detect",
+                &image,
+                "--decimate",
+                decimate,
+                "--json",
+                s(&out),
+            ]));
+            let json = read_json(&out);
+            assert_eq!(json["markers"].as_array().unwrap().len(), 1, "{file}");
+            assert_eq!(json["markers"][0]["id"].as_u64(), Some(id), "{file}");
+            for (c, t) in corners(&json, 0).iter().zip(truth) {
+                let error = (c[0] - t[0]).hypot(c[1] - t[1]);
+                assert!(error < 0.5, "{file}, --decimate {decimate}: {error} px");
+            }
+        }
+    }
+}

@@ -9,9 +9,12 @@
 //! exact, where the pixel with the steepest gradient or the 50 % crossing are biased by up to
 //! a quarter pixel; and it uses every sample, so noise averages out.
 //!
-//! Two passes: the first starts half a pixel outside the contour's corners (the contour runs
-//! through the centres of the outermost dark pixels, half a pixel inside the true edge), the
-//! second from the first's result.
+//! Passes: the first starts half a pixel outside the contour's corners (the contour runs
+//! through the centres of the outermost dark pixels, half a pixel inside the true edge), each
+//! next one from the last one's result, at least two, until a pass moves no corner by
+//! [`SETTLED_PX`] or more (at most [`MAX_PASSES`]). Two are enough for nearly every marker;
+//! more for one whose contour cut a sharp corner, where the polygon fit's corner can be 10 px
+//! inside the true one and the first pass's profiles near it miss the edge.
 
 use nalgebra::Vector2;
 
@@ -28,15 +31,21 @@ const PROFILE_STEP: f64 = 0.5;
 /// one pixel of it, and each pixel sees half a pixel around its centre.
 const CLEARANCE: f64 = 1.5;
 
+/// A pass after the second that moves no corner by this many pixels or more is the last.
+const SETTLED_PX: f64 = 0.25;
+
+/// The most passes: a corner 10 px off at a sharp angle settles in four or five.
+const MAX_PASSES: usize = 6;
+
 /// Profiles wanted on a side however short it is (the spacing shrinks to fit them, down to
 /// [`PROFILE_STEP`]).
 const MIN_PROFILES: usize = 5;
 
 /// The corners (clockwise on screen, each side black inside and white outside) refined, or
 /// `None` when the first pass fails: a side shows no usable edge or its line would pass more
-/// than half a cell and a pixel from the side's corners. When only the second pass fails, the
-/// first's corners. The profiles are `spacing` pixels apart along each side (closer on short
-/// sides, so that each has a few).
+/// than half a cell and a pixel from the side's corners. When a later pass fails, the corners
+/// of the one before. The profiles are `spacing` pixels apart along each side (closer on
+/// short sides, so that each has a few).
 pub(crate) fn refine(
     image: &GrayImage,
     corners: &[Vector2<f64>; 4],
@@ -44,7 +53,8 @@ pub(crate) fn refine(
     points: &mut Vec<Vector2<f64>>,
 ) -> Option<[Vector2<f64>; 4]> {
     let mut current = *corners;
-    for (pass, offset) in [0.5, 0.0].into_iter().enumerate() {
+    for pass in 0..MAX_PASSES {
+        let offset = if pass == 0 { 0.5 } else { 0.0 };
         let failed = (pass > 0).then_some(current);
         let Some(lines) = side_lines(image, &current, offset, spacing, points) else {
             return failed;
@@ -64,7 +74,13 @@ pub(crate) fn refine(
         let Some(next) = corners_of(&lines).filter(|_| !strayed) else {
             return failed;
         };
+        let moved = (0..4)
+            .map(|k| (next[k] - current[k]).norm())
+            .fold(0.0, f64::max);
         current = next;
+        if pass >= 1 && moved < SETTLED_PX {
+            break;
+        }
     }
     Some(current)
 }
@@ -245,4 +261,65 @@ fn intersect((p1, d1): Line, (p2, d2): Line) -> Option<Vector2<f64>> {
     let r = p2 - p1;
     let t = (r.x * d2.y - r.y * d2.x) / cross;
     Some(p1 + d1 * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A black quadrilateral (clockwise corners, pixel-centre coordinates) on white, 8 × 8
+    /// samples per pixel.
+    fn filled(q: &[Vector2<f64>; 4], width: usize, height: usize) -> GrayImage {
+        let inside = |p: Vector2<f64>| {
+            (0..4).all(|k| {
+                let (a, b) = (q[k], q[(k + 1) % 4]);
+                (b - a).perp(&(p - a)) >= 0.0
+            })
+        };
+        GrayImage::from_fn(width, height, |x, y| {
+            let white = (0..64)
+                .filter(|s| {
+                    let offset = Vector2::new(f64::from(s % 8), f64::from(s / 8)) / 8.0;
+                    !inside(Vector2::new(x as f64 - 0.4375, y as f64 - 0.4375) + offset)
+                })
+                .count();
+            (20 + white * 200 / 64) as u8
+        })
+    }
+
+    #[test]
+    fn a_corner_cut_short_at_a_sharp_angle_is_found_again() {
+        // Corner 0's sides meet at 34°; the polygon fit of a noisy contour can put it 10 px
+        // back along one side or past the tip, which turns the other side's line by degrees.
+        let v = |x: f64, y: f64| Vector2::new(x, y);
+        let truth = [
+            v(30.3, 160.2),
+            v(200.1, 60.4),
+            v(215.2, 120.3),
+            v(200.4, 170.1),
+        ];
+        let image = filled(&truth, 240, 200);
+        let mut points = Vec::new();
+        for towards in [truth[3], truth[1]] {
+            // Back along a side, or beyond the tip (a contour merged with a dark background).
+            // 12 px beyond is past the first pass's bound: refused, not refined wrongly.
+            for shift in [-12.0, -6.0, 6.0, 12.0] {
+                let mut start = truth;
+                start[0] += shift * (towards - truth[0]).normalize();
+                let Some(refined) = refine(&image, &start, 1.0, &mut points) else {
+                    assert_eq!(shift, 12.0);
+                    continue;
+                };
+                // Two passes leave 0.027 px from 12 px back toward corner 3; more, 0.010.
+                for (r, t) in refined.iter().zip(&truth) {
+                    assert!((r - t).norm() < 0.02, "{shift} px: {r:?} against {t:?}");
+                }
+            }
+        }
+        // Corners already right take the two passes and stay.
+        let again = refine(&image, &truth, 1.0, &mut points).expect("refined");
+        for (r, t) in again.iter().zip(&truth) {
+            assert!((r - t).norm() < 0.05, "{r:?} against {t:?}");
+        }
+    }
 }
