@@ -217,3 +217,52 @@ fn an_interrupted_run_leaves_no_temporary() {
     assert_no_temporaries(&f.path(""));
     assert!(!json.exists());
 }
+
+/// Every JSON output given as `-` is the whole of stdout, one document the next program can
+/// parse: the summaries and tables go to stderr then. Two outputs on `-` are refused.
+#[test]
+fn json_on_stdout_is_the_whole_of_stdout() {
+    let f = Fixture::new();
+    let data = f.poses(1500);
+    let pnp = f.write(
+        "pnp.json",
+        r#"{"camera": {"fx": 800, "fy": 800, "cx": 319.5, "cy": 239.5, "width": 640,
+                       "height": 480, "distortion": [0, 0, 0, 0, 0]},
+            "object_points": [[0, 0, 0], [50, 0, 0], [50, 50, 0], [0, 50, 0]],
+            "cases": [{"image_points": [[320, 240], [360, 240], [360, 280], [320, 280]]}]}"#,
+    );
+    let png = f.path("frame.png");
+    let mut commands: Vec<Vec<&str>> = vec![
+        on_columns("cv", s(&data), &["--json", "-"]),
+        on_columns("path", s(&data), &["--json", "-"]),
+        on_columns("compare", s(&data), &["--json", "-"]),
+        vec!["pnp", "--input", s(&pnp), "--out", "-"],
+        vec!["target", "--export", "-"],
+        vec!["target", "--visibility", "--json", "-"],
+    ];
+    let render = [
+        "render", "--pose", "0,0,1000,180,0,0", "--out", s(&png), "--corners", "-",
+    ];
+    commands.push(render.to_vec());
+    for args in &commands {
+        let o = sins(args);
+        ok(&o);
+        let text = stdout(&o);
+        let parsed: Result<serde_json::Value, _> = serde_json::from_str(&text);
+        assert!(parsed.is_ok(), "{args:?}: stdout is not one JSON document:\n{text}");
+        assert!(!stderr(&o).is_empty(), "{args:?}: the summary went nowhere");
+    }
+    let camera = f.write(
+        "camera.json",
+        r#"{"fx": 800, "fy": 800, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480,
+            "distortion": [0, 0, 0, 0, 0]}"#,
+    );
+    let o = sins(&["pose", s(&png), "--camera", s(&camera), "--json", "-"]);
+    ok(&o);
+    assert!(serde_json::from_str::<serde_json::Value>(&stdout(&o)).is_ok());
+    let model = f.path("m.json");
+    let both = on_columns("select", s(&data), &["--out", "-", "--json", "-"]);
+    fails_with(1, &both, &model, &["standard output", "--out -"]);
+    let both = ["render", "--pose", "0,0,1000,180,0,0", "--out", "-", "--corners", "-"];
+    fails_with(1, &both, &model, &["--corners", "standard output"]);
+}

@@ -26,6 +26,7 @@
 #![warn(missing_docs)]
 
 pub mod angles;
+mod combination;
 pub mod csv_source;
 mod custom;
 mod dataset;

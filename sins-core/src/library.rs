@@ -3,7 +3,7 @@
 use std::fmt;
 use std::ops::Range;
 
-use ndarray::{Array2, ArrayView1, ArrayView2, ShapeBuilder, s};
+use ndarray::{Array2, ArrayView2, ShapeBuilder, s};
 
 use crate::custom::CustomRegistry;
 use crate::error::{CoreError, Result};
@@ -237,43 +237,6 @@ impl Features {
             cache: Vec::new(),
             filled: vec![false; self.factors.len()],
         }
-    }
-
-    /// The first row where `Ψ(x)·coef` is not finite, with that prediction and the term to
-    /// blame (`"its term x_tx^3 evaluates to inf"`, `"its term … times the coefficient …
-    /// overflows"`, or the sum), or `None` when every prediction is finite. Term names are
-    /// built from `input_names`. Meant for error messages, so it favours clarity over speed.
-    ///
-    /// # Panics
-    /// If `x` does not have [`Features::n_inputs`] columns or `coef` one entry per term.
-    pub fn first_non_finite(
-        &self,
-        x: ArrayView2<'_, f64>,
-        coef: ArrayView1<'_, f64>,
-        input_names: &[String],
-    ) -> Option<(usize, f64, String)> {
-        let psi = self.eval(x).ok()?;
-        let predicted = psi.dot(&coef);
-        let row = predicted.iter().position(|v| !v.is_finite())?;
-        let cause = psi
-            .row(row)
-            .iter()
-            .zip(coef)
-            .zip(&self.terms)
-            .find_map(|((&v, &c), term)| {
-                let name = term.name(input_names);
-                if !v.is_finite() {
-                    Some(format!("its term {name} evaluates to {v}"))
-                } else if !(c * v).is_finite() {
-                    Some(format!(
-                        "its term {name} = {v:e} times the coefficient {c:e} overflows"
-                    ))
-                } else {
-                    None
-                }
-            })
-            .unwrap_or_else(|| "the sum of its terms overflows".into());
-        Some((row, predicted[row], cause))
     }
 
     /// Checks that `x` has one column per input.

@@ -304,9 +304,7 @@ impl NpzColumns {
     }
 
     fn column(&mut self, name: &str) -> Result<ndarray::Array1<f64>> {
-        let Some(index) = self.keys.iter().position(|k| k == name) else {
-            return Err(missing_key(&self.path, name, &self.keys));
-        };
+        let index = member_index(&self.path, &self.keys, name)?;
         let path = self.path.clone();
         let npy = |message: String| member_error(&path, name, message);
         let member = self
@@ -334,6 +332,33 @@ pub(crate) fn member_error(path: &Path, name: &str, message: String) -> CoreErro
         path: path.to_path_buf(),
         message: format!("member \"{name}\": {message}"),
     }
+}
+
+/// The index of the member of key `name` among the archive's `keys`.
+///
+/// # Errors
+/// [`CoreError::MissingColumn`] when no member has that key; [`CoreError::Npy`] when two have
+/// (a zip archive may hold a name twice, and which one a reader takes is its own choice).
+pub(crate) fn member_index(path: &Path, keys: &[String], name: &str) -> Result<usize> {
+    let mut found = keys.iter().enumerate().filter(|(_, k)| *k == name);
+    match (found.next(), found.next()) {
+        (Some((index, _)), None) => Ok(index),
+        (Some(_), Some(_)) => Err(member_error(
+            path,
+            name,
+            "the archive holds two members of this name; write it again with one".into(),
+        )),
+        (None, _) => Err(missing_key(path, name, keys)),
+    }
+}
+
+/// The bytes the members of the `.npz` archive `path` hold once decompressed (from its
+/// central directory, nothing decompressed), or `None` when it cannot be read as one.
+pub fn npz_data_bytes(path: impl AsRef<Path>) -> Option<u64> {
+    let mut archive = zip::ZipArchive::new(File::open(path).ok()?).ok()?;
+    (0..archive.len()).try_fold(0u64, |sum, i| {
+        Some(sum.saturating_add(archive.by_index_raw(i).ok()?.size()))
+    })
 }
 
 /// `name` is not one of the archive's `keys`.

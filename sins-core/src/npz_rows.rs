@@ -9,12 +9,13 @@ use std::fs::File;
 use std::io::Read;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ndarray::{Array2, ShapeBuilder};
 use ndarray_npy::npy::header::Header;
 
 use crate::error::{CoreError, Result};
-use crate::npy::{member_error, missing_key, unequal_columns};
+use crate::npy::{member_error, member_index, unequal_columns};
 use crate::npy_values::{Item, wrong_type};
 
 /// One requested column: its member and how its values are stored.
@@ -31,6 +32,8 @@ pub struct NpzRows {
     path: PathBuf,
     members: Vec<Member>,
     rows: usize,
+    /// Whether a pass has read every member to its end, which checks their CRCs and lengths.
+    verified: AtomicBool,
 }
 
 impl NpzRows {
@@ -50,9 +53,7 @@ impl NpzRows {
         let mut members = Vec::with_capacity(names.len());
         let mut rows = None;
         for name in names {
-            let Some(index) = keys.iter().position(|k| k == name) else {
-                return Err(missing_key(&path, name, &keys));
-            };
+            let index = member_index(&path, &keys, name)?;
             let mut member = archive
                 .by_index(index)
                 .map_err(|e| member_error(&path, name, format!("cannot be read ({e})")))?;
@@ -89,6 +90,7 @@ impl NpzRows {
                 path,
                 members,
                 rows,
+                verified: AtomicBool::new(false),
             }),
             _ => Err(CoreError::Empty(path.display().to_string())),
         }
@@ -138,6 +140,8 @@ impl NpzRows {
             readers.push(reader);
         }
         let mut bytes = Vec::new();
+        // The rows read from each member so far.
+        let mut read_to = start;
         while start < end {
             let stop = (start + per_run.max(1)).min(end);
             let mut run = Array2::<f64>::zeros((stop - start, self.members.len()).f());
@@ -157,12 +161,37 @@ impl NpzRows {
                     .expect("a column of a column-major matrix is contiguous");
                 member.item.decode(&bytes, out);
             }
+            read_to = stop;
             if !each(start, run) {
                 break;
             }
             start = stop;
         }
+        if !self.verified.load(Ordering::Relaxed) {
+            for (reader, member) in readers.iter_mut().zip(&self.members) {
+                let left = ((self.rows - read_to) * member.item.size()) as u64;
+                verify_rest(reader, left).map_err(|e| member_error(&self.path, &member.name, e))?;
+            }
+            self.verified.store(true, Ordering::Relaxed);
+        }
         Ok(())
+    }
+}
+
+/// Reads a member on to its end, which must come after exactly `left` more bytes: only a
+/// read that reaches the end checks its CRC, so a pass that stops early (the training rows)
+/// reads on once, and a member corrupted or longer than its header says is refused as when it
+/// is read whole.
+fn verify_rest(reader: &mut impl Read, left: u64) -> std::result::Result<(), String> {
+    let rest =
+        std::io::copy(reader, &mut std::io::sink()).map_err(|e| format!("cannot be read ({e})"))?;
+    match rest.cmp(&left) {
+        std::cmp::Ordering::Equal => Ok(()),
+        std::cmp::Ordering::Less => Err("it ends before its last value".into()),
+        std::cmp::Ordering::Greater => Err(format!(
+            "it holds {} bytes after the values its header declares; the archive is corrupt",
+            rest - left
+        )),
     }
 }
 
@@ -262,5 +291,83 @@ mod tests {
         assert_eq!(streamed, whole);
         let (streamed, _) = both(&["i"]);
         assert!(streamed.contains("only float64 and float32"), "{streamed}");
+    }
+
+    /// A member whose bytes no longer match its CRC, or that holds more than its header says,
+    /// is refused by a pass, as when it is read whole — also by a pass that stops early; a
+    /// key held twice is refused by name.
+    #[test]
+    fn corrupt_members_and_repeated_keys_are_refused() {
+        use ndarray_npy::WriteNpyExt;
+        use std::io::Write;
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, members: &[(&str, Vec<u8>)]| {
+            let path = dir.path().join(name);
+            let mut zip = zip::ZipWriter::new(File::create(&path).unwrap());
+            let stored = zip::write::SimpleFileOptions::default()
+                .compression_method(zip::CompressionMethod::Stored);
+            for (key, bytes) in members {
+                zip.start_file(format!("{key}.npy"), stored).unwrap();
+                zip.write_all(bytes).unwrap();
+            }
+            zip.finish().unwrap();
+            path
+        };
+        let npy = |values: &Array1<f64>| {
+            let mut bytes = Vec::new();
+            values.write_npy(&mut bytes).unwrap();
+            bytes
+        };
+        let values: Array1<f64> = (0..100).map(f64::from).collect();
+        let good = npy(&values);
+        let path = write("flipped.npz", &[("a", good.clone())]);
+        // One bit of the last value flipped in the file, the CRC left as written.
+        let mut file = std::fs::read(&path).unwrap();
+        let last = 99.0f64.to_le_bytes();
+        let at = file.windows(8).position(|w| w == last).unwrap();
+        file[at] ^= 1;
+        std::fs::write(&path, &file).unwrap();
+        let whole = NpzColumns::open(&path).unwrap().columns(&names(&["a"]));
+        assert!(whole.unwrap_err().to_string().contains("checksum"));
+        let source = NpzRows::open(&path, &names(&["a"])).unwrap();
+        for rows in [0..100, 0..10] {
+            let e = source
+                .for_each_run(rows, 16, &mut |_, _| true)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("member \"a\"") && e.contains("checksum"), "{e}");
+        }
+        let e = source
+            .for_each_run(0..100, 16, &mut |_, _| false)
+            .unwrap_err();
+        assert!(e.to_string().contains("checksum"), "{e}");
+        // 16 bytes after the values.
+        let mut long = good.clone();
+        long.extend_from_slice(&[0; 16]);
+        let path = write("long.npz", &[("a", long)]);
+        assert!(
+            NpzColumns::open(&path)
+                .unwrap()
+                .columns(&names(&["a"]))
+                .is_err()
+        );
+        let e = NpzRows::open(&path, &names(&["a"]))
+            .unwrap()
+            .for_each_run(0..100, 30, &mut |_, _| true)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("16 bytes after the values"), "{e}");
+        // An intact archive passes, and its check is made once.
+        let path = write("fine.npz", &[("a", good.clone()), ("b", good)]);
+        let source = NpzRows::open(&path, &names(&["b", "a"])).unwrap();
+        source.for_each_run(0..40, 7, &mut |_, _| true).unwrap();
+        assert!(source.verified.load(Ordering::Relaxed));
+        source.for_each_run(0..100, 7, &mut |_, _| true).unwrap();
+        // A key twice.
+        let key = "twice".to_string();
+        let keys = [key.clone(), "other".into(), key.clone()];
+        let e = member_index(Path::new("d.npz"), &keys, &key).unwrap_err();
+        assert!(e.to_string().contains("two members of this name"), "{e}");
+        assert_eq!(member_index(Path::new("d.npz"), &keys, "other").unwrap(), 1);
     }
 }

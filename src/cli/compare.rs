@@ -11,7 +11,7 @@ use sins_solvers::path::MAX_GRID_POINTS;
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary, say, to_json,
+    DataArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary, say_beside, to_json,
     with_rows_advice,
 };
 use super::select::FoldArgs;
@@ -168,6 +168,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         files.add(svg, figure.svg);
     }
     files.write()?;
+    let say = |text: &str| say_beside(args.json.as_deref(), text);
     say(&comparison.render())?;
     summarise_diagnostics(&comparison);
     if let Some(path) = &args.json {

@@ -10,7 +10,7 @@ use sins_core::{CvReport, Dataset, FitOptions, evaluate_splits_with, render_tabl
 use super::CliError;
 use super::common::{
     DataArgs, FormArgs, ModelArgs, Outputs, check_paths, print_angle_summary,
-    print_diagnostic_summary, say, to_json, with_rows_advice,
+    print_diagnostic_summary, say_beside, to_json, with_rows_advice,
 };
 use super::stream::Passes;
 
@@ -151,6 +151,7 @@ impl EvaluationArgs {
     /// Writes `files`, then prints the tables and what the splits reported.
     fn report(&self, report: CvReport, files: Outputs) -> Result<CvReport, CliError> {
         files.write()?;
+        let say = |text: &str| say_beside(self.json.as_deref(), text);
         say(&render_tables(&report))?;
         print_diagnostic_summary(
             report.splits.iter().flat_map(|s| &s.diagnostics),

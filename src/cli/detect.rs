@@ -122,5 +122,8 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
         source,
     })?;
     sins_core::io::write_output(out, &bytes)?;
-    say_beside(out, &format!("{}wrote {}\n", summary, out.display()))
+    say_beside(
+        [out.as_path()],
+        &format!("{}wrote {}\n", summary, out.display()),
+    )
 }

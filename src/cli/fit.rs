@@ -70,7 +70,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         (model, n, data.n_rows())
     };
     model.save(&args.out)?;
-    let show = |text: &str| say_beside(&args.out, text);
+    let show = |text: &str| say_beside([args.out.as_path()], text);
     show(&model.to_string())?;
     let report = model.fit_report();
     print_diagnostics(&report.diagnostics, model.targets());

@@ -99,7 +99,7 @@ pub fn run(args: &MarkerArgs) -> Result<(), CliError> {
     files.add(&args.out, gray_png(&image)?);
     files.write()?;
     say_beside(
-        &args.out,
+        [args.out.as_path()],
         &format!(
             "wrote {} marker {id} ({side} x {side} px, {cells} cells of {:.2} px, quiet zone \
              {margin} px) as a {total} x {total} px PNG to {}\n",

@@ -14,7 +14,7 @@ use sins_solvers::{LassoMethod, LassoParams, StlsqParams};
 use super::CliError;
 use super::common::{
     ColumnArgs, DataArgs, FormArgs, IntArg, LibraryArgs, MAX_ITER_LIMIT, check_paths, count,
-    print_angle_diagnostics, print_diagnostic_summary, say, with_rows_advice,
+    print_angle_diagnostics, print_diagnostic_summary, say_beside, with_rows_advice,
 };
 use super::stream::Passes;
 
@@ -237,6 +237,7 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
             .map_err(|e| CliError::Invalid(format!("cannot encode the path: {e}")))?;
         sins_core::io::write_output(path, text.as_bytes())?;
     }
+    let say = |text: &str| say_beside(args.json.as_deref(), text);
     say(&table(&report))?;
     if report.uncorrected_mae.is_none() {
         eprintln!("{NO_BASELINE}");

@@ -10,7 +10,7 @@ use pose_vision::{PnpParams, PnpResult, VisionError};
 use serde::Serialize;
 
 use super::CliError;
-use super::common::{check_paths, say};
+use super::common::{check_paths, say_beside};
 use sins_core::io::NamedPath;
 
 /// Arguments of `sins pnp`.
@@ -157,14 +157,17 @@ pub fn run(args: &PnpArgs) -> Result<(), CliError> {
         .iter()
         .filter(|o| o.as_ref().is_ok_and(|r| !r.converged))
         .count();
-    say(&format!(
-        "solved {} of {} case(s) in {seconds:.6} s ({not_converged} not converged, {} failed); \
+    say_beside(
+        [args.out.as_path()],
+        &format!(
+            "solved {} of {} case(s) in {seconds:.6} s ({not_converged} not converged, {} failed); \
          wrote {}\n",
-        outcomes.len() - failures.count,
-        outcomes.len(),
-        failures.count,
-        args.out.display()
-    ))?;
+            outcomes.len() - failures.count,
+            outcomes.len(),
+            failures.count,
+            args.out.display()
+        ),
+    )?;
     Ok(())
 }
 

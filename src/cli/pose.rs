@@ -12,7 +12,7 @@ use sins_core::SparseModel;
 use sins_core::io::NamedPath;
 
 use super::CliError;
-use super::common::{DecimateArg, IntArg, Outputs, check_paths, count, say, to_json};
+use super::common::{DecimateArg, IntArg, Outputs, check_paths, count, say, say_beside, to_json};
 use super::image_file::read_gray_image;
 use super::stream::Progress;
 
@@ -213,12 +213,15 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
             })?,
         );
         files.write()?;
-        say(&format!(
-            "wrote {} frames ({} with a pose) to {}\n",
-            images.len(),
-            images.len() - failed,
-            out.display()
-        ))?;
+        say_beside(
+            [out.as_path()],
+            &format!(
+                "wrote {} frames ({} with a pose) to {}\n",
+                images.len(),
+                images.len() - failed,
+                out.display()
+            ),
+        )?;
     }
     if failed > 0 {
         eprintln!("{failed} of {} images have no pose", images.len());

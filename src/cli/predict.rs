@@ -62,5 +62,5 @@ pub fn run(args: &PredictArgs) -> Result<(), CliError> {
         model.targets().join(", "),
         args.out.display()
     );
-    say_beside(&args.out, &summary)
+    say_beside([args.out.as_path()], &summary)
 }

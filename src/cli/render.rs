@@ -250,7 +250,12 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
         files.add(path, to_json(&corners_of(&rendered))?);
     }
     files.write()?;
-    say_beside(&args.out, &summary(args, &rendered))
+    say_beside(
+        [Some(args.out.as_path()), args.corners.as_deref()]
+            .into_iter()
+            .flatten(),
+        &summary(args, &rendered),
+    )
 }
 
 /// The pose of `--pose x,y,z,roll,pitch,yaw`.

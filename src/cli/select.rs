@@ -176,7 +176,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         );
     }
     files.write()?;
-    let show = |text: &str| say_beside(&args.out, text);
+    let show = |text: &str| say_beside([args.out.as_path()], text);
     show(&describe(&cv, &choices))?;
     if cv.uncorrected_mae.is_none() {
         eprintln!("{NO_BASELINE}");

@@ -72,5 +72,5 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         text.push_str(&format!(", scenario to {}", path.display()));
     }
     text.push('\n');
-    say_beside(&args.out, &text)
+    say_beside([args.out.as_path()], &text)
 }

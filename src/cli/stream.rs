@@ -15,11 +15,21 @@ use sins_core::{CoreError, SparseModel, write_csv_header, write_csv_rows};
 use super::CliError;
 
 /// Whether the data files `data` and `targets` (when given) together hold at least
-/// [`AUTO_STREAM_BYTES`], so they are read in chunks without being told. A file whose size
-/// cannot be read counts as small (reading it whole reports the problem).
+/// [`AUTO_STREAM_BYTES`], so they are read in chunks without being told. An `.npz` archive
+/// counts what its members hold decompressed (a small archive of zeros may hold gigabytes). A
+/// file whose size cannot be read counts as small (reading it whole reports the problem).
 pub fn is_large(data: &Path, targets: Option<&Path>) -> bool {
-    let size = |p: &Path| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
-    size(data) + targets.map_or(0, size) >= AUTO_STREAM_BYTES
+    let size = |p: &Path| {
+        let on_disk = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+        let npz = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("npz"));
+        let inflated = if npz {
+            sins_core::npy::npz_data_bytes(p)
+        } else {
+            None
+        };
+        on_disk.max(inflated.unwrap_or(0))
+    };
+    size(data).saturating_add(targets.map_or(0, size)) >= AUTO_STREAM_BYTES
 }
 
 /// How long a read runs before its progress is shown.

@@ -11,7 +11,7 @@ use pose_vision::{
 };
 
 use super::CliError;
-use super::common::{Outputs, check_paths, say, to_json};
+use super::common::{Outputs, check_paths, say_beside, to_json};
 use sins_core::CoreError;
 use sins_core::io::NamedPath;
 
@@ -234,6 +234,8 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
     };
     // The files first, together: a closed stdout must not cost the user the report.
     files.write()?;
+    let outs = [args.export.as_deref(), args.json.as_deref()];
+    let say = |text: &str| say_beside(outs.into_iter().flatten(), text);
     if let Some(path) = &args.export {
         say(&format!(
             "wrote {} markers of the camera target to {}\n",

@@ -419,6 +419,19 @@ pub fn check_distinct_paths(
         let resolved = resolve_links(p).ok()?;
         (!is_system_path(&resolved)).then(|| FileIdentity::of(&resolved))
     };
+    // Two documents back to back on standard output are neither one's format.
+    let mut to_stdout = outputs.iter().filter(|o| is_stdout(o.path));
+    if let (Some(first), Some(second)) = (to_stdout.next(), to_stdout.next()) {
+        return Err(CoreError::invalid(
+            second.option,
+            second.path.display(),
+            format!(
+                "writes to standard output, as {} {} does; give one of them a file",
+                first.option,
+                first.path.display()
+            ),
+        ));
+    }
     let outs: Vec<_> = outputs.iter().map(|o| (o, identity(o.path))).collect();
     for (i, (out, id)) in outs.iter().enumerate() {
         let Some(id) = id else { continue };

@@ -155,4 +155,19 @@ fn clashing_paths_are_refused() {
         ],
     )
     .unwrap();
+    // One output on standard output at most, however it is spelt.
+    let err = check_distinct_paths(
+        &input,
+        &[
+            NamedPath::new("--out", Path::new("-")),
+            NamedPath::new("--json", Path::new("/dev/stdout")),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("--json") && err.contains("--out -") && err.contains("standard output"),
+        "{err}"
+    );
+    check_distinct_paths(&input, &[NamedPath::new("--out", Path::new("-"))]).unwrap();
 }

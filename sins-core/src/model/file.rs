@@ -143,6 +143,16 @@ impl SparseModel {
                     .into(),
             ));
         }
+        // A term listed twice would be summed twice without a word; no library makes one.
+        let mut sorted: Vec<&String> = file.terms.iter().collect();
+        sorted.sort_unstable();
+        if let Some(pair) = sorted.windows(2).find(|p| p[0] == p[1]) {
+            return Err(bad(format!(
+                "the term {} is listed twice in \"terms\"; every term must be listed once (the \
+                 file was edited or is corrupt)",
+                pair[0]
+            )));
+        }
         let (n, k) = (features.n_terms(), file.targets.len());
         let coefficients = matrix_of(&file.coefficients, n, k, "coefficients").map_err(&bad)?;
         let support = matrix_of(&file.support, n, k, "support").map_err(&bad)?;

@@ -366,7 +366,7 @@ impl SparseModel {
         check_finite(x, &self.inputs, "inputs")?;
         let x = self.angles.unwrap_inputs(x, &self.inputs);
         let x = x.view();
-        let mut predicted = self.features.eval(x)?.dot(&self.coefficients);
+        let mut predicted = self.features.combine(x, self.coefficients.view())?;
         if let Some(p) = &self.pairing {
             predicted += &p.estimate(x)?;
         }

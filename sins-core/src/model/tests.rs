@@ -188,3 +188,56 @@ fn from_parts_validates_and_prints_equations() {
     );
     assert!(SparseModel::from_parts(names(&["a"]), names(&["y"]), terms, coef).is_err());
 }
+
+/// A term listed twice is refused; a model of many terms it does not use predicts from the
+/// ones it does (without forming Ψ, whose 20 000 × 20 000 entries would take 3.2 GB).
+#[test]
+fn a_term_listed_twice_is_refused_and_unused_terms_cost_nothing() {
+    let mut v: serde_json::Value = serde_json::from_str(&roll_model_json(None)).unwrap();
+    let extra = 20_000;
+    for key in ["terms", "term_definitions", "coefficients", "support"] {
+        let last = v[key].as_array().unwrap().last().unwrap().clone();
+        let list = v[key].as_array_mut().unwrap();
+        list.push(last);
+    }
+    let e = SparseModel::from_json(&v.to_string(), Path::new("twice.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("the term x_roll is listed twice") && e.contains("twice.json"),
+        "{e}"
+    );
+    // The same model with 20 000 more terms it does not use: sin(k·x_tx), k = 1 … 20 000.
+    let mut v: serde_json::Value = serde_json::from_str(&roll_model_json(None)).unwrap();
+    let terms: Vec<Term> = (1..=extra)
+        .map(|k| Term::Sin {
+            input: 0,
+            frequency: k as f64,
+            degrees: false,
+        })
+        .collect();
+    let names = ["x_tx".to_string(), "x_roll".to_string()];
+    for t in &terms {
+        v["terms"]
+            .as_array_mut()
+            .unwrap()
+            .push(t.name(&names).into());
+        v["term_definitions"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::to_value(t).unwrap());
+        v["coefficients"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!([0.0]));
+        v["support"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!([false]));
+    }
+    let m = SparseModel::from_json(&v.to_string(), Path::new("wide.json")).unwrap();
+    let x = ndarray::Array2::from_shape_fn((20_000, 2), |(r, c)| (r + c) as f64);
+    let p = m.predict(x.view()).unwrap();
+    assert_eq!(p[(5, 0)], 2.0 + 6.0);
+    assert_eq!(p[(19_999, 0)], 2.0 + 20_000.0);
+}

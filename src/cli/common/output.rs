@@ -68,11 +68,14 @@ pub fn say(text: &str) -> Result<(), CliError> {
     }
 }
 
-/// Prints a summary of a command whose main output goes to `out`: to stdout, or to stderr when
-/// that output is itself standard output (`--out -`, `/dev/stdout`), so the data stay clean for
-/// the next program in the pipe.
-pub fn say_beside(out: &Path, text: &str) -> Result<(), CliError> {
-    if sins_core::io::is_stdout(out) {
+/// Prints a summary of a command whose outputs go to `outs`: to stdout, or to stderr when one
+/// of them is itself standard output (`--out -`, `/dev/stdout`), so the data stay clean for the
+/// next program in the pipe. `outs` is any iterator of paths: `[&path]`, an `Option<&Path>`.
+pub fn say_beside<'a>(
+    outs: impl IntoIterator<Item = &'a Path>,
+    text: &str,
+) -> Result<(), CliError> {
+    if outs.into_iter().any(sins_core::io::is_stdout) {
         eprint!("{text}");
         Ok(())
     } else {
