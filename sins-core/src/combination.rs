@@ -1,24 +1,28 @@
-//! `Ψ(X)·C` without Ψ: a model's predictions from its library's terms, a block of rows at a
-//! time, each term it uses evaluated once per block.
+//! `Ψ(X)·C` without Ψ whole: a model's predictions from its library's terms, a block of rows
+//! at a time.
 //!
 //! Forming Ψ whole costs rows × terms of memory, which a model of many terms (a hand-made file,
 //! a wide library) turns into gigabytes for a modest file, while its predictions need rows ×
-//! targets. A term whose coefficients are all zero is not evaluated at all: the model does not
-//! use it, so it cannot make a prediction non-finite either.
+//! targets. Each block is multiplied as the whole was (the same products, summed in the same
+//! order for each row), and every term is evaluated: one that is not finite makes the row's
+//! predictions NaN even where its coefficient is zero, as `0 · inf` does, so that the input
+//! is refused (see [`Features::first_non_finite`]) rather than half used.
 
-use ndarray::{Array2, ArrayView1, ArrayView2};
+use ndarray::{Array2, ArrayView1, ArrayView2, Axis, ShapeBuilder, s};
 
 use crate::error::{CoreError, Result};
 use crate::library::Features;
 
-/// Rows per block: a block's term column and its targets' sums stay in the first-level cache.
-const BLOCK_ROWS: usize = 512;
+/// The most memory a block of Ψ takes: the paper's 28 terms go 512 rows at a time (the cap),
+/// 100 000 terms 5 at a time.
+const BLOCK_BYTES: usize = 4 << 20;
+
+/// The most rows in a block.
+const MAX_BLOCK_ROWS: usize = 512;
 
 impl Features {
     /// `Ψ(x)·coefficients` (one row per term, one column per target), a block of rows at a
-    /// time: each term with a nonzero coefficient for some target is evaluated once per block
-    /// and `coefficient × value` added to those targets' sums, in term order. Memory: the
-    /// result and one block.
+    /// time, in the memory of the result and one block of Ψ of at most 4 MiB.
     ///
     /// ```
     /// use ndarray::array;
@@ -37,42 +41,27 @@ impl Features {
         coefficients: ArrayView2<'_, f64>,
     ) -> Result<Array2<f64>> {
         self.check_inputs(x)?;
-        if coefficients.nrows() != self.n_terms() {
+        let n = self.n_terms();
+        if coefficients.nrows() != n {
             return Err(CoreError::Shape(format!(
-                "the library has {} terms, the coefficients {} rows",
-                self.n_terms(),
+                "the library has {n} terms, the coefficients {} rows",
                 coefficients.nrows()
             )));
         }
-        let (m, k) = (x.nrows(), coefficients.ncols());
-        let used: Vec<usize> = (0..self.n_terms())
-            .filter(|&j| coefficients.row(j).iter().any(|&c| c != 0.0))
-            .collect();
-        let mut out = Array2::zeros((m, k));
+        let m = x.nrows();
+        let rows = (BLOCK_BYTES / (n * size_of::<f64>())).clamp(1, MAX_BLOCK_ROWS);
+        let mut out = Array2::zeros((m, coefficients.ncols()));
         let mut evaluator = self.evaluator(x);
-        let mut column = vec![0.0; BLOCK_ROWS];
-        // The block's sums, target by target (each contiguous).
-        let mut sums = vec![0.0; BLOCK_ROWS * k];
-        for start in (0..m).step_by(BLOCK_ROWS) {
-            let n = BLOCK_ROWS.min(m - start);
-            sums[..n * k].fill(0.0);
-            for &j in &used {
-                evaluator.column_into(start..start + n, j, &mut column[..n]);
-                for (t, &c) in coefficients.row(j).iter().enumerate() {
-                    if c != 0.0 {
-                        let target = &mut sums[t * n..(t + 1) * n];
-                        target
-                            .iter_mut()
-                            .zip(&column[..n])
-                            .for_each(|(s, &v)| *s += c * v);
-                    }
+        let mut psi = Array2::<f64>::zeros((rows.min(m), n).f());
+        for start in (0..m).step_by(rows) {
+            let block = start..(start + rows).min(m);
+            let mut psi = psi.slice_mut(s![..block.len(), ..]);
+            for (j, mut column) in psi.axis_iter_mut(Axis(1)).enumerate() {
+                if let Some(column) = column.as_slice_mut() {
+                    evaluator.column_into(block.clone(), j, column);
                 }
             }
-            for (t, target) in sums[..n * k].chunks_exact(n.max(1)).enumerate() {
-                for (r, &s) in target.iter().enumerate() {
-                    out[(start + r, t)] = s;
-                }
-            }
+            out.slice_mut(s![block, ..]).assign(&psi.dot(&coefficients));
         }
         Ok(out)
     }
@@ -92,19 +81,16 @@ impl Features {
         input_names: &[String],
     ) -> Option<(usize, f64, String)> {
         let m = x.nrows();
-        let coefficients = coef.insert_axis(ndarray::Axis(1));
-        let (row, value) = (0..m).step_by(BLOCK_ROWS).find_map(|start| {
-            let rows = start..BLOCK_ROWS.min(m - start) + start;
-            let block = self
-                .combine(x.slice(ndarray::s![rows, ..]), coefficients)
-                .ok()?;
+        let coefficients = coef.insert_axis(Axis(1));
+        let (row, value) = (0..m).step_by(MAX_BLOCK_ROWS).find_map(|start| {
+            let rows = start..(start + MAX_BLOCK_ROWS).min(m);
+            let block = self.combine(x.slice(s![rows, ..]), coefficients).ok()?;
             let r = block.iter().position(|v| !v.is_finite())?;
             Some((start + r, block[(r, 0)]))
         })?;
         let mut evaluator = self.evaluator(x);
         let mut v = [0.0];
         let cause = (0..self.n_terms())
-            .filter(|&j| coef[j] != 0.0)
             .find_map(|j| {
                 evaluator.column_into(row..row + 1, j, &mut v);
                 let (v, c) = (v[0], coef[j]);
@@ -145,8 +131,8 @@ mod tests {
         Features::new(terms, 2).unwrap()
     }
 
-    /// Against Ψ formed whole times the coefficients, on a number of rows that ends in a
-    /// partial block; a term with only zero coefficients makes no difference.
+    /// Against Ψ formed whole times the coefficients, bit for bit, on a number of rows that
+    /// ends in a partial block.
     #[test]
     fn equals_psi_times_the_coefficients() {
         let f = features();
@@ -162,15 +148,13 @@ mod tests {
         let got = f.combine(x.view(), c.view()).unwrap();
         let want = f.eval(x.view()).unwrap().dot(&c);
         assert_eq!(got.dim(), (m, 3));
-        for (g, w) in got.iter().zip(&want) {
-            assert!((g - w).abs() <= 1e-12 * w.abs().max(1.0), "{g} {w}");
-        }
+        assert_eq!(got, want);
         assert!(f.combine(x.view(), c.slice(s![..4, ..])).is_err());
         assert!(f.combine(x.slice(s![.., ..1]), c.view()).is_err());
     }
 
-    /// The first non-finite value and its cause; a term the coefficients do not use is not
-    /// blamed.
+    /// The first non-finite value and its cause, a term of zero coefficients too (its
+    /// `0 · inf` is NaN).
     #[test]
     fn names_the_first_non_finite_row_and_its_term() {
         let f = features();
@@ -181,12 +165,19 @@ mod tests {
         // a^2 overflows at row 700.
         let coef = array![0.0, 1.0, 0.0, 1.0, 0.0];
         let (row, value, cause) = f.first_non_finite(x.view(), coef.view(), &names).unwrap();
-        assert_eq!((row, value), (700, f64::INFINITY));
+        // (a^2·b is inf too, times its zero coefficient: NaN.)
+        assert!(row == 700 && value.is_nan());
         assert!(cause.contains("a^2 evaluates to inf"), "{cause}");
-        // Without a^2 the first one is b's infinity at row 900.
+        // Without a^2's coefficient, a^2 is still the first term that is not finite there.
         let coef = array![0.0, 1.0, 1.0, 0.0, 0.0];
-        let (row, _, cause) = f.first_non_finite(x.view(), coef.view(), &names).unwrap();
-        assert_eq!(row, 900);
+        let (row, value, cause) = f.first_non_finite(x.view(), coef.view(), &names).unwrap();
+        assert!(row == 700 && value.is_nan());
+        assert!(cause.contains("a^2 evaluates to inf"), "{cause}");
+        // Past it, b's infinity at row 900.
+        let (row, _, cause) = f
+            .first_non_finite(x.slice(s![701.., ..]), coef.view(), &names)
+            .unwrap();
+        assert_eq!(row, 199);
         assert!(cause.contains("term b evaluates to inf"), "{cause}");
         // A huge coefficient times a finite value.
         let x = Array2::from_elem((3, 2), 10.0);

@@ -189,12 +189,12 @@ fn from_parts_validates_and_prints_equations() {
     assert!(SparseModel::from_parts(names(&["a"]), names(&["y"]), terms, coef).is_err());
 }
 
-/// A term listed twice is refused; a model of many terms it does not use predicts from the
-/// ones it does (without forming Ψ, whose 20 000 × 20 000 entries would take 3.2 GB).
+/// A term listed twice is refused; a model of many terms, most unused, predicts in blocks of
+/// a few rows (Ψ is never formed whole).
 #[test]
 fn a_term_listed_twice_is_refused_and_unused_terms_cost_nothing() {
     let mut v: serde_json::Value = serde_json::from_str(&roll_model_json(None)).unwrap();
-    let extra = 20_000;
+    let extra = 5_000;
     for key in ["terms", "term_definitions", "coefficients", "support"] {
         let last = v[key].as_array().unwrap().last().unwrap().clone();
         let list = v[key].as_array_mut().unwrap();
@@ -207,7 +207,7 @@ fn a_term_listed_twice_is_refused_and_unused_terms_cost_nothing() {
         e.contains("the term x_roll is listed twice") && e.contains("twice.json"),
         "{e}"
     );
-    // The same model with 20 000 more terms it does not use: sin(k·x_tx), k = 1 … 20 000.
+    // The same model with 5 000 more terms it does not use: sin(k·x_tx), k = 1 … 5 000.
     let mut v: serde_json::Value = serde_json::from_str(&roll_model_json(None)).unwrap();
     let terms: Vec<Term> = (1..=extra)
         .map(|k| Term::Sin {
@@ -236,8 +236,8 @@ fn a_term_listed_twice_is_refused_and_unused_terms_cost_nothing() {
             .push(serde_json::json!([false]));
     }
     let m = SparseModel::from_json(&v.to_string(), Path::new("wide.json")).unwrap();
-    let x = ndarray::Array2::from_shape_fn((20_000, 2), |(r, c)| (r + c) as f64);
+    let x = ndarray::Array2::from_shape_fn((3_000, 2), |(r, c)| (r + c) as f64);
     let p = m.predict(x.view()).unwrap();
     assert_eq!(p[(5, 0)], 2.0 + 6.0);
-    assert_eq!(p[(19_999, 0)], 2.0 + 20_000.0);
+    assert_eq!(p[(2_999, 0)], 2.0 + 3_000.0);
 }

@@ -73,6 +73,11 @@ const _: () = assert!((BLOCK_LD * size_of::<f64>()).is_multiple_of(CACHE_LINE));
 /// row, so the sums depend neither on the number of threads nor on where pushes end. 4096 rows
 /// cut the paper's 44 485 training rows into 11 chunks, enough to keep two cores evenly busy.
 pub const PARALLEL_CHUNK_ROWS: usize = 4096;
+
+/// The most memory the sums of one push's chunks hold before they are merged (see
+/// `push_rows`): every chunk of the paper's library at once (11 of 9 KB), a few of a
+/// 3 000-term library's (72 MB each) — where all of them, 49 for 200 000 rows, took 3.5 GB.
+const WAVE_BYTES: usize = 64 << 20;
 const _: () = assert!(PARALLEL_CHUNK_ROWS.is_multiple_of(BLOCK_ROWS));
 
 /// Sums ΨᵀΨ, ΨᵀY and yᵀy, raw and centred, with the column means, over rows pushed a block at
@@ -127,6 +132,8 @@ pub struct GramAccumulator {
     helper_scratch: Vec<BlockBuffer>,
     /// Whether a push's chunks may be summed on rayon's threads too.
     parallel: bool,
+    /// The most memory a push's chunk sums hold before they are merged ([`WAVE_BYTES`]).
+    wave_bytes: usize,
 }
 
 impl GramAccumulator {
@@ -161,6 +168,7 @@ impl GramAccumulator {
             scratch: BlockBuffer::default(),
             helper_scratch: Vec::new(),
             parallel: true,
+            wave_bytes: WAVE_BYTES,
         })
     }
 
@@ -177,6 +185,14 @@ impl GramAccumulator {
     /// job and leave the caller waiting for it.
     pub fn serial(mut self) -> Self {
         self.parallel = false;
+        self
+    }
+
+    /// The accumulator holding at most `bytes` of chunk sums before merging them (at least a
+    /// chunk a thread): a test's way to make a narrow library take several waves.
+    #[cfg(test)]
+    pub(super) fn with_wave_bytes(mut self, bytes: usize) -> Self {
+        self.wave_bytes = bytes;
         self
     }
 
@@ -370,11 +386,19 @@ impl GramAccumulator {
             let jobs = chunks(at, m);
             at = jobs.last().map_or(at, |r| r.end);
             let ends_open = jobs.last().is_some_and(|r| r.len() < PARALLEL_CHUNK_ROWS);
-            let mut sums = self.sum_chunks(source, &mut filler, jobs);
-            if ends_open && let Some(partial) = sums.pop() {
-                self.open = partial;
+            // Each job holds a width² matrix until it is merged: a wide library's jobs are
+            // summed a wave at a time, so that they hold at most `wave_bytes` (and at least one
+            // job a thread), merged in row order as before — the same sums, bit for bit.
+            let job_bytes = self.width().pow(2).saturating_mul(size_of::<f64>());
+            let wave = (self.wave_bytes / job_bytes.max(1)).max(rayon::current_num_threads());
+            let waves = jobs.len().div_ceil(wave);
+            for (w, jobs) in jobs.chunks(wave).enumerate() {
+                let mut sums = self.sum_chunks(source, &mut filler, jobs.to_vec());
+                if w + 1 == waves && ends_open && let Some(partial) = sums.pop() {
+                    self.open = partial;
+                }
+                sums.iter().for_each(|chunk| self.closed.merge(chunk));
             }
-            sums.iter().for_each(|chunk| self.closed.merge(chunk));
         }
         self.pending.append(shape, plan, &mut filler, at..m);
         self.tail.clone_from(&self.open);

@@ -297,13 +297,13 @@ fn parallel_accumulation_does_not_depend_on_the_thread_count() {
     let m = 3 * PARALLEL_CHUNK_ROWS + 700;
     let (x, y) = offset_data(m);
     let f = quadratic(3);
-    let in_pool = |threads: usize, cuts: &[usize]| {
+    let in_pool = |threads: usize, cuts: &[usize], wave_bytes: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
-            let mut acc = GramAccumulator::for_features(&f, 2);
+            let mut acc = GramAccumulator::for_features(&f, 2).with_wave_bytes(wave_bytes);
             let mut start = 0;
             for &cut in cuts.iter().chain(std::iter::once(&m)) {
                 acc.push(&f, rows(&x, start..cut), rows(&y, start..cut))
@@ -313,12 +313,15 @@ fn parallel_accumulation_does_not_depend_on_the_thread_count() {
             acc.finish().unwrap()
         })
     };
-    let one = in_pool(1, &[]);
-    for (threads, cuts) in [
-        (3, &[][..]),
-        (2, &[100, PARALLEL_CHUNK_ROWS + 1, m - 5][..]),
+    let one = in_pool(1, &[], usize::MAX);
+    // A wave budget of one byte: the chunks summed a thread's worth at a time.
+    for (threads, cuts, wave_bytes) in [
+        (3, &[][..], usize::MAX),
+        (2, &[100, PARALLEL_CHUNK_ROWS + 1, m - 5][..], usize::MAX),
+        (2, &[][..], 1),
+        (1, &[][..], 1),
     ] {
-        assert_same(&one, &in_pool(threads, cuts));
+        assert_same(&one, &in_pool(threads, cuts, wave_bytes));
     }
     assert_same(
         &one,
