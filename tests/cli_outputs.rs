@@ -241,7 +241,13 @@ fn json_on_stdout_is_the_whole_of_stdout() {
         vec!["target", "--visibility", "--json", "-"],
     ];
     let render = [
-        "render", "--pose", "0,0,1000,180,0,0", "--out", s(&png), "--corners", "-",
+        "render",
+        "--pose",
+        "0,0,1000,180,0,0",
+        "--out",
+        s(&png),
+        "--corners",
+        "-",
     ];
     commands.push(render.to_vec());
     for args in &commands {
@@ -249,7 +255,10 @@ fn json_on_stdout_is_the_whole_of_stdout() {
         ok(&o);
         let text = stdout(&o);
         let parsed: Result<serde_json::Value, _> = serde_json::from_str(&text);
-        assert!(parsed.is_ok(), "{args:?}: stdout is not one JSON document:\n{text}");
+        assert!(
+            parsed.is_ok(),
+            "{args:?}: stdout is not one JSON document:\n{text}"
+        );
         assert!(!stderr(&o).is_empty(), "{args:?}: the summary went nowhere");
     }
     let camera = f.write(
@@ -263,6 +272,14 @@ fn json_on_stdout_is_the_whole_of_stdout() {
     let model = f.path("m.json");
     let both = on_columns("select", s(&data), &["--out", "-", "--json", "-"]);
     fails_with(1, &both, &model, &["standard output", "--out -"]);
-    let both = ["render", "--pose", "0,0,1000,180,0,0", "--out", "-", "--corners", "-"];
+    let both = [
+        "render",
+        "--pose",
+        "0,0,1000,180,0,0",
+        "--out",
+        "-",
+        "--corners",
+        "-",
+    ];
     fails_with(1, &both, &model, &["--corners", "standard output"]);
 }

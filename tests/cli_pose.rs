@@ -4,7 +4,7 @@
 //! pose with a fitted SINS model.
 
 mod common;
-use common::{Fixture, fails, fit_args, ok, read_json, s, sins, stdout};
+use common::{Fixture, fails, fails_with, fit_args, ok, read_json, s, sins, stdout};
 use nalgebra::Vector3;
 use pose_vision::render::{RenderParams, render};
 use pose_vision::{Camera, DICT_4X4_100, GrayImage, Pose, Target};
@@ -195,6 +195,9 @@ fn a_directory_is_taken_in_name_order_and_bad_images_are_recorded() {
     write_png(&dir.join("c.png"), &GrayImage::filled(640, 480, 200));
     std::fs::write(dir.join("d.png"), b"not a png at all").unwrap();
     std::fs::write(dir.join("notes.txt"), b"skipped: not an image").unwrap();
+    // A link to nothing is an image that cannot be read: recorded, not left out.
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(f.path("gone.png"), dir.join("e.png")).unwrap();
     let cam = camera_file(&f);
     let out = f.path("poses.json");
     ok(&sins(&[
@@ -210,14 +213,20 @@ fn a_directory_is_taken_in_name_order_and_bad_images_are_recorded() {
         .iter()
         .map(|r| r["image"].as_str().unwrap())
         .collect();
-    assert_eq!(frames.len(), 4, "{names:?}");
-    for (name, r) in ["a.png", "b.png", "c.png", "d.png"].iter().zip(&frames) {
+    assert_eq!(frames.len(), 4 + usize::from(cfg!(unix)), "{names:?}");
+    for (name, r) in ["a.png", "b.png", "c.png", "d.png", "e.png"]
+        .iter()
+        .zip(&frames)
+    {
         assert!(r["image"].as_str().unwrap().ends_with(name), "{names:?}");
     }
     assert!(frames[0]["pose"].is_object() && frames[1]["pose"].is_object());
     let blank = frames[2]["error"].as_str().unwrap();
     assert!(blank.contains("0 of the target's markers found"), "{blank}");
     assert!(frames[3]["pose"].is_null() && frames[3]["error"].is_string());
+    if cfg!(unix) {
+        assert!(frames[4]["pose"].is_null() && frames[4]["error"].is_string());
+    }
     // The same by a glob; --strict refuses the run and writes nothing.
     let pattern = format!("{}/[ab].png", s(&dir));
     let globbed = f.path("globbed.json");
@@ -325,6 +334,19 @@ fn bad_arguments_are_refused_before_any_work() {
         ],
         &out,
         &["names no image"],
+    );
+    fails_with(
+        1,
+        &[
+            "pose",
+            s(&f.path("missing.png")),
+            "--camera",
+            s(&cam),
+            "--json",
+            s(&out),
+        ],
+        &out,
+        &["missing.png does not exist"],
     );
     fails(
         &[

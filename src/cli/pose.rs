@@ -236,19 +236,25 @@ fn image_list(spec: &str) -> Result<Vec<PathBuf>, CliError> {
     let mut images: Vec<PathBuf> = if path.is_dir() {
         let entries = std::fs::read_dir(path)
             .map_err(|e| CliError::Invalid(format!("cannot list the directory {spec}: {e}")))?;
+        // Every entry named as an image but a directory: one that cannot be read (a dangling
+        // link, no permission) gets its record saying so, as the help promises.
         entries
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.is_file() && has_image_extension(p))
+            .filter(|p| !p.is_dir() && has_image_extension(p))
             .collect()
-    } else if path.exists() || !spec.contains(['*', '?', '[']) {
+    } else if path.exists() {
         vec![path.to_path_buf()]
+    } else if !spec.contains(['*', '?', '[']) {
+        return Err(CliError::Invalid(format!(
+            "IMAGE {spec} does not exist: give an image file, a directory of images or a glob              pattern (quoted)"
+        )));
     } else {
         let matches = glob::glob(spec).map_err(|e| {
             CliError::Invalid(format!("IMAGE {spec} is not a valid glob pattern: {e}"))
         })?;
         matches
             .filter_map(|m| m.ok())
-            .filter(|p| p.is_file())
+            .filter(|p| !p.is_dir())
             .collect()
     };
     if images.is_empty() {

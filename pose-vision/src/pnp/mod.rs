@@ -12,7 +12,8 @@
 //!      by the points' depths; `R` is the nearest rotation (SVD, det +1) to the left 3×3 block;
 //!      the best-fit plane's two IPPE rotations join it when the DLT is not to be trusted alone
 //!      (nearly planar points, `σ3/σ2 < 0.1`; fewer than 11 points; a reflected block; points
-//!      behind the camera) or its refinement does not converge.
+//!      behind the camera) or its refinement does not converge;
+//!    - non-planar, 4 or 5 points (too few for the DLT): the best-fit plane's two IPPE rotations.
 //!
 //!    Every start's translation is the least-squares fit to all points at its rotation.
 //! 2. **Refinement** ([`PnpSolver::refine`], [`ReprojectionProblem`]): Levenberg–Marquardt on the
@@ -68,7 +69,7 @@ pub const MIN_OBJECT_SIZE: f64 = 1e-100;
 pub enum PnpError {
     /// Fewer correspondences than the method needs.
     #[error(
-        "{method} needs at least {needed} point correspondences, got {got}; detect more markers"
+        "{method} needs at least {needed} point correspondences, got {got} (each marker gives 4)"
     )]
     TooFewPoints {
         /// The method that was selected (by the planarity test).

@@ -6,6 +6,7 @@
 //! | planar (`σ3/σ2 <` the planarity threshold, 1e-3) | the two IPPE rotations of the plane |
 //! | a trusted DLT start | the DLT's; the best-fit plane's two IPPE rotations as well if its refinement does not converge |
 //! | any other non-planar case | the DLT's (if usable) and the two IPPE rotations of the best-fit plane |
+//! | 4 or 5 non-planar points (too few for the DLT) | the two IPPE rotations of the best-fit plane |
 //!
 //! The DLT's start is trusted when the points are not nearly planar (`σ3/σ2 ≥` [`NEAR_PLANAR`]),
 //! there are at least [`WELL_DETERMINED_POINTS`], its 3×3 block is not a reflection and its pose
@@ -42,6 +43,9 @@ use crate::pose::Pose;
 /// `σ3/σ2` ≈ 0.15; 8–10 markers over two faces, ≈ 0.22) keep the single start and its cost, and
 /// setting it to 0.2 changes no outcome in the measurements of the module docs.
 pub(super) const NEAR_PLANAR: f64 = 0.1;
+
+/// The fewest points the DLT's 11 unknowns need (two equations a point).
+const DLT_POINTS: usize = 6;
 
 /// The closed-form starts of one case: the poses to refine, and what is needed to add the
 /// plane's starts later.
@@ -81,13 +85,6 @@ impl<'a> Starts<'a> {
         check_count(n)?;
         let shape = PointShape::analyse(object)?;
         let planar = shape.flatness() < planarity_threshold;
-        if !planar && n < 6 {
-            return Err(PnpError::TooFewPoints {
-                method: "the DLT for non-planar points",
-                needed: 6,
-                got: n,
-            });
-        }
         let normalised = normalised_image(camera, image)?;
         check_image_spread(&normalised)?;
         let mut starts = Self {
@@ -105,6 +102,10 @@ impl<'a> Starts<'a> {
             pair.into_iter().for_each(|r| {
                 starts.offer_plane(r);
             });
+        } else if n < DLT_POINTS {
+            // Too few for the DLT's 11 unknowns: the best-fit plane's starts alone, which the
+            // refinement takes to the points' relief.
+            starts.add_plane_starts();
         } else {
             let dlt = dlt_start(object, &starts.normalised)?;
             starts.mirror_rmse_px = dlt.mirror_residuals.map(|(sx, sy)| {

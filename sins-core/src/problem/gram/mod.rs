@@ -394,7 +394,10 @@ impl GramAccumulator {
             let waves = jobs.len().div_ceil(wave);
             for (w, jobs) in jobs.chunks(wave).enumerate() {
                 let mut sums = self.sum_chunks(source, &mut filler, jobs.to_vec());
-                if w + 1 == waves && ends_open && let Some(partial) = sums.pop() {
+                if w + 1 == waves
+                    && ends_open
+                    && let Some(partial) = sums.pop()
+                {
                     self.open = partial;
                 }
                 sums.iter().for_each(|chunk| self.closed.merge(chunk));
