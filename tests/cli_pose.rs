@@ -429,3 +429,64 @@ fn bad_arguments_are_refused_before_any_work() {
     );
     assert_eq!(std::fs::read(&cam).unwrap(), before);
 }
+
+/// An image taken through a strongly distorted lens, solved with a camera file that has no
+/// distortion: the pose is reported, with a warning that its corners are pixels off. A camera
+/// file that can be no camera's (the principal point outside the image) is refused.
+#[test]
+fn a_camera_file_that_is_not_the_camera_is_warned_of_or_refused() {
+    let f = Fixture::new();
+    let lens = Camera::new(
+        400.0,
+        400.0,
+        319.5,
+        239.5,
+        640,
+        480,
+        [-0.8, 0.3, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
+    let pose = Pose::from_rpy_deg(180.0, 0.0, 0.0, &Vector3::new(180.0, 120.0, 550.0));
+    let rendered = render(
+        &Target::paper(),
+        &DICT_4X4_100,
+        &lens,
+        &pose,
+        &RenderParams::default(),
+    )
+    .unwrap();
+    let image = f.path("off.png");
+    write_png(&image, &rendered.image);
+    let plain = Camera::ideal(400.0, 640, 480).unwrap();
+    let cam = f.write("plain.json", &plain.to_json_string().unwrap());
+    let o = sins(&["pose", s(&image), "--camera", s(&cam)]);
+    ok(&o);
+    let err = common::stderr(&o);
+    assert!(
+        err.contains("1 of 1 poses miss their corners by more than 2 px RMS"),
+        "{err}"
+    );
+    let good = sins(&[
+        "pose",
+        s(&image),
+        "--camera",
+        s(&f.write("lens.json", &lens.to_json_string().unwrap())),
+    ]);
+    ok(&good);
+    assert!(!common::stderr(&good).contains("miss their corners"));
+    let off = plain.to_json_string().unwrap().replace("319.5", "-640");
+    let out = f.path("poses.json");
+    fails_with(
+        1,
+        &[
+            "pose",
+            s(&image),
+            "--camera",
+            s(&f.write("off.json", &off)),
+            "--json",
+            s(&out),
+        ],
+        &out,
+        &["cx = -640 lies outside the image"],
+    );
+}

@@ -9,10 +9,7 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum VisionError {
     /// Camera intrinsics that cannot describe a real camera.
-    #[error(
-        "invalid camera: {0} (fx, fy must be finite and > 0, cx, cy and the 5 distortion \
-         coefficients finite, width and height > 0)"
-    )]
+    #[error("invalid camera: {0}")]
     InvalidCamera(String),
 
     /// A camera-target design that cannot be built.

@@ -203,6 +203,7 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
         progress.update(k + 1);
     }
     let failed = records.iter().filter(|r| r.error.is_some()).count();
+    warn_of_poor_fits(&records);
     if let Some(out) = &args.json {
         let mut files = Outputs::default();
         files.add(
@@ -226,7 +227,31 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     if failed > 0 {
         eprintln!("{failed} of {} images have no pose", images.len());
     }
+
     Ok(())
+}
+
+/// A pose whose corners miss their projections by more than this RMS (pixels) is no fit of a
+/// calibrated camera: a detector's corners are a tenth of a pixel off, an outlier marker is
+/// left out, so pixels of error say the camera file does not describe the camera.
+const POOR_FIT_PX: f64 = 2.0;
+
+/// Warns when some poses fit their corners poorly ([`POOR_FIT_PX`]), naming the worst.
+fn warn_of_poor_fits(records: &[FrameOut]) {
+    let poor: Vec<(&str, f64)> = records
+        .iter()
+        .filter_map(|r| r.pose.as_ref().map(|p| (r.image.as_str(), p.rmse_px)))
+        .filter(|&(_, rmse)| rmse > POOR_FIT_PX)
+        .collect();
+    if let Some(&(image, worst)) = poor.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
+        eprintln!(
+            "warning: {} of {} poses miss their corners by more than {POOR_FIT_PX} px RMS \
+             (the worst {worst:.3} px, {image}): check that the camera file is this camera's \
+             calibration, at this image size",
+            poor.len(),
+            records.len()
+        );
+    }
 }
 
 /// The images `spec` names: a file, a directory's images in name order, or a glob's matches
@@ -246,7 +271,8 @@ fn image_list(spec: &str) -> Result<Vec<PathBuf>, CliError> {
         vec![path.to_path_buf()]
     } else if !spec.contains(['*', '?', '[']) {
         return Err(CliError::Invalid(format!(
-            "IMAGE {spec} does not exist: give an image file, a directory of images or a glob              pattern (quoted)"
+            "IMAGE {spec} does not exist: give an image file, a directory of images or a glob \
+             pattern (quoted)"
         )));
     } else {
         let matches = glob::glob(spec).map_err(|e| {

@@ -284,15 +284,7 @@ fn cameras(args: &TargetArgs) -> Result<(Vec<Camera>, String), CliError> {
                 .into());
             }
             let (w, h) = (base.width(), base.height());
-            Ok(Camera::new(
-                f,
-                f,
-                base.cx(),
-                base.cy(),
-                w,
-                h,
-                base.distortion(),
-            )?)
+            Ok(Camera::new(f, f, base.cx(), base.cy(), w, h, base.distortion())?.plausible()?)
         })
         .collect::<Result<Vec<Camera>, CliError>>()?;
     let which = format!(

@@ -144,7 +144,7 @@ fn without_position(message: &str) -> &str {
 impl TryFrom<CameraJson> for Camera {
     type Error = VisionError;
     fn try_from(j: CameraJson) -> Result<Self> {
-        Camera::new(j.fx, j.fy, j.cx, j.cy, j.width, j.height, j.distortion)
+        Camera::new(j.fx, j.fy, j.cx, j.cy, j.width, j.height, j.distortion)?.plausible()
     }
 }
 

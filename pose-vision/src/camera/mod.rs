@@ -145,6 +145,71 @@ impl Camera {
         })
     }
 
+    /// The camera if it could be a calibrated one, for a camera a user gives (a file): the
+    /// principal point inside the image, focal lengths from a twentieth of the image's longer
+    /// side (a field of view near 170°) to a thousand times it (0.06°), pixels no more than 4
+    /// times taller than wide or wide than tall, and distortion coefficients of magnitude up to
+    /// 1000 (k1, k2, k3) and 1 (p1, p2) — real calibrations stay far inside all of them.
+    /// [`Camera::new`] takes any finite values, for simulations and tests at the extremes;
+    /// outside these bounds the pose a solver returns is numbers without meaning.
+    ///
+    /// ```
+    /// use pose_vision::Camera;
+    /// assert!(Camera::ideal(800.0, 640, 480).unwrap().plausible().is_ok());
+    /// let off = Camera::new(800.0, 800.0, -1e6, 239.5, 640, 480, [0.0; 5]).unwrap();
+    /// assert!(off.plausible().unwrap_err().to_string().contains("cx"));
+    /// ```
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidCamera`] naming the value out of bounds and the bounds.
+    pub fn plausible(self) -> Result<Self> {
+        let bad = |m: String| Err(VisionError::InvalidCamera(m));
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        for (name, v, size) in [("cx", self.cx, w), ("cy", self.cy, h)] {
+            if !(-0.5..=size - 0.5).contains(&v) {
+                return bad(format!(
+                    "{name} = {} lies outside the image (-0.5 to {}): the principal point is \
+                     where the optical axis meets the image, near its centre",
+                    brief(v),
+                    size - 0.5
+                ));
+            }
+        }
+        let side = w.max(h);
+        let (low, high) = (side / 20.0, side * 1000.0);
+        for (name, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(low..=high).contains(&v) {
+                return bad(format!(
+                    "{name} = {} px is not a focal length of a {}×{} camera ({low} to {high} \
+                     px: fields of view from about 170° down to 0.06°)",
+                    brief(v),
+                    self.width,
+                    self.height
+                ));
+            }
+        }
+        let aspect = self.fy / self.fx;
+        if !(0.25..=4.0).contains(&aspect) {
+            return bad(format!(
+                "fy / fx = {}: no camera's pixels are that many times as tall as wide \
+                 (0.25 to 4)",
+                brief(aspect)
+            ));
+        }
+        let names = ["k1", "k2", "p1", "p2", "k3"];
+        let limits = [1000.0, 1000.0, 1.0, 1.0, 1000.0];
+        for ((name, v), limit) in names.iter().zip(self.distortion).zip(limits) {
+            if v.abs() > limit {
+                return bad(format!(
+                    "distortion {name} = {} is beyond ±{limit}: no lens distorts that much \
+                     (check the coefficients' order: k1, k2, p1, p2, k3, as OpenCV's)",
+                    brief(v)
+                ));
+            }
+        }
+        Ok(self)
+    }
+
     /// An undistorted camera with square pixels: focal length `focal_px` on both axes and the
     /// principal point at the image centre, `((width − 1)/2, (height − 1)/2)` in pixel-centre
     /// coordinates — the nominal camera of a simulation, or a calibration's starting point.
@@ -482,6 +547,16 @@ impl Camera {
             coeffs,
             rot: coeffs.matrix(&r),
         }
+    }
+}
+
+/// `v` as a reader takes it in: plainly, or in exponent form when it is huge or tiny (1e300,
+/// not three hundred digits).
+fn brief(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

@@ -169,6 +169,19 @@ fn bad_json_and_values_are_rejected_with_reasons() {
             make("1500", "640", "[0,0,0,0,0]").replace("\"cx\"", "\"c_x\""),
             "c_x",
         ),
+        // Finite but no camera's: the principal point far outside, a focal length beyond any
+        // lens, pixels ten times as tall as wide, a distortion no lens has.
+        (
+            make("1500", "640", "[0,0,0,0,0]").replace("319.5", "-1e6"),
+            "cx = -1e6 lies outside the image",
+        ),
+        (
+            make("1e300", "640", "[0,0,0,0,0]"),
+            "fx = 1e300 px is not a focal length",
+        ),
+        (make("150", "640", "[0,0,0,0,0]"), "fy / fx = 10"),
+        (make("1500", "640", "[1e6,0,0,0,0]"), "k1 = 1e6 is beyond"),
+        (make("1500", "640", "[0,0,0,2,0]"), "p2 = 2 is beyond ±1"),
         ("not json".to_string(), "line 1"),
     ] {
         let err = Camera::from_json_str(&json).unwrap_err().to_string();
