@@ -69,6 +69,18 @@ fn same_seed_same_bytes_and_a_scenario_file_reproduces_its_run() {
     let scenario = f.path("a.scenario.json");
     let again = run(&["--seed", "9", "--scenario", s(&scenario)], "again.csv");
     assert_eq!(a, again);
+    // Without --samples the file's own count holds: it reproduces the run by itself.
+    let alone = f.path("alone.csv");
+    ok(&sins(&[
+        "simulate",
+        "--seed",
+        "9",
+        "--scenario",
+        s(&scenario),
+        "--out",
+        s(&alone),
+    ]));
+    assert_eq!(a, std::fs::read(&alone).unwrap());
     // The paper scenario's rows: the camera's errors are real, and stops are named.
     let table = Table::read(f.path("a.csv")).unwrap();
     let (x, y) = (column(&table, "x_tz"), column(&table, "y_tz"));

@@ -18,6 +18,15 @@ use sins::experiment::PAPER_SAMPLES;
 /// allocation that aborts.
 const MAX_SAMPLES: u64 = 10_000_000;
 
+/// Whether the scenario file at `path` (read and checked already) sets
+/// `trajectory.samples` itself.
+fn gives_samples(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .is_some_and(|v| v.pointer("/trajectory/samples").is_some())
+}
+
 /// Frames of an image-path run unless told: a few minutes of rendering on two cores.
 const DEFAULT_IMAGE_FRAMES: usize = 2000;
 
@@ -29,8 +38,8 @@ pub struct SimulationArgs {
     /// missing ones taken from `paper`; `sins simulate` writes the one it used beside the data).
     #[arg(long, default_value = "paper", value_name = "paper|ideal|FILE.json")]
     pub scenario: String,
-    /// Synchronised samples over the run's 105.9 min (2 to 10 000 000) [default: the paper's
-    /// 63 551; with --images 2000].
+    /// Synchronised samples over the run's 105.9 min (2 to 10 000 000) [default: a scenario
+    /// file's `trajectory.samples`, else the paper's 63 551; with --images 2000].
     #[arg(long, allow_hyphen_values = true)]
     pub samples: Option<IntArg>,
     /// The same as --samples (its name in earlier versions of `sins reproduce`).
@@ -68,20 +77,33 @@ impl SimulationArgs {
     /// # Errors
     /// An unreadable or invalid scenario file (naming the field), or a count out of range.
     pub fn scenario(&self) -> Result<(Scenario, String, u64), CliError> {
-        let samples = match (self.rows, self.frames, self.samples) {
-            (Some(rows), _, _) => count("--rows", rows, 2..=MAX_SAMPLES)?,
-            (_, Some(frames), _) => count("--frames", frames, 2..=MAX_SAMPLES)?,
-            (_, _, Some(samples)) => count("--samples", samples, 2..=MAX_SAMPLES)?,
-            _ if self.images => DEFAULT_IMAGE_FRAMES,
-            _ => PAPER_SAMPLES,
+        let given = match (self.rows, self.frames, self.samples) {
+            (Some(rows), _, _) => Some(count("--rows", rows, 2..=MAX_SAMPLES)?),
+            (_, Some(frames), _) => Some(count("--frames", frames, 2..=MAX_SAMPLES)?),
+            (_, _, Some(samples)) => Some(count("--samples", samples, 2..=MAX_SAMPLES)?),
+            _ => None,
         };
         let seed = count("--seed", self.seed, 0..=u64::MAX)? as u64;
-        let (mut scenario, name) = match self.scenario.as_str() {
-            "paper" => (Scenario::paper(), "paper".to_owned()),
-            "ideal" => (Scenario::ideal(), "ideal".to_owned()),
-            path => (Scenario::from_path(path.as_ref())?, format!("file {path}")),
+        let (mut scenario, name, file_samples) = match self.scenario.as_str() {
+            "paper" => (Scenario::paper(), "paper".to_owned(), false),
+            "ideal" => (Scenario::ideal(), "ideal".to_owned(), false),
+            path => {
+                let scenario = Scenario::from_path(path.as_ref())?;
+                (
+                    scenario,
+                    format!("file {path}"),
+                    gives_samples(path.as_ref()),
+                )
+            }
         };
-        scenario.trajectory.samples = samples;
+        // The flags first, then the file's own count (the one `sins simulate` wrote), then the
+        // default of the path.
+        scenario.trajectory.samples = match given {
+            Some(n) => n,
+            None if file_samples => scenario.trajectory.samples,
+            None if self.images => DEFAULT_IMAGE_FRAMES,
+            None => PAPER_SAMPLES,
+        };
         scenario.validate()?;
         Ok((scenario, name, seed))
     }

@@ -196,7 +196,19 @@ impl Scenario {
     }
 
     fn parse(text: &str, context: String) -> Result<Self> {
-        serde_json::from_str(text).map_err(|source| VisionError::Json { context, source })
+        let fail = |source| VisionError::Json {
+            context: context.clone(),
+            source,
+        };
+        // serde reads a struct from an array too (`[]` would be the paper's scenario).
+        let value: serde_json::Value = serde_json::from_str(text).map_err(fail)?;
+        if !value.is_object() {
+            return Err(fail(serde::de::Error::custom(
+                "a scenario is a JSON object of sections ({\"camera\": …, \"trajectory\": …}), \
+                 not an array or a value",
+            )));
+        }
+        serde_json::from_value(value).map_err(fail)
     }
 
     /// Pretty JSON of every field.
@@ -261,6 +273,7 @@ mod tests {
             (r#"{"errors": {"corner_noise_px": 1}}"#, "corner_noise_px"),
             (r#"{"rig": {"camera_stand_off": 1}}"#, "camera_stand_off"),
             (r#"{"camera": {"fx": -1}}"#, "missing field"),
+            ("[]", "a scenario is a JSON object"),
             (r#"{"pnp": {"min_markers": -1}}"#, "invalid value"),
             (r#"{"trajectory": {"samples": "many"}}"#, "invalid type"),
         ] {
