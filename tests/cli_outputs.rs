@@ -283,3 +283,42 @@ fn json_on_stdout_is_the_whole_of_stdout() {
     ];
     fails_with(1, &both, &model, &["--corners", "standard output"]);
 }
+
+/// An output that cannot be written where it is named — a directory, a file in a directory
+/// that does not exist (and that the command does not make), a plot directory that is a file
+/// or the JSON's own path — is refused before any work, and nothing is made.
+#[test]
+fn outputs_that_cannot_be_written_are_refused_before_any_work() {
+    let f = Fixture::new();
+    let data = f.poses(300);
+    let missing = f.path("missing/model.json");
+    fails_with(
+        1,
+        &fit_args(s(&data), s(&missing)),
+        &missing,
+        &["--out", "missing", "not an existing directory"],
+    );
+    let dir = f.path("plots");
+    std::fs::create_dir(&dir).unwrap();
+    let o = sins(&fit_args(s(&data), s(&dir)));
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("is a directory"), "{}", stderr(&o));
+    let json = f.path("c.json");
+    for (plot, needle) in [
+        (s(&data), "is not a directory"),
+        (s(&json), "is the path of --json too"),
+    ] {
+        let args = on_columns("compare", s(&data), &["--json", s(&json), "--plot", plot]);
+        fails_with(1, &args, &json, &["--plot", needle]);
+    }
+    assert!(!json.exists() && !f.path("missing").exists());
+    // A plot directory in directories that do not exist yet is made, as a report's is.
+    let rows = f.poses(1500);
+    let nested = f.path("new/plots");
+    ok(&sins(&on_columns(
+        "compare",
+        s(&rows),
+        &["--plot", s(&nested)],
+    )));
+    assert!(nested.join("pareto.svg").is_file());
+}

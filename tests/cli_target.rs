@@ -255,7 +255,7 @@ fn svg_into_a_file_is_refused() {
     assert_eq!(o.status.code(), Some(1));
     let err = common::stderr(&o);
     assert!(
-        err.contains("--svg") && err.contains("cannot create"),
+        err.contains("--svg") && err.contains("is not a directory"),
         "{err}"
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "not a directory");

@@ -7,12 +7,13 @@ use sins::compare::{
     BASELINE, CompareOptions, Comparison, Variant, compare, compare_streamed, default_variants,
     pareto_figure,
 };
+use sins_core::io::NamedPath;
 use sins_solvers::path::MAX_GRID_POINTS;
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths, count, print_diagnostic_summary, say_beside, to_json,
-    with_rows_advice,
+    DataArgs, IntArg, Outputs, check_paths_making, count, print_diagnostic_summary, say_beside,
+    to_json, with_rows_advice,
 };
 use super::select::FoldArgs;
 use super::stream::Passes;
@@ -138,13 +139,28 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
     let options = args.options()?;
     let variants = args.variants()?;
     let plots = args.plot_files();
-    check_paths(
+    if let (Some(dir), Some(json)) = (&args.plot, &args.json)
+        && std::path::absolute(dir).ok() == std::path::absolute(json).ok()
+    {
+        return Err(sins_core::CoreError::invalid(
+            "--plot",
+            dir.display(),
+            "is the path of --json too; give the plots their own directory",
+        )
+        .into());
+    }
+    check_paths_making(
         &args.data.inputs(),
         &[
             ("--json", args.json.as_deref()),
             ("--plot", plots.as_ref().map(|p| p.0.as_path())),
             ("--plot", plots.as_ref().map(|p| p.1.as_path())),
         ],
+        &args
+            .plot
+            .iter()
+            .map(|d| NamedPath::new("--plot", d))
+            .collect::<Vec<_>>(),
     )?;
     let advice = with_rows_advice("a larger --train-fraction, fewer --folds or a smaller --gap");
     let comparison = if args.data.streams() {

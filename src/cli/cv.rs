@@ -9,7 +9,7 @@ use sins_core::{CvReport, Dataset, FitOptions, evaluate_splits_with, render_tabl
 
 use super::CliError;
 use super::common::{
-    DataArgs, FormArgs, ModelArgs, Outputs, check_paths, print_angle_summary,
+    DataArgs, FormArgs, ModelArgs, Outputs, check_paths_making, print_angle_summary,
     print_diagnostic_summary, say_beside, to_json, with_rows_advice,
 };
 use super::stream::Passes;
@@ -70,10 +70,11 @@ impl EvaluationArgs {
         form: &FormArgs,
         inputs: &[NamedPath<'_>],
         also_written: &[(&'static str, Option<&Path>)],
+        made: &[NamedPath<'_>],
         load: impl FnOnce() -> Result<Dataset, CliError>,
         extra_outputs: impl FnOnce(&Dataset, &CvReport, &mut Outputs) -> Result<(), CliError>,
     ) -> Result<CvReport, CliError> {
-        let options = self.checked(form, inputs, also_written)?;
+        let options = self.checked(form, inputs, also_written, made)?;
         let data = load()?;
         let solver = self
             .model
@@ -98,7 +99,7 @@ impl EvaluationArgs {
     /// [`EvaluationArgs::run`] on the file of `data` read in chunks, never whole
     /// ([`stream::evaluate_splits`]).
     pub fn run_streamed(&self, form: &FormArgs, data: &DataArgs) -> Result<CvReport, CliError> {
-        let options = self.checked(form, &data.inputs(), &[])?;
+        let options = self.checked(form, &data.inputs(), &[], &[])?;
         let stream = data.open_stream()?;
         let (inputs, targets) = (stream.input_names(), stream.target_names());
         form.check_columns(&options, inputs, targets)?;
@@ -126,6 +127,7 @@ impl EvaluationArgs {
         form: &FormArgs,
         inputs: &[NamedPath<'_>],
         also_written: &[(&'static str, Option<&Path>)],
+        made: &[NamedPath<'_>],
     ) -> Result<FitOptions, CliError> {
         self.model.solver(None)?;
         let options = form.options(true)?;
@@ -134,7 +136,7 @@ impl EvaluationArgs {
         }
         let mut outputs = vec![("--json", self.json.as_deref())];
         outputs.extend_from_slice(also_written);
-        check_paths(inputs, &outputs)?;
+        check_paths_making(inputs, &outputs, made)?;
         Ok(options)
     }
 
@@ -183,6 +185,7 @@ pub fn run(args: &CvArgs) -> Result<(), CliError> {
         args.evaluation.run(
             &args.form,
             &args.data.inputs(),
+            &[],
             &[],
             || args.data.load(),
             |_, _, _| Ok(()),

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use ndarray::s;
 use sins::report::{figures, markdown};
+use sins_core::io::NamedPath;
 use sins_core::{CvReport, Dataset, SparseModel, split};
 
 use super::CliError;
@@ -81,15 +82,11 @@ impl OutDir {
 pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     args.simulation.scenario()?;
     let dir = args.out.as_deref().map(OutDir::new);
-    if let Some(d) = &args.out
-        && d.exists()
-        && !d.is_dir()
-    {
-        return Err(CliError::Invalid(format!(
-            "--out {} exists and is not a directory; give a directory for the report",
-            d.display()
-        )));
-    }
+    let made: Vec<NamedPath<'_>> = args
+        .out
+        .iter()
+        .map(|d| NamedPath::new("--out", d))
+        .collect();
     let inputs: Vec<_> = args.simulation.input().into_iter().collect();
     let mut written = vec![("--write-data", args.write_data.as_deref())];
     if let Some(d) = &dir {
@@ -105,6 +102,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         &FormArgs::default(),
         &inputs,
         &written,
+        &made,
         || {
             let run = args.simulation.simulate()?;
             say(&run.summary())?;

@@ -11,7 +11,7 @@ use pose_vision::{
 };
 
 use super::CliError;
-use super::common::{Outputs, check_paths, say_beside, to_json};
+use super::common::{Outputs, check_paths_making, say_beside, to_json};
 use sins_core::CoreError;
 use sins_core::io::NamedPath;
 
@@ -168,7 +168,12 @@ pub fn run(args: &TargetArgs) -> Result<(), CliError> {
             .iter()
             .map(|(path, _)| ("--svg", Some(path.as_path()))),
     );
-    check_paths(&inputs, &outputs)?;
+    let made: Vec<NamedPath<'_>> = args
+        .svg
+        .iter()
+        .map(|d| NamedPath::new("--svg", d))
+        .collect();
+    check_paths_making(&inputs, &outputs, &made)?;
     if let Some(dir) = &args.svg {
         std::fs::create_dir_all(dir).map_err(|e| {
             CliError::Invalid(format!(

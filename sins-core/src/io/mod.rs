@@ -385,6 +385,35 @@ fn sync_directory(dir: &Path) {
     }
 }
 
+/// Refuses, before any work, an output that cannot be written where it is named: an existing
+/// directory, or a file in a directory that does not exist and is not one of `made` (the
+/// directories the command creates, e.g. a report directory). `-` and device paths are
+/// exempt. (Writing checks again, since the tree may change meanwhile.)
+///
+/// # Errors
+/// [`CoreError::InvalidParameter`] naming the option and saying what to give instead.
+pub fn check_output_location(output: NamedPath<'_>, made: &[&Path]) -> crate::Result<()> {
+    let path = output.path;
+    if is_stdout(path) || is_system_path(path) {
+        return Ok(());
+    }
+    let refuse = |why: String| Err(CoreError::invalid(output.option, path.display(), why));
+    if path.is_dir() {
+        return refuse("is a directory; give the path of a file to write".into());
+    }
+    let parent = resolve_links(path)
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .filter(|p| !p.as_os_str().is_empty());
+    match parent {
+        Some(dir) if !dir.is_dir() && !made.iter().any(|m| *m == dir) => refuse(format!(
+            "is in {}, which is not an existing directory; create it first or give another path",
+            dir.display()
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// A command-line path with the option that named it, for [`check_distinct_paths`].
 #[derive(Debug, Clone, Copy)]
 pub struct NamedPath<'a> {

@@ -13,7 +13,7 @@ pub use diagnostics::{
 };
 pub use messages::{cli_words, vision_flags, with_rows_advice};
 pub use model::{ColumnArgs, FormArgs, LibraryArgs, MAX_ITER_LIMIT, ModelArgs};
-pub use output::{Outputs, check_paths, say, say_beside, to_json};
+pub use output::{Outputs, check_paths, check_paths_making, say, say_beside, to_json};
 
 use std::ops::RangeInclusive;
 

@@ -33,20 +33,49 @@ impl Outputs {
     }
 }
 
-/// Refuses outputs that coincide with each other or with an input, before any work (see
-/// [`sins_core::io::check_distinct_paths`]). `outputs` pairs each option with its path, when
+/// Refuses outputs that coincide with each other or with an input, or that cannot be written
+/// where they are named, before any work (see [`sins_core::io::check_distinct_paths`] and
+/// [`sins_core::io::check_output_location`]). `outputs` pairs each option with its path, when
 /// the option was given.
 ///
 /// # Errors
-/// [`CliError::Core`] naming both options.
+/// [`CliError::Core`] naming the options.
 pub fn check_paths(
     inputs: &[NamedPath<'_>],
     outputs: &[(&'static str, Option<&Path>)],
 ) -> Result<(), CliError> {
+    check_paths_making(inputs, outputs, &[])
+}
+
+/// [`check_paths`] for a command that also makes the directories `made` (each with its option)
+/// and writes some outputs in them: a directory there must not be a file, and the outputs
+/// may be in it before it exists.
+///
+/// # Errors
+/// As [`check_paths`], and [`CliError::Core`] for a made directory that is an existing file.
+pub fn check_paths_making(
+    inputs: &[NamedPath<'_>],
+    outputs: &[(&'static str, Option<&Path>)],
+    made: &[NamedPath<'_>],
+) -> Result<(), CliError> {
+    for dir in made {
+        if dir.path.exists() && !dir.path.is_dir() || sins_core::io::is_stdout(dir.path) {
+            return Err(sins_core::CoreError::invalid(
+                dir.option,
+                dir.path.display(),
+                "is not a directory: this option takes a directory (made if missing)",
+            )
+            .into());
+        }
+    }
+    let made_dirs: Vec<&Path> = made.iter().map(|d| d.path).collect();
     let outputs: Vec<NamedPath<'_>> = outputs
         .iter()
         .filter_map(|&(option, path)| path.map(|p| NamedPath::new(option, p)))
         .collect();
+    for &output in &outputs {
+        sins_core::io::check_output_location(output, &made_dirs)?;
+    }
     Ok(sins_core::io::check_distinct_paths(inputs, &outputs)?)
 }
 
