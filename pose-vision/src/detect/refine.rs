@@ -166,7 +166,20 @@ fn side_line(
     let mut s = start;
     while s <= end {
         let base = a + d * s + n * (offset - reach);
-        if let Some(e) = edge_in_profile(image, base, n, steps) {
+        // Near the image's edge a profile ends where the image does, if a pixel of margin
+        // beyond the expected edge is left (a marker a few pixels from the border is still
+        // refined); with less it is left out.
+        let readable = readable_along(image, base, n);
+        let steps = if readable >= 2.0 * reach {
+            steps
+        } else if readable - reach >= 1.0 {
+            (readable / PROFILE_STEP) as usize
+        } else {
+            0
+        };
+        if steps > 0
+            && let Some(e) = edge_in_profile(image, base, n, steps)
+        {
             points.push(base + n * e);
         }
         s += spacing;
@@ -176,6 +189,22 @@ fn side_line(
     // remain.
     points.retain(|p| distance(line, *p) < 0.5);
     Some(fit_line(points).unwrap_or(line))
+}
+
+/// How far from `p` along the unit vector `n` bilinear samples can be read: up to the last
+/// pixel centres with a right and a lower neighbour.
+fn readable_along(image: &GrayImage, p: Vector2<f64>, n: Vector2<f64>) -> f64 {
+    let within = |v: f64, dv: f64, size: usize| {
+        let last = size as f64 - 1.0 - 1e-9;
+        if dv > 1e-12 {
+            (last - v) / dv
+        } else if dv < -1e-12 {
+            v / -dv
+        } else {
+            f64::INFINITY
+        }
+    };
+    within(p.x, n.x, image.width()).min(within(p.y, n.y, image.height()))
 }
 
 /// How far from a corner, along a side leaving it in direction `along`, a profile must lie for
@@ -320,6 +349,29 @@ mod tests {
         let again = refine(&image, &truth, 1.0, &mut points).expect("refined");
         for (r, t) in again.iter().zip(&truth) {
             assert!((r - t).norm() < 0.05, "{r:?} against {t:?}");
+        }
+    }
+
+    /// A square whose left side is 3 px from the image's edge: the profiles across that side
+    /// end at the edge, and every corner is refined (they used to be left as the contour's).
+    #[test]
+    fn a_side_near_the_image_edge_is_refined() {
+        let v = |x: f64, y: f64| Vector2::new(x, y);
+        for left in [2.6, 3.1, 4.3] {
+            let truth = [
+                v(left, 20.4),
+                v(left + 50.0, 20.9),
+                v(left + 49.5, 70.2),
+                v(left - 0.3, 69.8),
+            ];
+            let image = filled(&truth, 90, 90);
+            // The contour's corners: about half a pixel inside.
+            let centre = truth.iter().sum::<Vector2<f64>>() / 4.0;
+            let start = truth.map(|t| t + 0.7 * (centre - t).normalize());
+            let refined = refine(&image, &start, 1.0, &mut Vec::new()).expect("refined");
+            for (r, t) in refined.iter().zip(&truth) {
+                assert!((r - t).norm() < 0.05, "left {left}: {r:?} against {t:?}");
+            }
         }
     }
 }
