@@ -98,6 +98,12 @@ fn not_an_image(head: &[u8]) -> String {
         (b"P1", "a PBM bitmap (P1)"),
     ];
     let webp = head.starts_with(b"RIFF") && head.get(8..12) == Some(b"WEBP");
+    if head.len() < PNG_SIGNATURE.len() && PNG_SIGNATURE[..].starts_with(head) {
+        return format!(
+            "truncated PNG: the file ends inside its signature ({} bytes)",
+            head.len()
+        );
+    }
     match known.iter().find(|(magic, _)| head.starts_with(magic)) {
         Some((_, what)) => format!("{what}, which is not read here; {CONVERT}"),
         None if webp => format!("a WebP image, which is not read here; {CONVERT}"),
@@ -203,14 +209,32 @@ fn unpack(packed: &[u8], line: usize, w: usize, h: usize, depth: u8) -> Vec<u8> 
 fn png_error(e: png::DecodingError) -> String {
     match e {
         png::DecodingError::IoError(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
-            "truncated PNG: the file ends before its image data does".into()
+            "truncated PNG: the file ends early (part of its image data, or its end chunk \
+             IEND, is missing)"
+                .into()
         }
         png::DecodingError::IoError(e) => format!("cannot read the PNG: {e}"),
         png::DecodingError::LimitsExceeded => format!(
             "the PNG needs more than {} MiB to decode; it cannot be read here",
             (2 * MAX_PIXELS) >> 20
         ),
-        e => format!("corrupt PNG: {e}"),
+        e => {
+            let text = e.to_string();
+            if text.contains("CRC") {
+                // The decoder names the chunk by its debug form; the chunk's four letters say it.
+                let chunk = text
+                    .split("type: ")
+                    .nth(1)
+                    .and_then(|rest| rest.get(..4))
+                    .map_or(String::new(), |c| format!(" of its {c} chunk"));
+                format!(
+                    "corrupt PNG: the checksum (CRC){chunk} does not match its data; the file \
+                     is damaged"
+                )
+            } else {
+                format!("corrupt PNG: {text}")
+            }
+        }
     }
 }
 
@@ -283,7 +307,8 @@ fn too_bright(k: usize, w: u64, v: u64, maxval: u64) -> String {
 }
 
 /// The next decimal number of a PGM header or ASCII raster, skipping whitespace and `#`
-/// comments, and the one whitespace byte after it; `None` at the end of the file.
+/// comments, and the one whitespace byte after it (or a comment right after it, through its
+/// newline); `None` at the end of the file.
 fn pgm_number(file: &mut impl BufRead) -> Result<Option<u64>, String> {
     let fail = |e: std::io::Error| format!("cannot read the PGM: {e}");
     let mut byte = [0u8; 1];
@@ -318,6 +343,13 @@ fn pgm_number(file: &mut impl BufRead) -> Result<Option<u64>, String> {
             }
             None => return Ok(Some(value)),
             Some(d) if d.is_ascii_whitespace() => return Ok(Some(value)),
+            // Netpbm: a comment runs from `#` to the end of its line, anywhere in the header,
+            // and ends a number as the line's newline would.
+            Some(b'#') => {
+                let mut comment = Vec::new();
+                file.read_until(b'\n', &mut comment).map_err(fail)?;
+                return Ok(Some(value));
+            }
             Some(d) => {
                 return Err(format!(
                     "corrupt PGM: {:?} where a number or a space should be",

@@ -235,9 +235,20 @@ impl SparseModel {
     /// An unreadable file, or as [`SparseModel::from_json_with`].
     pub fn load_with(path: impl AsRef<Path>, registry: &CustomRegistry) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| CoreError::Io {
-            path: path.to_path_buf(),
-            source,
+        let text = std::fs::read_to_string(path).map_err(|source| {
+            if source.kind() == std::io::ErrorKind::InvalidData {
+                CoreError::BadModel {
+                    path: path.to_path_buf(),
+                    message: "it is not text (not UTF-8), so not a model: a model is the JSON \
+                              file `sins fit` or `sins select` writes"
+                        .into(),
+                }
+            } else {
+                CoreError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                }
+            }
         })?;
         Self::from_json_with(&text, path, registry)
     }

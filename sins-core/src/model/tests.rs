@@ -241,3 +241,13 @@ fn a_term_listed_twice_is_refused_and_unused_terms_cost_nothing() {
     assert_eq!(p[(5, 0)], 2.0 + 6.0);
     assert_eq!(p[(2_999, 0)], 2.0 + 3_000.0);
 }
+
+/// A binary file given as a model is named as not being one.
+#[test]
+fn a_binary_file_is_not_a_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("frame.png");
+    std::fs::write(&path, b"\x89PNG\r\n\x1a\n\xff\xfe").unwrap();
+    let e = SparseModel::load(&path).unwrap_err().to_string();
+    assert!(e.contains("frame.png") && e.contains("not a model"), "{e}");
+}

@@ -64,6 +64,11 @@ fn grayscale_png_and_pgm_are_read() {
     let mut pgm = b"P5\n# made by a test\n13 7\n255\n".to_vec();
     pgm.extend_from_slice(image.pixels());
     assert_eq!(read(&dir, &pgm).unwrap(), image);
+    // A comment right after a number ends it (Netpbm, and OpenCV reads these): after the width,
+    // and after maxval, where the comment's newline is the byte before the raster.
+    let mut tight = b"P5\n13#w\n7 255#max\n".to_vec();
+    tight.extend_from_slice(image.pixels());
+    assert_eq!(read(&dir, &tight).unwrap(), image);
     // maxval 15 is scaled; ASCII P2 with comments between numbers.
     let mut low = b"P5 2 1 15 ".to_vec();
     low.extend_from_slice(&[15, 7]);
@@ -115,7 +120,18 @@ fn broken_pngs_are_refused() {
     let mut corrupt = good.clone();
     let last = corrupt.len() - 20; // inside the IDAT chunk: its CRC no longer matches
     corrupt[last] ^= 0xff;
-    refused(&dir, &corrupt, &["corrupt PNG"]);
+    refused(
+        &dir,
+        &corrupt,
+        &["corrupt PNG: the checksum (CRC) of its IDAT chunk does not match"],
+    );
+    refused(
+        &dir,
+        &good[..4],
+        &["truncated PNG", "inside its signature (4 bytes)"],
+    );
+    // Everything but the end chunk (the last 12 bytes).
+    refused(&dir, &good[..good.len() - 12], &["truncated PNG", "IEND"]);
     let mut not_ihdr = good.clone();
     not_ihdr[12..16].copy_from_slice(b"IDAT");
     refused(&dir, &not_ihdr, &["corrupt PNG", "IHDR"]);
