@@ -392,3 +392,36 @@ fn huge_cells_and_wide_files_are_handled() {
     );
     assert!(stderr(&o).len() < 1000);
 }
+
+/// A column named both an input and a target is fitted (it is the user's choice) with a
+/// warning that the model can copy it; an empty cell names the usual reason for one.
+#[test]
+fn a_target_among_the_inputs_is_warned_of_and_an_empty_cell_explained() {
+    let f = Fixture::new();
+    let data = f.poses(200);
+    let model = f.path("m.json");
+    let o = sins(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--inputs",
+        "x_tx,y_tx",
+        "--targets",
+        "y_tx",
+        "--out",
+        s(&model),
+    ]);
+    ok(&o);
+    assert!(
+        stderr(&o).contains("the column y_tx is both an input and a target"),
+        "{}",
+        stderr(&o)
+    );
+    let empty = with_cell(&f, "empty.csv", 200, 9, "");
+    fails_with(
+        1,
+        &fit_args(s(&empty), s(&model.with_extension("2.json"))),
+        &model.with_extension("2.json"),
+        &["line 10", "the cell is empty", "`missing` column"],
+    );
+}

@@ -39,6 +39,11 @@ pub(crate) fn trim(field: &[u8]) -> &[u8] {
     }
 }
 
+/// The problem with an empty cell, and the usual reason for one.
+const EMPTY_CELL: &str = "the cell is empty; every cell of a used column must hold a number \
+     (leave out the rows without one first: `sins simulate` leaves a frame's x cells empty when \
+     the camera had no estimate, and gives the reason in its `missing` column)";
+
 /// Parses a trimmed cell of a used column.
 ///
 /// `fast_float2` is correctly rounded, so its value is the one `str::parse::<f64>` gives (the
@@ -49,7 +54,7 @@ pub(crate) fn trim(field: &[u8]) -> &[u8] {
 /// The problem, as a sentence naming the cell: empty, not a number, or not finite.
 pub(crate) fn parse_cell(cell: &[u8]) -> Result<f64, String> {
     if cell.is_empty() {
-        return Err("the cell is empty; every cell of a used column must hold a number".into());
+        return Err(EMPTY_CELL.into());
     }
     let text = || String::from_utf8_lossy(cell);
     let v = match fast_float2::parse::<f64, _>(cell) {
@@ -73,7 +78,7 @@ mod tests {
     /// The reference: the rule `Table` had before the fast path, on `str`.
     fn std_parse(cell: &str) -> Result<f64, String> {
         if cell.is_empty() {
-            return Err("the cell is empty; every cell of a used column must hold a number".into());
+            return Err(EMPTY_CELL.into());
         }
         let v: f64 = cell
             .parse()

@@ -56,6 +56,7 @@ impl DataArgs {
     /// # Errors
     /// The data's own errors.
     pub fn load(&self) -> Result<Dataset, CliError> {
+        self.warn_of_shared_columns();
         let angles = self.angle_columns()?;
         let data = Dataset::read(
             &self.data,
@@ -78,6 +79,7 @@ impl DataArgs {
     /// Opens the file for reading in chunks, its columns checked (as [`DataArgs::load`] checks
     /// them).
     pub fn open_stream(&self) -> Result<sins_core::stream::DataStream, CliError> {
+        self.warn_of_shared_columns();
         sins_core::stream::DataStream::open(
             &self.data,
             self.targets_data.as_deref(),
@@ -86,6 +88,23 @@ impl DataArgs {
             &self.angle_columns()?,
         )
         .map_err(data_error)
+    }
+
+    /// Warns of a column named both in --inputs and in --targets (of one file): a model may
+    /// then copy the target from its input instead of learning anything.
+    fn warn_of_shared_columns(&self) {
+        if self.targets_data.is_some() {
+            return;
+        }
+        let inputs = trimmed(&self.inputs);
+        for target in trimmed(&self.targets) {
+            if inputs.contains(&target) {
+                eprintln!(
+                    "warning: the column {target} is both an input and a target (--inputs and \
+                     --targets): the model can copy it instead of learning from the others"
+                );
+            }
+        }
     }
 
     /// The `--angles` declaration: by name when absent.
