@@ -2,6 +2,7 @@
 //! Levenberg–Marquardt refinement), one pose per case; a case that cannot be solved is recorded
 //! in place.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -55,11 +56,27 @@ pub struct PnpArgs {
     pub strict: bool,
 }
 
-/// The output file.
-#[derive(Serialize)]
-struct Output {
+/// The output file: `{"seconds", "poses": [...]}`, each case's record made as it is written,
+/// so that a million cases do not hold a million records and their text at once.
+struct Output<'a> {
     seconds: f64,
-    poses: Vec<PoseOut>,
+    outcomes: &'a [CaseOutcome],
+}
+
+impl Serialize for Output<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        struct Poses<'a>(&'a [CaseOutcome]);
+        impl Serialize for Poses<'_> {
+            fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                serializer.collect_seq(self.0.iter().map(PoseOut::from))
+            }
+        }
+        let mut output = serializer.serialize_struct("Output", 2)?;
+        output.serialize_field("seconds", &self.seconds)?;
+        output.serialize_field("poses", &Poses(self.outcomes))?;
+        output.end()
+    }
 }
 
 /// One case's record: a solved case's fields, or nulls and the reason.
@@ -139,13 +156,24 @@ pub fn run(args: &PnpArgs) -> Result<(), CliError> {
     }
     let output = Output {
         seconds,
-        poses: outcomes.iter().map(PoseOut::from).collect(),
+        outcomes: &outcomes,
     };
-    let bytes = serde_json::to_vec_pretty(&output).map_err(|source| CliError::Json {
+    // Written through a buffer into the atomic output, not formed whole first (the text of a
+    // million records is 1.7 GB).
+    let mut file = sins_core::io::OutputFile::create(&args.out)?;
+    let json_error = |source| CliError::Json {
         path: args.out.clone(),
         source,
-    })?;
-    sins_core::io::write_output(&args.out, &bytes)?;
+    };
+    {
+        let mut writer = std::io::BufWriter::with_capacity(1 << 16, &mut file);
+        serde_json::to_writer_pretty(&mut writer, &output).map_err(json_error)?;
+        writer.flush().map_err(|source| sins_core::CoreError::Io {
+            path: args.out.clone(),
+            source,
+        })?;
+    }
+    file.commit()?;
     if failures.count > 0 {
         eprintln!(
             "warning: {}; their records in {} hold the reason in \"error\"",
