@@ -152,6 +152,12 @@ pub fn angular_distance(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
     2.0 * q.imag().norm().atan2(q.w.abs())
 }
 
+/// The farthest the tools place the target from the camera (mm): 1 km, far beyond any robot
+/// cell, where a 250 mm target is a few pixels even through a telephoto lens. Beyond it a
+/// rendered frame or a visibility sweep would be numbers without meaning (at 1e20 mm every
+/// corner projects onto the principal point).
+pub const MAX_DISTANCE_MM: f64 = 1e6;
+
 /// A rigid transform from the object (target) frame to the camera frame: `p_cam = R·p_obj + t`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
+use pose_vision::pose::MAX_DISTANCE_MM;
 use pose_vision::render::{Backdrop, Gradient, RenderParams, Rendered, render};
 use pose_vision::{Camera, DICT_4X4_100, Pose, Target};
 use serde::Serialize;
@@ -261,9 +262,23 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
 /// The pose of `--pose x,y,z,roll,pitch,yaw`.
 fn pose_of(values: &[f64]) -> Result<Pose, CliError> {
     match values {
-        [x, y, z, roll, pitch, yaw] if values.iter().all(|v| v.is_finite()) => Ok(
-            Pose::from_rpy_deg(*roll, *pitch, *yaw, &[*x, *y, *z].into()),
-        ),
+        [x, y, z, roll, pitch, yaw] if values.iter().all(|v| v.is_finite()) => {
+            let distance = x.hypot(*y).hypot(*z);
+            if distance > MAX_DISTANCE_MM {
+                return Err(CliError::Invalid(format!(
+                    "--pose {}: the target would be {:e} mm from the camera; at most \
+                     {MAX_DISTANCE_MM:e} mm (1 km)",
+                    join(values),
+                    distance
+                )));
+            }
+            Ok(Pose::from_rpy_deg(
+                *roll,
+                *pitch,
+                *yaw,
+                &[*x, *y, *z].into(),
+            ))
+        }
         _ => Err(CliError::Invalid(format!(
             "--pose {}: give six finite numbers x,y,z,roll,pitch,yaw (mm, degrees), e.g. \
              --pose 0,0,1000,180,0,0",

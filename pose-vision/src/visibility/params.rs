@@ -4,6 +4,7 @@ use serde::Serialize;
 
 use crate::detectability::DetectionRule;
 use crate::error::{Result, VisionError};
+use crate::pose::MAX_DISTANCE_MM;
 use crate::target::Target;
 
 /// Finest direction grid, degrees: 129 601 directions per distance and camera, a hundred times
@@ -74,13 +75,13 @@ impl VisibilityParams {
         // From inside the body's bounding sphere the camera would look out through the body.
         let outside_mm = target.half_extents().norm();
         for (i, &d) in self.distances_mm.iter().enumerate() {
-            if !(d.is_finite() && d > outside_mm) {
+            if !(d.is_finite() && d > outside_mm && d <= MAX_DISTANCE_MM) {
                 return Err(VisionError::invalid(
                     format!("distances_mm[{i}]"),
                     d,
                     format!(
-                        "must be finite and above {outside_mm:.1} mm, the target's half-diagonal \
-                         (the camera outside the body)"
+                        "must be above {outside_mm:.1} mm, the target's half-diagonal (the \
+                         camera outside the body), and at most {MAX_DISTANCE_MM:e} mm"
                     ),
                 ));
             }
@@ -132,6 +133,13 @@ mod tests {
                     ..d()
                 },
                 "step_deg",
+            ),
+            (
+                VisibilityParams {
+                    distances_mm: vec![1000.0, 1e20],
+                    ..d()
+                },
+                "distances_mm[1]",
             ),
             (
                 VisibilityParams {
