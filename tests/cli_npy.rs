@@ -174,4 +174,17 @@ fn bad_numpy_input_is_refused_by_name() {
     archive.add_array("x_tx", &v.column(0).to_owned()).unwrap();
     archive.finish().unwrap();
     fit(s(&npz), &[], &["\"x_roll\" not found", "x_tx"]);
+    // A NaN is named alike whether the file is read whole or in chunks: the file, and the row
+    // as NumPy counts it.
+    let mut with_nan = v.clone();
+    with_nan[(5, 1)] = f64::NAN;
+    let nan = f.path("nan.npy");
+    with_nan.write_npy(File::create(&nan).unwrap()).unwrap();
+    for extra in [&[][..], &["--stream"][..]] {
+        fit(
+            s(&nan),
+            extra,
+            &["nan.npy: row 5 (counting from 0) of column \"x_roll\" is NaN"],
+        );
+    }
 }

@@ -244,9 +244,12 @@ impl Dataset {
     /// # Errors
     /// As [`crate::npy::NpzColumns`] and [`Dataset::new`].
     pub fn from_npz(path: impl AsRef<Path>, inputs: &[String], targets: &[String]) -> Result<Self> {
+        let path = path.as_ref();
         let mut archive = crate::npy::NpzColumns::open(path)?;
         let x = archive.columns(inputs)?;
         let y = archive.columns(targets)?;
+        check_finite(x.view(), inputs, "inputs").map_err(|e| located_in(e, path, 0))?;
+        check_finite(y.view(), targets, "targets").map_err(|e| located_in(e, path, 0))?;
         Self::new(x, y, inputs.to_vec(), targets.to_vec())
     }
 
@@ -285,6 +288,9 @@ impl Dataset {
                 (x.slice_move(s![.., ..inputs.len()]).to_owned(), y)
             }
         };
+        check_finite(x.view(), inputs, "inputs").map_err(|e| located_in(e, path, 0))?;
+        let y_file = targets_file.unwrap_or(path);
+        check_finite(y.view(), targets, "targets").map_err(|e| located_in(e, y_file, 0))?;
         Self::new(x, y, inputs.to_vec(), targets.to_vec())
     }
 
@@ -402,6 +408,25 @@ pub(crate) fn npy_columns(file: &Path, found: usize, names: &str, n: usize) -> R
              matrix column, in order"
         ),
     })
+}
+
+/// A value that is not finite (from [`check_finite`]) named in the NumPy file it came from, its
+/// row counted from 0 as NumPy counts it (`first_row` the file row of the checked block's first);
+/// other errors unchanged.
+pub(crate) fn located_in(e: CoreError, file: &Path, first_row: usize) -> CoreError {
+    match e {
+        CoreError::NonFinite {
+            column, value, row, ..
+        } => CoreError::Npy {
+            path: file.to_path_buf(),
+            message: format!(
+                "row {} (counting from 0) of column \"{column}\" is {value}; every value must \
+                 be a finite number",
+                first_row + row
+            ),
+        },
+        e => e,
+    }
 }
 
 /// Checks every value of `m` is finite, naming the first offender.

@@ -283,19 +283,7 @@ impl DataStream {
     /// finite; `y_path` the file of the targets when it is not the data file.
     fn checked(&self, m: Array2<f64>, first_row: usize, y_path: Option<&Path>) -> Result<Rows> {
         let n_inputs = self.inputs.len();
-        let located = |e: CoreError, file: &Path| match e {
-            CoreError::NonFinite {
-                column, value, row, ..
-            } => CoreError::Npy {
-                path: file.to_path_buf(),
-                message: format!(
-                    "row {} of column \"{column}\" is {value}; every value must be a finite \
-                     number",
-                    first_row + row + 1
-                ),
-            },
-            e => e,
-        };
+        let located = |e: CoreError, file: &Path| crate::dataset::located_in(e, file, first_row);
         check_finite(m.slice(s![.., ..n_inputs]), &self.inputs, "inputs")
             .map_err(|e| located(e, &self.path))?;
         check_finite(m.slice(s![.., n_inputs..]), &self.targets, "targets")
