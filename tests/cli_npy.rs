@@ -174,6 +174,21 @@ fn bad_numpy_input_is_refused_by_name() {
     archive.add_array("x_tx", &v.column(0).to_owned()).unwrap();
     archive.finish().unwrap();
     fit(s(&npz), &[], &["\"x_roll\" not found", "x_tx"]);
+    // A FIFO or a directory named .npy or .npz is refused at once (opening a FIFO would wait
+    // for a writer), read whole or in chunks.
+    #[cfg(unix)]
+    for name in ["p.npy", "p.npz"] {
+        let fifo = f.path(name);
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            for extra in [&[][..], &["--stream"][..]] {
+                fit(s(&fifo), extra, &[name, "not a regular file"]);
+            }
+        }
+    }
+    let dir = f.path("dir.npz");
+    std::fs::create_dir(&dir).unwrap();
+    fit(s(&dir), &[], &["dir.npz", "not a regular file"]);
     // A NaN is named alike whether the file is read whole or in chunks: the file, and the row
     // as NumPy counts it.
     let mut with_nan = v.clone();

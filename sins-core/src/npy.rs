@@ -71,7 +71,7 @@ pub fn read_matrix(path: impl AsRef<Path>) -> Result<Array2<f64>> {
         path: path.to_path_buf(),
         source,
     };
-    let file = File::open(path).map_err(io)?;
+    let file = open_regular(path)?;
     let size = file.metadata().map_err(io)?.len();
     let bytes = if size >= MAP_FROM_BYTES {
         // SAFETY: the mapping is read once, at once, into our own matrix; a file truncated by
@@ -130,7 +130,7 @@ impl NpyRows {
             path: path.to_path_buf(),
             source,
         };
-        let file = File::open(path).map_err(io)?;
+        let file = open_regular(path)?;
         // SAFETY: as for `read_matrix`: the mapping is only read, a run of rows at a time, into
         // our own matrices.
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
@@ -254,10 +254,7 @@ impl NpzColumns {
     /// archive.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let file = File::open(&path).map_err(|source| CoreError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let file = open_regular(&path)?;
         let archive = zip::ZipArchive::new(file).map_err(|e| CoreError::Npy {
             path: path.clone(),
             message: format!("not a readable .npz archive ({e})"),
@@ -334,6 +331,29 @@ pub(crate) fn member_error(path: &Path, name: &str, message: String) -> CoreErro
     }
 }
 
+/// Opens a `.npy` or `.npz` file, which must be a regular file: both are read at offsets (the
+/// header, then the values or the archive's directory at its end), which a FIFO or a device
+/// cannot give.
+///
+/// # Errors
+/// [`CoreError::Io`] when it cannot be opened; [`CoreError::Npy`] when it is not a regular file.
+pub(crate) fn open_regular(path: &Path) -> Result<File> {
+    let io = |source| CoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    // Asked before opening: opening a FIFO waits for a writer.
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        return Err(CoreError::Npy {
+            path: path.to_path_buf(),
+            message: "not a regular file (a pipe, a device or a directory): NumPy files are \
+                      read at offsets, so give the file itself"
+                .into(),
+        });
+    }
+    File::open(path).map_err(io)
+}
+
 /// The index of the member of key `name` among the archive's `keys`.
 ///
 /// # Errors
@@ -355,7 +375,7 @@ pub(crate) fn member_index(path: &Path, keys: &[String], name: &str) -> Result<u
 /// The bytes the members of the `.npz` archive `path` hold once decompressed (from its
 /// central directory, nothing decompressed), or `None` when it cannot be read as one.
 pub fn npz_data_bytes(path: impl AsRef<Path>) -> Option<u64> {
-    let mut archive = zip::ZipArchive::new(File::open(path).ok()?).ok()?;
+    let mut archive = zip::ZipArchive::new(open_regular(path.as_ref()).ok()?).ok()?;
     (0..archive.len()).try_fold(0u64, |sum, i| {
         Some(sum.saturating_add(archive.by_index_raw(i).ok()?.size()))
     })

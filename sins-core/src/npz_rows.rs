@@ -196,10 +196,7 @@ fn verify_rest(reader: &mut impl Read, left: u64) -> std::result::Result<(), Str
 }
 
 fn open_archive(path: &Path) -> Result<zip::ZipArchive<File>> {
-    let file = File::open(path).map_err(|source| CoreError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let file = crate::npy::open_regular(path)?;
     zip::ZipArchive::new(file).map_err(|e| CoreError::Npy {
         path: path.to_path_buf(),
         message: format!("not a readable .npz archive ({e})"),
