@@ -170,6 +170,11 @@ fn bad_solver_parameters_are_named_and_write_nothing() {
         &with("fit", &["--solver", "lasso", "--out", s(&out)]),
         "--alpha",
     );
+    // A bad grid value is named as --grid's, not as the solver's own option.
+    run(
+        &with("path", &["--grid", "0.1,-1", "--json", s(&out)]),
+        "--grid = -1",
+    );
     run(
         &with(
             "fit",

@@ -129,7 +129,18 @@ impl SweepArgs {
         let grid = match &self.grid {
             Some(values) => {
                 for &v in values {
-                    family.solver(v)?;
+                    // The solver names its own parameter (--threshold, --alpha); here the value
+                    // came from --grid.
+                    family.solver(v).map_err(|e| match e {
+                        sins_core::CoreError::InvalidParameter {
+                            value, expected, ..
+                        } => sins_core::CoreError::InvalidParameter {
+                            name: "--grid",
+                            value,
+                            expected,
+                        },
+                        e => e,
+                    })?;
                 }
                 if values.is_empty() {
                     return Err(CliError::Invalid("--grid needs at least one value".into()));
