@@ -394,7 +394,8 @@ fn huge_cells_and_wide_files_are_handled() {
 }
 
 /// A column named both an input and a target is fitted (it is the user's choice) with a
-/// warning that the model can copy it; an empty cell names the usual reason for one.
+/// warning that the model can copy it, and so is a residual pair of an angle and a length; an
+/// empty cell names the usual reason for one.
 #[test]
 fn a_target_among_the_inputs_is_warned_of_and_an_empty_cell_explained() {
     let f = Fixture::new();
@@ -414,6 +415,28 @@ fn a_target_among_the_inputs_is_warned_of_and_an_empty_cell_explained() {
     ok(&o);
     assert!(
         stderr(&o).contains("the column y_tx is both an input and a target"),
+        "{}",
+        stderr(&o)
+    );
+    // The residual form pairing a length with an angle is warned of.
+    let o = sins(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--inputs",
+        "x_tx,x_roll",
+        "--targets",
+        "y_tx",
+        "--residual",
+        "--pairs",
+        "y_tx=x_roll",
+        "--out",
+        s(&model),
+    ]);
+    ok(&o);
+    assert!(
+        stderr(&o)
+            .contains("pairs the target y_tx (not an angle) with the input x_roll (an angle)"),
         "{}",
         stderr(&o)
     );

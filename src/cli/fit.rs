@@ -113,8 +113,12 @@ fn streamed(
     options: &FitOptions,
 ) -> Result<(SparseModel, usize, usize), CliError> {
     let stream = args.data.open_stream()?;
-    args.form
-        .check_columns(options, stream.input_names(), stream.target_names())?;
+    args.form.check_columns(
+        options,
+        stream.input_names(),
+        stream.target_names(),
+        &args.data.angle_columns()?,
+    )?;
     let mut progress = Progress::new("training rows", None);
     let fitted = stream::fit(
         &stream,

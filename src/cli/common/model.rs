@@ -68,7 +68,8 @@ impl FormArgs {
     /// Resolves `options`' pairs against the data's columns (the residual form's and the
     /// baseline's), so a bad pair is reported under the option that made it before any work.
     pub fn check(&self, options: &FitOptions, data: &Dataset) -> Result<(), CliError> {
-        self.check_columns(options, data.input_names(), data.target_names())
+        let angles = data.angle_columns();
+        self.check_columns(options, data.input_names(), data.target_names(), &angles)
     }
 
     /// [`FormArgs::check`] against the data's column names (a streamed file's, before its rows
@@ -78,9 +79,33 @@ impl FormArgs {
         options: &FitOptions,
         inputs: &[String],
         targets: &[String],
+        angles: &AngleColumns,
     ) -> Result<(), CliError> {
-        options
-            .residual_pairing_of(inputs, targets)
+        let residual = options.residual_pairing_of(inputs, targets);
+        // The residual form adds its correction to the paired input: an angle and a length
+        // (or the reverse) are not one quantity.
+        if let Ok(Some(pairing)) = &residual {
+            for (t, &i) in pairing.inputs().iter().enumerate() {
+                let (target, input) = (&targets[t], &inputs[i]);
+                if angles.is_angle(target) != angles.is_angle(input) {
+                    let kind = |name: &String| {
+                        if angles.is_angle(name) {
+                            "an angle"
+                        } else {
+                            "not an angle"
+                        }
+                    };
+                    eprintln!(
+                        "warning: the residual form pairs the target {target} ({}) with the \
+                         input {input} ({}): its correction is added to that input, so the two \
+                         should be the same quantity",
+                        kind(target),
+                        kind(input)
+                    );
+                }
+            }
+        }
+        residual
             .and_then(|_| options.baseline_pairing_of(inputs, targets))
             .map(|_| ())
             .map_err(|e| match e {
