@@ -224,6 +224,9 @@ fn a_directory_is_taken_in_name_order_and_bad_images_are_recorded() {
     let blank = frames[2]["error"].as_str().unwrap();
     assert!(blank.contains("0 of the target's markers found"), "{blank}");
     assert!(frames[3]["pose"].is_null() && frames[3]["error"].is_string());
+    // The record names the image once: its reason does not start with the path again.
+    let why = frames[3]["error"].as_str().unwrap();
+    assert!(!why.contains("d.png"), "{why}");
     if cfg!(unix) {
         assert!(frames[4]["pose"].is_null() && frames[4]["error"].is_string());
     }

@@ -393,8 +393,15 @@ fn correct(model: &SparseModel, x: [f64; 6]) -> Result<Corrected, String> {
 
 /// The record of an image that could not be read or solved.
 fn failed_record(path: &Path, error: &CliError) -> FrameOut {
+    let image = path.display().to_string();
+    // The record names the image; its reason need not again.
+    let text = error.to_string();
+    let why = text
+        .strip_prefix(&format!("{image}: "))
+        .unwrap_or(&text)
+        .to_owned();
     FrameOut {
-        image: path.display().to_string(),
+        image,
         markers: Vec::new(),
         used_ids: Vec::new(),
         outlier_ids: Vec::new(),
@@ -402,7 +409,7 @@ fn failed_record(path: &Path, error: &CliError) -> FrameOut {
         ambiguous_ids: Vec::new(),
         pose: None,
         corrected: None,
-        error: Some(error.to_string()),
+        error: Some(why),
         seconds: Seconds::default(),
     }
 }
