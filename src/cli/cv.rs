@@ -102,7 +102,7 @@ impl EvaluationArgs {
         let options = self.checked(form, &data.inputs(), &[], &[])?;
         let stream = data.open_stream()?;
         let (inputs, targets) = (stream.input_names(), stream.target_names());
-        form.check_columns(&options, inputs, targets, &data.angle_columns()?)?;
+        form.check_stream(&options, &stream, data)?;
         let solver = self.model.solver(Some((inputs, targets)))?;
         let library = self.model.library(inputs, &data.angle_columns()?)?;
         let mut passes = Passes::default();

@@ -113,12 +113,7 @@ fn streamed(
     options: &FitOptions,
 ) -> Result<(SparseModel, usize, usize), CliError> {
     let stream = args.data.open_stream()?;
-    args.form.check_columns(
-        options,
-        stream.input_names(),
-        stream.target_names(),
-        &args.data.angle_columns()?,
-    )?;
+    args.form.check_stream(options, &stream, &args.data)?;
     let mut progress = Progress::new("training rows", None);
     let fitted = stream::fit(
         &stream,

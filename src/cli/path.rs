@@ -217,12 +217,7 @@ pub fn run(args: &PathArgs) -> Result<(), CliError> {
     let advice = with_rows_advice("a larger --train-fraction");
     let report = if args.data.streams() {
         let stream = args.data.open_stream()?;
-        args.form.check_columns(
-            &options,
-            stream.input_names(),
-            stream.target_names(),
-            &args.data.angle_columns()?,
-        )?;
+        args.form.check_stream(&options, &stream, &args.data)?;
         let mut passes = Passes::default();
         sins_solvers::stream::holdout_path(
             &stream,

@@ -116,12 +116,7 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
     let advice = with_rows_advice("fewer --folds or a smaller --gap");
     let (cv, choices, model, n_rows) = if args.data.streams() {
         let stream = args.data.open_stream()?;
-        args.form.check_columns(
-            &options,
-            stream.input_names(),
-            stream.target_names(),
-            &args.data.angle_columns()?,
-        )?;
+        args.form.check_stream(&options, &stream, &args.data)?;
         let mut passes = Passes::default();
         let cv = sins_solvers::stream::cross_validate(
             &stream,

@@ -72,6 +72,22 @@ impl FormArgs {
         self.check_columns(options, data.input_names(), data.target_names(), &angles)
     }
 
+    /// [`FormArgs::check_columns`] on the columns of a streamed file (before its rows are
+    /// read), its angle columns as `data` declares them.
+    pub fn check_stream(
+        &self,
+        options: &FitOptions,
+        stream: &sins_core::stream::DataStream,
+        data: &super::DataArgs,
+    ) -> Result<(), CliError> {
+        self.check_columns(
+            options,
+            stream.input_names(),
+            stream.target_names(),
+            &data.angle_columns()?,
+        )
+    }
+
     /// [`FormArgs::check`] against the data's column names (a streamed file's, before its rows
     /// are read).
     pub fn check_columns(
