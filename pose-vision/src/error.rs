@@ -113,7 +113,7 @@ impl VisionError {
     ) -> Self {
         Self::InvalidParameter {
             name: name.into(),
-            value: value.to_string(),
+            value: sins_core::numbers::brief_text(value.to_string()),
             expected: expected.into(),
         }
     }

@@ -175,7 +175,7 @@ impl CoreError {
     pub fn invalid(name: &'static str, value: impl ToString, expected: impl Into<String>) -> Self {
         Self::InvalidParameter {
             name,
-            value: value.to_string(),
+            value: crate::numbers::brief_text(value.to_string()),
             expected: expected.into(),
         }
     }

@@ -44,6 +44,32 @@ pub fn significant(v: f64, digits: usize) -> String {
     }
 }
 
+/// `v` exactly (the shortest text that reads back as `v`), in exponent form when it is huge
+/// or tiny: `1e300`, not three hundred digits.
+///
+/// ```
+/// use sins_core::numbers::brief;
+/// assert_eq!(brief(1e300), "1e300");
+/// assert_eq!(brief(-1e-7), "-1e-7");
+/// assert_eq!(brief(319.5), "319.5");
+/// ```
+pub fn brief(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// `text` as given, unless it is a number printed in more than 20 characters, which
+/// [`brief`] then prints: a message's value reads `1e-300`, whatever type carried it.
+pub fn brief_text(text: String) -> String {
+    match text.parse::<f64>() {
+        Ok(v) if text.len() > 20 => brief(v),
+        _ => text,
+    }
+}
+
 /// `a / b` as an improvement ratio (`"1.23x"`): `"n/a"` when both are zero, `"inf"` when only
 /// `b` is, so a perfect fit or an empty error never prints `NaNx`.
 pub fn ratio(a: f64, b: f64) -> String {
@@ -59,6 +85,29 @@ pub fn ratio(a: f64, b: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A long number's text is shortened to the same value; other texts are kept.
+    #[test]
+    fn brief_text_shortens_long_numbers_only() {
+        assert_eq!(brief_text(1e-300f64.to_string()), "1e-300");
+        assert_eq!(brief_text(1e300f64.to_string()), "1e300");
+        assert_eq!(brief_text("0.5".into()), "0.5");
+        assert_eq!(
+            brief_text("18446744073709551615".into()),
+            "18446744073709551615"
+        );
+        assert_eq!(
+            brief_text("184467440737095516150".into()),
+            "1.844674407370955e20"
+        );
+        assert_eq!(
+            brief_text("x_tx^2 * something long".into()),
+            "x_tx^2 * something long"
+        );
+        for v in [1e-300, -3.7e250, 0.1 + 0.2] {
+            assert_eq!(brief(v).parse::<f64>().unwrap(), v);
+        }
+    }
 
     #[test]
     fn fixed_switches_to_scientific_for_huge_values() {

@@ -170,7 +170,7 @@ impl Camera {
                 return bad(format!(
                     "{name} = {} lies outside the image (-0.5 to {}): the principal point is \
                      where the optical axis meets the image, near its centre",
-                    brief(v),
+                    sins_core::numbers::brief(v),
                     size - 0.5
                 ));
             }
@@ -182,7 +182,7 @@ impl Camera {
                 return bad(format!(
                     "{name} = {} px is not a focal length of a {}×{} camera ({low} to {high} \
                      px: fields of view from about 170° down to 0.06°)",
-                    brief(v),
+                    sins_core::numbers::brief(v),
                     self.width,
                     self.height
                 ));
@@ -193,7 +193,7 @@ impl Camera {
             return bad(format!(
                 "fy / fx = {}: no camera's pixels are that many times as tall as wide \
                  (0.25 to 4)",
-                brief(aspect)
+                sins_core::numbers::brief(aspect)
             ));
         }
         let names = ["k1", "k2", "p1", "p2", "k3"];
@@ -203,7 +203,7 @@ impl Camera {
                 return bad(format!(
                     "distortion {name} = {} is beyond ±{limit}: no lens distorts that much \
                      (check the coefficients' order: k1, k2, p1, p2, k3, as OpenCV's)",
-                    brief(v)
+                    sins_core::numbers::brief(v)
                 ));
             }
         }
@@ -547,16 +547,6 @@ impl Camera {
             coeffs,
             rot: coeffs.matrix(&r),
         }
-    }
-}
-
-/// `v` as a reader takes it in: plainly, or in exponent form when it is huge or tiny (1e300,
-/// not three hundred digits).
-fn brief(v: f64) -> String {
-    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
     }
 }
 
