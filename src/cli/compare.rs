@@ -139,16 +139,6 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
     let options = args.options()?;
     let variants = args.variants()?;
     let plots = args.plot_files();
-    if let (Some(dir), Some(json)) = (&args.plot, &args.json)
-        && std::path::absolute(dir).ok() == std::path::absolute(json).ok()
-    {
-        return Err(sins_core::CoreError::invalid(
-            "--plot",
-            dir.display(),
-            "is the path of --json too; give the plots their own directory",
-        )
-        .into());
-    }
     check_paths_making(
         &args.data.inputs(),
         &[

@@ -48,8 +48,8 @@ pub fn check_paths(
 }
 
 /// [`check_paths`] for a command that also makes the directories `made` (each with its option)
-/// and writes some outputs in them: a directory there must not be a file, and the outputs
-/// may be in it before it exists.
+/// and writes some outputs in them: a directory there must not be a file nor the path of an
+/// output, and the outputs may be in it before it exists.
 ///
 /// # Errors
 /// As [`check_paths`], and [`CliError::Core`] for a made directory that is an existing file.
@@ -73,6 +73,24 @@ pub fn check_paths_making(
         .iter()
         .filter_map(|&(option, path)| path.map(|p| NamedPath::new(option, p)))
         .collect();
+    // A file to write where a directory is to be made (neither exists yet).
+    let absolute = |p: &Path| std::path::absolute(p).ok();
+    for dir in made {
+        if let Some(file) = outputs
+            .iter()
+            .find(|o| absolute(o.path).is_some() && absolute(o.path) == absolute(dir.path))
+        {
+            return Err(sins_core::CoreError::invalid(
+                dir.option,
+                dir.path.display(),
+                format!(
+                    "is the path of {} too; give the directory its own path",
+                    file.option
+                ),
+            )
+            .into());
+        }
+    }
     for &output in &outputs {
         sins_core::io::check_output_location(output, &made_dirs)?;
     }
