@@ -13,7 +13,9 @@
 //!      the best-fit plane's two IPPE rotations join it when the DLT is not to be trusted alone
 //!      (nearly planar points, `σ3/σ2 < 0.1`; fewer than 11 points; a reflected block; points
 //!      behind the camera) or its refinement does not converge;
-//!    - non-planar, 4 or 5 points (too few for the DLT): the best-fit plane's two IPPE rotations.
+//!    - non-planar, 4 or 5 points (too few for the DLT): the two best of every triple's P3P
+//!      solutions (Grunert's quartic), scored over all the points; the best-fit plane's two
+//!      IPPE rotations when neither is usable or their refinement does not converge.
 //!
 //!    Every start's translation is the least-squares fit to all points at its rotation.
 //! 2. **Refinement** ([`PnpSolver::refine`], [`ReprojectionProblem`]): Levenberg–Marquardt on the
@@ -37,7 +39,9 @@ mod init;
 mod ippe;
 mod linalg;
 mod multistart;
+mod p3p;
 mod refine;
+mod roots;
 mod scale;
 mod shape;
 mod starts;

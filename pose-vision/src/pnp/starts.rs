@@ -6,7 +6,7 @@
 //! | planar (`σ3/σ2 <` the planarity threshold, 1e-3) | the two IPPE rotations of the plane |
 //! | a trusted DLT start | the DLT's; the best-fit plane's two IPPE rotations as well if its refinement does not converge |
 //! | any other non-planar case | the DLT's (if usable) and the two IPPE rotations of the best-fit plane |
-//! | 4 or 5 non-planar points (too few for the DLT) | the two IPPE rotations of the best-fit plane |
+//! | 4 or 5 non-planar points (too few for the DLT) | the two best P3P solutions over every triple; the best-fit plane's two IPPE rotations if neither is usable or their refinement does not converge |
 //!
 //! The DLT's start is trusted when the points are not nearly planar (`σ3/σ2 ≥` [`NEAR_PLANAR`]),
 //! there are at least [`WELL_DETERMINED_POINTS`], its 3×3 block is not a reflection and its pose
@@ -33,6 +33,7 @@ use super::dlt::{WELL_DETERMINED_POINTS, dlt_start};
 use super::init::{check_count, check_image_spread, normalised_image};
 use super::ippe::{plane_rotations, through_camera};
 use super::linalg::translation_given_rotation;
+use super::p3p::p3p_rotations;
 use super::shape::PointShape;
 use crate::camera::Camera;
 use crate::pose::Pose;
@@ -103,9 +104,15 @@ impl<'a> Starts<'a> {
                 starts.offer_plane(r);
             });
         } else if n < DLT_POINTS {
-            // Too few for the DLT's 11 unknowns: the best-fit plane's starts alone, which the
-            // refinement takes to the points' relief.
-            starts.add_plane_starts();
+            // Too few for the DLT's 11 unknowns: the triples' exact solutions; the best-fit
+            // plane's starts if none is usable, and otherwise only if their refinement does not
+            // converge (as for a trusted DLT).
+            for rotation in p3p_rotations(object, &starts.normalised) {
+                starts.offer(rotation);
+            }
+            if starts.poses.is_empty() {
+                starts.add_plane_starts();
+            }
         } else {
             let dlt = dlt_start(object, &starts.normalised)?;
             starts.mirror_rmse_px = dlt.mirror_residuals.map(|(sx, sy)| {
