@@ -133,6 +133,14 @@ fn bad_arguments_are_refused_and_nothing_is_written() {
             vec!["--pose", "0,0,1e20,180,0,0"],
             vec!["--pose", "1e20 mm from the camera", "at most 1e6 mm"],
         ),
+        (
+            vec!["--pose", "1e300,0,0,0,0,0"],
+            vec!["--pose 1e300,0,0,0,0,0:", "1e300 mm from the camera"],
+        ),
+        (
+            vec!["--pose", "0,0,1000,180,1e300,0"],
+            vec!["an angle of 1e300°", "±10000°"],
+        ),
         (vec!["--blur", "-1"], vec!["--blur", "0 to 20"]),
         (vec!["--noise", "300"], vec!["--noise", "0 to 255"]),
         (vec!["--gain", "20"], vec!["--gain", "0 to 16"]),

@@ -158,6 +158,11 @@ pub fn angular_distance(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
 /// corner projects onto the principal point).
 pub const MAX_DISTANCE_MM: f64 = 1e6;
 
+/// The largest magnitude of an angle given in degrees that a pose is built from (ten thousand
+/// degrees, some 28 turns). Far beyond it an angle has lost the digits that place it within a
+/// turn: at 1e17° a step of one unit in the last place is more than a turn.
+pub const MAX_ANGLE_DEG: f64 = 1e4;
+
 /// A rigid transform from the object (target) frame to the camera frame: `p_cam = R·p_obj + t`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {

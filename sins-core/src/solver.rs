@@ -168,6 +168,13 @@ pub enum Diagnostic {
     AllTermsEliminated {
         /// Target index.
         target: usize,
+        /// Whether the columns were normalised (then normalising is no advice to give).
+        #[serde(default)]
+        normalized: bool,
+        /// The ridge weight α of the fits between thresholds (a large one shrinks every
+        /// coefficient under the threshold).
+        #[serde(default)]
+        ridge_alpha: f64,
     },
     /// The normal equations were too ill-conditioned for Cholesky; a fallback solved them.
     IllConditioned {
@@ -209,6 +216,18 @@ pub enum Diagnostic {
         /// The solver's name (`"lasso"`, `"elastic_net"`, `"ridge"`).
         solver: String,
     },
+    /// A penalised fit whose α is at or above `alpha_max`, where the penalty sets every
+    /// penalised coefficient to zero: the model is its unpenalised terms alone (the mean, with
+    /// an intercept).
+    PenaltyZeroesEveryTerm {
+        /// Target index.
+        target: usize,
+        /// The α of the fit.
+        alpha: f64,
+        /// The smallest α at which every penalised coefficient is zero (scikit-learn's
+        /// `alpha_max`, in the units the penalty is applied in).
+        alpha_max: f64,
+    },
     /// On held-out rows the model's mean absolute error is worse than that of the uncorrected
     /// estimate (the target's paired input): applying the model makes the estimate worse.
     WorseThanUncorrected {
@@ -231,11 +250,12 @@ impl Diagnostic {
     /// The target the diagnostic is about.
     pub fn target(&self) -> usize {
         match self {
-            Self::AllTermsEliminated { target }
+            Self::AllTermsEliminated { target, .. }
             | Self::IllConditioned { target, .. }
             | Self::NotConverged { target, .. }
             | Self::SolverStatus { target, .. }
-            | Self::ScaleDependentPenalty { target, .. } => *target,
+            | Self::ScaleDependentPenalty { target, .. }
+            | Self::PenaltyZeroesEveryTerm { target, .. } => *target,
             Self::WorseThanUncorrected { target, .. } => *target,
         }
     }
@@ -251,11 +271,26 @@ impl Diagnostic {
             .cloned()
             .unwrap_or_else(|| format!("target {t}"));
         match self {
-            Self::AllTermsEliminated { .. } => format!(
-                "{name}: every coefficient fell below the threshold and was eliminated; the model \
-                 predicts 0 for it (lower `threshold`, or set `normalize` if its inputs are on \
-                 very different scales)"
-            ),
+            Self::AllTermsEliminated {
+                normalized,
+                ridge_alpha,
+                ..
+            } => {
+                let lower = if *ridge_alpha > 0.0 {
+                    "lower `threshold` or `alpha`"
+                } else {
+                    "lower `threshold`"
+                };
+                let scale = if *normalized {
+                    ""
+                } else {
+                    ", or set `normalize` if its inputs are on very different scales"
+                };
+                format!(
+                    "{name}: every coefficient fell below the threshold and was eliminated; the \
+                     model predicts 0 for it ({lower}{scale})"
+                )
+            }
             Self::IllConditioned {
                 reciprocal_condition,
                 fallback,
@@ -265,8 +300,9 @@ impl Diagnostic {
                  {reciprocal_condition:.1e}); solved with {fallback} instead of Cholesky"
             ),
             Self::NotConverged { iterations, .. } => format!(
-                "{name}: the support was still changing after {iterations} iterations \
-                 (raise `max_iter`)"
+                "{name}: not converged after {iterations} iterations (STLSQ's support was still \
+                 changing, or the LASSO's coordinate descent had not met its tolerance; raise \
+                 `max_iter`)"
             ),
             Self::SolverStatus { status, .. } => format!("{name}: solver status {status}"),
             Self::ScaleDependentPenalty {
@@ -276,6 +312,15 @@ impl Diagnostic {
                  differ by a factor {norm_ratio:.1e}, so terms are penalised by their units \
                  rather than their importance (set `normalize` to scale the columns first, as \
                  glmnet does by default)"
+            ),
+            Self::PenaltyZeroesEveryTerm {
+                alpha, alpha_max, ..
+            } => format!(
+                "{name}: `alpha` {} is at or above {} (alpha_max), where the penalty sets every \
+                 penalised coefficient to 0: the model is its unpenalised terms alone (lower \
+                 `alpha`)",
+                crate::numbers::brief(*alpha),
+                crate::numbers::significant(*alpha_max, 4),
             ),
             Self::WorseThanUncorrected {
                 mae,

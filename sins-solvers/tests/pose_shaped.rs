@@ -259,8 +259,10 @@ proptest! {
             prop_assert_eq!(sol.iterations[t], solves);
             assert_equilibrated_close(sol.coefficients.column(t), &coef, &norms, 1e-7, "STLSQ");
             if support.is_empty() {
-                let eliminated = Diagnostic::AllTermsEliminated { target: t };
-                prop_assert!(sol.diagnostics.contains(&eliminated));
+                let eliminated = sol.diagnostics.iter().any(
+                    |d| matches!(d, Diagnostic::AllTermsEliminated { target, .. } if *target == t),
+                );
+                prop_assert!(eliminated);
             }
         }
         // With roll near 170° (±8°), the full degree-3 support is beyond Cholesky (estimated

@@ -137,8 +137,11 @@ proptest! {
                 }
             }
             if s.is_empty() {
+                let eliminated = sol.diagnostics.iter().any(
+                    |d| matches!(d, Diagnostic::AllTermsEliminated { target, .. } if *target == t),
+                );
                 prop_assert!(
-                    sol.diagnostics.contains(&Diagnostic::AllTermsEliminated { target: t }),
+                    eliminated,
                     "{:?}",
                     sol.diagnostics
                 );
@@ -326,7 +329,7 @@ proptest! {
         let sol = Stlsq::new(1e6).unwrap().solve(&gram_problem(&psi, &y)).unwrap();
         prop_assert!(sol.coefficients.iter().all(|&c| c == 0.0));
         prop_assert!(sol.support.iter().all(|&s| !s));
-        let expected: Vec<Diagnostic> = (0..k).map(|target| Diagnostic::AllTermsEliminated { target }).collect();
+        let expected: Vec<Diagnostic> = (0..k).map(|target| Diagnostic::AllTermsEliminated { target, normalized: false, ridge_alpha: 0.0 }).collect();
         prop_assert_eq!(sol.diagnostics, expected);
         prop_assert_eq!(sol.converged, vec![true; k]);
     }

@@ -72,7 +72,7 @@ pub fn read_gray_image(path: &Path) -> Result<GrayImage, CliError> {
         .map_err(|e| bad(format!("cannot read the image: {e}")))?;
     let whole = Cursor::new(head.clone()).chain(reader);
     let result = if head.starts_with(&PNG_SIGNATURE) {
-        read_png(&head, whole)
+        read_png(&head, chunks::ChunkGuard::new(whole))
     } else if head.starts_with(b"P5") || head.starts_with(b"P2") {
         read_pgm(head[1] == b'5', BufReader::new(whole))
     } else {
@@ -212,6 +212,9 @@ fn png_error(e: png::DecodingError) -> String {
             "truncated PNG: the file ends early (part of its image data, or its end chunk \
              IEND, is missing)"
                 .into()
+        }
+        png::DecodingError::IoError(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+            format!("corrupt PNG: {e}")
         }
         png::DecodingError::IoError(e) => format!("cannot read the PNG: {e}"),
         png::DecodingError::LimitsExceeded => format!(
@@ -361,5 +364,6 @@ fn pgm_number(file: &mut impl BufRead) -> Result<Option<u64>, String> {
     }
 }
 
+mod chunks;
 #[cfg(test)]
 mod tests;

@@ -4,11 +4,12 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use pose_vision::pose::MAX_DISTANCE_MM;
+use pose_vision::pose::{MAX_ANGLE_DEG, MAX_DISTANCE_MM};
 use pose_vision::render::{Backdrop, Gradient, RenderParams, Rendered, render};
 use pose_vision::{Camera, DICT_4X4_100, Pose, Target};
 use serde::Serialize;
 use sins_core::io::NamedPath;
+use sins_core::numbers::brief;
 
 use super::CliError;
 use super::common::{IntArg, Outputs, check_paths, count, say_beside, to_json, vision_flags};
@@ -272,6 +273,18 @@ fn pose_of(values: &[f64]) -> Result<Pose, CliError> {
                     distance
                 )));
             }
+            if let Some(angle) = [roll, pitch, yaw]
+                .into_iter()
+                .find(|a| a.abs() > MAX_ANGLE_DEG)
+            {
+                return Err(CliError::Invalid(format!(
+                    "--pose {}: an angle of {}° is no orientation to render; give roll, pitch \
+                     and yaw within ±{MAX_ANGLE_DEG}° (e.g. 180, not 180 plus a multiple of 360 \
+                     that large)",
+                    join(values),
+                    brief(*angle)
+                )));
+            }
             Ok(Pose::from_rpy_deg(
                 *roll,
                 *pitch,
@@ -310,7 +323,7 @@ fn gradient_of(values: Option<&[f64]>) -> Result<Gradient, CliError> {
 fn join(values: &[f64]) -> String {
     values
         .iter()
-        .map(f64::to_string)
+        .map(|&v| brief(v))
         .collect::<Vec<_>>()
         .join(",")
 }

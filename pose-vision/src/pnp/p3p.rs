@@ -17,6 +17,7 @@ use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 
 use super::linalg::translation_given_rotation;
 use super::roots::real_roots;
+use crate::pose::angular_distance;
 
 /// How many of the best-scoring rotations become starts: the refinement tries each, so a
 /// second guards against noise reordering the two best without doubling the work for nothing.
@@ -62,7 +63,7 @@ pub(super) fn p3p_rotations(
         }
         if best
             .iter()
-            .all(|b| angle_between(b, &rotation) > SAME_ROTATION)
+            .all(|b| angular_distance(b, &rotation) > SAME_ROTATION)
         {
             best.push(rotation);
         }
@@ -188,14 +189,6 @@ fn aligning_rotation(
         .then(|| Rotation3::from_matrix_unchecked(m))
 }
 
-/// The angle of `a⁻¹·b` in radians, from the chord `‖a − b‖_F = 2√2·sin(θ/2)`: accurate at
-/// small angles, and finite for matrices a rounding away from orthonormal, where the trace's
-/// arc cosine is not.
-fn angle_between(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
-    let chord = (a.matrix() - b.matrix()).norm();
-    2.0 * (chord / (2.0 * std::f64::consts::SQRT_2)).min(1.0).asin()
-}
-
 /// `‖r‖²` of the rotation with its least-squares translation, in normalised image units;
 /// infinite when the fit fails or a point is not in front of the camera.
 fn reprojection_sq(
@@ -287,7 +280,7 @@ mod tests {
             );
             let nearest = solutions
                 .iter()
-                .map(|r| angle_between(r, &rotation))
+                .map(|r| angular_distance(r, &rotation))
                 .fold(f64::INFINITY, f64::min);
             worst = worst.max(nearest);
         }
@@ -309,18 +302,7 @@ mod tests {
                 })
                 .collect();
             let best = p3p_rotations(&object, &image);
-            assert!(angle_between(&best[0], &rotation) < 1e-6);
-        }
-    }
-
-    #[test]
-    fn the_angle_between_rotations_is_their_relative_turn() {
-        let mut rng = ChaCha8Rng::seed_from_u64(8);
-        for angle in [1e-9, 1e-4, 0.5, 3.0] {
-            let a = random_rotation(&mut rng);
-            let axis = Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0)).normalize();
-            let b = a * Rotation3::new(axis * angle);
-            assert!((angle_between(&a, &b) - angle).abs() <= 1e-12 * angle.max(1e-3));
+            assert!(angular_distance(&best[0], &rotation) < 1e-6);
         }
     }
 

@@ -121,7 +121,7 @@ impl RowParser {
                     format!("line {} is not valid UTF-8 text", record.line),
                 ));
             }
-            let n_fields = fields.try_for_each(|i, field| {
+            let parsed = fields.try_for_each(|i, field| {
                 match self.output_of.get(i) {
                     Some(&j) if j != UNUSED => {
                         out[(row, j)] =
@@ -135,15 +135,32 @@ impl RowParser {
                     _ => {}
                 }
                 Ok(())
-            })?;
+            });
+            // A record with the wrong number of fields is named as such even when one of its
+            // cells fails first, as a table read whole names it (a comment line, say).
+            let n_fields = match parsed {
+                Ok(n) => n,
+                Err(cell) => {
+                    let n = fields.try_for_each(|_, _| Ok::<(), CoreError>(()))?;
+                    if n == self.output_of.len() {
+                        return Err(cell);
+                    }
+                    n
+                }
+            };
             if n_fields != self.output_of.len() {
                 return Err(csv_error(
                     &self.source,
                     format!(
-                        "line {} has {n_fields} fields but the header has {}; every row needs \
-                         one field per column",
+                        "line {} has {n_fields} field{} but the header has {}; every row needs \
+                         one field per column{}",
                         record.line,
-                        self.output_of.len()
+                        if n_fields == 1 { "" } else { "s" },
+                        self.output_of.len(),
+                        shape_hint(
+                            &bytes[record.start..record.next],
+                            record.next >= bytes.len()
+                        )
                     ),
                 ));
             }
@@ -158,6 +175,19 @@ impl RowParser {
             len: pos,
             next_line: line,
         })
+    }
+}
+
+/// What a record with the wrong number of fields most likely is, from its raw bytes and whether
+/// it runs to the end of the data, for its message: a comment (which CSV has no syntax for) or
+/// a quote never closed (which takes in everything after it).
+fn shape_hint(text: &[u8], runs_to_the_end: bool) -> &'static str {
+    if text.trim_ascii_start().starts_with(b"#") {
+        " (it looks like a comment: CSV has no comment lines, so remove it)"
+    } else if runs_to_the_end && text.iter().filter(|&&b| b == b'"').count() % 2 == 1 {
+        " (a quote opened there is never closed, so the rest of the file is read as one field)"
+    } else {
+        ""
     }
 }
 

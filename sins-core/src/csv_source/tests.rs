@@ -360,7 +360,16 @@ fn header_and_structure_errors_are_tables() {
     for (text, needle) in [
         (
             &b"a,b\n1,2\n3\n"[..],
-            "line 3 has 1 fields but the header has 2",
+            "line 3 has 1 field but the header has 2; every row needs one field per column",
+        ),
+        (
+            b"a,b\n1,2\n# note\n3,4\n",
+            "line 3 has 1 field but the header has 2; every row needs one field per column (it \
+             looks like a comment",
+        ),
+        (
+            b"a,b\n1,2\n\"3,4\n5,6\n",
+            "(a quote opened there is never closed",
         ),
         (b"a,b\r\n1,2\r\n3,4,5\r\n", "line 3 has 3 fields"),
         (b"a,b\n\"1\n\",2\n3,\xff\n", "line 4 is not valid UTF-8"),

@@ -425,13 +425,24 @@ impl<'r, 's, 'p, 'a> TargetSolve<'r, 's, 'p, 'a> {
                 iterations: outcome.iterations,
             });
         }
-        diagnostics.extend(scale_warning(
-            self.kernel.system().problem(),
-            params.normalize,
-            &self.penalised,
-            params.solver_name(),
-            t,
-        ));
+        if params.alpha > 0.0 {
+            diagnostics.extend(scale_warning(
+                self.kernel.system().problem(),
+                params.normalize,
+                &self.penalised,
+                params.solver_name(),
+                t,
+            ));
+            let alpha_max = reduced.alpha_max(t, params.l1_ratio);
+            if reduced.n_free() > 0 && params.alpha >= alpha_max && theta.iter().all(|&v| v == 0.0)
+            {
+                diagnostics.push(Diagnostic::PenaltyZeroesEveryTerm {
+                    target: t,
+                    alpha: params.alpha,
+                    alpha_max,
+                });
+            }
+        }
         let mut out = reduced.write_target(t, theta);
         out.iterations = outcome.iterations;
         out.converged = outcome.converged;

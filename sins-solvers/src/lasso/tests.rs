@@ -227,3 +227,40 @@ fn every_start_reaches_the_reference_solution_along_a_path() {
         "{shortcuts} shortcuts, {sweeps} swept"
     );
 }
+
+/// At α ≥ `alpha_max` every penalised coefficient is zero, and the fit says so, naming
+/// `alpha_max`: the same bound the coefficients show (just below it one term enters). At α = 0
+/// (least squares) there is no penalty to warn about, whatever the columns' scales.
+#[test]
+fn a_penalty_that_zeroes_every_term_is_a_diagnostic_and_none_at_zero() {
+    let p = problem();
+    let zeroes = |sol: &Solution| {
+        sol.diagnostics.iter().find_map(|d| match d {
+            Diagnostic::PenaltyZeroesEveryTerm { alpha_max, .. } => Some(*alpha_max),
+            _ => None,
+        })
+    };
+    let above = LassoParams::new(1e6).check().unwrap().solve(&p).unwrap();
+    let alpha_max = zeroes(&above).expect("a diagnostic at α = 1e6");
+    assert_eq!(above.nonzeros(), [1]);
+    let at = LassoParams::new(alpha_max)
+        .check()
+        .unwrap()
+        .solve(&p)
+        .unwrap();
+    assert_eq!(at.nonzeros(), [1]);
+    assert!(zeroes(&at).is_some());
+    let below = LassoParams::new(alpha_max * 0.99)
+        .check()
+        .unwrap()
+        .solve(&p)
+        .unwrap();
+    assert_eq!(below.nonzeros(), [2]);
+    assert!(zeroes(&below).is_none());
+    let unpenalised = LassoParams::new(0.0).check().unwrap().solve(&p).unwrap();
+    assert!(
+        unpenalised.diagnostics.is_empty(),
+        "{:?}",
+        unpenalised.diagnostics
+    );
+}

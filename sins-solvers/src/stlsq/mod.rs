@@ -335,7 +335,11 @@ impl Stlsq {
 
         let mut diagnostics: Vec<Diagnostic> = worst_conditioning.into_iter().collect();
         if eliminated {
-            diagnostics.push(Diagnostic::AllTermsEliminated { target });
+            diagnostics.push(Diagnostic::AllTermsEliminated {
+                target,
+                normalized: self.normalize(),
+                ridge_alpha: alpha,
+            });
         } else if !converged {
             diagnostics.push(Diagnostic::NotConverged {
                 target,

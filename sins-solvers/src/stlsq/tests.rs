@@ -43,8 +43,16 @@ fn all_eliminated_is_a_diagnostic_with_zeros() {
     assert_eq!(
         sol.diagnostics,
         [
-            Diagnostic::AllTermsEliminated { target: 0 },
-            Diagnostic::AllTermsEliminated { target: 1 }
+            Diagnostic::AllTermsEliminated {
+                target: 0,
+                normalized: false,
+                ridge_alpha: 0.0
+            },
+            Diagnostic::AllTermsEliminated {
+                target: 1,
+                normalized: false,
+                ridge_alpha: 0.0
+            }
         ]
     );
     assert_eq!(sol.iterations, [1, 1]);
@@ -158,4 +166,25 @@ fn solver_is_send_sync() {
     fn check<T: Send + Sync>() {}
     check::<Stlsq>();
     check::<StlsqParams>();
+}
+
+/// The advice of an eliminated target fits the fit: `alpha` is named when a ridge weight was
+/// used, `normalize` only when the columns were not normalised already.
+#[test]
+fn an_eliminated_targets_advice_names_what_was_set() {
+    let p = problem();
+    let names = ["y".to_owned()];
+    let advice = |params: StlsqParams| {
+        let sol = params.check().unwrap().solve(&p).unwrap();
+        sol.diagnostics[0].describe(&names)
+    };
+    let plain = advice(StlsqParams::new(1e9));
+    assert!(
+        plain.contains("(lower `threshold`, or set `normalize`"),
+        "{plain}"
+    );
+    let normalized = advice(StlsqParams::new(1e9).normalize(true));
+    assert!(normalized.ends_with("(lower `threshold`)"), "{normalized}");
+    let ridge = advice(StlsqParams::new(1e9).ridge_alpha(1e300));
+    assert!(ridge.contains("lower `threshold` or `alpha`"), "{ridge}");
 }

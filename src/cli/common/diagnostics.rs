@@ -59,7 +59,7 @@ pub fn print_diagnostic_summary<'a>(
     let mut worst: BTreeMap<(usize, &'static str), (usize, &Diagnostic)> = BTreeMap::new();
     let shown = diagnostics
         .into_iter()
-        .filter(|d| !(sweep && matches!(d, Diagnostic::AllTermsEliminated { .. })));
+        .filter(|d| !(sweep && removes_every_term(d)));
     for d in shown {
         let entry = worst.entry((d.target(), kind(d))).or_insert((0, d));
         entry.0 += 1;
@@ -75,6 +75,14 @@ pub fn print_diagnostic_summary<'a>(
     }
 }
 
+/// Whether the diagnostic says the fit kept no term (on purpose at the start of a sweep).
+fn removes_every_term(d: &Diagnostic) -> bool {
+    matches!(
+        d,
+        Diagnostic::AllTermsEliminated { .. } | Diagnostic::PenaltyZeroesEveryTerm { .. }
+    )
+}
+
 fn kind(d: &Diagnostic) -> &'static str {
     match d {
         Diagnostic::AllTermsEliminated { .. } => "eliminated",
@@ -82,6 +90,7 @@ fn kind(d: &Diagnostic) -> &'static str {
         Diagnostic::NotConverged { .. } => "not converged",
         Diagnostic::SolverStatus { .. } => "status",
         Diagnostic::ScaleDependentPenalty { .. } => "scale",
+        Diagnostic::PenaltyZeroesEveryTerm { .. } => "zeroed",
         Diagnostic::WorseThanUncorrected { .. } => "worse than uncorrected",
         _ => "other",
     }

@@ -207,3 +207,50 @@ fn broken_pgms_are_refused() {
         &["more than 12 digits"],
     );
 }
+
+/// CRC-32 of PNG (ISO 3309), bit by bit: the test's own, independent of the decoder's.
+fn crc32(bytes: &[u8]) -> u32 {
+    !bytes.iter().fold(!0u32, |crc, &b| {
+        (0..8).fold(crc ^ u32::from(b), |c, _| {
+            if c & 1 == 1 {
+                (c >> 1) ^ 0xedb8_8320
+            } else {
+                c >> 1
+            }
+        })
+    })
+}
+
+/// `png` with a chunk of this type and data inserted after its IHDR, checksum correct.
+fn with_chunk(png: &[u8], kind: &[u8; 4], data: &[u8]) -> Vec<u8> {
+    let mut chunk = (data.len() as u32).to_be_bytes().to_vec();
+    chunk.extend_from_slice(kind);
+    chunk.extend_from_slice(data);
+    let crc = crc32(&chunk[4..]);
+    chunk.extend_from_slice(&crc.to_be_bytes());
+    // The signature (8 bytes) and IHDR (4 + 4 + 13 + 4).
+    let mut out = png[..33].to_vec();
+    out.extend_from_slice(&chunk);
+    out.extend_from_slice(&png[33..]);
+    out
+}
+
+/// An unknown critical chunk is refused, as the PNG specification requires; unknown ancillary
+/// ones (lower-case first letter) are skipped, as before.
+#[test]
+fn an_unknown_critical_chunk_is_refused_and_ancillary_ones_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = gray8(40, 30);
+    let expected = read(&dir, &good).unwrap();
+    // The test's CRC agrees with the file's own (IHDR's, bytes 12..29, CRC at 29..33).
+    assert_eq!(crc32(&good[12..29]).to_be_bytes(), good[29..33]);
+    let text = with_chunk(&good, b"tEXt", b"Comment\0rendered");
+    assert_eq!(read(&dir, &text).unwrap(), expected);
+    let private = with_chunk(&good, b"zzZz", &[7; 300]);
+    assert_eq!(read(&dir, &private).unwrap(), expected);
+    let critical = with_chunk(&good, b"ABCD", &[1, 2, 3]);
+    refused(&dir, &critical, &["corrupt PNG", "critical chunk \"ABCD\""]);
+    // After a long ancillary chunk too, read through many small buffers.
+    let both = with_chunk(&with_chunk(&good, b"QxYz", &[]), b"tEXt", &[b'a'; 20_000]);
+    refused(&dir, &both, &["critical chunk \"QxYz\""]);
+}
