@@ -72,8 +72,9 @@ impl Features {
     /// value is finite. Term names are built from `input_names`. Meant for error messages: it
     /// favours clarity over speed, in the memory of one block.
     ///
-    /// # Panics
-    /// If `x` does not have [`Features::n_inputs`] columns or `coef` one entry per term.
+    /// It never panics: when `x` does not have [`Features::n_inputs`] columns or `coef` one
+    /// entry per term, [`Features::combine`] refuses the shapes and nothing is found (`None`),
+    /// so check them first where they can differ.
     pub fn first_non_finite(
         &self,
         x: ArrayView2<'_, f64>,

@@ -17,7 +17,7 @@ use crate::library::Library;
 use crate::metrics::ErrorStats;
 use crate::model::SparseModel;
 use crate::solver::{Diagnostic, Solver};
-use crate::split::train_validation;
+use crate::split::{MIN_VALIDATION_ROWS, train_validation};
 
 /// The outcome of one split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -129,7 +129,7 @@ pub(crate) fn split_ranges(
     }
     fractions
         .iter()
-        .map(|&p| train_validation("train_fractions", p, m, 2))
+        .map(|&p| train_validation("train_fractions", p, m, MIN_VALIDATION_ROWS))
         .collect()
 }
 

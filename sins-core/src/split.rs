@@ -51,6 +51,11 @@ pub fn check_holdout_fraction(option: &'static str, p: f64) -> Result<f64> {
     }
 }
 
+/// The fewest validation rows a holdout evaluation takes: an error's spread needs two, and a
+/// single row's error is no estimate of a model's (every holdout of the toolkit asks for it:
+/// paths, evaluations, comparisons, the report's figures).
+pub const MIN_VALIDATION_ROWS: usize = 2;
+
 /// The training and validation row ranges for fraction `p` of `m` rows; `option` is the
 /// option that gave `p` (`--train-fraction`, `--train-fractions`), named in errors.
 ///

@@ -416,8 +416,12 @@ pub fn holdout_path_with(
     train_fraction: f64,
     options: &FitOptions,
 ) -> Result<PathReport> {
-    let (train, validation) =
-        split::train_validation("train_fraction", train_fraction, data.n_rows(), 1)?;
+    let (train, validation) = split::train_validation(
+        "train_fraction",
+        train_fraction,
+        data.n_rows(),
+        split::MIN_VALIDATION_ROWS,
+    )?;
     let uncorrected = options
         .baseline_pairing(data)?
         .map(|p| uncorrected_mae(data, &p, validation.clone()))

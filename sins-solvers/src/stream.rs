@@ -41,7 +41,12 @@ pub fn holdout_path(
     split::check_holdout_fraction("train_fraction", train_fraction)?;
     progress(Stage::Counting, 0);
     let m = stream.count_rows()?;
-    let (train, validation) = split::train_validation("train_fraction", train_fraction, m, 1)?;
+    let (train, validation) = split::train_validation(
+        "train_fraction",
+        train_fraction,
+        m,
+        split::MIN_VALIDATION_ROWS,
+    )?;
     let setup = Setup::new(stream, library, options)?;
     setup.check_rows(train.len())?;
     let sums = setup.sums(&[train.end], progress)?.remove(0);

@@ -157,7 +157,12 @@ fn report_files(
 
 /// The paper's configuration (or the options given) fitted on the first `fraction` of the rows.
 fn model_at(args: &ReproduceArgs, data: &Dataset, fraction: f64) -> Result<SparseModel, CliError> {
-    let (train, _) = split::train_validation("--train-fractions", fraction, data.n_rows(), 2)?;
+    let (train, _) = split::train_validation(
+        "--train-fractions",
+        fraction,
+        data.n_rows(),
+        split::MIN_VALIDATION_ROWS,
+    )?;
     let model = args.evaluation.model();
     Ok(SparseModel::fit(
         &data.rows(train)?,
@@ -178,8 +183,12 @@ fn draw_figures(
     dir: &OutDir,
     files: &mut Outputs,
 ) -> Result<Vec<(String, String)>, CliError> {
-    let (_, validation) =
-        split::train_validation("--train-fractions", FIGURE_FRACTION, data.n_rows(), 2)?;
+    let (_, validation) = split::train_validation(
+        "--train-fractions",
+        FIGURE_FRACTION,
+        data.n_rows(),
+        split::MIN_VALIDATION_ROWS,
+    )?;
     let times: Vec<f64> = run
         .simulation
         .rows()

@@ -33,7 +33,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 use sins_core::angles::AngleColumns;
-use sins_core::split::train_validation;
+use sins_core::split::{MIN_VALIDATION_ROWS, train_validation};
 use sins_core::{
     CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, SparseModel, SplitEvaluation,
     baseline_pairing,
@@ -178,8 +178,12 @@ pub fn compare(
     // The uncorrected estimate pairs targets with inputs by position, as `sins cv` does.
     let pairing = baseline_pairing(data, &FitOptions::default())?;
     check_variants(variants)?;
-    let (train, validation) =
-        train_validation("train_fraction", options.train_fraction, data.n_rows(), 2)?;
+    let (train, validation) = train_validation(
+        "train_fraction",
+        options.train_fraction,
+        data.n_rows(),
+        MIN_VALIDATION_ROWS,
+    )?;
     let train_data = data.rows(train.clone())?;
     let unseen = data.rows(validation.clone())?;
     let uncorrected = ErrorStats::compute_with(

@@ -15,7 +15,7 @@
 
 use std::time::Instant;
 
-use sins_core::split::train_validation;
+use sins_core::split::{MIN_VALIDATION_ROWS, train_validation};
 use sins_core::stream::{
     DataStream, Factor, Order, Prefixes, Stage, Sums, model_from_sums, prefix_sums_of_each,
     validate_models,
@@ -50,10 +50,20 @@ pub fn compare_streamed(
     let baseline = baseline_pairing_of(inputs, targets, &FitOptions::default())?;
     check_variants(variants)?;
     // The fraction is checked before the rows are counted (any count would do).
-    train_validation("train_fraction", options.train_fraction, usize::MAX, 2)?;
+    train_validation(
+        "train_fraction",
+        options.train_fraction,
+        usize::MAX,
+        MIN_VALIDATION_ROWS,
+    )?;
     progress(Stage::Counting, 0);
     let m = stream.count_rows()?;
-    let (train, validation) = train_validation("train_fraction", options.train_fraction, m, 2)?;
+    let (train, validation) = train_validation(
+        "train_fraction",
+        options.train_fraction,
+        m,
+        MIN_VALIDATION_ROWS,
+    )?;
     let grid = Grid::LogSpaced {
         n_points: options.n_points,
     };

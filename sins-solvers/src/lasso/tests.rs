@@ -240,24 +240,17 @@ fn a_penalty_that_zeroes_every_term_is_a_diagnostic_and_none_at_zero() {
             _ => None,
         })
     };
-    let above = LassoParams::new(1e6).check().unwrap().solve(&p).unwrap();
+    let fit = |alpha: f64| LassoParams::new(alpha).check().unwrap().solve(&p).unwrap();
+    let above = fit(1e6);
     let alpha_max = zeroes(&above).expect("a diagnostic at α = 1e6");
     assert_eq!(above.nonzeros(), [1]);
-    let at = LassoParams::new(alpha_max)
-        .check()
-        .unwrap()
-        .solve(&p)
-        .unwrap();
+    let at = fit(alpha_max);
     assert_eq!(at.nonzeros(), [1]);
     assert!(zeroes(&at).is_some());
-    let below = LassoParams::new(alpha_max * 0.99)
-        .check()
-        .unwrap()
-        .solve(&p)
-        .unwrap();
+    let below = fit(alpha_max * 0.99);
     assert_eq!(below.nonzeros(), [2]);
     assert!(zeroes(&below).is_none());
-    let unpenalised = LassoParams::new(0.0).check().unwrap().solve(&p).unwrap();
+    let unpenalised = fit(0.0);
     assert!(
         unpenalised.diagnostics.is_empty(),
         "{:?}",
