@@ -52,7 +52,7 @@ fn synthetic(rows: usize) -> (Array2<f64>, Array2<f64>) {
 }
 
 fn accumulated(f: &Features, x: ArrayView2<'_, f64>, y: ArrayView2<'_, f64>) -> GramAccumulator {
-    let mut acc = GramAccumulator::for_features(f, y.ncols());
+    let mut acc = GramAccumulator::for_features(f, y.ncols()).unwrap();
     acc.push(f, x, y).expect("valid rows");
     acc
 }

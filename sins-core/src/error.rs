@@ -122,6 +122,25 @@ pub enum CoreError {
         /// Library terms.
         n_terms: usize,
     },
+    /// A library too wide for this machine's memory: its normal equations would not fit.
+    #[error(
+        "the library's {n_terms} terms need about {needed_gb:.1} GB for the normal equations \
+         ({copies} copies of a {width} × {width} matrix while they are summed and solved), more \
+         than the {available_gb:.1} GB this machine has available; use a smaller library (a \
+         lower `degree`, fewer inputs in a product)"
+    )]
+    TooWide {
+        /// Library terms.
+        n_terms: usize,
+        /// Columns of `[Ψ | Y | 1]`.
+        width: usize,
+        /// Copies of the square sums held at once.
+        copies: u64,
+        /// Memory needed, GB (10⁹ bytes).
+        needed_gb: f64,
+        /// Memory available, GB.
+        available_gb: f64,
+    },
     /// A parameter is out of its range.
     #[error("invalid parameter `{name}` = {value}: {expected}")]
     InvalidParameter {

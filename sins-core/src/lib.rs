@@ -35,6 +35,7 @@ mod evaluation;
 mod form;
 pub mod io;
 mod library;
+pub mod memory;
 mod metrics;
 mod model;
 pub mod npy;

@@ -66,7 +66,7 @@ impl NormalEquations {
     ) -> Result<Self> {
         features.check_inputs(x)?;
         check_rows(x.nrows(), y.nrows())?;
-        let mut sums = GramAccumulator::for_features(features, y.ncols());
+        let mut sums = GramAccumulator::for_features(features, y.ncols())?;
         sums.push(features, x, y)?;
         sums.finish()
     }

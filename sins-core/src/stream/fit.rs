@@ -108,7 +108,7 @@ pub fn fit(
     let (inputs, targets) = (stream.input_names(), stream.target_names());
     let pairing = options.residual_pairing_of(inputs, targets)?;
     let features = Features::from_library(library, inputs.len())?;
-    let mut sums = Sums::new(stream, &features, Factor::stable_if(options.stable), None);
+    let mut sums = Sums::new(stream, &features, Factor::stable_if(options.stable), None)?;
     let pass = Pass {
         stream,
         features: &features,
@@ -143,7 +143,7 @@ pub fn fit(
     // move some value (the raw sums, and so the centres, are the same in every pass).
     while overshot || !sums.are_unwrapped() {
         let centres = sums.unwrapped.clone().unwrap_or_else(|| sums.transform());
-        sums.restart(stream, &features, centres);
+        sums.restart(stream, &features, centres)?;
         for sink in sinks.iter_mut() {
             sink.reset();
         }

@@ -58,16 +58,20 @@ pub struct Sums {
 
 impl Sums {
     /// Empty sums for `features` on the columns of `stream`, with a QR factor as `factor` asks.
+    ///
+    /// # Errors
+    /// Sums that need more memory than the machine has
+    /// ([`check_gram_memory`](crate::memory::check_gram_memory)).
     pub(super) fn new(
         stream: &DataStream,
         features: &Features,
         factor: Factor,
         centres: Option<&AngleTransform>,
-    ) -> Self {
+    ) -> Result<Self> {
         let k = stream.target_names().len();
-        Self {
+        Ok(Self {
             // The pool parses the next chunks meanwhile: summed here alone (the same sums).
-            gram: GramAccumulator::for_features(features, k).serial(),
+            gram: GramAccumulator::for_features(features, k)?.serial(),
             qr: (factor != Factor::Without).then(|| QrAccumulator::for_features(features, k)),
             factor,
             angles: AngleSums::new(
@@ -80,7 +84,7 @@ impl Sums {
             unwrapped: centres.cloned(),
             seconds: 0.0,
             prepare_seconds: 0.0,
-        }
+        })
     }
 
     /// The rows summed.
@@ -150,8 +154,9 @@ impl Sums {
         stream: &DataStream,
         features: &Features,
         centres: AngleTransform,
-    ) {
-        *self = Self::new(stream, features, self.factor, Some(&centres));
+    ) -> Result<()> {
+        *self = Self::new(stream, features, self.factor, Some(&centres))?;
+        Ok(())
     }
 }
 

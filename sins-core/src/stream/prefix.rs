@@ -93,7 +93,7 @@ pub fn prefix_sums_of_each(
     let mut sums: Vec<Sums> = jobs
         .iter()
         .map(|job| Sums::new(stream, job.features, job.factor, None))
-        .collect();
+        .collect::<Result<_>>()?;
     let mut lanes: Vec<Lane<'_, '_>> = passes
         .iter()
         .zip(&mut sums)
@@ -130,7 +130,7 @@ pub fn prefix_sums_of_each(
     if !again.is_empty() {
         let ends: Vec<usize> = again.iter().map(|(_, sums)| sums.n_rows()).collect();
         for (pass, sums) in &mut again {
-            sums.restart(stream, pass.features, sums.transform());
+            sums.restart(stream, pass.features, sums.transform())?;
         }
         let mut lanes: Vec<Lane<'_, '_>> = again
             .iter_mut()

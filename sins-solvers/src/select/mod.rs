@@ -188,7 +188,7 @@ pub fn cross_validate_with(
     // The folds' problems first, in their order (their training rows grow), then all rows'.
     let fold_rows = folds.iter().map(|(train, _)| train.end).max().unwrap_or(0);
     let mut normals =
-        ExpandingSums::new(&features, data, &unwrapped, &all, fold_rows, options.stable);
+        ExpandingSums::new(&features, data, &unwrapped, &all, fold_rows, options.stable)?;
     let problems = folds
         .iter()
         .zip(&unwrapped)
@@ -254,18 +254,20 @@ impl ExpandingSums {
         all: &Unwrapped<'_>,
         fold_rows: usize,
         stable: bool,
-    ) -> Self {
+    ) -> Result<Self> {
         let unmoved = |u: &Unwrapped<'_>| matches!(u.data, Cow::Borrowed(_));
         let k = data.n_targets();
-        let shared = (folds.iter().all(unmoved) && unmoved(all)).then(|| {
-            let qr = Arc::new(Mutex::new(QrAccumulator::for_features(features, k)));
-            (GramAccumulator::for_features(features, k), qr)
-        });
-        Self {
+        let shared = (folds.iter().all(unmoved) && unmoved(all))
+            .then(|| {
+                let qr = Arc::new(Mutex::new(QrAccumulator::for_features(features, k)));
+                GramAccumulator::for_features(features, k).map(|gram| (gram, qr))
+            })
+            .transpose()?;
+        Ok(Self {
             shared,
             fold_rows,
             stable,
-        }
+        })
     }
 
     /// The problem on `x` and `y`, the first rows of the data: the shared sums extended to

@@ -18,7 +18,7 @@ fn expanding_sums_equal_sums_from_row_zero() {
         .collect();
     let all = unwrap_angles(&data, 0..m).unwrap();
     for stable in [false, true] {
-        let mut sums = ExpandingSums::new(&features, &data, &unwrapped, &all, m, stable);
+        let mut sums = ExpandingSums::new(&features, &data, &unwrapped, &all, m, stable).unwrap();
         assert!(sums.shared.is_some());
         for end in folds.iter().map(|(t, _)| t.end).chain([m]) {
             let (x, y) = rows(&data, 0..end);

@@ -97,7 +97,7 @@ const _: () = assert!(PARALLEL_CHUNK_ROWS.is_multiple_of(BLOCK_ROWS));
 /// let f = Features::new(vec![Term::Constant, Term::linear(0)], 1).unwrap();
 /// let x = array![[1.0], [2.0], [4.0]];
 /// let y = array![[3.0], [5.0], [9.0]];
-/// let mut acc = GramAccumulator::for_features(&f, 1);
+/// let mut acc = GramAccumulator::for_features(&f, 1).unwrap();
 /// acc.push(&f, x.slice(s![..2, ..]), y.slice(s![..2, ..])).unwrap();
 /// let two = acc.finish().unwrap();
 /// acc.push(&f, x.slice(s![2.., ..]), y.slice(s![2.., ..])).unwrap();
@@ -142,7 +142,9 @@ impl GramAccumulator {
     /// the column of ones; `None` adds one.
     ///
     /// # Errors
-    /// [`CoreError::InvalidParameter`] when `constant` is not below `n_terms`.
+    /// [`CoreError::InvalidParameter`] when `constant` is not below `n_terms`, or when the sums
+    /// need more memory than the machine has available
+    /// ([`check_gram_memory`](crate::memory::check_gram_memory)).
     pub fn new(n_terms: usize, n_targets: usize, constant: Option<usize>) -> Result<Self> {
         let ones = match constant {
             Some(j) if j >= n_terms => {
@@ -155,6 +157,7 @@ impl GramAccumulator {
             Some(j) => j,
             None => n_terms + n_targets,
         };
+        crate::memory::check_gram_memory(n_terms, n_targets, crate::memory::available_bytes())?;
         let width = n_terms + n_targets + usize::from(constant.is_none());
         let empty = Moments::new(width, ones);
         Ok(Self {
@@ -174,9 +177,12 @@ impl GramAccumulator {
 
     /// An empty accumulator for the terms of `features` and `n_targets` targets, whose constant
     /// term (if any) serves as the column of ones.
-    pub fn for_features(features: &Features, n_targets: usize) -> Self {
+    ///
+    /// # Errors
+    /// As [`GramAccumulator::new`]: sums that need more memory than the machine has.
+    pub fn for_features(features: &Features, n_targets: usize) -> Result<Self> {
         let constant = features.terms().iter().position(|t| t.is_constant());
-        Self::new(features.n_terms(), n_targets, constant).expect("the constant is a term")
+        Self::new(features.n_terms(), n_targets, constant)
     }
 
     /// The accumulator summing every push on the calling thread alone — the same sums — for a

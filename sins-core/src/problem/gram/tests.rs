@@ -167,7 +167,7 @@ fn parts(f: &Features, x: &Array2<f64>, y: &Array2<f64>, cuts: &[usize]) -> Vec<
     bounds
         .windows(2)
         .map(|w| {
-            let mut acc = GramAccumulator::for_features(f, y.ncols());
+            let mut acc = GramAccumulator::for_features(f, y.ncols()).unwrap();
             acc.push(f, rows(x, w[0]..w[1]), rows(y, w[0]..w[1]))
                 .unwrap();
             acc
@@ -243,7 +243,7 @@ fn finish_leaves_the_sums_to_extend() {
     // An expanding window: finish after 2000 rows, push the next 1000, finish again.
     let (x, y) = offset_data(3000);
     let f = quadratic(3);
-    let mut acc = GramAccumulator::for_features(&f, 2);
+    let mut acc = GramAccumulator::for_features(&f, 2).unwrap();
     acc.push(&f, rows(&x, 0..2000), rows(&y, 0..2000)).unwrap();
     let first = acc.finish().unwrap();
     acc.push(&f, rows(&x, 2000..3000), rows(&y, 2000..3000))
@@ -281,7 +281,7 @@ fn rows_of_a_design_extend_sums_begun_from_inputs() {
     let f = quadratic(3);
     let psi = f.eval(x.view()).unwrap();
     let cut = PARALLEL_CHUNK_ROWS + 700;
-    let mut acc = GramAccumulator::for_features(&f, 2);
+    let mut acc = GramAccumulator::for_features(&f, 2).unwrap();
     acc.push(&f, rows(&x, 0..cut), rows(&y, 0..cut)).unwrap();
     let m = x.nrows();
     acc.push_design(rows(&psi, cut..m), rows(&y, cut..m))
@@ -303,7 +303,9 @@ fn parallel_accumulation_does_not_depend_on_the_thread_count() {
             .build()
             .unwrap();
         pool.install(|| {
-            let mut acc = GramAccumulator::for_features(&f, 2).with_wave_bytes(wave_bytes);
+            let mut acc = GramAccumulator::for_features(&f, 2)
+                .unwrap()
+                .with_wave_bytes(wave_bytes);
             let mut start = 0;
             for &cut in cuts.iter().chain(std::iter::once(&m)) {
                 acc.push(&f, rows(&x, start..cut), rows(&y, start..cut))
@@ -336,7 +338,7 @@ fn bad_shapes_and_constants_are_refused_naming_what_is_wrong() {
     let y = Array2::<f64>::ones((4, 1));
     let e = GramAccumulator::new(3, 1, Some(3)).unwrap_err().to_string();
     assert!(e.contains("`constant`") && e.contains("n_terms = 3"), "{e}");
-    let mut acc = GramAccumulator::for_features(&f, 1);
+    let mut acc = GramAccumulator::for_features(&f, 1).unwrap();
     let e = acc.finish().unwrap_err().to_string();
     assert!(e.contains("no data rows"), "{e}");
     let e = acc
@@ -388,7 +390,7 @@ proptest! {
         cuts.sort_unstable();
         let once = NormalEquations::accumulate(&f, x.view(), y.view()).unwrap();
 
-        let mut pushed = GramAccumulator::for_features(&f, 2);
+        let mut pushed = GramAccumulator::for_features(&f, 2).unwrap();
         let mut start = 0;
         for &cut in cuts.iter().chain(std::iter::once(&ROWS)) {
             pushed.push(&f, rows(&x, start..cut), rows(&y, start..cut)).unwrap();
@@ -406,7 +408,7 @@ proptest! {
             state ^= state << 17;
             p.swap(i, (state % (i as u64 + 1)) as usize);
         }
-        let mut merged = GramAccumulator::for_features(&f, 2);
+        let mut merged = GramAccumulator::for_features(&f, 2).unwrap();
         for part in &p {
             merged.merge(part).unwrap();
         }

@@ -182,7 +182,7 @@ fn merged_factor_equals_one_push() {
 fn normal_equations_from_r_equal_the_gram_accumulators() {
     let (f, x, _, y) = ill_conditioned();
     let qr = accumulate(&f, &x, &y, &[0, 2500, x.nrows()], &[0, 1]);
-    let mut gram = GramAccumulator::for_features(&f, 2);
+    let mut gram = GramAccumulator::for_features(&f, 2).unwrap();
     gram.push(&f, x.view(), y.view()).unwrap();
     let (a, b) = (qr.normal(), &gram.finish().unwrap());
     let n = f.n_terms();
