@@ -30,6 +30,7 @@ pub mod marker;
 pub mod path;
 pub mod pnp;
 pub mod pose;
+pub mod pose_correction;
 pub mod predict;
 pub mod render;
 pub mod reproduce;

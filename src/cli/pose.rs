@@ -4,16 +4,15 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use ndarray::Array2;
 use pose_vision::frame::{FrameResult, FrameSolver, OutlierRule};
 use pose_vision::{Camera, DICT_4X4_100, Detector, DetectorParams, PnpParams, Target};
 use serde::Serialize;
-use sins_core::SparseModel;
 use sins_core::io::NamedPath;
 
 use super::CliError;
 use super::common::{DecimateArg, IntArg, Outputs, check_paths, count, say, say_beside, to_json};
 use super::image_file::read_gray_image;
+use super::pose_correction::{Corrected, PoseCorrection};
 use super::stream::Progress;
 
 /// The extensions a directory's images are taken by.
@@ -46,8 +45,10 @@ the camera frame (p_cam = R(rvec)·p_target + tvec, mm), also as position_mm and
 (roll, pitch, yaw in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll)).
 
 --model applies a SINS model fitted on rows whose 6 inputs are this same pose vector
-[tx, ty, tz, roll, pitch, yaw] (in the model's input order) and whose 6 targets are the truth
-in the same frame: the frame's \"corrected\" record holds its prediction.
+[tx, ty, tz, roll, pitch, yaw] and whose 6 targets are the truth in the same frame: the
+frame's \"corrected\" record holds its prediction. Inputs and targets are matched to the pose
+values by name when their names mark them (x_tx ... x_yaw, y_tx ... y_yaw, in any order),
+else taken in that order.
 
 Output (--json, written atomically; without it a line per image on stdout):
   {\"frames\": [{\"image\", \"markers\": [{\"id\", \"corners\": [[x, y] x 4]}],
@@ -130,12 +131,6 @@ struct PoseOut {
     converged: bool,
 }
 
-#[derive(Serialize)]
-struct Corrected {
-    position_mm: [f64; 3],
-    rpy_deg: [f64; 3],
-}
-
 #[derive(Serialize, Default)]
 struct Seconds {
     detect: f64,
@@ -162,7 +157,11 @@ pub fn run(args: &PoseArgs) -> Result<(), CliError> {
     }
     check_paths(&inputs, &[("--json", args.json.as_deref())])?;
     let camera = Camera::from_path(&args.camera)?;
-    let model = args.model.as_deref().map(load_model).transpose()?;
+    let model = args
+        .model
+        .as_deref()
+        .map(PoseCorrection::load)
+        .transpose()?;
     let params = DetectorParams {
         decimation,
         ..DetectorParams::default()
@@ -306,25 +305,11 @@ fn has_image_extension(path: &Path) -> bool {
         .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
-/// The model, checked to map the 6-vector pose to a 6-vector pose.
-fn load_model(path: &Path) -> Result<SparseModel, CliError> {
-    let model = SparseModel::load(path)?;
-    let (n, k) = (model.inputs().len(), model.targets().len());
-    if (n, k) != (6, 6) {
-        return Err(CliError::Invalid(format!(
-            "--model {} maps {n} inputs to {k} targets; a pose correction maps the 6 values \
-             [tx, ty, tz, roll, pitch, yaw] to 6",
-            path.display()
-        )));
-    }
-    Ok(model)
-}
-
 fn frame_record(
     path: &Path,
     result: FrameResult,
     target: &Target,
-    model: Option<&SparseModel>,
+    model: Option<&PoseCorrection>,
 ) -> FrameOut {
     let pairs = &result.correspondences;
     let mut record = FrameOut {
@@ -370,7 +355,7 @@ fn frame_record(
     if let Some(model) = model {
         let clock = Instant::now();
         match rpy.ok_or_else(|| "the pose is at gimbal lock (pitch ±90°)".to_string()) {
-            Ok(rpy) => match correct(model, [t.x, t.y, t.z, rpy[0], rpy[1], rpy[2]]) {
+            Ok(rpy) => match model.correct([t.x, t.y, t.z, rpy[0], rpy[1], rpy[2]]) {
                 Ok(c) => record.corrected = Some(Some(c)),
                 Err(why) => record.error = Some(format!("the model cannot correct it: {why}")),
             },
@@ -379,16 +364,6 @@ fn frame_record(
         record.seconds.correct = clock.elapsed().as_secs_f64();
     }
     record
-}
-
-/// The model's prediction for one pose vector.
-fn correct(model: &SparseModel, x: [f64; 6]) -> Result<Corrected, String> {
-    let x = Array2::from_shape_vec((1, 6), x.to_vec()).map_err(|e| e.to_string())?;
-    let y = model.predict(x.view()).map_err(|e| e.to_string())?;
-    Ok(Corrected {
-        position_mm: [y[(0, 0)], y[(0, 1)], y[(0, 2)]],
-        rpy_deg: [y[(0, 3)], y[(0, 4)], y[(0, 5)]],
-    })
 }
 
 /// The record of an image that could not be read or solved.
