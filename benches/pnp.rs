@@ -5,6 +5,9 @@
 //! at it obliquely (the +z face's 8 markers, on two planes, and 2 of a side face). Cases are
 //! seeded, so every run solves the same 64 problems in turn.
 //!
+//! `pnp_4pts_off_a_plane` and `pnp_5pts_off_a_plane` time the sets too small for the DLT, which
+//! start from P3P over every triple.
+//!
 //! `pnp_20pts_near_head_on` times the views that need more than one start: near head-on to the
 //! top face at 2–3 m through an 800 px lens, where only the 4 planar markers and one 60° facet
 //! are resolved (20 points, σ3/σ2 ≈ 0.15, 0.5 px noise).
@@ -24,17 +27,20 @@ use sins_solvers::lm::LeastSquaresProblem;
 /// The object points and `count` seeded noisy images of them. (A closure, not a function, so
 /// that nalgebra's point types need not be named: the root package does not depend on nalgebra.)
 fn bench(c: &mut Criterion) {
-    let make_cases = |camera: &Camera, count: usize| {
+    // The markers in order of how squarely they face the view direction (in the target frame:
+    // mostly along +z, tilted towards +x and +y).
+    let facing_markers = || {
         let target = Target::paper();
-        // View direction in the target frame: mostly along +z, tilted towards +x and +y.
         let view = [0.45, 0.2, 1.0];
-        let mut markers: Vec<_> = target.markers().iter().collect();
         let facing = |n: &[f64]| -(n[0] * view[0] + n[1] * view[1] + n[2] * view[2]);
+        let mut markers: Vec<_> = target.markers().to_vec();
         markers.sort_by(|a, b| facing(a.normal.as_slice()).total_cmp(&facing(b.normal.as_slice())));
-        let object: Vec<_> = markers.iter().take(10).flat_map(|m| m.corners).collect();
+        markers
+    };
+    let make_images = |camera: &Camera, object: &[_], count: usize| {
         let mut rng = ChaCha8Rng::seed_from_u64(2024);
         let noise = Normal::new(0.0, 0.5).unwrap();
-        let images: Vec<Vec<_>> = (0..count)
+        (0..count)
             .map(|_| {
                 let z = rng.random_range(1000.0..3000.0);
                 // Roll 180° turns the target's +z towards the camera; small extra rotations.
@@ -57,9 +63,17 @@ fn bench(c: &mut Criterion) {
                         uv.y += noise.sample(&mut rng);
                         uv
                     })
-                    .collect()
+                    .collect::<Vec<_>>()
             })
+            .collect::<Vec<_>>()
+    };
+    let make_cases = |camera: &Camera, count: usize| {
+        let object: Vec<_> = facing_markers()
+            .iter()
+            .take(10)
+            .flat_map(|m| m.corners)
             .collect();
+        let images = make_images(camera, &object, count);
         (object, images)
     };
     let distorted = Camera::new(
@@ -100,6 +114,27 @@ fn bench(c: &mut Criterion) {
         let problem = ReprojectionProblem::new(&camera, &object, &images[0]).unwrap();
         c.bench_function(&format!("pnp_40pts_{name}_one_evaluation"), |b| {
             b.iter(|| black_box(problem.normal_equations(black_box(&start))))
+        });
+    }
+    // Four and five points off a plane (three corners of the most squarely facing marker, and
+    // one or two of the first marker on another plane): too few for the DLT, so P3P starts.
+    let markers = facing_markers();
+    let other = markers
+        .iter()
+        .find(|m| m.normal.dot(&markers[0].normal) < 0.9)
+        .expect("a marker on another plane");
+    let camera = Camera::telephoto_640x480();
+    for n in [4, 5] {
+        let mut object = markers[0].corners[..3].to_vec();
+        object.extend_from_slice(&other.corners[..n - 3]);
+        let images = make_images(&camera, &object, 64);
+        let mut i = 0;
+        c.bench_function(&format!("pnp_{n}pts_off_a_plane"), |b| {
+            b.iter(|| {
+                let image = &images[i % images.len()];
+                i += 1;
+                black_box(solver.solve(&camera, black_box(&object), black_box(image)))
+            })
         });
     }
 }

@@ -288,7 +288,7 @@ impl Diagnostic {
                 };
                 format!(
                     "{name}: every coefficient fell below the threshold and was eliminated; the \
-                     model predicts 0 for it ({lower}{scale})"
+                     model predicts 0 for it, or in the residual form no correction ({lower}{scale})"
                 )
             }
             Self::IllConditioned {
@@ -319,7 +319,7 @@ impl Diagnostic {
                 "{name}: `alpha` {} is at or above {} (alpha_max), where the penalty sets every \
                  penalised coefficient to 0: the model is its unpenalised terms alone (lower \
                  `alpha`)",
-                crate::numbers::brief(*alpha),
+                crate::numbers::significant(*alpha, 4),
                 crate::numbers::significant(*alpha_max, 4),
             ),
             Self::WorseThanUncorrected {

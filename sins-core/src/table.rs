@@ -295,7 +295,7 @@ mod tests {
         assert!(table("").unwrap_err().to_string().contains("no header"));
         assert!(matches!(table("a,b\n"), Err(CoreError::Empty(_))));
         let e = table("a,b\n1,2\n3\n").unwrap_err().to_string();
-        assert!(e.contains("line 3") && e.contains("1 fields"), "{e}");
+        assert!(e.contains("line 3") && e.contains("1 field but"), "{e}");
         assert!(matches!(
             table("a,a\n1,2\n"),
             Err(CoreError::DuplicateColumn { .. })

@@ -12,8 +12,8 @@ use sins_solvers::path::MAX_GRID_POINTS;
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths_making, count, print_diagnostic_summary, say_beside,
-    to_json, with_rows_advice,
+    DataArgs, IntArg, Outputs, check_paths_making, count, print_diagnostic_summary,
+    removes_every_term, say_beside, to_json, with_rows_advice,
 };
 use super::select::FoldArgs;
 use super::stream::Passes;
@@ -192,9 +192,14 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
 /// Each variant's diagnostics, summarised, with the variant named.
 fn summarise_diagnostics(comparison: &Comparison) {
     for v in &comparison.variants {
-        if !v.diagnostics.is_empty() {
+        let chosen = v.parameter.is_some();
+        let shown = v
+            .diagnostics
+            .iter()
+            .any(|d| !(chosen && removes_every_term(d)));
+        if shown {
             eprintln!("{}:", v.name);
-            print_diagnostic_summary(&v.diagnostics, 1, "fits", &comparison.targets, false);
+            print_diagnostic_summary(&v.diagnostics, 1, "fits", &comparison.targets, chosen);
         }
     }
 }

@@ -14,7 +14,8 @@ use sins_solvers::select::{
 use super::CliError;
 use super::common::{
     DataArgs, FormArgs, IntArg, Outputs, check_paths, count, print_angle_diagnostics,
-    print_diagnostic_summary, print_diagnostics, say_beside, to_json, with_rows_advice,
+    print_diagnostic_summary, print_diagnostics, removes_every_term, say_beside, to_json,
+    with_rows_advice,
 };
 use super::path::{NO_BASELINE, SweepArgs};
 use super::stream::{Passes, Progress, warn_without_rows};
@@ -200,7 +201,15 @@ pub fn run(args: &SelectArgs) -> Result<(), CliError> {
         ))?;
     }
     show(&model.to_string())?;
-    print_diagnostics(&model.fit_report().diagnostics, model.targets());
+    // The level was chosen: a target without terms is that choice (the table says so).
+    let refit: Vec<_> = model
+        .fit_report()
+        .diagnostics
+        .iter()
+        .filter(|d| !removes_every_term(d))
+        .cloned()
+        .collect();
+    print_diagnostics(&refit, model.targets());
     print_angle_diagnostics(&model.fit_report().angle_diagnostics);
     show(&format!(
         "refitted on all {} rows; model written to {}\n",

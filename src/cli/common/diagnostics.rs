@@ -47,19 +47,21 @@ pub fn print_angle_summary<'a>(
 /// cross-validation, the splits of an evaluation) without repeating them: one line per target
 /// and kind, the worst case described, with how many of the `n_fits` fits reported it.
 ///
-/// A sweep (`sweep = true`) starts where every term is eliminated on purpose, and its table
-/// shows the nonzeros: eliminated targets are not worth a warning there.
+/// Where the levels were swept or chosen (`chosen_levels = true`: a path starts where every
+/// term is eliminated on purpose, and a cross-validated choice may keep no term, which in the
+/// residual form is the uncorrected estimate), a fit without terms is a result, shown in the
+/// table's nonzeros, not a mistake: it gets no warning there.
 pub fn print_diagnostic_summary<'a>(
     diagnostics: impl IntoIterator<Item = &'a Diagnostic>,
     n_fits: usize,
     what: &str,
     targets: &[String],
-    sweep: bool,
+    chosen_levels: bool,
 ) {
     let mut worst: BTreeMap<(usize, &'static str), (usize, &Diagnostic)> = BTreeMap::new();
     let shown = diagnostics
         .into_iter()
-        .filter(|d| !(sweep && removes_every_term(d)));
+        .filter(|d| !(chosen_levels && removes_every_term(d)));
     for d in shown {
         let entry = worst.entry((d.target(), kind(d))).or_insert((0, d));
         entry.0 += 1;
@@ -75,8 +77,9 @@ pub fn print_diagnostic_summary<'a>(
     }
 }
 
-/// Whether the diagnostic says the fit kept no term (on purpose at the start of a sweep).
-fn removes_every_term(d: &Diagnostic) -> bool {
+/// Whether the diagnostic says the fit kept no term (on purpose at the start of a sweep, or
+/// where a cross-validated level is best without any).
+pub fn removes_every_term(d: &Diagnostic) -> bool {
     matches!(
         d,
         Diagnostic::AllTermsEliminated { .. } | Diagnostic::PenaltyZeroesEveryTerm { .. }

@@ -10,6 +10,7 @@ mod output;
 pub use data::DataArgs;
 pub use diagnostics::{
     print_angle_diagnostics, print_angle_summary, print_diagnostic_summary, print_diagnostics,
+    removes_every_term,
 };
 pub use messages::{cli_words, vision_flags, with_rows_advice};
 pub use model::{ColumnArgs, FormArgs, LibraryArgs, MAX_ITER_LIMIT, ModelArgs};
