@@ -185,3 +185,60 @@ fn bad_variants_are_refused_before_any_work() {
         &["rows"],
     );
 }
+
+/// Targets listed in another order than their inputs: paired by position, each is compared with
+/// another quantity, and a warning says so; `--pairs` pairs them by name, and then the
+/// uncorrected row and a residual variant equal those of the same columns listed in order.
+#[test]
+fn pairs_by_name_give_the_in_order_results_and_mismatched_positions_are_warned_of() {
+    let f = Fixture::new();
+    let data = f.poses(1500);
+    let (ordered, paired) = (f.path("ordered.json"), f.path("paired.json"));
+    let variant = ["--variant", "r=poly:1/ols/residual"];
+    let inputs = "x_tx,x_ty,x_tz,x_roll,x_pitch,x_yaw";
+    let base = |targets: &'static str| {
+        vec![
+            "compare",
+            "--data",
+            s(&data),
+            "--inputs",
+            inputs,
+            "--targets",
+            targets,
+        ]
+    };
+    let mut args = base("y_tx,y_yaw");
+    args.extend(variant);
+    args.extend(["--pairs", "y_tx=x_tx,y_yaw=x_yaw", "--json", s(&ordered)]);
+    ok(&sins(&args));
+    let mut args = base("y_yaw,y_tx");
+    args.extend(variant);
+    let by_position = sins(&args);
+    ok(&by_position);
+    let warning = String::from_utf8_lossy(&by_position.stderr);
+    assert!(
+        warning.contains("the target y_yaw is paired by position with the input x_tx")
+            && warning.contains("give --pairs"),
+        "{warning}"
+    );
+    args.extend(["--pairs", "y_yaw=x_yaw,y_tx=x_tx", "--json", s(&paired)]);
+    let by_name = sins(&args);
+    ok(&by_name);
+    assert!(!String::from_utf8_lossy(&by_name.stderr).contains("paired by position"));
+    let (ordered, paired) = (read_json(&ordered), read_json(&paired));
+    let close = |a: &serde_json::Value, b: &serde_json::Value| {
+        let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9 * a.abs().max(1e-12),
+            "{a} against {b}"
+        );
+    };
+    for (t, swapped) in [(0, 1), (1, 0)] {
+        close(
+            &ordered["uncorrected"]["mae"][t],
+            &paired["uncorrected"]["mae"][swapped],
+        );
+        let residual = |c: &serde_json::Value| c["variants"][1]["corrected"]["mae"].clone();
+        close(&residual(&ordered)[t], &residual(&paired)[swapped]);
+    }
+}

@@ -12,8 +12,8 @@ use sins_solvers::path::MAX_GRID_POINTS;
 
 use super::CliError;
 use super::common::{
-    DataArgs, IntArg, Outputs, check_paths_making, count, print_diagnostic_summary,
-    removes_every_term, say_beside, to_json, with_rows_advice,
+    DataArgs, IntArg, Outputs, check_paths_making, count, parse_pairs, print_diagnostic_summary,
+    removes_every_term, say_beside, to_json, warn_of_unlike_pairs, with_rows_advice,
 };
 use super::select::FoldArgs;
 use super::stream::Passes;
@@ -62,6 +62,11 @@ pub struct CompareArgs {
     /// How a level chosen by CV is chosen, on folds of the training rows.
     #[command(flatten)]
     folds: FoldArgs,
+    /// Pair targets with the inputs that estimate them by name, e.g. `y_tx=x_tx,y_ty=x_ty` (one
+    /// pair per target), for the uncorrected row and every residual variant; without it target
+    /// t pairs with input t.
+    #[arg(long, value_delimiter = ',', value_name = "target=input,…")]
+    pairs: Option<Vec<String>>,
     /// Points of a CV variant's default grid (1 to 10 000).
     #[arg(long, default_value_t = 20, allow_hyphen_values = true)]
     n_points: IntArg,
@@ -85,6 +90,12 @@ impl CompareArgs {
             gap,
             rule,
             n_points: count("--n-points", self.n_points, 1..=MAX_GRID_POINTS as u64)?,
+            pairs: self
+                .pairs
+                .as_deref()
+                .map(parse_pairs)
+                .transpose()?
+                .unwrap_or_default(),
         })
     }
 
@@ -152,6 +163,19 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             .map(|d| NamedPath::new("--plot", d))
             .collect::<Vec<_>>(),
     )?;
+    let (inputs, targets) = (args.data.input_names(), args.data.target_names());
+    match options
+        .baseline_form()
+        .baseline_pairing_of(&inputs, &targets)
+    {
+        Ok(Some(pairing)) if args.pairs.is_none() => {
+            warn_of_unlike_pairs(&inputs, &targets, pairing.inputs(), "give --pairs");
+        }
+        Err(sins_core::CoreError::BadPairs { problem }) => {
+            return Err(CliError::Invalid(format!("--pairs: {problem}")));
+        }
+        _ => {}
+    }
     let advice = with_rows_advice("a larger --train-fraction, fewer --folds or a smaller --gap");
     let comparison = if args.data.streams() {
         let stream = args.data.open_stream()?;

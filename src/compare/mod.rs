@@ -35,7 +35,7 @@ use serde::Serialize;
 use sins_core::angles::AngleColumns;
 use sins_core::split::{MIN_VALIDATION_ROWS, train_validation};
 use sins_core::{
-    CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, SparseModel, SplitEvaluation,
+    CoreError, Dataset, Diagnostic, ErrorStats, FitOptions, Pairs, SparseModel, SplitEvaluation,
     baseline_pairing,
 };
 use sins_solvers::path::Grid;
@@ -102,6 +102,27 @@ pub struct CompareOptions {
     pub rule: Rule,
     /// Points of a cross-validated variant's default grid.
     pub n_points: usize,
+    /// How targets pair with the inputs that estimate them: for the uncorrected baseline and
+    /// every residual variant (by position unless given).
+    pub pairs: Pairs,
+}
+
+impl CompareOptions {
+    /// `variant`'s form, paired as these options pair.
+    pub fn form_of(&self, variant: &Variant) -> FitOptions {
+        FitOptions {
+            pairs: self.pairs.clone(),
+            ..variant.form.clone()
+        }
+    }
+
+    /// The uncorrected baseline's form: the direct form, paired as these options pair.
+    pub fn baseline_form(&self) -> FitOptions {
+        FitOptions {
+            pairs: self.pairs.clone(),
+            ..FitOptions::default()
+        }
+    }
 }
 
 impl Default for CompareOptions {
@@ -113,6 +134,7 @@ impl Default for CompareOptions {
             gap: 0,
             rule: Rule::Min,
             n_points: 20,
+            pairs: Pairs::ByPosition,
         }
     }
 }
@@ -176,7 +198,7 @@ pub fn compare(
     options: &CompareOptions,
 ) -> Result<Comparison, CoreError> {
     // The uncorrected estimate pairs targets with inputs by position, as `sins cv` does.
-    let pairing = baseline_pairing(data, &FitOptions::default())?;
+    let pairing = baseline_pairing(data, &options.baseline_form())?;
     check_variants(variants)?;
     let (train, validation) = train_validation(
         "train_fraction",
@@ -349,7 +371,7 @@ fn fit_variant(
     variant: &Variant,
     options: &CompareOptions,
 ) -> Result<(SparseModel, Chosen), CoreError> {
-    let (library, form) = (variant.library.as_ref(), &variant.form);
+    let (library, form) = (variant.library.as_ref(), &options.form_of(variant));
     match &variant.solver {
         SolverChoice::Fixed(solver) => Ok((
             SparseModel::fit_with(train, library, solver.as_ref(), form)?,

@@ -21,7 +21,7 @@ use sins_core::stream::{
     validate_models,
 };
 use sins_core::{
-    CoreError, Diagnostic, Features, FitOptions, Pairing, Solver, SparseModel, baseline_pairing_of,
+    CoreError, Diagnostic, Features, Pairing, Solver, SparseModel, baseline_pairing_of,
 };
 use sins_solvers::OlsParams;
 use sins_solvers::path::{Grid, PathFamily};
@@ -47,7 +47,7 @@ pub fn compare_streamed(
     progress: &mut dyn FnMut(Stage, usize),
 ) -> Result<Comparison, CoreError> {
     let (inputs, targets) = (stream.input_names(), stream.target_names());
-    let baseline = baseline_pairing_of(inputs, targets, &FitOptions::default())?;
+    let baseline = baseline_pairing_of(inputs, targets, &options.baseline_form())?;
     check_variants(variants)?;
     // The fraction is checked before the rows are counted (any count would do).
     train_validation(
@@ -280,7 +280,7 @@ impl<'a> Plan<'a> {
         options: &CompareOptions,
     ) -> Result<Self, CoreError> {
         let (inputs, targets) = (stream.input_names(), stream.target_names());
-        let (library, form) = (variant.library.as_ref(), &variant.form);
+        let (library, form) = (variant.library.as_ref(), &options.form_of(variant));
         let pairing = form.residual_pairing_of(inputs, targets)?;
         let how = match &variant.solver {
             SolverChoice::Fixed(solver) => How::Fixed(solver.as_ref()),

@@ -135,6 +135,11 @@ impl DataArgs {
         trimmed(&self.inputs)
     }
 
+    /// The --targets names, trimmed.
+    pub fn target_names(&self) -> Vec<String> {
+        trimmed(&self.targets)
+    }
+
     /// The data file as an input that no output may overwrite.
     fn input(&self) -> NamedPath<'_> {
         NamedPath::new("--data", &self.data)

@@ -13,7 +13,9 @@ pub use diagnostics::{
     removes_every_term,
 };
 pub use messages::{cli_words, vision_flags, with_rows_advice};
-pub use model::{ColumnArgs, FormArgs, LibraryArgs, MAX_ITER_LIMIT, ModelArgs};
+pub use model::{
+    ColumnArgs, FormArgs, LibraryArgs, MAX_ITER_LIMIT, ModelArgs, parse_pairs, warn_of_unlike_pairs,
+};
 pub use output::{Outputs, check_paths, check_paths_making, say, say_beside, to_json};
 
 use std::ops::RangeInclusive;

@@ -44,19 +44,7 @@ impl FormArgs {
                         .into(),
                 ));
             }
-            Some(list) => Pairs::Given(
-                list.iter()
-                    .map(|pair| match pair.split_once('=') {
-                        Some((t, i)) if !t.trim().is_empty() && !i.trim().is_empty() => {
-                            Ok((t.trim().to_owned(), i.trim().to_owned()))
-                        }
-                        _ => Err(CliError::Invalid(format!(
-                            "--pairs: \"{pair}\" is not target=input (e.g. --pairs \
-                             y_tx=x_tx,y_ty=x_ty)"
-                        ))),
-                    })
-                    .collect::<Result<_, _>>()?,
-            ),
+            Some(list) => parse_pairs(list)?,
         };
         Ok(FitOptions {
             residual: self.residual,
@@ -97,6 +85,11 @@ impl FormArgs {
         targets: &[String],
         angles: &AngleColumns,
     ) -> Result<(), CliError> {
+        if self.pairs.is_none()
+            && let Ok(Some(pairing)) = options.baseline_pairing_of(inputs, targets)
+        {
+            warn_of_unlike_pairs(inputs, targets, pairing.inputs(), "give --pairs");
+        }
         let residual = options.residual_pairing_of(inputs, targets);
         // The residual form adds its correction to the paired input: an angle and a length
         // (or the reverse) are not one quantity.
@@ -133,6 +126,53 @@ impl FormArgs {
                 }
                 e => e.into(),
             })
+    }
+}
+
+/// The pairs of `--pairs target=input,…` (syntax only: the columns are checked against the
+/// data later).
+///
+/// # Errors
+/// A pair that is not `target=input` with both names non-empty.
+pub fn parse_pairs(list: &[String]) -> Result<Pairs, CliError> {
+    list.iter()
+        .map(|pair| match pair.split_once('=') {
+            Some((t, i)) if !t.trim().is_empty() && !i.trim().is_empty() => {
+                Ok((t.trim().to_owned(), i.trim().to_owned()))
+            }
+            _ => Err(CliError::Invalid(format!(
+                "--pairs: \"{pair}\" is not target=input (e.g. --pairs y_tx=x_tx,y_ty=x_ty)"
+            ))),
+        })
+        .collect::<Result<_, _>>()
+        .map(Pairs::Given)
+}
+
+/// Warns of targets paired by position (`input_of[t]` for target t) with an input whose name
+/// marks another pose value (`y_yaw` with `x_tx`): the uncorrected baseline, and the residual
+/// form's corrections, would then compare or add unlike quantities. `remedy` says how to pair
+/// them otherwise (`give --pairs`).
+pub fn warn_of_unlike_pairs(
+    inputs: &[String],
+    targets: &[String],
+    input_of: &[usize],
+    remedy: &str,
+) {
+    use sins_core::angles::pose_component;
+    const VALUES: [&str; 6] = ["tx", "ty", "tz", "roll", "pitch", "yaw"];
+    for (target, &i) in targets.iter().zip(input_of) {
+        let input = &inputs[i];
+        if let (Some(a), Some(b)) = (pose_component(target), pose_component(input))
+            && a != b
+        {
+            eprintln!(
+                "warning: the target {target} is paired by position with the input {input}, but \
+                 their names mark different pose values ({} and {}): its uncorrected baseline \
+                 (and a residual correction) would mix them; list --inputs in the targets' \
+                 order, or {remedy}",
+                VALUES[a], VALUES[b]
+            );
+        }
     }
 }
 
