@@ -95,13 +95,61 @@ pub enum VisionError {
     },
 
     /// JSON that does not have the expected shape or values.
-    #[error("{context} is not valid: {source}")]
+    #[error("{context} is not valid: {}", plain_json_error(source))]
     Json {
         /// What was being parsed (a path or a description).
         context: String,
         /// The parser's error, which names the line and column.
         source: serde_json::Error,
     },
+}
+
+/// The JSON parser's message with Rust's type names in the words of a file's author:
+/// `expected usize` reads `expected a whole number (0 or more)`, `expected struct ErrorSources`
+/// `expected an object`.
+fn plain_json_error(source: &serde_json::Error) -> String {
+    const WORDS: [(&str, &str); 8] = [
+        ("expected usize", "expected a whole number (0 or more)"),
+        ("expected u64", "expected a whole number (0 or more)"),
+        ("expected u32", "expected a whole number (0 or more)"),
+        ("expected u8", "expected a whole number from 0 to 255"),
+        ("expected i64", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+    ];
+    let text = source.to_string();
+    let text = WORDS
+        .iter()
+        .fold(text, |t, (rust, plain)| replace_word(&t, rust, plain));
+    match text.find("expected struct ") {
+        Some(at) => {
+            let rest = &text[at + "expected struct ".len()..];
+            let end = rest
+                .find(|c: char| !c.is_alphanumeric() && c != '_')
+                .unwrap_or(rest.len());
+            format!("{}expected an object{}", &text[..at], &rest[end..])
+        }
+        None => text,
+    }
+}
+
+/// `text` with `word` replaced where it is not the start of a longer word (`u8` in `u80`).
+fn replace_word(text: &str, word: &str, by: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find(word) {
+        let after = &rest[at + word.len()..];
+        out.push_str(&rest[..at]);
+        if after.starts_with(|c: char| c.is_alphanumeric()) {
+            out.push_str(word);
+        } else {
+            out.push_str(by);
+        }
+        rest = after;
+    }
+    out.push_str(rest);
+    out
 }
 
 impl VisionError {
@@ -150,3 +198,37 @@ impl VisionError {
 
 /// `Result` with [`VisionError`].
 pub type Result<T, E = VisionError> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_errors_speak_of_numbers_and_objects_not_rust_types() {
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Inner {
+            a: usize,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Outer {
+            inner: Inner,
+            x: f64,
+        }
+        let message = |text: &str| {
+            let source = serde_json::from_str::<Outer>(text).unwrap_err();
+            VisionError::Json {
+                context: "f.json".into(),
+                source,
+            }
+            .to_string()
+        };
+        let e = message(r#"{"inner": null, "x": 1}"#);
+        assert!(e.contains("invalid type: null, expected an object"), "{e}");
+        let e = message(r#"{"inner": {"a": "100"}, "x": 1}"#);
+        assert!(e.contains("expected a whole number (0 or more)"), "{e}");
+        let e = message(r#"{"inner": {"a": 1}, "x": "one"}"#);
+        assert!(e.contains("expected a number"), "{e}");
+    }
+}

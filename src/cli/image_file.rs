@@ -189,6 +189,26 @@ fn read_png(head: &[u8], file: impl Read) -> Result<GrayImage, String> {
     GrayImage::from_pixels(w, h, pixels).map_err(|e| format!("corrupt PNG: {e}"))
 }
 
+/// The decoder's text with each chunk type it prints in its debug form (`ChunkType { type:
+/// IHDR, critical: true, … }`) shortened to its four letters.
+fn without_debug_chunk_types(text: &str) -> String {
+    const OPEN: &str = "ChunkType { type: ";
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(OPEN) {
+        out.push_str(&rest[..start]);
+        let after = &rest[start + OPEN.len()..];
+        let Some(end) = after.find('}') else {
+            out.push_str(&rest[start..]);
+            return out;
+        };
+        out.push_str(after[..end].split(',').next().unwrap_or("").trim());
+        rest = &after[end + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Pixels of `depth` < 8 bits, packed from the most significant bit with rows of `line`
 /// bytes, as 8-bit levels (the largest value becomes 255).
 fn unpack(packed: &[u8], line: usize, w: usize, h: usize, depth: u8) -> Vec<u8> {
@@ -234,8 +254,10 @@ fn png_error(e: png::DecodingError) -> String {
                     "corrupt PNG: the checksum (CRC){chunk} does not match its data; the file \
                      is damaged"
                 )
+            } else if text.contains("deflate") {
+                "corrupt PNG: its compressed image data (IDAT) are damaged or cut short".into()
             } else {
-                format!("corrupt PNG: {text}")
+                format!("corrupt PNG: {}", without_debug_chunk_types(&text))
             }
         }
     }

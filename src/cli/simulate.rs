@@ -60,13 +60,18 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         files.add(path, run.scenario.to_json_string()?);
     }
     files.write()?;
-    let errors = run.simulation.errors();
     let mut text = run.summary();
-    text.push_str(&format!(
-        "camera error |x − y| over every estimated frame, MAE: X {:.2} mm, Y {:.2} mm, Z {:.2} mm, \
-         roll {:.3}°, pitch {:.3}°, yaw {:.3}°\n",
-        errors.mae[0], errors.mae[1], errors.mae[2], errors.mae[3], errors.mae[4], errors.mae[5]
-    ));
+    if run.simulation.rows().next().is_none() {
+        // No error to average: a mean over no frames is no figure.
+        text.push_str("camera error: none to measure, no frame has an estimate\n");
+    } else {
+        let errors = run.simulation.errors();
+        text.push_str(&format!(
+            "camera error |x − y| over every estimated frame, MAE: X {:.2} mm, Y {:.2} mm, Z \
+             {:.2} mm, roll {:.3}°, pitch {:.3}°, yaw {:.3}°\n",
+            errors.mae[0], errors.mae[1], errors.mae[2], errors.mae[3], errors.mae[4], errors.mae[5]
+        ));
+    }
     text.push_str(&format!("data written to {}", args.out.display()));
     if let Some(path) = &scenario_out {
         text.push_str(&format!(", scenario to {}", path.display()));

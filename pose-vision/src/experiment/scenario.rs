@@ -83,11 +83,12 @@ impl PnpSettings {
     /// [`VisionError::InvalidParameter`] naming `min_markers`, `max_rmse_px` or the LM setting
     /// at fault.
     pub fn solver(&self) -> Result<PnpSolver> {
-        if self.min_markers == 0 {
+        let markers = crate::target::Target::paper().markers().len();
+        if self.min_markers == 0 || self.min_markers > markers {
             return Err(VisionError::invalid(
                 "min_markers",
-                0,
-                "at least 1 marker per pose",
+                self.min_markers,
+                format!("1 to {markers} markers per pose (the camera target has {markers})"),
             ));
         }
         if !(self.max_rmse_px.is_finite() && self.max_rmse_px > 0.0) {
@@ -312,6 +313,7 @@ mod tests {
                 "detection.min_cell_px",
             ),
             (r#"{"pnp": {"min_markers": 0}}"#, "pnp.min_markers"),
+            (r#"{"pnp": {"min_markers": 41}}"#, "pnp.min_markers"),
             (r#"{"pnp": {"ftol": -1}}"#, "pnp.ftol"),
             (r#"{"pnp": {"max_rmse_px": 0}}"#, "pnp.max_rmse_px"),
             (r#"{"trajectory": {"samples": 1}}"#, "trajectory.samples"),

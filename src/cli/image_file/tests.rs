@@ -254,3 +254,24 @@ fn an_unknown_critical_chunk_is_refused_and_ancillary_ones_skipped() {
     let both = with_chunk(&with_chunk(&good, b"QxYz", &[]), b"tEXt", &[b'a'; 20_000]);
     refused(&dir, &both, &["critical chunk \"QxYz\""]);
 }
+
+/// The decoder's own words keep no Rust debug dump: a chunk type is its four letters, and a
+/// damaged compressed stream is named as such.
+#[test]
+fn decoder_messages_name_chunks_by_their_letters() {
+    assert_eq!(
+        without_debug_chunk_types(
+            "Chunk ChunkType { type: IHDR, critical: true, private: false, reserved: false, \
+             safecopy: false } must appear at most once."
+        ),
+        "Chunk IHDR must appear at most once."
+    );
+    assert_eq!(without_debug_chunk_types("plain text"), "plain text");
+    let dir = tempfile::tempdir().unwrap();
+    let good = gray8(40, 30);
+    // A second IHDR after the first.
+    let mut twice = good[..33].to_vec();
+    twice.extend_from_slice(&good[8..33]);
+    twice.extend_from_slice(&good[33..]);
+    refused(&dir, &twice, &["corrupt PNG: Chunk IHDR must appear at most once"]);
+}
