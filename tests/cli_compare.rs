@@ -149,6 +149,11 @@ fn bad_variants_are_refused_before_any_work() {
         &["two variants are named \"paper\""],
     );
     fails(
+        &compare_args(d, &["--variant", "uncorrected=poly:1/ols", "--json", j]),
+        &json,
+        &["\"uncorrected\" is the name of the uncorrected estimate's row"],
+    );
+    fails(
         &compare_args(d, &["--variant", "a=poly:9/ols", "--json", j]),
         &json,
         &["degree", "1 to"],

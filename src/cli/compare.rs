@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sins::compare::{
-    BASELINE, CompareOptions, Comparison, Variant, compare, compare_streamed, default_variants,
-    pareto_figure,
+    BASELINE, CompareOptions, Comparison, UNCORRECTED_ROW, Variant, compare, compare_streamed,
+    default_variants, pareto_figure,
 };
 use sins_core::io::NamedPath;
 use sins_solvers::path::MAX_GRID_POINTS;
@@ -117,6 +117,12 @@ impl CompareArgs {
             specs.push((name.trim().to_owned(), spec.trim().to_owned()));
         }
         for (i, (name, _)) in specs.iter().enumerate() {
+            if name == UNCORRECTED_ROW {
+                return Err(CliError::Invalid(format!(
+                    "--variant: {name:?} is the name of the uncorrected estimate's row; give \
+                     the variant another name"
+                )));
+            }
             if specs[..i].iter().any(|(n, _)| n == name) {
                 return Err(CliError::Invalid(format!(
                     "--variant: two variants are named {name:?} (the baseline is {:?}); give \

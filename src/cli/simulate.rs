@@ -69,7 +69,12 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         text.push_str(&format!(
             "camera error |x − y| over every estimated frame, MAE: X {:.2} mm, Y {:.2} mm, Z \
              {:.2} mm, roll {:.3}°, pitch {:.3}°, yaw {:.3}°\n",
-            errors.mae[0], errors.mae[1], errors.mae[2], errors.mae[3], errors.mae[4], errors.mae[5]
+            errors.mae[0],
+            errors.mae[1],
+            errors.mae[2],
+            errors.mae[3],
+            errors.mae[4],
+            errors.mae[5]
         ));
     }
     text.push_str(&format!("data written to {}", args.out.display()));

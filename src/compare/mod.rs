@@ -89,6 +89,9 @@ pub fn default_variants(inputs: &[String], angles: &AngleColumns) -> Vec<(String
     .collect()
 }
 
+/// The name of the tables' row of the uncorrected estimate, which no variant may take.
+pub const UNCORRECTED_ROW: &str = "uncorrected";
+
 /// How the comparison splits the rows and chooses cross-validated levels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompareOptions {

@@ -55,7 +55,7 @@ impl Comparison {
         out.push('\n');
         header(&mut out, "validation MAE (std)");
         let _ = writeln!(out, "  {:>18}  {:>10}", "nonzeros", "fit");
-        let _ = write!(out, "{:<label$}", "uncorrected");
+        let _ = write!(out, "{:<label$}", super::UNCORRECTED_ROW);
         for (m, s) in self.uncorrected.mae.iter().zip(&self.uncorrected.std) {
             let _ = write!(out, "{:>width$}", cell(*m, *s));
         }
@@ -100,7 +100,7 @@ impl Comparison {
                 for l in levels {
                     let level = match l {
                         Some(l) => format!("{symbol} {}", significant(*l, 3)),
-                        None => "uncorrected".to_owned(),
+                        None => super::UNCORRECTED_ROW.to_owned(),
                     };
                     let _ = write!(out, "{level:>width$}");
                 }

@@ -273,5 +273,9 @@ fn decoder_messages_name_chunks_by_their_letters() {
     let mut twice = good[..33].to_vec();
     twice.extend_from_slice(&good[8..33]);
     twice.extend_from_slice(&good[33..]);
-    refused(&dir, &twice, &["corrupt PNG: Chunk IHDR must appear at most once"]);
+    refused(
+        &dir,
+        &twice,
+        &["corrupt PNG: Chunk IHDR must appear at most once"],
+    );
 }
