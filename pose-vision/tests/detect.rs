@@ -485,6 +485,23 @@ fn degenerate_images_give_nothing_and_do_not_panic() {
     assert!(d.detect(&GrayImage::filled(640, 480, 255)).is_empty());
     let tiny = marker_image(&DICT_4X4_100, 3, 6, 1).unwrap();
     assert!(d.detect(&tiny).is_empty());
+    // Strips narrower than the border gate allows a corner in: nothing, whatever their length
+    // (a marker's 6-pixel image, cut to 6 columns, too).
+    let strip = |w: usize, h: usize| {
+        let pixels = (0..w * h).map(|i| ((i * 7919) % 251) as u8).collect();
+        GrayImage::from_pixels(w, h, pixels).unwrap()
+    };
+    assert!(d.detect(&strip(1, 1 << 20)).is_empty());
+    assert!(d.detect(&strip(1 << 20, 6)).is_empty());
+    let marker = marker_image(&DICT_4X4_100, 3, 8, 1).unwrap();
+    let cut: Vec<u8> = (0..8)
+        .flat_map(|y| (0..6).map(move |x| (x, y)))
+        .map(|(x, y)| marker.get(x, y).unwrap())
+        .collect();
+    assert!(
+        d.detect(&GrayImage::from_pixels(6, 8, cut).unwrap())
+            .is_empty()
+    );
 }
 
 #[test]

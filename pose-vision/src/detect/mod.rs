@@ -188,7 +188,12 @@ impl Detector {
     /// is accepted; one too small for a marker gives none.
     pub fn detect(&mut self, image: &GrayImage) -> Vec<DetectedMarker> {
         let (w, h) = (image.width(), image.height());
-        if w == 0 || h == 0 {
+        // Every corner must lie `min_distance_to_border` or more inside the image, so an image
+        // narrower than twice that plus a pixel holds no marker. Returning at once keeps a
+        // 1 × 67 108 864 strip (within the pixel limit) from costing each of its rows' fixed
+        // work three times over: 7.9 s for nothing.
+        let d = self.params.min_distance_to_border;
+        if w.min(h) < d.saturating_mul(2).saturating_add(1).max(1) {
             return Vec::new();
         }
         self.find_candidates(image);
