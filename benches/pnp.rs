@@ -87,34 +87,14 @@ fn bench(c: &mut Criterion) {
     )
     .unwrap();
     let solver = PnpParams::default().check().unwrap();
+    // (bench name, camera, object points, images, whether to time the parts too).
+    let mut cases = Vec::new();
     for (name, camera) in [
         ("telephoto", Camera::telephoto_640x480()),
         ("distorted", distorted),
     ] {
         let (object, images) = make_cases(&camera, 64);
-        let mut i = 0;
-        c.bench_function(&format!("pnp_40pts_{name}"), |b| {
-            b.iter(|| {
-                let image = &images[i % images.len()];
-                i += 1;
-                black_box(solver.solve(&camera, black_box(&object), black_box(image)))
-            })
-        });
-        let mut i = 0;
-        c.bench_function(&format!("pnp_40pts_{name}_init_only"), |b| {
-            b.iter(|| {
-                let image = &images[i % images.len()];
-                i += 1;
-                black_box(initial_pose(&camera, black_box(&object), black_box(image)))
-            })
-        });
-        // One evaluation of the reprojection normal equations (JᵀJ, Jᵀr over 40 points): the
-        // unit of work of each Levenberg–Marquardt iteration.
-        let start = initial_pose(&camera, &object, &images[0]).unwrap().params();
-        let problem = ReprojectionProblem::new(&camera, &object, &images[0]).unwrap();
-        c.bench_function(&format!("pnp_40pts_{name}_one_evaluation"), |b| {
-            b.iter(|| black_box(problem.normal_equations(black_box(&start))))
-        });
+        cases.push((format!("pnp_40pts_{name}"), camera, object, images, true));
     }
     // Four and five points off a plane (three corners of the most squarely facing marker, and
     // one or two of the first marker on another plane): too few for the DLT, so P3P starts.
@@ -123,18 +103,45 @@ fn bench(c: &mut Criterion) {
         .iter()
         .find(|m| m.normal.dot(&markers[0].normal) < 0.9)
         .expect("a marker on another plane");
-    let camera = Camera::telephoto_640x480();
     for n in [4, 5] {
+        let camera = Camera::telephoto_640x480();
         let mut object = markers[0].corners[..3].to_vec();
         object.extend_from_slice(&other.corners[..n - 3]);
         let images = make_images(&camera, &object, 64);
+        cases.push((
+            format!("pnp_{n}pts_off_a_plane"),
+            camera,
+            object,
+            images,
+            false,
+        ));
+    }
+    for (name, camera, object, images, parts) in &cases {
         let mut i = 0;
-        c.bench_function(&format!("pnp_{n}pts_off_a_plane"), |b| {
+        c.bench_function(name, |b| {
             b.iter(|| {
                 let image = &images[i % images.len()];
                 i += 1;
-                black_box(solver.solve(&camera, black_box(&object), black_box(image)))
+                black_box(solver.solve(camera, black_box(object), black_box(image)))
             })
+        });
+        if !parts {
+            continue;
+        }
+        let mut i = 0;
+        c.bench_function(&format!("{name}_init_only"), |b| {
+            b.iter(|| {
+                let image = &images[i % images.len()];
+                i += 1;
+                black_box(initial_pose(camera, black_box(object), black_box(image)))
+            })
+        });
+        // One evaluation of the reprojection normal equations (JᵀJ, Jᵀr over 40 points): the
+        // unit of work of each Levenberg–Marquardt iteration.
+        let start = initial_pose(camera, object, &images[0]).unwrap().params();
+        let problem = ReprojectionProblem::new(camera, object, &images[0]).unwrap();
+        c.bench_function(&format!("{name}_one_evaluation"), |b| {
+            b.iter(|| black_box(problem.normal_equations(black_box(&start))))
         });
     }
 }

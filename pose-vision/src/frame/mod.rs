@@ -16,7 +16,7 @@ use crate::camera::Camera;
 use crate::detect::{DetectedMarker, Detector, hidden_strip};
 use crate::error::{Result, VisionError};
 use crate::image::GrayImage;
-use crate::pnp::{PnpResult, PnpSolver};
+use crate::pnp::{PnpError, PnpResult, PnpSolver};
 use crate::target::Target;
 pub use outliers::OutlierRule;
 
@@ -208,7 +208,7 @@ impl FrameSolver {
                     &outliers::corners_of(object, &kept),
                     &outliers::corners_of(pixels, &kept),
                 )
-                .map_err(|e| format!("PnP failed: {e}"))
+                .map_err(frame_pnp_error)
                 .map(|first| match &self.outliers {
                     Some(rule) => outliers::refine_without_outliers(
                         &self.solver,
@@ -272,6 +272,31 @@ impl FrameSolver {
             all
         }
     }
+}
+
+/// A PnP failure in the words of a frame: the correspondences come from the detector and the
+/// target, not from the user, so inconsistent ones mean that the markers seen are not laid out
+/// as on the camera target (another print, a sheet of loose markers) or that the camera file
+/// is not this camera's.
+fn frame_pnp_error(e: PnpError) -> String {
+    let what = match e {
+        PnpError::BehindCamera { behind, total } => {
+            format!("every closed-form pose puts {behind} of the {total} corners behind the camera")
+        }
+        PnpError::MirrorImage {
+            rmse_px,
+            mirror_rmse_px,
+        } => format!(
+            "the corners fit a mirror image of the target ({mirror_rmse_px:.2} px RMS) better \
+             than the target ({rmse_px:.2} px)"
+        ),
+        e => return format!("PnP failed: {e}"),
+    };
+    format!(
+        "PnP failed: {what}, so the markers found are not laid out as on the camera target seen \
+         through this camera; is the image of the paper's target, and the camera file this \
+         camera's?"
+    )
 }
 
 #[cfg(test)]

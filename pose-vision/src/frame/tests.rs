@@ -181,3 +181,20 @@ fn markers_read_with_a_strip_of_their_frame_hidden_are_left_out() {
     );
     assert!(error(&result) < 0.5 * error(&all));
 }
+
+/// Inconsistent correspondences in a frame are the image's or the camera file's fault, not the
+/// order or handedness of points the user never gave: the message says so.
+#[test]
+fn a_layout_that_is_not_the_targets_is_named_as_such() {
+    let e = frame_pnp_error(PnpError::BehindCamera {
+        behind: 39,
+        total: 160,
+    });
+    assert!(e.contains("39 of the 160 corners behind the camera"), "{e}");
+    assert!(e.contains("not laid out as on the camera target") && !e.contains("handed"));
+    let e = frame_pnp_error(PnpError::Singular("the DLT"));
+    assert_eq!(
+        e,
+        "PnP failed: singular system in the DLT; the correspondences are (nearly) degenerate"
+    );
+}
