@@ -12,7 +12,9 @@ impl Comparison {
     /// then the MAE ratios to the baseline (below 1: better than the paper's configuration).
     pub fn render(&self) -> String {
         let mut out = String::new();
-        let pct = |p: f64| format!("{:.0} %", p * 100.0);
+        // Whole percent where that is exact enough; else as many digits as the fraction needs
+        // (0.999 is 99.9 %, not 100 %).
+        let pct = |p: f64| format!("{} %", significant(p * 100.0, 6));
         let _ = writeln!(
             out,
             "Trained on the first {} of the rows ({}), validated on the remaining {} ({} rows)",

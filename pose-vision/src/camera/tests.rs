@@ -161,7 +161,10 @@ fn bad_json_and_values_are_rejected_with_reasons() {
         (make("-1", "640", "[0,0,0,0,0]"), "fx"),
         (make("0", "640", "[0,0,0,0,0]"), "fx"),
         (make("1500", "0", "[0,0,0,0,0]"), "zero side"),
-        (make("1500", "-640", "[0,0,0,0,0]"), "expected u32"),
+        (
+            make("1500", "-640", "[0,0,0,0,0]"),
+            "expected a whole number",
+        ),
         (make("1500", "640", "[0,0,0,0]"), "5"),
         (make("1500", "640", "[0,0,0,0,0,0]"), "got 6"),
         (r#"{"fx": 1}"#.to_string(), "missing field"),
