@@ -7,12 +7,9 @@ use std::path::Path;
 use ndarray::Array2;
 use serde::Serialize;
 use sins_core::SparseModel;
-use sins_core::angles::pose_component;
+use sins_core::angles::{POSE_VALUES, pose_component};
 
 use super::CliError;
-
-/// The six pose values, as the messages name them.
-const POSE_VALUES: [&str; 6] = ["tx", "ty", "tz", "roll", "pitch", "yaw"];
 
 /// A model checked to map the 6-vector pose to a 6-vector pose.
 pub struct PoseCorrection {

@@ -66,6 +66,9 @@ pub fn is_pitch_name(name: &str) -> bool {
     has_part(name, &PITCH_PARTS)
 }
 
+/// The six pose values by name, in the order [`pose_component`] numbers them.
+pub const POSE_VALUES: [&str; 6] = ["tx", "ty", "tz", "roll", "pitch", "yaw"];
+
 /// The name parts of each of the six pose values, in the order `[tx, ty, tz, roll, pitch, yaw]`.
 const POSE_PARTS: [&[&str]; 6] = [
     &["tx"],

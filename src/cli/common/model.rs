@@ -158,8 +158,7 @@ pub fn warn_of_unlike_pairs(
     input_of: &[usize],
     remedy: &str,
 ) {
-    use sins_core::angles::pose_component;
-    const VALUES: [&str; 6] = ["tx", "ty", "tz", "roll", "pitch", "yaw"];
+    use sins_core::angles::{POSE_VALUES, pose_component};
     for (target, &i) in targets.iter().zip(input_of) {
         let input = &inputs[i];
         if let (Some(a), Some(b)) = (pose_component(target), pose_component(input))
@@ -170,7 +169,7 @@ pub fn warn_of_unlike_pairs(
                  their names mark different pose values ({} and {}): its uncorrected baseline \
                  (and a residual correction) would mix them; list --inputs in the targets' \
                  order, or {remedy}",
-                VALUES[a], VALUES[b]
+                POSE_VALUES[a], POSE_VALUES[b]
             );
         }
     }
