@@ -26,6 +26,22 @@ pub fn available_bytes() -> Option<u64> {
     kib.checked_mul(1024)
 }
 
+/// Sums this small are never checked: every machine that runs the toolkit has the memory, and
+/// reading `/proc/meminfo` costs 20–40 µs, 2–3 % of the paper's whole fit.
+const UNCHECKED_BYTES: u64 = 256 << 20;
+
+/// [`check_gram_memory`] against the memory the machine has available now, read only when the
+/// sums need more than 256 MiB (the paper's 28 terms and 6 targets need 69 kB).
+///
+/// # Errors
+/// As [`check_gram_memory`].
+pub fn check_gram_fits(n_terms: usize, n_targets: usize) -> Result<()> {
+    if gram_bytes(n_terms, n_targets) <= UNCHECKED_BYTES {
+        return Ok(());
+    }
+    check_gram_memory(n_terms, n_targets, available_bytes())
+}
+
 /// Refuses normal equations that need more memory than `available` (bytes; `None`: unknown).
 ///
 /// # Errors
@@ -63,6 +79,18 @@ mod tests {
             "{e}"
         );
         assert_eq!(gram_bytes(usize::MAX, 6), u64::MAX);
+    }
+
+    #[test]
+    fn small_sums_pass_unread_and_large_ones_are_measured() {
+        assert!(check_gram_fits(28, 6).is_ok());
+        // 10⁶ terms need 56 TB: refused wherever the memory is known.
+        if available_bytes().is_some() {
+            assert!(matches!(
+                check_gram_fits(1_000_000, 6),
+                Err(CoreError::TooWide { .. })
+            ));
+        }
     }
 
     #[test]

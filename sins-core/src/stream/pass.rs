@@ -61,7 +61,7 @@ impl Sums {
     ///
     /// # Errors
     /// Sums that need more memory than the machine has
-    /// ([`check_gram_memory`](crate::memory::check_gram_memory)).
+    /// ([`check_gram_fits`](crate::memory::check_gram_fits)).
     pub(super) fn new(
         stream: &DataStream,
         features: &Features,

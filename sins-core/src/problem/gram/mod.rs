@@ -144,7 +144,7 @@ impl GramAccumulator {
     /// # Errors
     /// [`CoreError::InvalidParameter`] when `constant` is not below `n_terms`, or when the sums
     /// need more memory than the machine has available
-    /// ([`check_gram_memory`](crate::memory::check_gram_memory)).
+    /// ([`check_gram_fits`](crate::memory::check_gram_fits)).
     pub fn new(n_terms: usize, n_targets: usize, constant: Option<usize>) -> Result<Self> {
         let ones = match constant {
             Some(j) if j >= n_terms => {
@@ -157,7 +157,7 @@ impl GramAccumulator {
             Some(j) => j,
             None => n_terms + n_targets,
         };
-        crate::memory::check_gram_memory(n_terms, n_targets, crate::memory::available_bytes())?;
+        crate::memory::check_gram_fits(n_terms, n_targets)?;
         let width = n_terms + n_targets + usize::from(constant.is_none());
         let empty = Moments::new(width, ones);
         Ok(Self {
