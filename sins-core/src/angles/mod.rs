@@ -26,7 +26,7 @@ use crate::error::{CoreError, Result};
 
 mod circular;
 mod diagnostic;
-
+mod pose_names;
 mod sums;
 
 pub use circular::{
@@ -34,6 +34,7 @@ pub use circular::{
 };
 use diagnostic::column_diagnostics;
 pub use diagnostic::{AngleDiagnostic, ColumnSums};
+pub use pose_names::{POSE_VALUES, pose_component};
 pub use sums::AngleSums;
 
 /// The name parts that mark an angle column.
@@ -64,37 +65,6 @@ pub fn is_angle_name(name: &str) -> bool {
 /// `pitch` or `ry`): the angle whose ±90° is the gimbal lock of Z-Y-X Tait–Bryan angles.
 pub fn is_pitch_name(name: &str) -> bool {
     has_part(name, &PITCH_PARTS)
-}
-
-/// The six pose values by name, in the order [`pose_component`] numbers them.
-pub const POSE_VALUES: [&str; 6] = ["tx", "ty", "tz", "roll", "pitch", "yaw"];
-
-/// The name parts of each of the six pose values, in the order `[tx, ty, tz, roll, pitch, yaw]`.
-const POSE_PARTS: [&[&str]; 6] = [
-    &["tx"],
-    &["ty"],
-    &["tz"],
-    &["roll", "rx"],
-    &["pitch", "ry"],
-    &["yaw", "rz"],
-];
-
-/// Which of the six pose values `[tx, ty, tz, roll, pitch, yaw]` a column of this name holds,
-/// by its name parts as [`is_angle_name`] splits them: `x_tx` → 0, `y_yaw` and `cam.rz` → 5;
-/// `None` when no part, or parts of two values (`tx_roll`), mark one.
-///
-/// ```
-/// use sins_core::angles::pose_component;
-/// assert_eq!(pose_component("x_tz"), Some(2));
-/// assert_eq!(pose_component("Y_Pitch"), Some(4));
-/// assert_eq!(pose_component("speed"), None);
-/// ```
-pub fn pose_component(name: &str) -> Option<usize> {
-    let mut found = (0..6).filter(|&c| has_part(name, POSE_PARTS[c]));
-    match (found.next(), found.next()) {
-        (Some(c), None) => Some(c),
-        _ => None,
-    }
 }
 
 /// Which columns of a data set are angles (degrees).

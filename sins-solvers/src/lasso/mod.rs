@@ -433,15 +433,7 @@ impl<'r, 's, 'p, 'a> TargetSolve<'r, 's, 'p, 'a> {
                 params.solver_name(),
                 t,
             ));
-            let alpha_max = reduced.alpha_max(t, params.l1_ratio);
-            if reduced.n_free() > 0 && params.alpha >= alpha_max && theta.iter().all(|&v| v == 0.0)
-            {
-                diagnostics.push(Diagnostic::PenaltyZeroesEveryTerm {
-                    target: t,
-                    alpha: params.alpha,
-                    alpha_max,
-                });
-            }
+            diagnostics.extend(reduced.zeroed(t, params.alpha, params.l1_ratio, theta));
         }
         let mut out = reduced.write_target(t, theta);
         out.iterations = outcome.iterations;
@@ -467,16 +459,6 @@ impl Reduced {
     /// Number of free (penalised) coordinates: the length of a warm start.
     pub(crate) fn n_free(&self) -> usize {
         self.free.len()
-    }
-
-    /// The smallest α at which every penalised coefficient of `target` is zero:
-    /// `max_j |Ψ_jᵀ(y − ȳ)|/m / l1_ratio` (scikit-learn's `alpha_max`).
-    pub(crate) fn alpha_max(&self, target: usize, l1_ratio: f64) -> f64 {
-        let mut best = 0.0_f64;
-        for i in 0..self.n_free() {
-            best = best.max((self.c[(i, target)] / self.scale[i]).abs());
-        }
-        best / l1_ratio.max(f64::MIN_POSITIVE)
     }
 
     /// Cold starts (θ = 0) for `k` targets.

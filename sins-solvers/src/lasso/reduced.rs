@@ -15,7 +15,7 @@
 //!    over exactly (weights α·s_j): a change of variables, not a change of the problem.
 
 use faer::{Mat, Side};
-use sins_core::{CoreError, LinearProblem, Result};
+use sins_core::{CoreError, Diagnostic, LinearProblem, Result};
 
 use crate::normalize::{Normalization, ScaledProblem};
 
@@ -203,6 +203,37 @@ impl Reduced {
             h,
             y_scale,
         })
+    }
+}
+
+impl Reduced {
+    /// The smallest α at which every penalised coefficient of `target` is zero:
+    /// `max_j |Ψ_jᵀ(y − ȳ)|/m / l1_ratio` (scikit-learn's `alpha_max`).
+    pub(crate) fn alpha_max(&self, target: usize, l1_ratio: f64) -> f64 {
+        let mut best = 0.0_f64;
+        for i in 0..self.n_free() {
+            best = best.max((self.c[(i, target)] / self.scale[i]).abs());
+        }
+        best / l1_ratio.max(f64::MIN_POSITIVE)
+    }
+
+    /// [`Diagnostic::PenaltyZeroesEveryTerm`] when target `t`'s solution `theta` at `alpha`
+    /// (≥ its `alpha_max`) has no penalised term, and there are penalised terms.
+    pub(crate) fn zeroed(
+        &self,
+        t: usize,
+        alpha: f64,
+        l1_ratio: f64,
+        theta: &[f64],
+    ) -> Option<Diagnostic> {
+        let alpha_max = self.alpha_max(t, l1_ratio);
+        (self.n_free() > 0 && alpha >= alpha_max && theta.iter().all(|&v| v == 0.0)).then_some(
+            Diagnostic::PenaltyZeroesEveryTerm {
+                target: t,
+                alpha,
+                alpha_max,
+            },
+        )
     }
 }
 
